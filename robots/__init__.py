@@ -1,0 +1,1 @@
+"""URDF models shipped with tsctl (installed as ``tsctl.robots``)."""

@@ -1,0 +1,30 @@
+"""tsctl: motion control of torque-constrained arms by online time-scaling of references."""
+
+__version__ = "0.1.0"
+
+from .control import ComputedTorque, ScalingGains, TimeScalingController, TrackingGains
+from .exceptions import TsctlError
+from .friction import Friction
+from .model_error import ModelError, make_plant
+from .reference import Reference
+from .result import Metrics, Result
+from .robot import Robot, load_robot
+from .simulate import simulate
+
+__all__ = [
+    "ComputedTorque",
+    "Friction",
+    "Metrics",
+    "ModelError",
+    "Reference",
+    "Result",
+    "Robot",
+    "ScalingGains",
+    "TimeScalingController",
+    "TrackingGains",
+    "TsctlError",
+    "__version__",
+    "load_robot",
+    "make_plant",
+    "simulate",
+]

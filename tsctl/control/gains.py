@@ -1,0 +1,81 @@
+"""Controller gains, with the paper's values (41)-(42) and section 5.2.3 as defaults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import ConfigError
+
+
+def _positive(name: str, value: float) -> float:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Diagonal :math:`K_p` [1/s²] and :math:`K_v` [1/s] of (10) and (16).
+
+    Scalars apply to every joint; sequences give one value per joint.
+    """
+
+    kp: float | tuple[float, ...] = 70.0  # [1/s²] (41)
+    kv: float | tuple[float, ...] = 3.5  # [1/s] (42)
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kv"):
+            value = getattr(self, name)
+            if isinstance(value, (int, float)):
+                _positive(name, value)
+            else:
+                values = tuple(_positive(f"{name}[{i}]", v) for i, v in enumerate(value))
+                object.__setattr__(self, name, values)
+
+    def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`K_p` and :math:`K_v` diagonals as arrays of length ``n``."""
+        out = []
+        for name in ("kp", "kv"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.ndim == 0:
+                value = np.full(n, float(value))
+            elif value.size != n:
+                raise ConfigError(f"{name} has {value.size} values for {n} joints")
+            out.append(value.copy())
+        return out[0], out[1]
+
+
+@dataclass(frozen=True)
+class ScalingGains:
+    """Gains of the time-scaling loop (24)-(25).
+
+    Attributes
+    ----------
+    kpc:
+        :math:`k_{pc}` [1/s²], default 10.
+    kvc:
+        :math:`k_{vc}` [1/s], default :math:`2\\sqrt{k_{pc}}` (critically damped).
+    kr:
+        :math:`k_r` [1/s] of the estimator (25), default :math:`k_{pc}/2`.
+    homing_target:
+        Value the estimator's reference :math:`r` relaxes to once a finite timing law
+        has ended, so that :math:`\\sigma` reaches :math:`s_f` in finite time
+        (see :class:`tsctl.control.TimeScalingController`). Must exceed 1.
+    """
+
+    kpc: float = 10.0
+    kvc: float | None = None
+    kr: float | None = None
+    homing_target: float = 1.02
+
+    def __post_init__(self) -> None:
+        _positive("kpc", self.kpc)
+        object.__setattr__(self, "kvc", _positive("kvc", self.kvc if self.kvc is not None
+                                                  else 2.0 * math.sqrt(self.kpc)))
+        object.__setattr__(self, "kr", _positive("kr", self.kr if self.kr is not None
+                                                 else self.kpc / 2.0))
+        if not (math.isfinite(self.homing_target) and self.homing_target > 1.0):
+            raise ConfigError(f"homing_target must be > 1, got {self.homing_target}")

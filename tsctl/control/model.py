@@ -1,0 +1,54 @@
+"""The estimated model, as the controllers see it.
+
+The controllers reach the model only through :class:`EstimatedModel`: RNEA, CRBA and
+friction of the estimate :math:`\\hat M, \\hat C\\dot q, \\hat g, \\hat F_v, \\hat f_c`.
+Replacing its :attr:`robot` (e.g. by an adaptive law updating the inertias) changes
+the model the next step uses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+
+
+class EstimatedModel:
+    """Dynamics of the controller's estimate of the robot, via Pinocchio.
+
+    Parameters
+    ----------
+    robot:
+        The estimate (model, friction, command gain K).
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+
+    @property
+    def robot(self) -> Robot:
+        """The estimate; assigning a new one takes effect at the next call."""
+        return self._robot
+
+    @robot.setter
+    def robot(self, robot: Robot) -> None:
+        self._robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
+        self.command_limit = robot.command_limit
+        self.friction = robot.friction
+        self.pin_q = robot.pin_q
+
+    def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""
+        return pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""
+        return pin.crba(self.model, self.data, self.pin_q(q))
+
+    def friction_torque(self, v: np.ndarray) -> np.ndarray:
+        """:math:`\\hat F_v \\dot q + \\hat f_c(\\dot q)` (32)-(33) [N·m]."""
+        return self.friction.torque(v)

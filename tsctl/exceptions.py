@@ -1,0 +1,105 @@
+"""Exceptions raised by tsctl.
+
+Every error tsctl raises on bad input is a :class:`TsctlError`; the subclasses carry
+the data a caller needs to fix the input (the joint, the valid names, the time).
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+
+
+class TsctlError(Exception):
+    """Base class of every error raised by tsctl."""
+
+
+class ConfigError(TsctlError, ValueError):
+    """A parameter, gain, limit or scenario entry is invalid."""
+
+
+class RobotNotFound(TsctlError, LookupError):
+    """A robot specification is neither a URDF file nor a known robot name.
+
+    Attributes
+    ----------
+    spec:
+        The specification that was given.
+    close:
+        Known names close to ``spec``, best first.
+    """
+
+    def __init__(self, spec: str, known: Iterable[str]) -> None:
+        self.spec = spec
+        self.close = difflib.get_close_matches(spec, sorted(known), n=3, cutoff=0.5)
+        hint = f" Did you mean {', '.join(self.close)}?" if self.close else ""
+        super().__init__(
+            f"unknown robot '{spec}': not a file and not a known robot name.{hint} "
+            "Run 'tsctl robots' to list them, or give a path to a .urdf file."
+        )
+
+
+class URDFError(TsctlError):
+    """A URDF file could not be read or describes no usable arm."""
+
+
+class JointError(TsctlError, ValueError):
+    """A joint is unknown, unsupported, or lacks data tsctl needs.
+
+    Attributes
+    ----------
+    joint:
+        Name of the offending joint.
+    """
+
+    def __init__(self, joint: str, message: str, valid: Sequence[str] | None = None) -> None:
+        self.joint = joint
+        self.valid = list(valid) if valid is not None else None
+        if valid is not None:
+            message += f" Valid joints: {', '.join(valid)}."
+        super().__init__(message)
+
+
+class FrameNotFound(TsctlError, LookupError):
+    """A frame name is not in the model; ``valid`` lists the frames that are."""
+
+    def __init__(self, frame: str, valid: Sequence[str]) -> None:
+        self.frame = frame
+        self.valid = list(valid)
+        close = difflib.get_close_matches(frame, self.valid, n=3, cutoff=0.5)
+        hint = f" Did you mean {', '.join(close)}?" if close else ""
+        super().__init__(f"frame '{frame}' is not in the model.{hint}")
+
+
+class PathError(TsctlError, ValueError):
+    """A path or timing law violates an assumption of the method (4)-(6)."""
+
+
+class SimulationDiverged(TsctlError, RuntimeError):
+    """The simulated plant produced NaN, inf or a velocity beyond its bound.
+
+    Attributes
+    ----------
+    time:
+        Simulation time [s] at which the divergence was detected.
+    """
+
+    def __init__(self, time: float, reason: str) -> None:
+        self.time = time
+        self.reason = reason
+        super().__init__(f"simulation diverged at t = {time:.4f} s: {reason}")
+
+
+class MissingExtra(TsctlError, ImportError):
+    """An optional dependency is not installed; the message names the extra."""
+
+    def __init__(self, module: str, extra: str) -> None:
+        self.module = module
+        self.extra = extra
+        super().__init__(
+            f"{module} is not installed; install it with: pip install 'tsctl[{extra}]'"
+        )
+
+
+class AssumptionWarning(UserWarning):
+    """A soft assumption of the method (e.g. (3)) does not hold; the run goes on."""

@@ -1,0 +1,71 @@
+"""The paper's circular path in two joints, section 5.2.1."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..exceptions import PathError
+from .path import Path
+
+
+class Circle(Path):
+    """A circle of radius :math:`r_0` in joints ``(i, j)``, the other joints held.
+
+    .. math::
+
+        q_{d,i}(s) = c_i + r_0 \\cos(v_0 (s - s_r)), \\qquad
+        q_{d,j}(s) = c_j + r_0 \\sin(v_0 (s - s_r))
+
+    With ``center = 0``, ``radius = 1`` rad, ``speed = 7.5`` rad and ``s_ref = 1``
+    this is the paper's path. It is periodic: defined for every :math:`s > 0`.
+
+    Parameters
+    ----------
+    center:
+        :math:`c`, shape (n,) [rad]; joints other than ``i, j`` stay at ``center``.
+    radius:
+        :math:`r_0` [rad].
+    speed:
+        :math:`v_0`, angle swept per unit of :math:`s` [rad].
+    joints:
+        Indices ``(i, j)`` of the two joints that trace the circle.
+    s_ref:
+        Path parameter at which the circle passes through angle 0.
+    """
+
+    def __init__(self, center: Sequence[float] = (0.0, 0.0), radius: float = 1.0,
+                 speed: float = 7.5, joints: tuple[int, int] = (0, 1),
+                 s_ref: float = 1.0) -> None:
+        self.center = np.array(center, dtype=float).reshape(-1)
+        self.dim = self.center.size
+        i, j = (int(k) for k in joints)
+        if not (0 <= i < self.dim and 0 <= j < self.dim and i != j):
+            raise PathError(f"circle joints {joints} must be two distinct indices below "
+                            f"{self.dim}")
+        if not (math.isfinite(radius) and radius > 0 and math.isfinite(speed) and speed > 0):
+            raise PathError(f"circle radius and speed must be > 0, got {radius}, {speed}")
+        if not np.all(np.isfinite(self.center)):
+            raise PathError("circle center must be finite")
+        self.radius, self.speed, self.joints, self.s_ref = float(radius), float(speed), (i, j), s_ref
+        self.s_start, self.s_end = 0.0, math.inf
+        self._zero = np.zeros(self.dim)
+
+    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`."""
+        i, j = self.joints
+        r, v = self.radius, self.speed
+        angle = v * (s - self.s_ref)
+        cos, sin = math.cos(angle), math.sin(angle)
+        q = self.center.copy()
+        q[i] += r * cos
+        q[j] += r * sin
+        dq = self._zero.copy()
+        dq[i] = -r * v * sin
+        dq[j] = r * v * cos
+        ddq = self._zero.copy()
+        ddq[i] = -r * v * v * cos
+        ddq[j] = -r * v * v * sin
+        return q, dq, ddq

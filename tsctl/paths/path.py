@@ -1,0 +1,40 @@
+"""The path interface: a geometric path :math:`q_d(s)` in joint space, (4)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class Path(ABC):
+    """A twice-differentiable joint-space path :math:`q_d : [s_0, s_f] \\to \\mathbb{R}^n`.
+
+    Subclasses set :attr:`dim`, :attr:`s_start`, :attr:`s_end` and implement
+    :meth:`evaluate`. A periodic path has ``s_end = inf``.
+    """
+
+    dim: int
+    s_start: float
+    s_end: float
+
+    @property
+    def periodic(self) -> bool:
+        """Whether the path is defined for every :math:`s \\ge s_0` (no end)."""
+        return not np.isfinite(self.s_end)
+
+    @abstractmethod
+    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`, each of shape (n,)."""
+
+    def positions(self, s: np.ndarray) -> np.ndarray:
+        """:math:`q_d` at each of the values ``s``, shape (len(s), n)."""
+        return np.array([self.evaluate(float(x))[0] for x in np.asarray(s).ravel()])
+
+    def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n)."""
+        rows = [self.evaluate(float(x)) for x in np.asarray(s).ravel()]
+        return tuple(np.array([r[k] for r in rows]) for k in range(3))  # type: ignore[return-value]
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(dim={self.dim}, s=[{self.s_start:g}, {self.s_end:g}])"

@@ -1,0 +1,402 @@
+"""Robots: a Pinocchio model of the controlled joints, with limits, K and friction.
+
+:func:`load_robot` turns a URDF path or a robot name into a :class:`Robot`. The model
+keeps only the controlled joints; the others are locked at a given configuration
+(``pinocchio.buildReducedModel``).
+
+Joint coordinates. tsctl writes every configuration as ``n`` joint values ``q`` (angles
+[rad] or displacements [m]), one per controlled joint, with ``n = model.nv``. For
+revolute, prismatic and continuous joints this is exact; a continuous joint, which
+Pinocchio stores as ``(cos q, sin q)``, is converted by :meth:`Robot.pin_q`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
+from .friction import Friction
+from .presets import PRESET_NAMES, find_preset
+from .sidecar import Sidecar, read_sidecar, sidecar_path_for
+
+log = logging.getLogger(__name__)
+
+_SIMPLE = {"RX", "RY", "RZ", "RevoluteUnaligned", "PX", "PY", "PZ", "PrismaticUnaligned"}
+_CONTINUOUS = {"RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"}
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A fixed-base serial arm as tsctl controls it.
+
+    Attributes
+    ----------
+    name:
+        Short name, used in results and tables.
+    model:
+        Pinocchio model of the controlled joints only (``nv = dof``).
+    visual_model:
+        Visual geometry, or ``None`` when the meshes did not resolve.
+    joint_names:
+        Controlled joints, in model order.
+    command_gain:
+        :math:`K` diagonal, :math:`\\tau = K u` (27) [N·m per command unit].
+    command_limit:
+        :math:`u^{max}` (34), (40) [command unit].
+    friction:
+        Joint friction of this model, in torque units.
+    q_initial:
+        Default initial configuration [rad or m].
+    command_unit:
+        Unit of :math:`u` (``"N·m"`` when K = 1).
+    tool_frame:
+        Frame whose trace the viewer draws.
+    urdf_path:
+        The URDF the model was built from (``None`` if built in memory).
+    package_dirs:
+        Directories searched for ``package://`` meshes.
+    visual_error:
+        Why ``visual_model`` is ``None``, if it is.
+    """
+
+    name: str
+    model: pin.Model
+    visual_model: pin.GeometryModel | None
+    joint_names: tuple[str, ...]
+    command_gain: np.ndarray
+    command_limit: np.ndarray
+    friction: Friction
+    q_initial: np.ndarray
+    command_unit: str = "N·m"
+    tool_frame: str = ""
+    urdf_path: Path | None = None
+    package_dirs: tuple[str, ...] = ()
+    visual_error: str | None = None
+
+    def __post_init__(self) -> None:
+        n = self.model.nv
+        for name in ("command_gain", "command_limit", "q_initial"):
+            value = np.array(getattr(self, name), dtype=float).reshape(-1)
+            if value.size != n:
+                raise ConfigError(f"{name} needs {n} entries (one per joint), got {value.size}")
+            if not np.all(np.isfinite(value)):
+                raise ConfigError(f"{name} must be finite, got {value.tolist()}")
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        for name in ("command_gain", "command_limit"):
+            bad = np.flatnonzero(getattr(self, name) <= 0)
+            if bad.size:
+                joint = self.joint_names[bad[0]]
+                raise JointError(joint, f"{name} of joint '{joint}' must be > 0")
+        if self.friction.dof != n:
+            raise ConfigError(f"friction has {self.friction.dof} joints, the model {n}")
+        kinds = [self.model.joints[i].shortname().removeprefix("JointModel")
+                 for i in range(1, self.model.njoints)]
+        object.__setattr__(self, "_continuous", any(k in _CONTINUOUS for k in kinds))
+        if not self.tool_frame:
+            object.__setattr__(self, "tool_frame", self.model.frames[-1].name)
+
+    @property
+    def dof(self) -> int:
+        """Number of controlled joints :math:`n`."""
+        return int(self.model.nv)
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        """:math:`\\tau^{max} = K u^{max}` (2) [N·m]."""
+        return self.command_gain * self.command_limit
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint limits [rad or m] (infinite for continuous joints)."""
+        lower = np.full(self.dof, -np.inf)
+        upper = np.full(self.dof, np.inf)
+        for i in range(1, self.model.njoints):
+            joint = self.model.joints[i]
+            if joint.nq == joint.nv:
+                lower[joint.idx_v] = self.model.lowerPositionLimit[joint.idx_q]
+                upper[joint.idx_v] = self.model.upperPositionLimit[joint.idx_q]
+        return lower, upper
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """URDF velocity limits [rad/s or m/s]."""
+        return np.array(self.model.velocityLimit, dtype=float)
+
+    def pin_q(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration vector of joint values ``q``."""
+        if not self._continuous:  # type: ignore[attr-defined]
+            return q
+        out = np.empty(self.model.nq)
+        for i in range(1, self.model.njoints):
+            joint = self.model.joints[i]
+            if joint.nq == 2:
+                angle = q[joint.idx_v]
+                out[joint.idx_q] = math.cos(angle)
+                out[joint.idx_q + 1] = math.sin(angle)
+            else:
+                out[joint.idx_q] = q[joint.idx_v]
+        return out
+
+    def replace(self, **changes: object) -> Robot:
+        """A copy with some attributes replaced (see :func:`dataclasses.replace`)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+
+def shipped_robot_dir() -> Path:
+    """The folder holding the URDFs shipped with tsctl (``robots/``)."""
+    return Path(str(resources.files("tsctl.robots")))
+
+
+def known_robot_names() -> list[str]:
+    """Presets plus every example-robot-data model name, sorted."""
+    names = set(PRESET_NAMES)
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+
+        names.update(ROBOTS)
+    except ImportError:  # pragma: no cover
+        pass
+    return sorted(names)
+
+
+def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], what: str
+            ) -> dict[str, float]:
+    """Per-joint overrides from a mapping or one value for all joints."""
+    if value is None:
+        return {}
+    if isinstance(value, Mapping):
+        unknown = [j for j in value if j not in joints]
+        if unknown:
+            raise JointError(unknown[0], f"{what}: '{unknown[0]}' is not a controlled joint.",
+                             joints)
+        items = dict(value)
+    else:
+        items = {j: value for j in joints}
+    for joint, v in items.items():
+        if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ConfigError(f"{what} of joint '{joint}' must be a finite number > 0, got {v!r}")
+    return {j: float(v) for j, v in items.items()}
+
+
+def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | None,
+                                     tuple[str, ...]]:
+    if not path.is_file():
+        raise URDFError(f"URDF file {path} does not exist")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise URDFError(f"cannot read URDF {path}: {first}") from error
+    dirs = [str(p) for p in list(path.resolve().parents)[:4]]
+    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    try:
+        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL,
+                                       package_dirs=dirs)
+        error_text = None
+    except (RuntimeError, ValueError) as error:
+        visual, error_text = None, str(error).strip().splitlines()[0]
+    return model, visual, error_text, tuple(dirs)
+
+
+def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]:
+    """Resolve ``spec`` to (name, URDF path or None, example-robot-data name or None)."""
+    text = os.fspath(spec)
+    path = Path(text).expanduser()
+    if path.suffix == ".urdf" or os.sep in text or path.exists():
+        if not path.exists():
+            raise URDFError(f"URDF file {path} does not exist")
+        return path.stem, path, None
+    preset = find_preset(text)
+    source = preset.source if preset else text
+    if source.startswith("tsctl:"):
+        return text, shipped_robot_dir() / source.removeprefix("tsctl:"), None
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover
+        ROBOTS = {}
+    if source in ROBOTS:
+        return text, None, source
+    raise RobotNotFound(text, known_robot_names())
+
+
+def load_robot(
+    spec: str | os.PathLike[str],
+    *,
+    joints: Sequence[str] | None = None,
+    locked: Mapping[str, float] | None = None,
+    torque_limits: Mapping[str, float] | float | None = None,
+    command_gain: Mapping[str, float] | float | None = None,
+    command_limits: Mapping[str, float] | float | None = None,
+    friction: Friction | None = None,
+    sidecar: str | os.PathLike[str] | None = None,
+    q_initial: Sequence[float] | None = None,
+    command_unit: str | None = None,
+) -> Robot:
+    """Load a fixed-base arm from a URDF file or a robot name.
+
+    Parameters
+    ----------
+    spec:
+        Path to a ``.urdf`` file, a preset (``tsctl robots``) or any
+        example-robot-data model name.
+    joints:
+        Controlled joints; the others are locked. Default: the preset's, the
+        sidecar's, else every movable joint.
+    locked:
+        Values [rad or m] of locked joints; default: the model's reference posture.
+    torque_limits:
+        :math:`\\tau^{max}` [N·m] per joint (mapping) or for all; overrides
+        ``<limit effort>``.
+    command_gain:
+        :math:`K` per joint or for all (27); default 1, so that ``u`` is a torque.
+    command_limits:
+        :math:`u^{max}` [command unit]; default :math:`\\tau^{max}/K`.
+    friction:
+        Friction of the model; default from the sidecar and URDF ``<dynamics>``.
+    sidecar:
+        A sidecar TOML file (see :mod:`tsctl.sidecar`); default
+        ``<urdf stem>.tsctl.toml`` beside the URDF, if present.
+    q_initial:
+        Default initial configuration of the controlled joints.
+    command_unit:
+        Unit of ``u`` for display.
+
+    Raises
+    ------
+    RobotNotFound, URDFError, JointError, ConfigError
+    """
+    name, urdf, erd_name = _source(spec)
+    q_ref: np.ndarray | None = None
+    if erd_name is not None:
+        from example_robot_data.robots_loader import ROBOTS
+
+        loader = ROBOTS[erd_name]()
+        if loader.free_flyer:
+            raise URDFError(
+                f"robot '{name}' has a floating base; tsctl controls fixed-base arms only"
+            )
+        full, visual, visual_error = loader.robot.model, loader.robot.visual_model, None
+        q_ref = np.array(loader.robot.q0, dtype=float)
+        urdf = Path(loader.df_path)
+        dirs: tuple[str, ...] = (str(Path(loader.model_path).parent.parent),)
+    else:
+        assert urdf is not None
+        full, visual, visual_error, dirs = _build_urdf(urdf)
+    side = read_sidecar(Path(sidecar)) if sidecar else None
+    if side is None and urdf is not None and sidecar_path_for(urdf).is_file():
+        side = read_sidecar(sidecar_path_for(urdf))
+    side = side or Sidecar()
+    name = side.robot.get("name", name)
+
+    movable = []
+    for i in range(1, full.njoints):
+        kind = full.joints[i].shortname().removeprefix("JointModel")
+        jname = full.names[i]
+        if kind == "FreeFlyer" or kind == "Planar" or kind == "Spherical":
+            raise URDFError(f"joint '{jname}' is {kind}: tsctl controls fixed-base serial arms "
+                            "with revolute, prismatic or continuous joints only")
+        if kind not in _SIMPLE | _CONTINUOUS:
+            raise JointError(jname, f"joint '{jname}' has unsupported type {kind}")
+        movable.append(jname)
+    if not movable:
+        raise URDFError(f"{urdf or name} has no movable joint")
+
+    preset = find_preset(os.fspath(spec))
+    wanted = joints or side.robot.get("controlled_joints") or (
+        preset.controlled_joints if preset else None) or movable
+    for jname in wanted:
+        if jname not in movable:
+            raise JointError(jname, f"'{jname}' is not a movable joint of {name}.", movable)
+    if len(set(wanted)) != len(wanted):
+        raise ConfigError(f"controlled joints repeat a name: {list(wanted)}")
+    lock_names = [j for j in movable if j not in wanted]
+    locked = dict(locked or {})
+    for jname in locked:
+        if jname not in lock_names:
+            raise JointError(jname, f"locked joint '{jname}' is not a non-controlled joint.",
+                             lock_names)
+    q_full = q_ref if q_ref is not None else pin.neutral(full)
+    q_full = np.array(q_full, dtype=float)
+    for jname, value in locked.items():
+        joint = full.joints[full.getJointId(jname)]
+        if joint.nq == 2:
+            q_full[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            q_full[joint.idx_q] = value
+    lock_ids = [full.getJointId(j) for j in lock_names]
+    if lock_ids:
+        if visual is not None:
+            model, visual = pin.buildReducedModel(full, visual, lock_ids, q_full)
+        else:
+            model = pin.buildReducedModel(full, lock_ids, q_full)
+    else:
+        model = full
+    names = tuple(model.names[i] for i in range(1, model.njoints))
+
+    tau_override = _as_map(torque_limits, names, "torque limit")
+    k_override = _as_map(command_gain, names, "command gain")
+    u_override = _as_map(command_limits, names, "command limit")
+    gain = np.ones(len(names))
+    u_max = np.empty(len(names))
+    visc = np.array(model.damping, dtype=float)
+    f_pos = np.array(model.friction, dtype=float)
+    f_neg = f_pos.copy()
+    for i, jname in enumerate(names):
+        entry = side.joints.get(jname, {})
+        gain[i] = k_override.get(jname, entry.get("command_gain", 1.0))
+        tau = tau_override.get(jname, entry.get("torque_limit", float(model.effortLimit[i])))
+        u = u_override.get(jname, entry.get("command_limit"))
+        if u is None:
+            if not (math.isfinite(tau) and tau > 0):
+                raise JointError(
+                    jname,
+                    f"joint '{jname}' has no usable effort limit (URDF <limit effort> is "
+                    f"{tau:g}); give one with torque_limits={{'{jname}': VALUE}} "
+                    f"or --torque-limit {jname}=VALUE",
+                )
+            u = tau / gain[i]
+        u_max[i] = u
+        visc[i] = entry.get("viscous", visc[i])
+        f_pos[i] = entry.get("coulomb_positive", f_pos[i])
+        f_neg[i] = entry.get("coulomb_negative", entry.get("coulomb_positive", f_neg[i]))
+    side_q = side.robot.get("initial_configuration")
+    if q_initial is None and side_q is not None:
+        q_initial = side_q
+    if q_initial is None:
+        idx = [full.joints[full.getJointId(j)] for j in names]
+        q_initial = [
+            math.atan2(q_full[j.idx_q + 1], q_full[j.idx_q]) if j.nq == 2 else q_full[j.idx_q]
+            for j in idx
+        ]
+    if len(q_initial) != len(names):
+        raise ConfigError(f"initial configuration needs {len(names)} values, got "
+                          f"{len(q_initial)}")
+    if visual is None and visual_error:
+        log.warning("no visual geometry for %s: %s", name, visual_error)
+    return Robot(
+        name=name,
+        model=model,
+        visual_model=visual,
+        joint_names=names,
+        command_gain=gain,
+        command_limit=u_max,
+        friction=friction or Friction(visc, f_pos, f_neg),
+        q_initial=np.array(q_initial, dtype=float),
+        command_unit=command_unit or side.robot.get(
+            "command_unit", "N·m" if np.all(gain == 1) else "command"),
+        tool_frame=side.robot.get("tool_frame", ""),
+        urdf_path=urdf,
+        package_dirs=dirs,
+        visual_error=visual_error,
+    )

@@ -1,0 +1,136 @@
+"""Forward simulation of the true plant: Pinocchio ABA, saturation, friction, ZOH.
+
+Plant model, per joint :math:`i`:
+
+.. math::
+
+    M(q)\\ddot q + C(q,\\dot q)\\dot q + g(q) = K\\,\\mathrm{sat}(u) - F_v\\dot q - f_c
+
+The command :math:`u` is held over one control period (zero-order hold) and the plant
+is integrated on ``substeps`` equal steps :math:`h` by semi-implicit (symplectic) Euler,
+a first-order method:
+
+.. math::
+
+    \\dot q^+ = \\dot q + h\\,\\mathrm{ABA}(q, \\dot q, \\tau - F_v\\dot q - f_c), \\qquad
+    q^+ = q + h\\dot q^+
+
+Coulomb friction :math:`f_c` is implicit in :math:`\\dot q^+` (Moreau-Jean time
+stepping, :mod:`tsctl.simulation.friction_solver`): a joint whose net torque is below
+static friction stays exactly at rest, one that reverses crosses zero without chatter.
+When no joint is near rest (every velocity keeps its sign over the step) the implicit
+solution is the explicit one, and one ABA call is the whole step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigError, SimulationDiverged
+from ..robot import Robot
+from .actuator import Actuator
+from .friction_solver import solve_coulomb
+
+DEFAULT_VELOCITY_BOUND = 50.0  # [rad/s] floor of the divergence bound
+
+
+class Simulator:
+    """The true plant, stepped one control period at a time.
+
+    Parameters
+    ----------
+    plant:
+        The true robot (model, friction, K, limits).
+    rate:
+        Control rate [Hz]: :meth:`step` advances :math:`1/\\text{rate}` seconds.
+    substeps:
+        Integration steps per control period.
+    velocity_bound:
+        A joint speed beyond this [rad/s or m/s] stops the run with
+        :class:`~tsctl.SimulationDiverged`. Default: 10x the URDF velocity limit,
+        at least 50.
+    """
+
+    order = 1  # semi-implicit Euler
+
+    def __init__(self, plant: Robot, rate: float = 1000.0, substeps: int = 1,
+                 velocity_bound: float | np.ndarray | None = None) -> None:
+        if not (math.isfinite(rate) and rate > 0):
+            raise ConfigError(f"rate must be a finite number > 0 Hz, got {rate}")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self.plant = plant
+        self.model = plant.model
+        self.data = plant.model.createData()
+        self.actuator = Actuator(plant.command_gain, plant.command_limit)
+        self.dt = 1.0 / rate
+        self.substeps = substeps
+        self.h = self.dt / substeps
+        fr = plant.friction
+        self._viscous = np.array(fr.viscous)
+        self._f_pos, self._f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
+        self._coulomb = fr.has_coulomb
+        if velocity_bound is None:
+            limit = plant.velocity_limit
+            limit = np.where(np.isfinite(limit) & (limit > 0), 10.0 * limit, 0.0)
+            velocity_bound = np.maximum(limit, DEFAULT_VELOCITY_BOUND)
+        self.velocity_bound = np.broadcast_to(np.asarray(velocity_bound, dtype=float),
+                                              (plant.dof,)).copy()
+        self.reset(plant.q_initial, np.zeros(plant.dof))
+
+    def reset(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+        """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s]."""
+        q = np.array(q, dtype=float).reshape(-1)
+        v = np.array(v, dtype=float).reshape(-1)
+        n = self.plant.dof
+        if q.size != n or v.size != n:
+            raise ConfigError(f"initial state needs {n} positions and velocities, got "
+                              f"{q.size} and {v.size}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise ConfigError("initial state must be finite")
+        self.q, self.v, self.t = q, v, float(t)
+        self._f_warm = np.zeros(n)
+
+    def step(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Apply command ``u`` for one control period (ZOH); return the new ``q, v``.
+
+        The applied command :math:`\\mathrm{sat}(u)` is available as
+        :attr:`u_applied` afterwards.
+        """
+        self.u_applied = self.actuator.saturate(u)
+        tau = self.actuator.torque(self.u_applied)
+        q, v, h = self.q, self.v, self.h
+        model, data, pin_q = self.model, self.data, self.plant.pin_q
+        for _ in range(self.substeps):
+            pq = pin_q(q)
+            tau_net = tau - self._viscous * v
+            if self._coulomb:
+                v = self._coulomb_step(pq, v, tau_net)
+            else:
+                v = v + h * pin.aba(model, data, pq, v, tau_net)
+            q = q + h * v
+        self.t += self.dt
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
+            raise SimulationDiverged(self.t, "the plant state is NaN or inf")
+        if np.any(np.abs(v) > self.velocity_bound):
+            i = int(np.argmax(np.abs(v) / self.velocity_bound))
+            raise SimulationDiverged(
+                self.t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
+                f"the bound {self.velocity_bound[i]:.3g}")
+        self.q, self.v = q, v
+        return q, v
+
+    def _coulomb_step(self, pq: np.ndarray, v: np.ndarray, tau_net: np.ndarray) -> np.ndarray:
+        """End-of-step velocity with Coulomb friction implicit in it."""
+        f_c = np.where(v >= 0.0, self._f_pos, -self._f_neg)
+        v_try = v + self.h * pin.aba(self.model, self.data, pq, v, tau_net - f_c)
+        if np.all(v_try * v > 0.0):  # no joint reaches rest: explicit = implicit
+            return v_try
+        W = self.h * pin.computeMinverse(self.model, self.data, pq)
+        v_free = v_try + W @ f_c
+        self._f_warm, v_plus = solve_coulomb(W, v_free, self._f_pos, self._f_neg,
+                                             self._f_warm)
+        return v_plus
