@@ -67,6 +67,8 @@ class Robot:
         Directories searched for ``package://`` meshes.
     visual_error:
         Why ``visual_model`` is ``None``, if it is.
+    spec:
+        The specification :func:`load_robot` was given (name or URDF path).
     """
 
     name: str
@@ -82,6 +84,7 @@ class Robot:
     urdf_path: Path | None = None
     package_dirs: tuple[str, ...] = ()
     visual_error: str | None = None
+    spec: str = ""
 
     def __post_init__(self) -> None:
         n = self.model.nv
@@ -399,4 +402,5 @@ def load_robot(
         urdf_path=urdf,
         package_dirs=dirs,
         visual_error=visual_error,
+        spec=os.fspath(spec),
     )

@@ -20,8 +20,8 @@ from .robot import Robot
 from .simulation import Simulator
 
 DEFAULT_PERIODIC_DURATION = 10.0  # [s], as the paper's experiment
-SETTLE_POSITION = 1e-3  # [rad] |q_d(s_f) - q| below which a finite task has settled
-SETTLE_VELOCITY = 1e-2  # [rad/s] |q̇| below which a finite task has settled
+SETTLE_VELOCITY = 1e-2  # [rad/s] joint speed below which the arm is at rest
+SETTLE_TIME = 0.1  # [s] time at rest, after sigma reached s_f, that ends a finite task
 
 
 def simulate(
@@ -32,7 +32,7 @@ def simulate(
     q0: Sequence[float] | None = None,
     v0: Sequence[float] | None = None,
     substeps: int = 1,
-    settle: tuple[float, float] = (SETTLE_POSITION, SETTLE_VELOCITY),
+    settle: tuple[float, float] = (SETTLE_VELOCITY, SETTLE_TIME),
     progress: bool = False,
 ) -> Result:
     """Run ``controller`` against ``plant`` and record every control step.
@@ -46,15 +46,18 @@ def simulate(
         See :func:`tsctl.make_plant`.
     duration:
         Length of the run [s]. A periodic task runs exactly this long (default 10 s).
-        A finite task stops as soon as :math:`\\sigma` has reached :math:`s_f` and the
-        arm has settled (``settle``); ``duration`` then caps it (default
-        ``2 * t_f + 5`` s).
+        A finite task stops once the timing law has ended, :math:`\\sigma` has reached
+        :math:`s_f` and the arm has settled (``settle``); ``duration`` then caps it
+        (default ``2 * t_f + 5`` s). The final error is left to the metrics: an arm
+        held off the goal by static friction has settled too.
     q0, v0:
         Initial plant state; default :math:`q_d(s_0)` at rest.
     substeps:
         Plant integration steps per control period.
     settle:
-        ``(position [rad], velocity [rad/s])`` tolerances that end a finite task.
+        ``(speed [rad/s], time [s])``: a finite task has settled once every joint
+        speed has stayed below ``speed`` for ``time`` seconds after :math:`\\sigma`
+        reached :math:`s_f`.
     progress:
         Show a progress bar.
     """
@@ -89,7 +92,11 @@ def simulate(
     SG, SGD, C, CD, CDD, CMIN, CMAX, R = (scalars[k] for k in (
         "sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r"))
     d = controller.diagnostics
-    pos_tol, vel_tol = settle
+    vel_tol, settle_time = settle
+    if not (vel_tol > 0 and settle_time >= 0):
+        raise ConfigError(f"settle tolerances must be > 0, got {settle}")
+    settle_steps = int(round(settle_time * rate))
+    at_rest = 0
     bar = _progress(steps, progress)
     q, v = sim.q, sim.v
     finished = False
@@ -106,10 +113,11 @@ def simulate(
         UA[k] = sim.u_applied
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))
-        if finite and d.sigma >= reference.s_end and t >= reference.nominal_duration \
-                and np.max(np.abs(d.q_ref - q)) < pos_tol and np.max(np.abs(v)) < vel_tol:
-            finished = True
-            break
+        if finite and d.sigma >= reference.s_end and t >= reference.nominal_duration:
+            at_rest = at_rest + 1 if np.max(np.abs(v)) < vel_tol else 0
+            if at_rest > settle_steps:
+                finished = True
+                break
     if bar is not None:
         bar.close()
     m = k + 1
@@ -132,7 +140,8 @@ def simulate(
         s_nominal_final=reference.timing.evaluate((m - 1) * dt)[0],
         nominal_time=reference.nominal_duration,
         finished=finished,
-        info={"tsctl": __version__, "substeps": substeps, "plant": plant.name},
+        info={"tsctl": __version__, "substeps": substeps, "plant": plant.name,
+              "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame},
     )
 
 
