@@ -174,7 +174,7 @@ def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
     _, sd, _ = algo.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
         raise PathError(f"TOPP-RA found no torque-feasible timing on s in [{grid[0]:g}, "
-                        f"{grid[-1]:g}] (return code {algo.return_code})")
+                        f"{grid[-1]:g}] ({algo.problem_data.return_code.name})")
     return np.maximum(np.asarray(sd, dtype=float), 0.0)
 
 
