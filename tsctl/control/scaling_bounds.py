@@ -16,8 +16,9 @@ def joint_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     beta1 = np.asarray(beta1, dtype=float)
     zero = beta1 == 0.0
     safe = np.where(zero, 1.0, beta1)
-    upper = (u_max - beta2) / safe
-    lower = (-u_max - beta2) / safe
+    with np.errstate(over="ignore"):  # a tiny beta1 gives an infinite bound, as it should
+        upper = (u_max - beta2) / safe
+        lower = (-u_max - beta2) / safe
     c_max = np.where(zero, np.inf, np.where(beta1 > 0, upper, lower))
     c_min = np.where(zero, -np.inf, np.where(beta1 > 0, lower, upper))
     return c_min, c_max

@@ -40,16 +40,19 @@ class TimeScalingController(Controller):
     :math:`\\dot r = k_r(r^* - r)` with :math:`r^* =` ``homing_target`` (1.02): :math:`c`
     rises, still under the torque limits (20)-(26), :math:`\\sigma` reaches :math:`s_f`
     in finite time, and from then on the reference holds :math:`q_d(s_f)`.
+
+    Friction at rest: see ``coulomb_at_rest`` of :class:`~tsctl.control.Controller`.
     """
 
     name = "time-scaling"
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
-                 scaling: ScalingGains | None = None, rate: float = 1000.0) -> None:
+                 scaling: ScalingGains | None = None, rate: float = 1000.0,
+                 coulomb_at_rest: str = "paper") -> None:
         self.gains = gains or TrackingGains()
         self.scaling = scaling or ScalingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
-        super().__init__(robot, reference, rate)
+        super().__init__(robot, reference, rate, coulomb_at_rest)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
@@ -67,7 +70,7 @@ class TimeScalingController(Controller):
             d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
             a = self.kv * (-v) + self.kp * (qd - q)
             d.q_ref, d.v_ref = qd, 0.0 * dqd
-            tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a) + m.friction.torque(v)
+            tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a) + m.friction.torque(v, 0.0 * v if self._rest_direction else None)
             return tau * m.inv_gain
         sigma_dot = c_dot * s + c * s_dot  # below (11)
         gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
@@ -78,7 +81,7 @@ class TimeScalingController(Controller):
         a += self.kv * (v_ref - v)  # K_v ė  (16)
         a += self.kp * (qd - q)  # K_p e  (16)
         beta2 = pin.rnea(m.model, m.data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
-        beta2 += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (19)
+        beta2 += m.friction.torque(v, v_ref if self._rest_direction else None)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
         beta2 *= m.inv_gain  # command space (28)
         beta1 = pin.crba(m.model, m.data, pq) @ dqd  # M̂ q_d'  (18)
         beta1 *= s * m.inv_gain  # · s, command space

@@ -1,0 +1,55 @@
+"""Named scenarios shared by the tests."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+import tsctl
+from tsctl.paths import Circle, CustomPath, PointToPoint, Spline
+from tsctl.timing import ConstantSpeed, CustomTiming, PaperTiming, RestToRest
+
+
+@lru_cache(maxsize=None)
+def robot(name: str) -> tsctl.Robot:
+    """A robot loaded once per test session."""
+    return tsctl.load_robot(name)
+
+
+def paper_reference() -> tsctl.Reference:
+    """The paper's circle (section 5.2.1) with timing law (39)."""
+    return tsctl.Reference(Circle(), PaperTiming())
+
+
+def circle_for(r: tsctl.Robot, joints: tuple[int, int], radius: float = 0.3,
+               speed: float = 2.0) -> tsctl.Reference:
+    """A circle in two joints around the robot's initial configuration, starting on it."""
+    return tsctl.Reference(Circle(center=r.q_initial, radius=radius, speed=speed,
+                                  joints=joints), PaperTiming())
+
+
+def paths(dim: int = 3) -> dict[str, tsctl.paths.Path]:
+    """One path of every kind, of dimension ``dim``."""
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=dim), rng.normal(size=dim)
+    return {
+        "circle": Circle(center=rng.normal(size=dim), radius=0.7, speed=3.0, joints=(0, 2)),
+        "point-to-point": PointToPoint(a, b, 1.0, 2.5),
+        "spline": Spline(rng.normal(size=(5, dim)), 0.5, 3.0),
+        "custom": CustomPath(lambda s: np.sin(s * a) + b * s,
+                             lambda s: a * np.cos(s * a) + b,
+                             lambda s: -a * a * np.sin(s * a), 1.0, 3.0),
+    }
+
+
+def timing_laws() -> dict[str, tsctl.timing.TimingLaw]:
+    """One timing law of every kind."""
+    return {
+        "paper": PaperTiming(),
+        "paper-general": PaperTiming(s_start=0.5, ramp_time=0.7, speed=1.8),
+        "constant": ConstantSpeed(0.8, 1.0, 3.0),
+        "rest-to-rest": RestToRest(1.0, 2.5, 1.5),
+        "custom": CustomTiming(lambda t: 1.0 + t + 0.1 * np.sin(t), lambda t: 1 + 0.1 * np.cos(t),
+                               lambda t: -0.1 * np.sin(t), t_end=4.0),
+    }

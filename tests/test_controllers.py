@@ -1,0 +1,196 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scenarios import circle_for, paper_reference, robot
+
+import tsctl
+from tsctl.control import joint_scaling_bounds, scaling_bounds, select_scaling_acceleration
+from tsctl.exceptions import ConfigError
+
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+
+
+def loose(r: tsctl.Robot) -> tsctl.Robot:
+    return r.replace(command_limit=r.command_limit * 1e3)
+
+
+def direct_15(ctl, q, v, t):
+    """(15)-(16) evaluated term by term with CRBA and RNEA, from the controller's c, ċ, c̈."""
+    d, m = ctl.diagnostics, ctl.estimate
+    s, s_dot, s_ddot = ctl.reference.timing.evaluate(t)
+    sigma = d.c * s
+    sigma_dot = d.c_dot * s + d.c * s_dot
+    sigma_ddot = d.c_ddot * s + 2 * d.c_dot * s_dot + d.c * s_ddot  # (13)-(14)
+    qd, dqd, ddqd = ctl.reference.path.evaluate(sigma)
+    q0_ddot = ddqd * sigma_dot**2 + dqd * sigma_ddot + ctl.kv * (dqd * sigma_dot - v) \
+        + ctl.kp * (qd - q)  # (16)
+    M = pin.crba(m.model, m.model.createData(), m.pin_q(q))
+    h = pin.nonLinearEffects(m.model, m.model.createData(), m.pin_q(q), v)
+    tau = M @ q0_ddot + h + m.robot.friction.torque(v)  # (15), (33)
+    return tau / m.robot.command_gain
+
+
+def test_paper_friction_convention_costs_a_start_up_error():
+    """With (33) as printed, the exact-model start-up error is the stiction of joint 1
+    (about 1e-2 rad while it is held at rest), not a tracking-law error."""
+    r = loose(robot("citedi_2dof"))
+    res = tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=5000.0),
+                         duration=3.0)
+    early, late = res.t < 1.0, res.t > 1.5
+    assert 5e-3 < res.error_norm[early].max() < 3e-2
+    assert res.error_norm[late].max() < 0.2 * res.error_norm[early].max()  # it decays
+    assert np.count_nonzero(res.v[early, 0] == 0.0) > 100  # joint 1 stuck at start
+
+
+@pytest.mark.parametrize("name", ["citedi_2dof", "ur5"])
+def test_affine_form_17_equals_15(name):
+    """u = β1·c̈ + β2 (17)-(19) equals (15) evaluated directly, at random states."""
+    r = robot(name)
+    ref = paper_reference() if name == "citedi_2dof" else circle_for(r, (1, 2))
+    ctl = tsctl.TimeScalingController(r, ref)
+    rng = np.random.default_rng(3)
+    for k in range(20):
+        t = 0.05 * k
+        ctl.c, ctl.c_dot, ctl.r = rng.uniform(0.6, 1.1), rng.normal(0, 0.3), rng.uniform(0.6, 1)
+        q = ref.path.evaluate(ctl.c * ref.timing.evaluate(t)[0])[0] + rng.normal(0, 0.05, r.dof)
+        v = rng.normal(0, 0.5, r.dof)
+        u = ctl.step(t, q, v)
+        np.testing.assert_allclose(u, direct_15(ctl, q, v, t), rtol=1e-9, atol=1e-9)
+
+
+def test_classical_is_9_10():
+    """The classical command equals (9)-(10) evaluated directly, with K⁻¹."""
+    r = robot("citedi_2dof")
+    ref = paper_reference()
+    ctl = tsctl.ComputedTorque(r, ref)
+    rng = np.random.default_rng(4)
+    data = r.model.createData()
+    for t in (0.0, 0.4, 1.7, 3.2):
+        q, v = rng.normal(size=(2, 2))
+        s, sd, sdd = ref.timing.evaluate(t)
+        qd, dqd, ddqd = ref.path.evaluate(s)
+        a = ddqd * sd**2 + dqd * sdd + 3.5 * (dqd * sd - v) + 70.0 * (qd - q)
+        tau = pin.crba(r.model, data, q) @ a + pin.nonLinearEffects(r.model, data, q, v) \
+            + r.friction.torque(v)
+        np.testing.assert_allclose(ctl.step(t, q, v), tau / r.command_gain, rtol=1e-10)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(finite, finite), min_size=1, max_size=7), st.booleans())
+def test_scaling_bounds_are_20_21(pairs, with_zero):
+    """scaling_bounds is max/min over joints of the per-joint formulas printed after (19)."""
+    beta1 = np.array([p[0] for p in pairs])
+    beta2 = np.array([p[1] for p in pairs])
+    if with_zero:
+        beta1[0] = 0.0
+    u_max = np.linspace(0.5, 3.0, beta1.size)
+    lo_i, hi_i = joint_scaling_bounds(beta1, beta2, u_max)
+    for i in range(beta1.size):
+        if beta1[i] > 0:
+            assert hi_i[i] == (u_max[i] - beta2[i]) / beta1[i]
+            assert lo_i[i] == (-u_max[i] - beta2[i]) / beta1[i]
+        elif beta1[i] < 0:
+            assert hi_i[i] == (-u_max[i] - beta2[i]) / beta1[i]
+            assert lo_i[i] == (u_max[i] - beta2[i]) / beta1[i]
+        else:
+            assert (lo_i[i], hi_i[i]) == (-np.inf, np.inf)
+    lo, hi = scaling_bounds(beta1, beta2, u_max)
+    assert lo == pytest.approx(lo_i.max(), rel=1e-12, abs=0)
+    assert hi == pytest.approx(hi_i.min(), rel=1e-12, abs=0)
+
+
+@pytest.mark.parametrize("v, lo, hi, expected", [
+    (0.5, -1.0, 1.0, (0.5, False)),  # inside: c̈ = v
+    (2.0, -1.0, 1.0, (1.0, False)),  # above: c̈max
+    (-2.0, -1.0, 1.0, (-1.0, False)),  # below: c̈min
+    (3.0, 2.0, 1.0, (2.0, True)),  # crossed, c̈min < v: c̈min
+    (1.5, 2.0, 1.0, (1.5, True)),  # crossed, v <= c̈min: v
+])
+def test_switching_logic_26(v, lo, hi, expected):
+    """select_scaling_acceleration follows (26) case by case."""
+    assert select_scaling_acceleration(v, lo, hi) == expected
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from(["citedi_2dof", "ur5"]))
+def test_command_inside_limits_whenever_bounds_do_not_cross(seed, name):
+    """Whenever [c̈min, c̈max] is non-empty, every |u_i| <= u_i^max (to 1e-9)."""
+    r = robot(name)
+    ref = paper_reference() if name == "citedi_2dof" else circle_for(r, (1, 2), 0.5, 4.0)
+    ctl = tsctl.TimeScalingController(r, ref)
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0, 5)
+    ctl.c, ctl.c_dot, ctl.r = rng.uniform(0.3, 1.2), rng.normal(0, 1), rng.uniform(0.3, 1.2)
+    q = ref.path.evaluate(ctl.c * ref.timing.evaluate(t)[0])[0] + rng.normal(0, 0.2, r.dof)
+    v = rng.normal(0, 2.0, r.dof)
+    u = ctl.step(t, q, v)
+    if not ctl.diagnostics.crossed:
+        assert np.all(np.abs(u) <= r.command_limit * (1 + 1e-9) + 1e-9)
+
+
+def test_state_integration_22_23_25():
+    """c, ċ advance exactly under c̈ held over a period; r by forward Euler of (25)."""
+    r = robot("citedi_2dof")
+    ctl = tsctl.TimeScalingController(r, paper_reference())
+    dt = ctl.dt
+    ctl.c, ctl.c_dot, ctl.r = 0.9, -0.2, 0.95
+    ctl.step(0.5, np.array([1.0, 0.1]), np.zeros(2))
+    d = ctl.diagnostics
+    assert ctl.c == pytest.approx(0.9 - 0.2 * dt + 0.5 * dt * dt * d.c_ddot, rel=1e-14)
+    assert ctl.c_dot == pytest.approx(-0.2 + dt * d.c_ddot, rel=1e-14)
+    assert ctl.r == pytest.approx(0.95 - dt * ctl.scaling.kr * (0.95 - 0.9), rel=1e-14)
+
+
+def test_paper_default_gains():
+    """Defaults are the paper's: Kp = 70, Kv = 3.5, kpc = 10, kvc = 2√kpc, kr = kpc/2."""
+    ctl = tsctl.TimeScalingController(robot("citedi_2dof"), paper_reference())
+    np.testing.assert_array_equal(ctl.kp, [70.0, 70.0])
+    np.testing.assert_array_equal(ctl.kv, [3.5, 3.5])
+    assert (ctl.scaling.kpc, ctl.scaling.kvc, ctl.scaling.kr) == (10.0, 2 * np.sqrt(10), 5.0)
+
+
+@pytest.mark.parametrize("kwargs", [dict(kp=0.0), dict(kv=-1.0), dict(kp=float("nan")),
+                                    dict(kp=(70.0, float("inf")))])
+def test_bad_gains_are_refused(kwargs):
+    """Zero, negative or non-finite gains raise ConfigError."""
+    with pytest.raises(ConfigError, match="must be a finite number > 0"):
+        tsctl.TrackingGains(**kwargs)
+
+
+def test_time_scaling_reduces_to_classical_when_admissible():
+    """With loose limits c stays 1 and the time-scaling command equals the classical one."""
+    r = loose(robot("citedi_2dof"))
+    ref = paper_reference()
+    ts, ct = tsctl.TimeScalingController(r, ref), tsctl.ComputedTorque(r, ref)
+    a = tsctl.simulate(ts, duration=2.0)
+    b = tsctl.simulate(ct, duration=2.0)
+    np.testing.assert_array_equal(a.c, 1.0)
+    np.testing.assert_allclose(a.u, b.u, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("controller", [tsctl.ComputedTorque, tsctl.TimeScalingController])
+def test_exact_model_tracks_the_paper_circle(controller):
+    """With the exact model and loose limits the tracking error stays below 1e-3 rad.
+
+    The only error left is the zero-order hold's, about jerk·Δt/(2 Kp): 3.3e-3 rad at
+    1 kHz on this circle (jerk r0·v0³ = 422 rad/s³), so the claim is checked at 5 kHz,
+    and the next test checks that the error is the hold's (proportional to Δt). Joint 1
+    leaves rest at t = 0 in the negative direction, where (33)'s f̂c(0) = f̂c⁺ pushes
+    the wrong way; the compensation at rest follows the reference's direction here.
+    """
+    r = loose(robot("citedi_2dof"))
+    res = tsctl.simulate(controller(r, paper_reference(), rate=5000.0,
+                                    coulomb_at_rest="reference"), duration=10.0)
+    assert res.error_norm.max() < 1e-3, res.error_norm.max()
+
+
+def test_exact_model_error_is_the_zero_order_hold():
+    """The exact-model tracking error halves when the control period halves (ZOH, O(Δt))."""
+    r = loose(robot("citedi_2dof"))
+    errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=rate,
+                                                  coulomb_at_rest="reference"),
+                             duration=5.0).error_norm.max() for rate in (1000.0, 2000.0)]
+    assert 1.8 < errors[0] / errors[1] < 2.2, errors

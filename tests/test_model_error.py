@@ -1,0 +1,68 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+from scenarios import robot
+
+import tsctl
+from tsctl.exceptions import ConfigError, FrameNotFound
+from tsctl.model_error import estimated
+
+
+def test_mass_scale_scales_M_and_g():
+    """mass_scale = 1.2 multiplies M(q) and g(q) of the plant by 1.2 exactly."""
+    r = robot("ur5")
+    p = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
+    q = np.array([0.1, -0.7, 0.9, 0.2, -0.3, 0.4])
+    dr, dp = r.model.createData(), p.model.createData()
+    np.testing.assert_allclose(pin.crba(p.model, dp, q), 1.2 * pin.crba(r.model, dr, q),
+                               rtol=1e-12)
+    np.testing.assert_allclose(pin.computeGeneralizedGravity(p.model, dp, q),
+                               1.2 * pin.computeGeneralizedGravity(r.model, dr, q), rtol=1e-12,
+                               atol=1e-12)
+    assert r.model.inertias[1].mass != p.model.inertias[1].mass  # the estimate is untouched
+
+
+def test_payload_adds_its_weight():
+    """A 2 kg payload at the tool adds m·g·(lever) to the shoulder gravity torque."""
+    r = robot("ur5")
+    p = tsctl.make_plant(r, tsctl.ModelError(payload_mass=2.0))
+    q = r.q_initial
+    g0 = pin.computeGeneralizedGravity(r.model, r.model.createData(), q)
+    g1 = pin.computeGeneralizedGravity(p.model, p.model.createData(), q)
+    data = r.model.createData()
+    pin.framesForwardKinematics(r.model, data, q)
+    J = pin.computeFrameJacobian(r.model, data, q, r.model.getFrameId(r.tool_frame),
+                                 pin.LOCAL_WORLD_ALIGNED)
+    np.testing.assert_allclose(g1 - g0, J[:3].T @ np.array([0, 0, 2.0 * 9.81]), atol=1e-9)
+
+
+def test_friction_left_out_of_the_estimate():
+    """friction_scale = 0 gives an estimate without friction; the plant keeps it."""
+    r = robot("citedi_2dof")
+    e = estimated(r, tsctl.ModelError(friction_scale=0.0))
+    assert not e.friction.has_coulomb and np.all(e.friction.viscous == 0)
+    assert r.friction.has_coulomb
+
+
+def test_plant_from_a_second_urdf():
+    """plant_urdf loads the plant from another file with the same joints."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    r = robot("ur5")
+    p = tsctl.make_plant(r, tsctl.ModelError(plant_urdf=ROBOTS["ur10"]().df_path))
+    assert p.joint_names == r.joint_names
+    assert p.model.inertias[2].mass > r.model.inertias[2].mass
+
+
+@pytest.mark.parametrize("kwargs", [dict(mass_scale=0.0), dict(mass_scale=float("nan")),
+                                    dict(payload_mass=-1.0), dict(friction_scale=-0.5)])
+def test_bad_model_errors(kwargs):
+    """Non-physical model errors raise ConfigError."""
+    with pytest.raises(ConfigError):
+        tsctl.ModelError(**kwargs)
+
+
+def test_unknown_payload_frame():
+    """A payload on a frame that does not exist lists valid frames."""
+    with pytest.raises(FrameNotFound, match="frame 'hand'"):
+        tsctl.make_plant(robot("ur5"), tsctl.ModelError(payload_mass=1.0, payload_frame="hand"))

@@ -1,0 +1,67 @@
+import json
+
+import numpy as np
+import pytest
+from scenarios import paper_reference, robot
+
+import tsctl
+from tsctl.exceptions import TsctlError
+
+
+@pytest.fixture(scope="module")
+def result():
+    r = robot("citedi_2dof")
+    plant = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
+    return tsctl.simulate(tsctl.TimeScalingController(r, paper_reference()), plant,
+                          duration=2.0)
+
+
+def test_records_every_step(result):
+    """Every control step is recorded, with the documented shapes."""
+    n_steps = 2000
+    assert result.t.shape == (n_steps,) and result.q.shape == (n_steps, 2)
+    for name in ("u", "u_applied", "q_ref", "v_ref", "saturated", "e"):
+        assert getattr(result, name).shape == (n_steps, 2), name
+    np.testing.assert_allclose(result.e, result.q_ref - result.q)
+    np.testing.assert_allclose(result.u_applied, np.clip(result.u, -2.0, 2.0))
+    np.testing.assert_allclose(result.sigma, result.c * tsctl.timing.PaperTiming().sample(
+        result.t)[:, 0], rtol=1e-12)
+
+
+def test_metrics_by_hand(result):
+    """Metrics equal their definitions computed from the arrays."""
+    m = result.metrics(last=1.0)
+    w = result.t >= result.t[-1] - 1.0 + 0.5e-3
+    err = np.linalg.norm(result.q_ref - result.q, axis=1)[w]
+    assert m.rms_error == pytest.approx(np.sqrt(np.mean(err**2)))
+    assert m.max_error == pytest.approx(err.max())
+    assert m.saturation_fraction == pytest.approx(tuple((np.abs(result.u) > 2.0).mean(axis=0)))
+    assert m.c_final == result.c[-1]
+    assert m.crossed_steps == int(result.crossed.sum())
+    assert m.window[1] - m.window[0] == pytest.approx(1.0 - 1e-3)
+
+
+def test_save_and_load_round_trip(result, tmp_path):
+    """save() writes .npz and .metrics.json; load() gives back the same arrays."""
+    npz, js = result.save(tmp_path / "ts.npz")
+    back = tsctl.Result.load(npz)
+    for name in ("t", "q", "u", "c", "crossed", "saturated"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(result, name))
+    assert back.joint_names == result.joint_names and back.controller == "time-scaling"
+    assert json.loads(js.read_text())["c_final"] == pytest.approx(result.c[-1])
+
+
+def test_save_never_clobbers(result, tmp_path):
+    """An existing result file is not overwritten unless asked."""
+    result.save(tmp_path / "a.npz")
+    with pytest.raises(TsctlError, match="exists"):
+        result.save(tmp_path / "a.npz")
+    result.save(tmp_path / "a.npz", overwrite=True)
+
+
+def test_load_rejects_other_files(tmp_path):
+    """Loading a file that is not a tsctl result raises TsctlError."""
+    bad = tmp_path / "x.npz"
+    np.savez(bad, a=np.zeros(3))
+    with pytest.raises(TsctlError, match="not a tsctl result"):
+        tsctl.Result.load(bad)

@@ -1,0 +1,134 @@
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import tsctl
+from tsctl.exceptions import ConfigError, JointError, RobotNotFound, URDFError
+from tsctl.presets import PRESETS
+
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+
+
+def test_paper_arm_loads_with_sidecar():
+    """The shipped paper arm has volts, u_max = 2 V, asymmetric friction and q(0) = (1, 0)."""
+    r = tsctl.load_robot("citedi_2dof")
+    assert r.dof == 2 and r.joint_names == ("joint1", "joint2")
+    np.testing.assert_allclose(r.command_limit, [2.0, 2.0])
+    assert r.command_unit == "V"
+    assert np.all(r.friction.coulomb_positive != r.friction.coulomb_negative)
+    np.testing.assert_allclose(r.q_initial, [1.0, 0.0])
+    np.testing.assert_allclose(r.torque_limit, r.command_gain * 2.0)
+
+
+def test_panda_locks_the_fingers():
+    """Panda loads 7 controlled joints; the fingers are locked out of the model."""
+    r = tsctl.load_robot("panda")
+    assert r.dof == 7 and all("finger" not in j for j in r.joint_names)
+    assert r.visual_model is not None and r.visual_model.ngeoms > 0
+    np.testing.assert_allclose(r.torque_limit, [87, 87, 87, 87, 12, 12, 12])
+
+
+def test_choose_joints_and_lock_others():
+    """Controlling three UR5 joints locks the other three at the given values."""
+    locked = {"wrist_1_joint": 0.3, "wrist_2_joint": -0.2, "wrist_3_joint": 0.1}
+    r = tsctl.load_robot("ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint",
+                                        "elbow_joint"], locked=locked)
+    full = tsctl.load_robot("ur5")
+    assert r.dof == 3
+    q3 = np.array([0.1, -0.5, 0.7])
+    g3 = pin.computeGeneralizedGravity(r.model, r.model.createData(), q3)
+    q6 = np.array([0.1, -0.5, 0.7, 0.3, -0.2, 0.1])
+    g6 = pin.computeGeneralizedGravity(full.model, full.model.createData(), q6)
+    np.testing.assert_allclose(g3, g6[:3], atol=1e-9)
+
+
+def test_overrides_and_command_gain():
+    """Torque limits and K override the URDF; u_max = tau_max / K."""
+    r = tsctl.load_robot("ur5", torque_limits={"elbow_joint": 40.0}, command_gain=10.0)
+    assert r.torque_limit[2] == pytest.approx(40.0)
+    assert r.command_limit[2] == pytest.approx(4.0)
+    assert r.command_limit[0] == pytest.approx(15.0)
+
+
+def test_zero_effort_without_override_names_the_joint():
+    """double_pendulum has effort 0: the error names the joint and the override."""
+    with pytest.raises(JointError, match="joint 'joint1' has no usable effort limit") as info:
+        tsctl.load_robot("double_pendulum")
+    assert info.value.joint == "joint1"
+    r = tsctl.load_robot("double_pendulum", torque_limits=5.0)
+    np.testing.assert_allclose(r.torque_limit, [5.0, 5.0])
+
+
+def test_continuous_joints_work():
+    """Kinova's continuous joints (nq = 2) map q to (cos, sin) consistently."""
+    r = tsctl.load_robot("kinova")
+    assert r.dof == 6 and r.model.nq == 9
+    q = np.linspace(-1, 1, 6)
+    pq = r.pin_q(q)
+    data = r.model.createData()
+    pin.forwardKinematics(r.model, data, pq)
+    q2 = q + 2 * math.pi
+    data2 = r.model.createData()
+    pin.forwardKinematics(r.model, data2, r.pin_q(q2))
+    for a, b in zip(data.oMi, data2.oMi):
+        np.testing.assert_allclose(a.homogeneous, b.homogeneous, atol=1e-12)
+    v = np.ones(6) * 0.1
+    pin.rnea(r.model, data, pq, v, v)  # accepted by Pinocchio
+
+
+def test_urdf_path_and_sidecar_autodiscovery():
+    """A URDF given by path loads, and its sidecar beside it is read."""
+    r = tsctl.load_robot(ROBOTS / "citedi_2dof.urdf")
+    assert r.command_unit == "V" and r.dof == 2
+
+
+def test_unknown_robot_suggests_names():
+    """An unknown name lists close known names."""
+    with pytest.raises(RobotNotFound, match="Did you mean .*panda") as info:
+        tsctl.load_robot("pandaa")
+    assert "panda" in info.value.close
+
+
+def test_missing_and_malformed_urdf(tmp_path):
+    """A missing URDF and a malformed one give URDFError naming the file."""
+    with pytest.raises(URDFError, match="does not exist"):
+        tsctl.load_robot(tmp_path / "nope.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot")
+    with pytest.raises(URDFError, match="bad.urdf"):
+        tsctl.load_robot(bad)
+
+
+def test_floating_base_is_refused():
+    """A floating-base model is refused with a clear error."""
+    with pytest.raises(URDFError, match="floating base"):
+        tsctl.load_robot("solo12")
+
+
+def test_unknown_joint_lists_valid_joints():
+    """Asking for a joint that does not exist lists the valid ones."""
+    with pytest.raises(JointError, match="Valid joints: shoulder_pan_joint"):
+        tsctl.load_robot("ur5", joints=["elbow"])
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_limits_are_refused(value):
+    """Zero, negative or non-finite limits and gains raise ConfigError."""
+    with pytest.raises(ConfigError, match="must be a finite number > 0"):
+        tsctl.load_robot("ur5", torque_limits={"elbow_joint": value})
+    with pytest.raises(ConfigError, match="must be a finite number > 0"):
+        tsctl.load_robot("ur5", command_gain=value)
+
+
+def test_presets_are_sorted_and_all_load():
+    """The preset table is sorted by name and every entry loads as a fixed-base arm."""
+    names = [p.name for p in PRESETS]
+    assert names == sorted(names)
+    for preset in PRESETS:
+        r = tsctl.load_robot(preset.name)
+        expected = len(preset.controlled_joints) if preset.controlled_joints else r.dof
+        assert r.dof == expected, preset.name
+        assert np.all(r.torque_limit > 0), preset.name
