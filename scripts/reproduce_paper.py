@@ -1,0 +1,419 @@
+"""Reproduce the paper's circle experiment (section 5.2) on the simulated CITEDI arm.
+
+Runs the classical computed-torque controller (35)-(36) and the time-scaling controller
+(37)-(38) with (22)-(26) on the circular path and timing law (39), for 10 s, against
+plants whose link masses and inertias are the estimate's times 1.0, 1.2 and 0.8
+(plant errors 0 %, +20 %, -20 %). It also measures what crossings of the limits
+(20)-(21) cost, in three experiments:
+
+- the tracking error during crossings, in the 0.2 s after them and elsewhere;
+- the same controllers (still bounding c̈ with u_max = 2 V) against an actuator that
+  applies u unsaturated, so the only change is the command delivered while the limits
+  cross;
+- the voltage limit u_max of controller and plant raised to 3 V and 4 V.
+
+It writes the equivalents of Figs. 4-9 (``tsctl.plots.paper_figures``, +20 % plant)
+and three figures of its own to ``--out``, and prints the generated Markdown block of
+``docs/results.md``. ``--write-docs`` rewrites that block in place; ``--check`` runs
+the simulations, writes nothing, and exits 1 with a diff if the committed block
+differs from a fresh run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import shutil
+import sys
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import tsctl
+from tsctl.paths import Circle
+from tsctl.timing import PaperTiming
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC_PATH = ROOT / "docs" / "results.md"
+FIGURE_DIR = ROOT / "docs" / "figures"
+BEGIN, END = "<!-- BEGIN results-table -->", "<!-- END results-table -->"
+
+ROBOT = "citedi_2dof"
+DURATION = 10.0  # [s], length of the paper's experiments (5.2.1)
+LONG_DURATION = 30.0  # [s], to follow c(t) past the paper's 10 s
+WINDOW = 3.0  # [s], error metrics over the last 3 s, as Fig. 8
+AFTER = 0.2  # [s], window after a crossing ends that counts as "after crossing"
+IDEAL_LIMIT_FACTOR = 1e3  # plant u_max of the unsaturated-actuator experiment, x 2 V
+RAISED_LIMITS = (3.0, 4.0)  # [V], u_max of controller and plant in the limit sweep
+FIGURE_ERROR = "+20 %"  # plant error shown in the Figs. 4-9 equivalents
+# (label, mass and inertia scale of the plant); 0 % first, as the table reads.
+PLANT_ERRORS = (("0 %", 1.0), ("+20 %", 1.2), ("-20 %", 0.8))
+CONTROLLERS = {"classical": tsctl.ComputedTorque, "time-scaling": tsctl.TimeScalingController}
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every run the reproduction makes.
+
+    Attributes
+    ----------
+    main:
+        ``(plant error label, controller name) -> Result``, 10 s runs at u_max = 2 V.
+    ideal:
+        ``plant error label -> Result`` of the time-scaling controller against an
+        actuator that does not saturate.
+    raised:
+        ``(u_max [V], controller name) -> Result`` at +20 % plant error.
+    long:
+        The time-scaling controller at +20 % plant error over ``LONG_DURATION``.
+    """
+
+    main: Mapping[tuple[str, str], tsctl.Result]
+    ideal: Mapping[str, tsctl.Result]
+    raised: Mapping[tuple[float, str], tsctl.Result]
+    long: tsctl.Result
+
+
+def reference() -> tsctl.Reference:
+    """Return the paper's circle (5.2.1) with the timing law (39)."""
+    return tsctl.Reference(Circle(), PaperTiming())
+
+
+def run(robot: tsctl.Robot, plant: tsctl.Robot, controller: str,
+        duration: float = DURATION) -> tsctl.Result:
+    """One closed-loop run of ``controller`` (a key of ``CONTROLLERS``)."""
+    return tsctl.simulate(CONTROLLERS[controller](robot, reference()), plant,
+                          duration=duration)
+
+
+def run_study() -> Study:
+    """Run every simulation of the reproduction (deterministic, about 15 s)."""
+    robot = tsctl.load_robot(ROBOT)
+    main, ideal = {}, {}
+    for label, scale in PLANT_ERRORS:
+        plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=scale))
+        for name in CONTROLLERS:
+            main[label, name] = run(robot, plant, name)
+        unsaturated = plant.replace(command_limit=plant.command_limit * IDEAL_LIMIT_FACTOR)
+        ideal[label] = run(robot, unsaturated, "time-scaling")
+    raised = {}
+    for u_max in RAISED_LIMITS:
+        strong = robot.replace(command_limit=np.full(robot.dof, u_max))
+        plant = tsctl.make_plant(strong, tsctl.ModelError(mass_scale=1.2))
+        for name in CONTROLLERS:
+            raised[u_max, name] = run(strong, plant, name)
+    plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=1.2))
+    long = run(robot, plant, "time-scaling", LONG_DURATION)
+    return Study(main, ideal, raised, long)
+
+
+def sig(x: float, digits: int = 3) -> str:
+    """Format ``x`` with ``digits`` significant digits, trailing zeros kept (``1.10``)."""
+    text = f"{x:#.{digits}g}"
+    return text.rstrip(".") if "e" not in text else text
+
+
+def pct(fraction: float) -> str:
+    """Format a fraction as a percentage with 3 significant digits."""
+    return sig(100.0 * fraction)
+
+
+def crossing_windows(result: tsctl.Result, after: float = AFTER
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Masks of the steps during crossings, within ``after`` [s] after one, and elsewhere."""
+    during = result.crossed.astype(bool)
+    follow = np.zeros_like(during)
+    n_after = int(round(after * result.rate))
+    ends = np.flatnonzero(during[:-1] & ~during[1:]) + 1
+    for k in ends:
+        follow[k:k + n_after] = True
+    follow &= ~during
+    return during, follow, ~(during | follow)
+
+
+def authority(result: tsctl.Result) -> tuple[np.ndarray, np.ndarray]:
+    """Recompute β1, β2 of (18)-(19) [V·s², V] at every recorded step of a time-scaling run.
+
+    Uses the estimate (``ROBOT``) and the recorded q, q̇, c, ċ, as the controller did;
+    the paper's gains (41)-(42).
+    """
+    import pinocchio as pin
+
+    robot = tsctl.load_robot(ROBOT)
+    ref, data = reference(), robot.model.createData()
+    kp, kv = tsctl.TrackingGains().arrays(robot.dof)
+    beta1, beta2 = np.empty_like(result.q), np.empty_like(result.q)
+    for k, t in enumerate(result.t):
+        s, s_dot, s_ddot = ref.timing.evaluate(float(t))
+        c, c_dot = result.c[k], result.c_dot[k]
+        qd, dqd, ddqd = ref.path.evaluate(c * s)
+        sigma_dot = c_dot * s + c * s_dot
+        gamma = 2.0 * c_dot * s_dot + c * s_ddot
+        q, v = result.q[k], result.v[k]
+        a = dqd * gamma + ddqd * sigma_dot**2 + kv * (dqd * sigma_dot - v) + kp * (qd - q)
+        tau = pin.rnea(robot.model, data, q, v, a) + robot.friction.torque(v)
+        beta2[k] = tau / robot.command_gain
+        beta1[k] = pin.crba(robot.model, data, q) @ dqd * s / robot.command_gain
+    return beta1, beta2
+
+
+def main_table(study: Study) -> list[str]:
+    """Rows of the results table, one per plant error and controller."""
+    lines = [
+        "| plant error | controller | RMS ‖e‖ [rad] | max ‖e‖ [rad] | saturated q1 [%] "
+        "| saturated q2 [%] | both saturated [%] | max \\|u1\\| [V] | max \\|u2\\| [V] "
+        "| (20)-(21) crossed [%] | c(10 s) [-] | mean σ̇ [1/s] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for (label, name), result in study.main.items():
+        m = result.metrics(last=WINDOW)
+        lines.append(
+            f"| {label} | {name} | {sig(m.rms_error)} | {sig(m.max_error)} | "
+            f"{pct(m.saturation_fraction[0])} | {pct(m.saturation_fraction[1])} | "
+            f"{pct(m.both_saturated_fraction)} | {sig(m.max_abs_u[0])} | "
+            f"{sig(m.max_abs_u[1])} | {pct(m.crossed_fraction)} | {sig(m.c_final)} | "
+            f"{sig(m.mean_sigma_dot)} |")
+    return lines
+
+
+def saturation_outside_crossings(result: tsctl.Result) -> int:
+    """Count the steps with some |u_i| > u_max while (20)-(21) did not cross."""
+    return int((result.saturated.any(axis=1) & ~result.crossed).sum())
+
+
+def crossing_table(study: Study) -> list[str]:
+    """Rows of the crossing-cost table of the time-scaling controller."""
+    lines = [
+        "| plant error | steps saturated outside crossings | crossings | mean length [ms] "
+        "| mean ‖e‖ during [rad] | mean ‖e‖ ≤ 0.2 s after [rad] | mean ‖e‖ elsewhere [rad] "
+        "| RMS ‖e‖, unsaturated actuator [rad] | c(10 s), unsaturated actuator [-] "
+        "| median min_i \\|β1i\\| during / elsewhere [V·s²] "
+        "| crossed steps where \\|β2i\\| > u_max at the i of least \\|β1i\\| [%] |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, _ in PLANT_ERRORS:
+        result = study.main[label, "time-scaling"]
+        during, follow, rest = crossing_windows(result)
+        starts = int((during[1:] & ~during[:-1]).sum() + during[0])
+        length = 1e3 * during.sum() / result.rate / max(starts, 1)
+        err = result.error_norm
+        ideal = study.ideal[label].metrics(last=WINDOW)
+        beta1, beta2 = authority(result)
+        weakest = np.argmin(np.abs(beta1), axis=1)
+        least = np.abs(beta1).min(axis=1)
+        over = np.abs(beta2[np.arange(weakest.size), weakest]) > np.asarray(
+            result.command_limit)[weakest]
+        lines.append(
+            f"| {label} | {saturation_outside_crossings(result)} | {starts} | {sig(length)} | "
+            f"{sig(err[during].mean())} | {sig(err[follow].mean())} | "
+            f"{sig(err[rest].mean())} | {sig(ideal.rms_error)} | {sig(ideal.c_final)} | "
+            f"{sig(float(np.median(least[during])))} / {sig(float(np.median(least[~during])))} | "
+            f"{pct(float(over[during].mean()))} |")
+    return lines
+
+
+def raised_table(study: Study) -> list[str]:
+    """Rows of the voltage-limit sweep at +20 % plant error."""
+    lines = [
+        "| u_max [V] | controller | RMS ‖e‖ [rad] | saturated q1 [%] | saturated q2 [%] "
+        "| (20)-(21) crossed [%] | c(10 s) [-] |",
+        "|---:|---|---:|---:|---:|---:|---:|",
+    ]
+    rows = [((2.0, name), study.main["+20 %", name]) for name in CONTROLLERS]
+    rows += list(study.raised.items())
+    for (u_max, name), result in rows:
+        m = result.metrics(last=WINDOW)
+        lines.append(
+            f"| {sig(u_max, 2)} | {name} | {sig(m.rms_error)} | "
+            f"{pct(m.saturation_fraction[0])} | {pct(m.saturation_fraction[1])} | "
+            f"{pct(m.crossed_fraction)} | {sig(m.c_final)} |")
+    return lines
+
+
+def drift_line(study: Study) -> str:
+    """Report c of the long +20 % time-scaling run every 10 s."""
+    res = study.long
+    times = np.arange(DURATION, LONG_DURATION + 1e-9, DURATION)
+    values = [res.c[min(int(round(t * res.rate)), res.t.size - 1)] for t in times]
+    text = ", ".join(f"c({t:g} s) = {sig(c)}" for t, c in zip(times, values, strict=True))
+    return f"Time-scaling controller, +20 % plant, run for {LONG_DURATION:g} s: {text}."
+
+
+def render_block(study: Study) -> str:
+    """Render the generated block of ``docs/results.md``, markers included."""
+    parts = [
+        BEGIN,
+        "<!-- Generated by scripts/reproduce_paper.py --write-docs; do not edit. -->",
+        "",
+        f"Table 1. Circle of section 5.2, timing law (39), {DURATION:g} s, u_max = 2 V. "
+        f"Errors and mean σ̇ over the last {WINDOW:g} s; saturation, max |u| "
+        f"(commanded) and crossings over the whole run.",
+        "",
+        *main_table(study),
+        "",
+        "Table 2. Time-scaling controller: what crossings of (20)-(21) cost. Mean ‖e‖ "
+        f"over the whole run; the unsaturated-actuator run keeps u_max = 2 V in "
+        f"(20)-(21) but applies u as commanded (RMS over the last {WINDOW:g} s).",
+        "",
+        *crossing_table(study),
+        "",
+        "Table 3. +20 % plant: the voltage limit u_max of controller and plant raised.",
+        "",
+        *raised_table(study),
+        "",
+        drift_line(study),
+        "",
+        END,
+    ]
+    return "\n".join(parts)
+
+
+def splice(doc: str, block: str) -> str:
+    """Replace the text between the markers of ``doc`` by ``block``."""
+    head, found, rest = doc.partition(BEGIN)
+    if not found:
+        return doc.rstrip("\n") + "\n\n" + block + "\n"
+    _, found, tail = rest.partition(END)
+    if not found:
+        raise SystemExit(f"{DOC_PATH}: {BEGIN} without {END}")
+    return head + block + tail
+
+
+def current_block(doc: str) -> str:
+    """Return the generated block of ``doc`` (empty if it has none)."""
+    _, found, rest = doc.partition(BEGIN)
+    if not found:
+        return ""
+    inner, _, _ = rest.partition(END)
+    return BEGIN + inner + END
+
+
+# --------------------------------------------------------------------------- figures
+
+def figure_scaling(study: Study, path: Path) -> Path:
+    """c(t) of the time-scaling controller for the three plant errors."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.6), constrained_layout=True)
+    for label, _ in PLANT_ERRORS:
+        res = study.main[label, "time-scaling"]
+        ax.plot(res.t, res.c, label=f"plant {label}")
+    ax.axhline(0.72, color="k", ls="--", lw=0.8, label="paper, Fig. 9: c → 0.72")
+    ax.set(xlabel="t [s]", ylabel="c [-]", title="Time-scaling factor c(t), u_max = 2 V")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def figure_crossing(study: Study, path: Path) -> Path:
+    """‖e‖ with crossings shaded, and the bounds of c̈, at +20 % plant error."""
+    import matplotlib.pyplot as plt
+
+    res = study.main[FIGURE_ERROR, "time-scaling"]
+    ideal = study.ideal[FIGURE_ERROR]
+    during = res.crossed.astype(bool)
+    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(7.0, 5.6), sharex=True,
+                                   constrained_layout=True)
+    for ax in (ax0, ax1):
+        ax.fill_between(res.t, 0, 1, where=during, transform=ax.get_xaxis_transform(),
+                        color="tab:red", alpha=0.2, lw=0, label="(20)-(21) crossed")
+        ax.grid(alpha=0.3)
+    ax0.plot(res.t, res.error_norm, label="actuator saturates (u_max = 2 V)")
+    ax0.plot(ideal.t, ideal.error_norm, label="actuator applies u unsaturated")
+    ax0.set(ylabel="‖e‖ [rad]", title=f"Time-scaling controller, plant {FIGURE_ERROR}")
+    ax0.legend(loc="upper right", fontsize=8)
+    ax1.plot(res.t, res.c_ddot_min, lw=0.8, label="c̈_min (21)")
+    ax1.plot(res.t, res.c_ddot_max, lw=0.8, label="c̈_max (20)")
+    ax1.plot(res.t, res.c_ddot, lw=0.8, color="k", label="c̈ (26)")
+    ax1.set(xlabel="t [s]", ylabel="c̈ [1/s²]", ylim=(-8.0, 8.0))
+    ax1.legend(loc="upper right", fontsize=8, ncol=2)
+    ax1.set_xlim(6.0, 9.0)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def figure_table(study: Study, path: Path) -> Path:
+    """Bar chart of Table 1's RMS error, per plant error and controller."""
+    import matplotlib.pyplot as plt
+
+    labels = [label for label, _ in PLANT_ERRORS]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(6.0, 3.4), constrained_layout=True)
+    for k, name in enumerate(CONTROLLERS):
+        rms = [study.main[label, name].metrics(last=WINDOW).rms_error for label in labels]
+        ax.bar(x + (k - 0.5) * 0.38, rms, 0.38, label=name)
+    ax.set_xticks(x, [f"plant {label}" for label in labels])
+    ax.set(ylabel=f"RMS ‖e‖, last {WINDOW:g} s [rad]", title="Tracking error, u_max = 2 V")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_figures(study: Study, out: Path) -> list[Path]:
+    """Write the Figs. 4-9 equivalents and the reproduction's own figures to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out.mkdir(parents=True, exist_ok=True)
+    results = {name: study.main[FIGURE_ERROR, name] for name in CONTROLLERS}
+    written = []
+    try:
+        from tsctl.plots import paper_figures
+    except ImportError as error:
+        print(f"skipping the Figs. 4-9 equivalents: {error}", file=sys.stderr)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            for source in paper_figures(results, Path(tmp)):
+                target = out / f"paper_{Path(source).name}"
+                shutil.move(str(source), target)
+                written.append(target)
+    written.append(figure_scaling(study, out / "paper_scaling_errors.png"))
+    written.append(figure_crossing(study, out / "paper_crossing.png"))
+    written.append(figure_table(study, out / "paper_rms.png"))
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the reproduction; write figures, print, write or ``--check`` the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=FIGURE_DIR,
+                        help="folder for the figures (default docs/figures)")
+    parser.add_argument("--write-docs", action="store_true",
+                        help="rewrite the generated table block of docs/results.md")
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing; exit 1 with a diff if docs/results.md is stale")
+    parser.add_argument("--no-figures", action="store_true", help="skip the figures")
+    args = parser.parse_args(argv)
+    study = run_study()
+    block = render_block(study)
+    doc = DOC_PATH.read_text(encoding="utf-8") if DOC_PATH.exists() else ""
+    if args.check:
+        old = current_block(doc)
+        if old == block:
+            print(f"{DOC_PATH.relative_to(ROOT)} is up to date")
+            return 0
+        sys.stdout.writelines(difflib.unified_diff(
+            (old + "\n").splitlines(keepends=True), (block + "\n").splitlines(keepends=True),
+            "docs/results.md (committed)", "docs/results.md (fresh run)"))
+        return 1
+    print(block)
+    if not args.no_figures:
+        for path in write_figures(study, args.out):
+            print(f"wrote {path}")
+    if args.write_docs:
+        DOC_PATH.parent.mkdir(parents=True, exist_ok=True)
+        DOC_PATH.write_text(splice(doc, block), encoding="utf-8")
+        print(f"wrote {DOC_PATH}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

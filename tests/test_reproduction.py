@@ -1,0 +1,153 @@
+"""The paper's reproduction: docs/results.md matches the script, docs/paper.md the code."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "reproduce_paper.py"
+RESULTS_DOC = ROOT / "docs" / "results.md"
+PAPER_DOC = ROOT / "docs" / "paper.md"
+# `path:N` optionally followed by a code excerpt in backticks.
+LINE_REF = re.compile(r"`((?:tsctl|scripts)/[\w/]+\.py):(\d+)`(?: `([^`]+)`)?")
+NAME_REF = re.compile(r"`((?:tsctl|scripts)/[\w/]+\.py)::([\w.]+)`")
+
+
+@pytest.fixture(scope="module")
+def script() -> ModuleType:
+    """Import the reproduction script as a module."""
+    spec = importlib.util.spec_from_file_location("reproduce_paper", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses resolve the module by name
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def study(script: ModuleType):  # type: ignore[no-untyped-def]
+    """Every simulation of the reproduction, run once (about 15 s)."""
+    return script.run_study()
+
+
+def test_results_doc_matches_a_fresh_run(script: ModuleType, study) -> None:  # type: ignore[no-untyped-def]
+    """The generated block of docs/results.md is what the script produces now."""
+    doc = RESULTS_DOC.read_text(encoding="utf-8")
+    assert script.current_block(doc) == script.render_block(study), (
+        "docs/results.md is stale: run python scripts/reproduce_paper.py --write-docs")
+
+
+def test_check_mode_flags_a_stale_doc(script: ModuleType, study, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                      monkeypatch: pytest.MonkeyPatch,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """--check exits 0 on the committed doc and 1 with a diff on an edited one."""
+    doc = tmp_path / "results.md"
+    doc.write_text(RESULTS_DOC.read_text(encoding="utf-8"), encoding="utf-8")
+    monkeypatch.setattr(script, "run_study", lambda: study)
+    monkeypatch.setattr(script, "DOC_PATH", doc)
+    monkeypatch.setattr(script, "ROOT", tmp_path)
+    assert script.main(["--check"]) == 0
+    rows = doc.read_text(encoding="utf-8").replace("| +20 % | time-scaling |",
+                                                   "| +20 % | time-scaling | 9.99 |", 1)
+    doc.write_text(rows, encoding="utf-8")
+    capsys.readouterr()
+    assert script.main(["--check"]) == 1
+    assert "9.99" in capsys.readouterr().out
+    assert script.main(["--write-docs", "--no-figures"]) == 0
+    assert script.main(["--check"]) == 0
+    assert doc.read_text(encoding="utf-8") == RESULTS_DOC.read_text(encoding="utf-8")
+
+
+def test_time_scaling_saturates_only_where_the_limits_cross(script: ModuleType, study) -> None:  # type: ignore[no-untyped-def]
+    """The time-scaling command exceeds 2 V only at steps where (20)-(21) crossed."""
+    for label, _ in script.PLANT_ERRORS:
+        result = study.main[label, "time-scaling"]
+        assert result.crossed.any(), label
+        assert script.saturation_outside_crossings(result) == 0, label
+
+
+def test_time_scaling_beats_classical_at_every_plant_error(script: ModuleType, study) -> None:  # type: ignore[no-untyped-def]
+    """Over the last 3 s the time-scaling RMS error is below a third of the classical one."""
+    for label, _ in script.PLANT_ERRORS:
+        ts = study.main[label, "time-scaling"].metrics(last=3.0).rms_error
+        classical = study.main[label, "classical"].metrics(last=3.0).rms_error
+        assert ts < classical / 3.0, (label, ts, classical)
+
+
+def test_exact_model_error_is_all_due_to_crossings(study) -> None:  # type: ignore[no-untyped-def]
+    """With the exact model and an actuator that does not saturate, ‖e‖ stays below 0.01 rad."""
+    ideal = study.ideal["0 %"]
+    assert ideal.crossed.any()
+    assert ideal.error_norm.max() < 0.01
+    assert study.main["0 %", "time-scaling"].metrics(last=3.0).rms_error > 0.1
+
+
+def test_crossing_windows_partition_the_run(script: ModuleType, study) -> None:  # type: ignore[no-untyped-def]
+    """During, after and elsewhere are disjoint and cover every step."""
+    result = study.main["+20 %", "time-scaling"]
+    during, follow, rest = script.crossing_windows(result)
+    total = during.astype(int) + follow.astype(int) + rest.astype(int)
+    assert np.all(total == 1)
+    assert np.array_equal(during, result.crossed)
+
+
+def test_sig_keeps_three_significant_digits(script: ModuleType) -> None:
+    """Numbers print with 3 significant digits and their trailing zeros."""
+    assert script.sig(1.1) == "1.10"
+    assert script.sig(0.23946) == "0.239"
+    assert script.sig(63.26) == "63.3"
+    assert script.sig(100.0) == "100"
+    assert script.sig(0.0) == "0.00"
+
+
+def test_paper_doc_lists_every_numbered_equation() -> None:
+    """docs/paper.md has a table row for each of the paper's equations (1)-(42)."""
+    text = PAPER_DOC.read_text(encoding="utf-8")
+    rows = set(re.findall(r"^\| \((\d+)\) \|", text, flags=re.MULTILINE))
+    missing = [n for n in range(1, 43) if str(n) not in rows]
+    assert not missing, f"equations without a row in docs/paper.md: {missing}"
+
+
+def _tags(line: str) -> set[int]:
+    """Equation numbers a code line cites: ``(n)`` and ranges ``(a)-(b)``."""
+    out = {int(n) for n in re.findall(r"\((\d+)\)", line)}
+    for a, b in re.findall(r"\((\d+)\)-\((\d+)\)", line):
+        out.update(range(int(a), int(b) + 1))
+    return out
+
+
+def test_paper_doc_line_references_point_at_the_code() -> None:
+    """Each `file:N` of docs/paper.md cites the row's equation or holds the excerpt."""
+    bad = []
+    for row in PAPER_DOC.read_text(encoding="utf-8").splitlines():
+        eq = re.match(r"^\| \((\d+)\) \|", row)
+        for path, line_no, excerpt in LINE_REF.findall(row):
+            lines = (ROOT / path).read_text(encoding="utf-8").splitlines()
+            n = int(line_no)
+            line = lines[n - 1] if 0 < n <= len(lines) else ""
+            if excerpt:
+                ok = excerpt.strip() in line
+            else:
+                ok = eq is not None and int(eq.group(1)) in _tags(line)
+            if not ok:
+                bad.append(f"{path}:{n} ({excerpt or 'tag ' + (eq.group(1) if eq else '?')}): "
+                           f"{line.strip()!r}")
+    assert not bad, "stale references in docs/paper.md:\n" + "\n".join(bad)
+
+
+def test_paper_doc_name_references_exist() -> None:
+    """Each `file::name` of docs/paper.md names a function or class defined in that file."""
+    bad = []
+    for path, name in NAME_REF.findall(PAPER_DOC.read_text(encoding="utf-8")):
+        source = (ROOT / path).read_text(encoding="utf-8")
+        for part in name.split("."):
+            if not re.search(rf"^\s*(?:def|class) {part}\b", source, flags=re.MULTILINE):
+                bad.append(f"{path}::{name}")
+    assert not bad, f"unknown names in docs/paper.md: {bad}"
