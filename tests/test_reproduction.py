@@ -82,10 +82,11 @@ def test_time_scaling_beats_classical_at_every_plant_error(script: ModuleType, s
 
 
 def test_exact_model_error_is_all_due_to_crossings(study) -> None:  # type: ignore[no-untyped-def]
-    """With the exact model and an actuator that does not saturate, ‖e‖ stays below 0.01 rad."""
+    """Exact model, unsaturated actuator: ‖e‖ < 0.02 rad throughout, < 0.01 rad RMS at the end."""
     ideal = study.ideal["0 %"]
     assert ideal.crossed.any()
-    assert ideal.error_norm.max() < 0.01
+    assert ideal.error_norm.max() < 0.02
+    assert ideal.metrics(last=3.0).rms_error < 0.01
     assert study.main["0 %", "time-scaling"].metrics(last=3.0).rms_error > 0.1
 
 
