@@ -1,0 +1,317 @@
+"""The ``tsctl`` command line: ``run``, ``robots``, ``inspect`` and ``play``.
+
+Each subcommand is a thin layer over one API call: ``run`` over
+:func:`tsctl.scenario.run_scenario`, ``robots`` over :func:`tsctl.load_robot` on
+:data:`tsctl.presets.PRESETS`, ``inspect`` over :func:`tsctl.load_robot`, ``play`` over
+:mod:`tsctl.viewer`. Exit codes: 0 success, 2 usage error (bad option or scenario
+value, unknown robot or joint, missing input file, existing output folder), 1 runtime
+error (unreadable URDF, output not writable, diverged simulation, missing extra).
+Errors are one line on stderr, with a traceback only under ``--debug``. See
+``docs/cli.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+import traceback
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .exceptions import (
+    ConfigError,
+    FrameNotFound,
+    JointError,
+    PathError,
+    RobotNotFound,
+    TsctlError,
+)
+from .scenario_options import OPTIONS, apply_overrides, parse_value
+
+USAGE_ERRORS = (ConfigError, PathError, JointError, RobotNotFound, FrameNotFound)
+"""Errors that mean the command line or scenario is wrong: exit code 2."""
+
+log = logging.getLogger("tsctl")
+
+
+class UsageError(Exception):
+    """An argparse error, reported in one line with exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _common() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    out = common.add_argument_group("output")
+    s = argparse.SUPPRESS
+    out.add_argument("-v", "--verbose", action="count", default=s,
+                     help="log progress (-vv: debug)")
+    out.add_argument("-q", "--quiet", action="store_true", default=s,
+                     help="no progress bar, table or warnings")
+    out.add_argument("--json", action="store_true", default=s,
+                     help="print a machine-readable summary on stdout")
+    out.add_argument("--debug", action="store_true", default=s,
+                     help="show tracebacks on errors")
+    return common
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``tsctl`` parser: subcommands ``run``, ``robots``, ``inspect``, ``play``."""
+    from .scenario_run import ALIASES, controller_names
+
+    common = _common()
+    parser = _Parser(prog="tsctl", parents=[common], description="Motion control of "
+                     "torque-constrained arms by online time-scaling of reference trajectories.")
+    parser.add_argument("--version", action="version", version=f"tsctl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    run = sub.add_parser("run", parents=[common], help="run a scenario (default: the "
+                         "paper's experiment) and write its results folder",
+                         description="Run a scenario and write OUT/: scenario.toml, "
+                         "<controller>.npz/.metrics.json, summary.json, figures/*.png.")
+    run.add_argument("scenario", nargs="?", help="scenario TOML file (default: the paper's "
+                     "experiment, plant masses +20 %%); options below override it")
+    names = ", ".join(controller_names() + sorted(ALIASES) + ["all"])
+    run.add_argument("--controller", metavar="NAME", help=f"controllers to run, "
+                     f"comma-separated: {names} (default both)")
+    groups: dict[str, Any] = {}
+    for option in OPTIONS:
+        group = groups.get(option.group) or groups.setdefault(
+            option.group, run.add_argument_group(option.group))
+        kwargs: dict[str, Any] = {"metavar": option.metavar, "help": option.help,
+                                  "dest": option.key, "default": argparse.SUPPRESS}
+        if option.choices:
+            kwargs["choices"] = option.choices
+            kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
+        if option.kind == "joints":
+            kwargs["action"] = "append"
+        group.add_argument(option.flag, **kwargs)
+    out = run.add_argument_group("results")
+    out.add_argument("--out", metavar="DIR", help="results folder (default "
+                     "runs/<name>-<date>-<time>); never replaced without --force")
+    out.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    out.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    out.add_argument("--view", action="store_true", help="play the run in Meshcat afterwards")
+    out.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
+    run.set_defaults(func=cmd_run)
+
+    robots = sub.add_parser("robots", parents=[common], help="list the robots tsctl loads")
+    robots.set_defaults(func=cmd_robots)
+
+    insp = sub.add_parser("inspect", parents=[common], help="joints, limits, friction and "
+                          "command gain of a robot; assumption (3) at q = 0")
+    insp.add_argument("robot", help="preset name, example-robot-data name or FILE.urdf")
+    insp.add_argument("--joints", metavar="J1,J2,...", help="controlled joints")
+    insp.set_defaults(func=cmd_inspect)
+
+    play = sub.add_parser("play", parents=[common], help="replay a results folder in "
+                          "Meshcat, or write it as HTML")
+    play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl run")
+    play.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    play.add_argument("--ghost", action="store_true", help="show the reference as a ghost arm")
+    play.add_argument("--html", metavar="FILE", help="write an HTML animation instead")
+    play.add_argument("--fps", type=float, default=30.0, help="HTML frame rate (default 30)")
+    play.add_argument("--controller", action="append", metavar="NAME",
+                      help="only this controller (repeatable)")
+    play.set_defaults(func=cmd_play)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``tsctl`` with ``argv`` (default ``sys.argv[1:]``); return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as error:
+        print(f"tsctl: error: {error}", file=sys.stderr)
+        return 2
+    except SystemExit as done:  # --help, --version
+        return int(done.code or 0)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    opts = {k: getattr(args, k, d) for k, d in
+            (("verbose", 0), ("quiet", False), ("json", False), ("debug", False))}
+    vars(args).update(opts)
+    handler = _configure_logging(args.verbose, args.quiet)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            code = args.func(args)
+        for warning in caught:
+            log.warning("%s", warning.message)
+        return code
+    except KeyboardInterrupt:
+        print("tsctl: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # every error ends here, as one line
+        if args.debug:
+            traceback.print_exc()
+        print(f"tsctl: error: {_one_line(error)}", file=sys.stderr)
+        if isinstance(error, USAGE_ERRORS):
+            return 2
+        if not isinstance(error, (TsctlError, OSError)) and not args.debug:
+            print("tsctl: this is a bug in tsctl; rerun with --debug for the traceback",
+                  file=sys.stderr)
+        return 1
+    finally:
+        log.removeHandler(handler)
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or type(error).__name__
+    if isinstance(error, OSError) and error.filename and error.strerror:
+        text = f"{error.filename}: {error.strerror}"
+    return text
+
+
+class _Formatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"tsctl: {record.levelname.lower()}: {record.getMessage()}"
+
+
+def _configure_logging(verbose: int, quiet: bool) -> logging.Handler:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Formatter())
+    log.addHandler(handler)
+    log.propagate = False
+    log.setLevel(logging.ERROR if quiet else
+                 (logging.DEBUG if verbose > 1 else logging.INFO if verbose else logging.WARNING))
+    return handler
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``tsctl run``: :func:`tsctl.scenario.run_scenario` on the scenario and options."""
+    from .scenario import Scenario, load_scenario
+    from .scenario_run import run_scenario
+
+    base = load_scenario(args.scenario) if args.scenario else Scenario.paper()
+    overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in OPTIONS
+                 if hasattr(args, o.key)}
+    if args.controller is not None:
+        overrides["run.controllers"] = [c.strip() for c in args.controller.split(",")]
+    scenario = apply_overrides(base, overrides)
+    out = Path(args.out) if args.out else _default_out(scenario.name)
+    progress = sys.stderr.isatty() and not args.quiet
+    run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
+                 figures=not args.no_figures)
+    summary = json.loads((out / "summary.json").read_text())
+    summary["out"] = str(out)
+    if args.view or args.html:
+        viewer = _viewer()
+        if args.html:
+            summary["html"] = str(viewer.write_run_html(out, Path(args.html)))
+        if args.view:
+            viewer.play_run(out)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    elif not args.quiet:
+        print(format_summary(summary))
+    return 0
+
+
+def _default_out(name: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out, k = Path("runs") / f"{name}-{stamp}", 1
+    while out.exists():
+        k += 1
+        out = Path("runs") / f"{name}-{stamp}-{k}"
+    return out
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """Format a ``summary.json`` as the terminal table, one row per controller."""
+    scn = summary["scenario"]
+    window = summary["metrics_window"]
+    run, error = scn["run"], scn["model_error"]
+    head = (f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
+            f"{scn['timing']['kind']} timing, {run['duration']:g} s at {run['rate']:g} Hz, "
+            f"plant masses x{error.get('mass_scale', 1.0):g}")
+    finite = any(m["nominal_time"] is not None for m in summary["controllers"].values())
+    cols = ["controller", "RMS e [rad]", "max e [rad]", "saturated [%]", "max|u|/u_max",
+            "crossed [%]", "c final"] + (["finish [s]", "time ratio"] if finite else [])
+    limit = summary["command_limit"]
+    rows = []
+    for name, m in summary["controllers"].items():
+        peak = max(u / lim for u, lim in zip(m["max_abs_u"], limit, strict=True))
+        row = [name, f"{m['rms_error']:.3f}", f"{m['max_error']:.3f}",
+               f"{100 * max(m['saturation_fraction']):.1f}", f"{peak:.2f}",
+               f"{100 * m['crossed_fraction']:.1f}", f"{m['c_final']:.3f}"]
+        if finite:
+            row += [_opt(m["finish_time"], ".2f"), _opt(m["time_ratio"], ".2f")]
+        rows.append(row)
+    widths = [max(len(r[k]) for r in [cols] + rows) for k in range(len(cols))]
+    lines = [head, ""]
+    for row in [cols] + rows:
+        lines.append("  ".join(c.ljust(w) if k == 0 else c.rjust(w)
+                               for k, (c, w) in enumerate(zip(row, widths, strict=True))))
+    span = f"the last {window:g} s" if window else "the whole run"
+    lines += ["", f"errors over {span}; saturated: the joint most often at its limit",
+              f"results: {summary['out']}"]
+    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
+    return "\n".join(lines)
+
+
+def _opt(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def _viewer() -> Any:
+    try:
+        from . import viewer
+    except Exception as error:  # absent, or failing to import: one line, exit 1
+        raise TsctlError(f"the viewer (tsctl.viewer) is not available: {_one_line(error)}"
+                         ) from error
+    return viewer
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    """``tsctl robots``: the presets (loaded for DOF and limits), then the other names."""
+    from .scenario_robots import list_robots
+
+    rows = list_robots()
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    from .scenario_robots import format_robots
+
+    print(format_robots(rows))
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """``tsctl inspect ROBOT``: :func:`tsctl.load_robot`, then its table and (3) at q = 0."""
+    from .scenario_robots import describe_robot, format_description
+
+    joints = [j.strip() for j in args.joints.split(",")] if args.joints else None
+    info = describe_robot(args.robot, joints=joints)
+    print(json.dumps(info, indent=2) if args.json else format_description(info))
+    return 0
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    """``tsctl play RESULT_DIR``: :func:`tsctl.viewer.play_run` or ``write_run_html``."""
+    folder = Path(args.result_dir)
+    if not (folder / "summary.json").is_file():
+        raise ConfigError(f"{folder} is not a results folder of tsctl run (no summary.json)")
+    if not (args.speed > 0 and args.fps > 0):
+        raise ConfigError("--speed and --fps must be > 0")
+    viewer = _viewer()
+    if args.html:
+        path = viewer.write_run_html(folder, Path(args.html), fps=args.fps,
+                                     controllers=args.controller)
+        if not args.quiet:
+            print(f"wrote {path}")
+    else:
+        viewer.play_run(folder, speed=args.speed, ghost=args.ghost,
+                        controllers=args.controller)
+    return 0

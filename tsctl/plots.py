@@ -1,0 +1,217 @@
+r"""Figures of a run, in the roles of the paper's Figs. 4-9 (matplotlib, Agg backend).
+
+Every function takes the results by controller name, as :func:`tsctl.scenario.run_scenario`
+returns them, and writes one PNG. One colour per controller, the same in every figure
+(:func:`controller_colors`); limits :math:`\pm u^{max}` (40) are dashed black lines.
+
+=====================  ==============================================  ============
+file                   content                                         paper
+=====================  ==============================================  ============
+``commands.png``       commanded :math:`u` and applied sat(u) vs t      Figs. 4, 6
+``errors.png``         tracking errors :math:`q_d(\sigma) - q` vs t     Figs. 5, 7
+``joint_space.png``    :math:`q_j` vs :math:`q_i`, last 3 s               Fig. 8
+``scaling.png``        :math:`c(t)`, :math:`r(t)` and path speed         Fig. 9
+=====================  ==============================================  ============
+
+matplotlib is the ``plots`` extra, imported only when a figure is drawn.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ConfigError, MissingExtra
+from .reference import Reference
+from .result import Result
+
+COLORS = {"classical": "tab:red", "time-scaling": "tab:blue"}
+_SPARE = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
+DPI = 120
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+    except ImportError as error:
+        raise MissingExtra("matplotlib", "plots") from error
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def controller_colors(names: Sequence[str]) -> dict[str, str]:
+    """Pick a colour per controller: fixed for the paper's two, then a spare palette in order."""
+    spare = iter(_SPARE)
+    return {n: COLORS[n] if n in COLORS else next(spare, "tab:gray") for n in names}
+
+
+def _check(results: Mapping[str, Result]) -> Result:
+    if not results:
+        raise ConfigError("no results to plot")
+    return next(iter(results.values()))
+
+
+def _save(fig: Any, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    _pyplot().close(fig)
+    return path
+
+
+def plot_commands(results: Mapping[str, Result], path: str | Path) -> Path:
+    r"""Commanded :math:`u` and applied :math:`\mathrm{sat}(u)` against time (Figs. 4, 6).
+
+    One column per controller, one row per joint, :math:`\pm u^{max}` dashed. The
+    vertical range shows at most 2.5 :math:`u^{max}`; larger commands leave the panel.
+    """
+    plt = _pyplot()
+    first = _check(results)
+    n, unit, limit = len(first.joint_names), first.command_unit, np.array(first.command_limit)
+    colors = controller_colors(list(results))
+    fig, axes = plt.subplots(n, len(results), sharex=True, sharey="row", squeeze=False,
+                             figsize=(5.2 * len(results) + 0.8, 1.9 * n + 1.2))
+    peak = np.max([np.max(np.abs(r.u), axis=0) for r in results.values()], axis=0)
+    span = np.minimum(np.maximum(1.15 * peak, 1.25 * limit), 2.5 * limit)
+    for col, (name, res) in enumerate(results.items()):
+        for i in range(n):
+            ax = axes[i, col]
+            ax.plot(res.t, res.u[:, i], color=colors[name], lw=0.7, alpha=0.35,
+                    label="commanded u")
+            ax.plot(res.t, res.u_applied[:, i], color=colors[name], lw=1.0,
+                    label="applied sat(u)")
+            for sign in (1, -1):
+                ax.axhline(sign * limit[i], color="black", ls="--", lw=0.9,
+                           label=r"$\pm u^{max}$" if sign > 0 else None)
+            ax.set_ylim(-span[i], span[i])
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(f"$u_{{{i + 1}}}$ [{unit}]\n{first.joint_names[i]}")
+        axes[0, col].set_title(name)
+        axes[-1, col].set_xlabel("time t [s]")
+    axes[0, -1].legend(loc="upper right", fontsize=8, framealpha=0.9)
+    fig.suptitle(f"{first.robot}: commanded and applied u (paper Figs. 4, 6)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_errors(results: Mapping[str, Result], path: str | Path) -> Path:
+    r"""Tracking errors :math:`e_i = q_{d,i}(\sigma) - q_i` [rad] against time (Figs. 5, 7)."""
+    plt = _pyplot()
+    first = _check(results)
+    n = len(first.joint_names)
+    colors = controller_colors(list(results))
+    fig, axes = plt.subplots(n, 1, sharex=True, squeeze=False, figsize=(8.5, 1.8 * n + 1.2))
+    for i in range(n):
+        ax = axes[i, 0]
+        for name, res in results.items():
+            ax.plot(res.t, res.e[:, i], color=colors[name], lw=1.0, label=name)
+        ax.axhline(0.0, color="black", lw=0.6)
+        ax.set_ylabel(f"$e_{{{i + 1}}}$ [rad]\n{first.joint_names[i]}")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time t [s]")
+    fig.suptitle(fr"{first.robot}: tracking errors $q_d(\sigma) - q$ (paper Figs. 5, 7)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _desired(results: Mapping[str, Result], reference: Reference | None, last: float,
+             joints: tuple[int, int]) -> np.ndarray:
+    first = next(iter(results.values()))
+    if reference is None:
+        return first.q_ref[first.window_mask(last)][:, list(joints)]
+    if reference.finite:
+        s = np.linspace(reference.timing.s_start, reference.s_end, 2000)
+    else:
+        t_end = max(res.t[-1] for res in results.values())
+        s_lo = reference.timing.evaluate(max(t_end - last, 0.0))[0]
+        s = np.linspace(s_lo, reference.timing.evaluate(t_end)[0], 4000)
+    return reference.path.positions(s)[:, list(joints)]
+
+
+def plot_joint_space(results: Mapping[str, Result], path: str | Path, last: float = 3.0,
+                     joints: tuple[int, int] = (0, 1), reference: Reference | None = None
+                     ) -> Path:
+    """:math:`q_j` against :math:`q_i` over the last ``last`` seconds (Fig. 8).
+
+    The desired path is drawn from ``reference`` if given, else from the first
+    result's reference signal; then each controller's measured motion.
+    """
+    plt = _pyplot()
+    first = _check(results)
+    i, j = joints
+    if not (0 <= i < len(first.joint_names) and 0 <= j < len(first.joint_names) and i != j):
+        raise ConfigError(f"joints {joints} must be two distinct joint indices below "
+                          f"{len(first.joint_names)}")
+    colors = controller_colors(list(results))
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    desired = _desired(results, reference, last, joints)
+    ax.plot(desired[:, 0], desired[:, 1], color="black", lw=1.6, label="desired path")
+    for name, res in results.items():
+        mask = res.window_mask(last)
+        ax.plot(res.q[mask, i], res.q[mask, j], color=colors[name], lw=1.1,
+                ls="--" if name == "classical" else "-", label=name)
+    names = first.joint_names
+    ax.set_xlabel(f"$q_{{{i + 1}}}$ ({names[i]}) [rad]")
+    ax.set_ylabel(f"$q_{{{j + 1}}}$ ({names[j]}) [rad]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{first.robot}: $q_{{{j + 1}}}$ vs $q_{{{i + 1}}}$, last {last:g} s "
+                 "(paper Fig. 8)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_scaling(results: Mapping[str, Result], path: str | Path) -> Path:
+    r"""Time-scaling factor :math:`c(t)` and reference :math:`r(t)` (Fig. 9), path speed.
+
+    Top: :math:`c` (solid) and :math:`r` (dotted) of each controller (the classical
+    controller keeps :math:`c = 1`); shaded where the bounds (20)-(21) crossed. Bottom:
+    path speed :math:`\dot\sigma` [1/s], the nominal :math:`\dot s` for the classical.
+    """
+    plt = _pyplot()
+    first = _check(results)
+    colors = controller_colors(list(results))
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8.5, 6.0),
+                                      gridspec_kw={"height_ratios": [3, 2]})
+    for name, res in results.items():
+        top.plot(res.t, res.c, color=colors[name], lw=1.3, label=f"c, {name}")
+        if np.any(res.r != res.c):
+            top.plot(res.t, res.r, color=colors[name], lw=1.0, ls=":", label=f"r, {name}")
+        if np.any(res.crossed):
+            top.fill_between(res.t, 0, 1, where=res.crossed, color=colors[name], alpha=0.12,
+                             lw=0, transform=top.get_xaxis_transform(),
+                             label=f"bounds crossed, {name}")
+        bottom.plot(res.t, res.sigma_dot, color=colors[name], lw=1.0, label=name)
+    top.set_ylabel("time-scaling factor c [-]")
+    top.grid(alpha=0.3)
+    top.legend(loc="lower left", fontsize=8)
+    bottom.set_ylabel(r"path speed $\dot\sigma$ [1/s]")
+    bottom.set_xlabel("time t [s]")
+    bottom.grid(alpha=0.3)
+    bottom.legend(loc="lower right", fontsize=8)
+    fig.suptitle(f"{first.robot}: time-scaling factor c(t) (paper Fig. 9)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def paper_figures(results: Mapping[str, Result], out_dir: str | Path, *,
+                  joints: tuple[int, int] = (0, 1), last: float = 3.0,
+                  reference: Reference | None = None) -> list[Path]:
+    """Write the four figures above into ``out_dir``; return their paths."""
+    out = Path(out_dir)
+    paths = [plot_commands(results, out / "commands.png"),
+             plot_errors(results, out / "errors.png")]
+    first = _check(results)
+    if len(first.joint_names) >= 2:
+        paths.append(plot_joint_space(results, out / "joint_space.png", last=last,
+                                      joints=joints, reference=reference))
+    paths.append(plot_scaling(results, out / "scaling.png"))
+    return paths

@@ -1,0 +1,169 @@
+r"""Robot-dependent defaults of a scenario: the default circle, and :func:`resolve`.
+
+The default circle for any arm (``docs/cli.md``, "Default path"):
+
+1. **Joints.** The two controlled joints with the largest gravity torque
+   :math:`|g_i(q_0)|` at the robot's initial configuration :math:`q_0` (the shoulder and
+   elbow of a typical arm), in model order; when no joint carries gravity (a planar arm
+   such as ``citedi_2dof``), the first two.
+2. **Radius.** :math:`r_0` = 25 % of the smaller half-range of the two joints, at most
+   1 rad (the paper's radius); continuous joints count as unlimited.
+3. **Centre.** :math:`q_0`, with the two joints moved inside their limits by at least
+   :math:`r_0`, so the whole circle is within the joint limits.
+4. **Speed.** :math:`v_0` is the smallest value on a grid from 0.25 to 20 rad at which
+   the nominal motion at the final path speed needs a peak torque
+   :math:`\max_i |\tau_i|/\tau^{max}_i \ge 1.5` (inverse dynamics of the estimate;
+   the paper's circle needs 1.6), so the classical controller saturates. It is capped
+   so that joint speeds stay within twice the URDF velocity limits; on a slow arm the
+   circle may then not saturate at all.
+
+A point-to-point default goes from :math:`q_0 - r_0` to :math:`q_0 + r_0` on the same
+two joints. Timing: the paper's law (39) on a circle, a 2 s rest-to-rest otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ConfigError, JointError
+from .robot import Robot
+from .scenario_build import order_columns, read_waypoints
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
+RADIUS_FRACTION = 0.25  # [-] of the smaller half-range
+MAX_RADIUS = 1.0  # [rad]
+SPEED_GRID = np.geomspace(0.25, 20.0, 60)  # [rad] candidate v0
+VELOCITY_MARGIN = 2.0  # [-] joint speeds stay below this times the URDF limit
+MOVE_TIME = 2.0  # [s] default rest-to-rest duration
+_SAMPLES = 120  # configurations per revolution checked for the torque demand
+
+
+def gravity_torque(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """:math:`g(q)` of the robot's model [N·m]."""
+    data = robot.model.createData()
+    return np.array(pin.computeGeneralizedGravity(robot.model, data, robot.pin_q(q)))
+
+
+def static_margin(robot: Robot, q: np.ndarray) -> np.ndarray:
+    r""":math:`\tau^{max}_i - |g_i(q)| - f^M_{c,i}` [N·m]; assumption (3) holds where > 0."""
+    need = np.abs(gravity_torque(robot, q)) + robot.friction.static_bound()
+    return robot.torque_limit - need
+
+
+def default_circle_joints(robot: Robot) -> tuple[int, int]:
+    """Choose the indices of the two joints of the default circle (rule 1 above)."""
+    if robot.dof < 2:
+        raise ConfigError(f"{robot.name} controls {robot.dof} joint; a circle needs two "
+                          "(choose --path point-to-point or waypoints)")
+    g = np.abs(gravity_torque(robot, robot.q_initial))
+    if np.max(g) < 1e-9:
+        return 0, 1
+    i, j = np.argsort(-g, kind="stable")[:2]
+    return (int(i), int(j)) if i < j else (int(j), int(i))
+
+
+def default_radius(robot: Robot, joints: tuple[int, int]) -> float:
+    """:math:`r_0` [rad] (rule 2 above)."""
+    lower, upper = robot.position_limits
+    half = [(upper[k] - lower[k]) / 2.0 for k in joints]
+    half = [h if math.isfinite(h) and h > 0 else math.inf for h in half]
+    return min(MAX_RADIUS, RADIUS_FRACTION * min(half))
+
+
+def default_center(robot: Robot, joints: tuple[int, int], radius: float) -> tuple[float, ...]:
+    """:math:`q_0` with the circle's joints kept :math:`r_0` inside their limits."""
+    lower, upper = robot.position_limits
+    center = np.array(robot.q_initial, dtype=float)
+    for k in joints:
+        center[k] = min(max(center[k], lower[k] + radius), upper[k] - radius)
+    return tuple(float(x) for x in center)
+
+
+def demanding_speed(robot: Robot, joints: tuple[int, int], center: tuple[float, ...],
+                    radius: float, path_speed: float) -> float:
+    """:math:`v_0` [rad] of rule 4 above, for the final path speed ``path_speed`` [1/s]."""
+    model, data = robot.model, robot.model.createData()
+    angle = np.linspace(0.0, 2.0 * np.pi, _SAMPLES, endpoint=False)
+    limit = robot.velocity_limit[list(joints)]
+    limit = limit[np.isfinite(limit) & (limit > 0)]
+    cap = SPEED_GRID[-1]
+    if limit.size:
+        cap = min(cap, VELOCITY_MARGIN * float(limit.min()) / (radius * path_speed))
+    i, j = joints
+    for v0 in SPEED_GRID[SPEED_GRID <= cap]:
+        w = v0 * path_speed  # [rad/s] angular rate on the circle
+        worst = 0.0
+        for a in angle:
+            q = np.array(center)
+            q[i] += radius * math.cos(a)
+            q[j] += radius * math.sin(a)
+            v, acc = np.zeros(robot.dof), np.zeros(robot.dof)
+            v[i], v[j] = -radius * w * math.sin(a), radius * w * math.cos(a)
+            acc[i], acc[j] = -radius * w * w * math.cos(a), -radius * w * w * math.sin(a)
+            tau = pin.rnea(model, data, robot.pin_q(q), v, acc)
+            worst = max(worst, float(np.max(np.abs(tau) / robot.torque_limit)))
+        if worst >= TORQUE_DEMAND:
+            return float(f"{v0:.2g}")
+    return float(f"{min(cap, SPEED_GRID[-1]):.2g}")
+
+
+def resolve(scenario: Scenario, robot: Robot) -> Scenario:
+    """``scenario`` with every robot-dependent value chosen for the loaded ``robot``."""
+    path, timing = scenario.path, scenario.timing
+    names = robot.joint_names
+    kind = timing.kind or ("paper" if path.kind == "circle" else "rest-to-rest")
+    timing = dataclasses.replace(
+        timing, kind=kind,
+        ramp_time=(timing.ramp_time or 1.0) if kind == "paper" else None,
+        speed=(timing.speed or 1.0) if kind in ("paper", "constant") else None,
+        move_time=(timing.move_time or MOVE_TIME) if kind == "rest-to-rest" else None,
+    )
+    if path.joints is not None:
+        for joint in path.joints:
+            if joint not in names:
+                raise JointError(joint, f"path.joints: '{joint}' is not a controlled joint "
+                                 f"of {robot.name}.", names)
+        pair = tuple(names.index(j) for j in path.joints)
+    elif path.kind != "waypoints":
+        pair = default_circle_joints(robot)
+    radius = path.radius or default_radius(robot, pair) if path.kind != "waypoints" else None
+    for key in ("center", "start", "goal"):
+        value = getattr(path, key)
+        if value is not None and len(value) != robot.dof:
+            raise ConfigError(f"path.{key} has {len(value)} values but {robot.name} controls "
+                              f"{robot.dof} joints ({', '.join(names)}); give one per joint")
+    s_end = path.s_end if path.s_end is not None else timing.s_start + 1.0
+    if path.kind == "circle":
+        center = path.center or default_center(robot, pair, radius)
+        speed = path.speed or demanding_speed(robot, pair, center, radius,
+                                              timing.speed or 1.0)
+        path = dataclasses.replace(path, joints=(names[pair[0]], names[pair[1]]),
+                                   center=center, radius=radius, speed=speed)
+    elif path.kind == "point-to-point":
+        center = np.array(default_center(robot, pair, radius))
+        step = np.zeros(robot.dof)
+        step[list(pair)] = radius
+        path = dataclasses.replace(
+            path, start=path.start or tuple((center - step).tolist()),
+            goal=path.goal or tuple((center + step).tolist()), s_end=s_end)
+    else:
+        if path.file is not None:
+            header, rows = read_waypoints(Path(path.file))
+            points = order_columns(rows, header, robot, f"waypoint file {path.file}")
+        elif path.points is not None:
+            points = order_columns(path.points, None, robot, "path.points")
+        else:
+            raise ConfigError("path kind 'waypoints' needs path.points or path.file "
+                              "(--waypoints FILE)")
+        path = dataclasses.replace(path, points=points, file=None, s_end=s_end)
+    return scenario.replace(
+        robot=dataclasses.replace(scenario.robot, joints=names), path=path, timing=timing)

@@ -1,0 +1,187 @@
+"""The command-line face of a scenario: one option per scenario key, and overrides.
+
+:data:`OPTIONS` is the table behind ``tsctl run``'s scenario options: each row maps a
+flag to a scenario key (``--kp`` to ``gains.kp``). :func:`apply_overrides` merges the
+values given on the command line into a scenario and validates the result, so an error
+names the option. Changing the robot (or its controlled joints) drops what depended on
+the old one: the path's parameters, per-joint limit tables, the payload frame and plant
+URDF, and the name; changing a path or timing kind drops that kind's parameters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .exceptions import ConfigError
+from .scenario import PATH_KINDS, TIMING_KINDS, Scenario
+
+
+@dataclass(frozen=True)
+class Option:
+    """A command-line option setting scenario key ``key``; ``kind`` says how to parse it.
+
+    Kinds: ``float``, ``int``, ``str``, ``file`` (a path, made absolute), ``list``
+    (comma-separated numbers), ``names`` (comma-separated names), ``gain`` (a number
+    or comma-separated numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``).
+    """
+
+    flag: str
+    key: str
+    kind: str
+    help: str
+    metavar: str | None = None
+    choices: tuple[str, ...] | None = None
+    group: str = "scenario"
+
+
+OPTIONS: tuple[Option, ...] = (
+    Option("--name", "name", "str", "scenario name (default folder name)", group="run"),
+    Option("--robot", "robot.spec", "str", "preset name, example-robot-data name or "
+           "FILE.urdf (default citedi_2dof)", "NAME|FILE", group="robot"),
+    Option("--joints", "robot.joints", "names", "controlled joints, comma-separated; the "
+           "others are locked", "J1,J2,...", group="robot"),
+    Option("--torque-limit", "robot.torque_limits", "joints", "tau_max [N·m] for all "
+           "joints, or JOINT=VALUE (repeatable); overrides <limit effort>", "[J=]TAU",
+           group="robot"),
+    Option("--command-gain", "robot.command_gain", "joints", "K [N·m per command unit], "
+           "tau = K u (27); VALUE or JOINT=VALUE", "[J=]K", group="robot"),
+    Option("--command-limit", "robot.command_limits", "joints", "u_max [command unit] (40);"
+           " VALUE or JOINT=VALUE", "[J=]U", group="robot"),
+    Option("--path", "path.kind", "str", "path kind (default circle)", "KIND",
+           tuple(PATH_KINDS), group="path"),
+    Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
+           "waypoints)", "FILE", group="path"),
+    Option("--circle-joints", "path.joints", "names", "the circle's two joints", "J1,J2",
+           group="path"),
+    Option("--center", "path.center", "list", "circle centre, one value per joint [rad]",
+           "Q,...", group="path"),
+    Option("--radius", "path.radius", "float", "circle radius r0 [rad]", "R", group="path"),
+    Option("--speed", "path.speed", "float", "circle speed v0 [rad per unit of s]", "V0",
+           group="path"),
+    Option("--start", "path.start", "list", "point-to-point start [rad]", "Q,...",
+           group="path"),
+    Option("--goal", "path.goal", "list", "point-to-point goal [rad]", "Q,...",
+           group="path"),
+    Option("--s-end", "path.s_end", "float", "s_f of a finite path (default s0 + 1)", "SF",
+           group="path"),
+    Option("--timing", "timing.kind", "str", "timing law (default paper on a circle, else "
+           "rest-to-rest)", "KIND", tuple(TIMING_KINDS), group="timing"),
+    Option("--s0", "timing.s_start", "float", "s0 > 0 (6), default 1", "S0",
+           group="timing"),
+    Option("--ramp-time", "timing.ramp_time", "float", "ramp time T of (39) [s]", "T",
+           group="timing"),
+    Option("--path-speed", "timing.speed", "float", "final path speed [1/s] (paper, "
+           "constant)", "SDOT", group="timing"),
+    Option("--move-time", "timing.move_time", "float", "rest-to-rest duration [s]", "T",
+           group="timing"),
+    Option("--duration", "run.duration", "float", "run length [s] (default 10)", "S",
+           group="run"),
+    Option("--rate", "run.rate", "float", "control rate [Hz] (default 1000)", "HZ",
+           group="run"),
+    Option("--substeps", "run.substeps", "int", "plant steps per control period", "N",
+           group="run"),
+    Option("--metrics-window", "run.metrics_window", "float", "error metrics over the last "
+           "S seconds (0: whole run; default 3)", "S", group="run"),
+    Option("--kp", "gains.kp", "gain", "Kp [1/s²] (41), one value or one per joint", "KP",
+           group="gains"),
+    Option("--kv", "gains.kv", "gain", "Kv [1/s] (42)", "KV", group="gains"),
+    Option("--kpc", "gains.kpc", "float", "k_pc [1/s²] of (24), default 10", "K",
+           group="gains"),
+    Option("--kvc", "gains.kvc", "float", "k_vc [1/s] of (24), default 2 sqrt(k_pc)", "K",
+           group="gains"),
+    Option("--kr", "gains.kr", "float", "k_r [1/s] of (25), default k_pc / 2", "K",
+           group="gains"),
+    Option("--plant-mass-scale", "model_error.mass_scale", "float", "plant masses and "
+           "inertias = estimate x this (default 1.2)", "X", group="model error"),
+    Option("--payload-mass", "model_error.payload_mass", "float", "unmodelled payload [kg]",
+           "KG", group="model error"),
+    Option("--payload-frame", "model_error.payload_frame", "str", "frame carrying it "
+           "(default the tool frame)", "FRAME", group="model error"),
+    Option("--payload-offset", "model_error.payload_offset", "list", "its position in "
+           "that frame [m]", "X,Y,Z", group="model error"),
+    Option("--friction-scale", "model_error.friction_scale", "float", "estimated friction "
+           "= plant's x this (0: left out)", "X", group="model error"),
+    Option("--plant-urdf", "model_error.plant_urdf", "file", "a second URDF as the true "
+           "plant", "FILE", group="model error"),
+)
+
+LABELS: dict[str, str] = {o.key: o.flag for o in OPTIONS}
+_ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits"),
+                    "model_error": ("payload_frame", "plant_urdf")}
+
+
+def parse_value(option: Option, raw: Any) -> Any:
+    """Parse the scenario value of a command-line string (or list of strings, for ``joints``)."""
+    flag = option.flag
+    try:
+        if option.kind == "float":
+            return float(raw)
+        if option.kind == "int":
+            return int(raw)
+        if option.kind == "file":
+            return str(Path(raw).expanduser().resolve())
+        if option.kind == "list":
+            return [float(x) for x in raw.split(",")]
+        if option.kind == "names":
+            return [x.strip() for x in raw.split(",") if x.strip()]
+        if option.kind == "gain":
+            values = [float(x) for x in raw.split(",")]
+            return values[0] if len(values) == 1 else values
+        if option.kind == "joints":
+            return _per_joint(flag, raw)
+    except ValueError:
+        raise ConfigError(f"{flag}: cannot read {raw!r} as {option.kind}") from None
+    return raw
+
+
+def _per_joint(flag: str, items: Sequence[str]) -> float | dict[str, float]:
+    if len(items) == 1 and "=" not in items[0]:
+        return float(items[0])
+    table: dict[str, float] = {}
+    for item in items:
+        joint, sep, value = item.partition("=")
+        if not sep or not joint:
+            raise ConfigError(f"{flag}: give one VALUE for all joints, or JOINT=VALUE "
+                              f"entries; got {item!r}")
+        table[joint.strip()] = float(value)
+    return table
+
+
+def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """``scenario`` with the scenario keys in ``overrides`` set, validated anew."""
+    data = scenario.to_dict()
+    new = dict(overrides)
+    spec = new.get("robot.spec")
+    if spec is not None and (spec.endswith(".urdf") or "/" in spec):
+        new["robot.spec"] = spec = str(Path(spec).expanduser().resolve())
+    robot_changed = spec is not None and spec != data["robot"].get("spec")
+    joints_changed = "robot.joints" in new and new["robot.joints"] != data["robot"].get(
+        "joints")
+    if robot_changed or joints_changed:
+        for section, keys in _ROBOT_DEPENDENT.items():
+            for key in keys:
+                data[section].pop(key, None)
+        data["path"] = {"kind": data["path"]["kind"]}
+        if robot_changed:
+            data["robot"].pop("joints", None)
+    if "path.file" in new and "path.kind" not in new:
+        new["path.kind"] = "waypoints"
+    kind = new.get("path.kind", data["path"]["kind"])
+    if kind != data["path"]["kind"]:
+        data["path"] = {}
+        new.setdefault("timing.kind", None)
+    if robot_changed or kind != data["path"].get("kind", kind):
+        data["name"] = f"{Path(data['robot']['spec'] if spec is None else spec).stem}-{kind}"
+    if new.get("timing.kind", data["timing"].get("kind")) != data["timing"].get("kind"):
+        data["timing"] = {k: v for k, v in data["timing"].items() if k == "s_start"}
+    if new.get("timing.kind", 0) is None:
+        del new["timing.kind"]
+    if "path.file" in new:
+        data["path"].pop("points", None)
+    for key, value in new.items():
+        section, _, name = key.rpartition(".")
+        (data.setdefault(section, {}) if section else data)[name or key] = value
+    return Scenario.from_dict(data, base_dir=scenario.base_dir, labels=LABELS)

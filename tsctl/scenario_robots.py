@@ -1,0 +1,166 @@
+r"""The robots a scenario can name, and what ``tsctl inspect`` reports about one.
+
+:func:`list_robots` loads every preset of :data:`tsctl.presets.PRESETS` for its DOF and
+limits, then lists the other example-robot-data models without loading them: a
+floating-base model is marked not loadable (tsctl controls fixed-base arms).
+:func:`describe_robot` gathers the joints, limits, friction and command gain of one
+robot, whether assumption (3) :math:`|g_i(q)| + f^M_{c,i} < \tau^{max}_i` holds at
+:math:`q = 0` and at :math:`q_0`, and the circle ``tsctl run --robot`` would choose.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .exceptions import TsctlError
+from .presets import PRESETS
+from .robot import Robot, load_robot
+from .scenario_defaults import (
+    default_center,
+    default_circle_joints,
+    default_radius,
+    demanding_speed,
+    static_margin,
+)
+
+
+def list_robots() -> list[dict[str, Any]]:
+    """One row per robot name: the presets first (loaded), then example-robot-data's."""
+    rows = []
+    for preset in PRESETS:
+        row: dict[str, Any] = {"name": preset.name, "preset": True, "source": preset.source,
+                               "description": preset.description}
+        try:
+            robot = load_robot(preset.name)
+        except TsctlError as error:
+            row.update(loadable=False, error=str(error))
+        else:
+            row.update(loadable=True, dof=robot.dof, command_unit=robot.command_unit,
+                       torque_limit=[float(x) for x in robot.torque_limit])
+        rows.append(row)
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover
+        ROBOTS = {}
+    sources = {p.source for p in PRESETS} | {p.name for p in PRESETS}
+    for name in sorted(set(ROBOTS) - sources):
+        floating = bool(getattr(ROBOTS[name], "free_flyer", False))
+        rows.append({"name": name, "preset": False, "source": name,
+                     "loadable": not floating,
+                     "description": "floating base: not loadable" if floating
+                     else "fixed base (not a preset: joints and limits as in its URDF)"})
+    return rows
+
+
+def _limits(values: Sequence[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.3g}" if math.isclose(lo, hi) else f"{lo:.3g}-{hi:.3g}"
+
+
+def format_robots(rows: Sequence[dict[str, Any]]) -> str:
+    """Format the text table of :func:`list_robots`."""
+    lines = ["presets (tsctl run --robot NAME):",
+             f"  {'name':<12} {'DOF':>3}  {'tau_max [N·m]':<14} description"]
+    for row in rows:
+        if not row["preset"]:
+            continue
+        if row["loadable"]:
+            lines.append(f"  {row['name']:<12} {row['dof']:>3}  "
+                         f"{_limits(row['torque_limit']):<14} {row['description']}")
+        else:
+            lines.append(f"  {row['name']:<12} {'-':>3}  {'-':<14} not loadable: "
+                         f"{row['error']}")
+    fixed = [r["name"] for r in rows if not r["preset"] and r["loadable"]]
+    floating = [r["name"] for r in rows if not r["preset"] and not r["loadable"]]
+    lines += ["", f"other example-robot-data models, fixed base ({len(fixed)}): "
+              "loadable by name, joints and limits from their URDF",
+              *_wrap(fixed),
+              "", f"floating base, not loadable ({len(floating)}):", *_wrap(floating),
+              "", "or any FILE.urdf; 'tsctl inspect NAME' shows joints and limits"]
+    return "\n".join(lines)
+
+
+def _wrap(names: Sequence[str], width: int = 88) -> list[str]:
+    lines, line = [], " "
+    for name in names:
+        if len(line) + len(name) + 2 > width:
+            lines.append(line.rstrip(","))
+            line = " "
+        line += f" {name},"
+    return lines + [line.rstrip(",")] if line.strip() else lines
+
+
+def describe_robot(spec: str | os.PathLike[str], joints: Sequence[str] | None = None
+                   ) -> dict[str, Any]:
+    """Joints, limits, friction, command gain, assumption (3) and default circle."""
+    robot = load_robot(spec, joints=joints)
+    lower, upper = robot.position_limits
+    fr = robot.friction
+    table = [
+        {"name": name, "lower": _num(lower[i]), "upper": _num(upper[i]),
+         "velocity_limit": float(robot.velocity_limit[i]),
+         "torque_limit": float(robot.torque_limit[i]),
+         "command_gain": float(robot.command_gain[i]),
+         "command_limit": float(robot.command_limit[i]),
+         "viscous": float(fr.viscous[i]), "coulomb_positive": float(fr.coulomb_positive[i]),
+         "coulomb_negative": float(fr.coulomb_negative[i])}
+        for i, name in enumerate(robot.joint_names)
+    ]
+    checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
+    margins = {label: [float(x) for x in static_margin(robot, q)] for label, q in
+               checks.items()}
+    return {"name": robot.name, "spec": robot.spec, "urdf": str(robot.urdf_path or ""),
+            "dof": robot.dof, "command_unit": robot.command_unit,
+            "tool_frame": robot.tool_frame, "q_initial": [float(x) for x in robot.q_initial],
+            "joints": table, "assumption_3_margin": margins,
+            "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
+            "default_circle": _circle(robot)}
+
+
+def _num(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _circle(robot: Robot) -> dict[str, Any] | None:
+    if robot.dof < 2:
+        return None
+    pair = default_circle_joints(robot)
+    radius = default_radius(robot, pair)
+    center = default_center(robot, pair, radius)
+    return {"joints": [robot.joint_names[k] for k in pair], "radius": radius,
+            "center": list(center), "speed": demanding_speed(robot, pair, center, radius, 1.0)}
+
+
+def format_description(info: dict[str, Any]) -> str:
+    """Format the text report of :func:`describe_robot`."""
+    unit = info["command_unit"]
+    lines = [f"{info['name']}: {info['dof']} controlled joints, u in {unit}, tool frame "
+             f"'{info['tool_frame']}'", f"  model: {info['urdf'] or info['spec']}", "",
+             f"  {'joint':<22} {'q range [rad]':>17} {'v max':>6} {'tau_max':>8} "
+             f"{'K':>7} {'u_max':>7} {'F_v':>8} {'f_c+':>7} {'f_c-':>7}",
+             f"  {'':<22} {'':>17} {'rad/s':>6} {'N·m':>8} {'N·m/' + unit:>7} "
+             f"{unit:>7} {'N·m·s':>8} {'N·m':>7} {'N·m':>7}"]
+    for j in info["joints"]:
+        rng = ("continuous" if j["lower"] is None else f"{j['lower']:.2f} .. {j['upper']:.2f}")
+        lines.append(f"  {j['name']:<22} {rng:>17} {j['velocity_limit']:>6.3g} "
+                     f"{j['torque_limit']:>8.4g} {j['command_gain']:>7.4g} "
+                     f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
+                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}")
+    lines.append("")
+    names = [j["name"] for j in info["joints"]]
+    for label, margin in info["assumption_3_margin"].items():
+        worst = int(np.argmin(margin))
+        verdict = "holds" if info["assumption_3_holds"][label] else "FAILS"
+        lines.append(f"  assumption (3) |g(q)| + f_c < tau_max at {label}: {verdict} "
+                     f"(smallest margin {margin[worst]:.3g} N·m, joint {names[worst]})")
+    circle = info["default_circle"]
+    if circle:
+        center = ", ".join(f"{c:.3g}" for c in circle["center"])
+        lines.append(f"  default circle: joints {', '.join(circle['joints'])}, radius "
+                     f"{circle['radius']:.3g} rad, v0 {circle['speed']:g}, centre [{center}]")
+    return "\n".join(lines)

@@ -1,0 +1,221 @@
+"""Reading and checking the values of a scenario file, and writing TOML back.
+
+The checks here turn any bad scenario value into a :class:`~tsctl.exceptions.ConfigError`
+whose one-line message names the key (``path.radius``) or, for a value given on the
+command line, the option (``--radius``). :func:`dumps` writes the small TOML subset
+scenarios use (tables of scalars, arrays and inline tables), so that a written
+scenario reads back to the same values.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from .exceptions import ConfigError
+
+PerJoint = float | tuple[tuple[str, float], ...] | None
+"""A value for every joint, one per named joint, or unset."""
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing or malformed file is a :class:`ConfigError`."""
+    if not path.is_file():
+        raise ConfigError(f"scenario file {path} does not exist")
+    try:
+        with open(path, "rb") as stream:
+            return tomllib.load(stream)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"scenario file {path} is not valid TOML: {error}") from error
+    except OSError as error:
+        raise ConfigError(f"cannot read scenario file {path}: {error.strerror}") from error
+
+
+def check_keys(table: Mapping[str, Any], valid: Iterable[str], section: str,
+               note: str = "") -> None:
+    """Raise if ``table`` has a key outside ``valid``; the message lists the valid ones.
+
+    ``section`` is the table's name (``""`` for the top level), ``note`` qualifies it
+    (``" for kind 'circle'"``).
+    """
+    valid = sorted(valid)
+    for key in table:
+        if key not in valid:
+            close = difflib.get_close_matches(key, valid, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            where = f" in [{section}]" if section else " at the top level"
+            full = f"{section}.{key}" if section else key
+            raise ConfigError(f"unknown key '{full}'{hint}; valid keys{where}{note}: "
+                              f"{', '.join(valid)}")
+
+
+def number(key: str, value: Any, *, minimum: float = 0.0, strict: bool = True,
+           integer: bool = False) -> float:
+    """Check a finite number above ``minimum`` (``>`` if ``strict``, else ``>=``)."""
+    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type:
+        kind = "an integer" if integer else "a number"
+        raise ConfigError(f"{key} must be {kind}, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key} must be a finite number, got {value!r}")
+    if (strict and value <= minimum) or (not strict and value < minimum):
+        sign = ">" if strict else ">="
+        raise ConfigError(f"{key} must be {sign} {minimum:g}, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def finite(key: str, value: Any) -> float:
+    """Any finite number."""
+    return number(key, value, minimum=-math.inf, strict=False)
+
+
+def vector(key: str, value: Any, size: int | None = None) -> tuple[float, ...]:
+    """Check a list of finite numbers (of length ``size`` if given)."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ConfigError(f"{key} must be a list of numbers, got {value!r}")
+    out = tuple(finite(f"{key}[{i}]", v) for i, v in enumerate(value))
+    if size is not None and len(out) != size:
+        raise ConfigError(f"{key} needs {size} numbers, got {len(out)}")
+    if not out:
+        raise ConfigError(f"{key} must not be empty")
+    return out
+
+
+def matrix(key: str, value: Any) -> tuple[tuple[float, ...], ...]:
+    """Check a list of rows of finite numbers, all of one length."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or not value:
+        raise ConfigError(f"{key} must be a list of rows of numbers, got {value!r}")
+    rows = tuple(vector(f"{key}[{i}]", row) for i, row in enumerate(value))
+    if len({len(r) for r in rows}) != 1:
+        raise ConfigError(f"{key}: every row needs the same number of values")
+    return rows
+
+
+def names(key: str, value: Any, size: int | None = None) -> tuple[str, ...]:
+    """Check a list of distinct non-empty strings."""
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise ConfigError(f"{key} must be a list of names, got {value!r}")
+    out = tuple(value)
+    if not all(isinstance(v, str) and v for v in out):
+        raise ConfigError(f"{key} must be a list of names, got {value!r}")
+    if len(set(out)) != len(out):
+        raise ConfigError(f"{key} repeats a name: {list(out)}")
+    if size is not None and len(out) != size:
+        raise ConfigError(f"{key} needs {size} names, got {len(out)}")
+    return out
+
+
+def text(key: str, value: Any) -> str:
+    """Check a non-empty string."""
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{key} must be a non-empty string, got {value!r}")
+    return value
+
+
+def choice(key: str, value: Any, valid: Sequence[str]) -> str:
+    """One of ``valid``."""
+    if value not in valid:
+        close = difflib.get_close_matches(str(value), valid, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ConfigError(f"{key} must be one of {', '.join(valid)}, got {value!r}{hint}")
+    return str(value)
+
+
+def per_joint(key: str, value: Any) -> PerJoint:
+    """Check a positive value for all joints, or a table ``{joint = value}`` of them."""
+    if value is None:
+        return None
+    if isinstance(value, Mapping):
+        if not value:
+            raise ConfigError(f"{key} must not be an empty table")
+        return tuple((text(f"{key} joint name", j), number(f"{key}.{j}", v))
+                     for j, v in value.items())
+    return number(key, value)
+
+
+def per_joint_arg(value: PerJoint) -> float | dict[str, float] | None:
+    """Convert to the form :func:`tsctl.load_robot` takes."""
+    return dict(value) if isinstance(value, tuple) else value
+
+
+def gain(key: str, value: Any) -> float | tuple[float, ...]:
+    """Check a positive gain, or one positive value per joint."""
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        values = vector(key, value)
+        for i, v in enumerate(values):
+            number(f"{key}[{i}]", v)
+        return values
+    return number(key, value)
+
+
+def existing_file(key: str, value: Any, base: Path | None) -> str:
+    """Return the absolute path of an existing file; relative paths start at ``base``."""
+    path = Path(text(key, value)).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    if not path.is_file():
+        raise ConfigError(f"{key}: file {path} does not exist")
+    return str(path.resolve())
+
+
+def dumps(data: Mapping[str, Any], header: Sequence[str] = ()) -> str:
+    """TOML text of ``data``: top-level scalars, then one ``[table]`` per mapping."""
+    lines = [f"# {line}" if line else "#" for line in header]
+    scalars = {k: v for k, v in data.items() if not isinstance(v, Mapping)}
+    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+    lines += [f"{k} = {_value(v)}" for k, v in scalars.items() if v is not None]
+    for name, table in tables.items():
+        lines += ["", f"[{name}]"]
+        for key, value in table.items():
+            if isinstance(value, _Comment):
+                lines.append(f"# {key} = {value.text}")
+            elif value is not None:
+                lines.append(f"{key} = {_value(value)}")
+    return "\n".join(lines) + "\n"
+
+
+class _Comment:
+    """A value written as a comment line (a default the file leaves implicit)."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+
+def comment(text: str) -> _Comment:
+    """Mark a table entry to be written as ``# key = text``."""
+    return _Comment(text)
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return f'"{escaped}"'
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, Sequence):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _key(key: str) -> str:
+    bare = key.replace("_", "").replace("-", "").isalnum()
+    return key if bare else _value(key)
