@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -11,7 +11,7 @@ from tsctl.paths import Circle, CustomPath, PointToPoint, Spline
 from tsctl.timing import ConstantSpeed, CustomTiming, PaperTiming, RestToRest
 
 
-@lru_cache(maxsize=None)
+@cache
 def robot(name: str) -> tsctl.Robot:
     """A robot loaded once per test session."""
     return tsctl.load_robot(name)

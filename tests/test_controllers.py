@@ -33,8 +33,11 @@ def direct_15(ctl, q, v, t):
 
 
 def test_paper_friction_convention_costs_a_start_up_error():
-    """With (33) as printed, the exact-model start-up error is the stiction of joint 1
-    (about 1e-2 rad while it is held at rest), not a tracking-law error."""
+    """With (33) as printed, the exact-model start-up error is joint 1's stiction.
+
+    It is about 1e-2 rad while the joint is held at rest, then decays: not a
+    tracking-law error.
+    """
     r = loose(robot("citedi_2dof"))
     res = tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=5000.0),
                          duration=3.0)
@@ -46,7 +49,7 @@ def test_paper_friction_convention_costs_a_start_up_error():
 
 @pytest.mark.parametrize("name", ["citedi_2dof", "ur5"])
 def test_affine_form_17_equals_15(name):
-    """u = β1·c̈ + β2 (17)-(19) equals (15) evaluated directly, at random states."""
+    """U = β1·c̈ + β2 (17)-(19) equals (15) evaluated directly, at random states."""
     r = robot(name)
     ref = paper_reference() if name == "citedi_2dof" else circle_for(r, (1, 2))
     ctl = tsctl.TimeScalingController(r, ref)

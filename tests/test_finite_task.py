@@ -31,8 +31,7 @@ def test_saturating_point_to_point_completes():
 
 
 def test_time_scaling_stays_admissible_on_the_finite_task():
-    """On the saturating point-to-point task, u stays inside the limits wherever the
-    bounds do not cross."""
+    """On the saturating point-to-point task, u stays admissible wherever bounds hold."""
     r, ref, plant = saturating_task()
     res = tsctl.simulate(tsctl.TimeScalingController(r, ref), plant)
     ok = ~res.crossed

@@ -24,10 +24,12 @@ def test_exact_model_tracks_a_circle_under_gravity(name):
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_time_scaling_slows_down_under_tight_limits(name):
-    """With the loaded joints' limits cut to 60 % of their nominal peak (kept above the
-    start's gravity load and 30 % of the URDF limit), c drops below 1 and the time-scaling
-    controller tracks better than the classical one, which saturates (on Panda it loses
-    the wrist and diverges)."""
+    """Under tight limits c drops below 1 and time-scaling beats the classical controller.
+
+    The loaded joints' limits are cut to 60 % of their nominal peak (kept above the
+    start's gravity load and 30 % of the URDF limit). The classical controller saturates;
+    on Panda it loses the wrist and diverges.
+    """
     r = robot(name)
     ref = circle_for(r, CASES[name], radius=0.4, speed=6.0)
     nominal = tsctl.simulate(tsctl.ComputedTorque(r, ref), duration=4.0)

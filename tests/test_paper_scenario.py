@@ -1,6 +1,6 @@
 """The paper's experiment (section 5.2) on the 2-DOF arm, plant masses +20 %."""
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -9,7 +9,7 @@ from scenarios import paper_reference, robot
 import tsctl
 
 
-@lru_cache(maxsize=None)
+@cache
 def run(controller: str) -> tsctl.Result:
     r = robot("citedi_2dof")
     plant = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
@@ -32,7 +32,7 @@ def test_time_scaling_cuts_the_error_by_four():
 
 
 def test_c_settles_between_0_6_and_0_9():
-    """c settles between 0.6 and 0.9 (the paper reports 0.72) and stops moving."""
+    """C settles between 0.6 and 0.9 (the paper reports 0.72) and stops moving."""
     res = run("time-scaling")
     late = res.c[res.t >= 7.0]
     assert 0.6 < late.min() and late.max() < 0.9, (late.min(), late.max())

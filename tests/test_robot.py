@@ -73,7 +73,7 @@ def test_continuous_joints_work():
     q2 = q + 2 * math.pi
     data2 = r.model.createData()
     pin.forwardKinematics(r.model, data2, r.pin_q(q2))
-    for a, b in zip(data.oMi, data2.oMi):
+    for a, b in zip(data.oMi, data2.oMi, strict=True):
         np.testing.assert_allclose(a.homogeneous, b.homogeneous, atol=1e-12)
     v = np.ones(6) * 0.1
     pin.rnea(r.model, data, pq, v, v)  # accepted by Pinocchio

@@ -44,9 +44,11 @@ def energy_error(name: str, substeps: int) -> float:
 
 @pytest.mark.parametrize("name, substeps, tol", [("citedi_2dof", 1, 1e-3), ("ur5", 16, 5e-3)])
 def test_unactuated_frictionless_arm_conserves_energy(name, substeps, tol):
-    """A frictionless, unactuated arm keeps its energy over 10 s within the tolerance of
-    docs/simulation.md: 1e-3 of the peak kinetic energy for the paper arm at h = 1 ms,
-    5e-3 for a free-swinging UR5 under gravity at h = 62.5 µs."""
+    """A frictionless, unactuated arm keeps its energy over 10 s.
+
+    Tolerances of docs/simulation.md: 1e-3 of the peak kinetic energy for the paper arm
+    at h = 1 ms, 5e-3 for a free-swinging UR5 under gravity at h = 62.5 µs.
+    """
     error = energy_error(name, substeps)
     assert error < tol, f"{name}: relative energy error {error:.2e}"
 
@@ -73,7 +75,7 @@ def test_aba_equals_minv_tau_minus_h(name):
 
 
 def test_one_step_is_semi_implicit_euler():
-    """Without Coulomb friction, one step is v+ = v + h·ABA(q, v, K·sat(u) − Fv v), q+ = q + h v+."""
+    """Without Coulomb friction a step is v+ = v + h·ABA(q, v, K·sat(u) − Fv v), q+ = q + h v+."""
     r = robot("ur5").replace(friction=Friction(np.full(6, 0.5), np.zeros(6), np.zeros(6)))
     sim = Simulator(r, rate=500.0)
     q, v = r.q_initial.copy(), np.full(6, 0.2)

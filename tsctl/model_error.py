@@ -96,9 +96,10 @@ def make_plant(estimate: Robot, error: ModelError) -> Robot:
     if error.plant_urdf is not None:
         plant = load_robot(os.fspath(error.plant_urdf), joints=estimate.joint_names,
                            command_gain=dict(zip(estimate.joint_names,
-                                                 estimate.command_gain.tolist())),
+                                                 estimate.command_gain.tolist(), strict=True)),
                            command_limits=dict(zip(estimate.joint_names,
-                                                   estimate.command_limit.tolist())),
+                                                   estimate.command_limit.tolist(),
+                                                   strict=True)),
                            q_initial=estimate.q_initial)
     model = plant.model
     if error.mass_scale != 1.0:

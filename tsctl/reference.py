@@ -50,9 +50,8 @@ class Reference:
             raise PathError(f"the timing law starts at s0 = {s0:g}, before the path's "
                             f"domain [{path.s_start:g}, {path.s_end:g}]")
         if not path.periodic and not math.isfinite(timing.t_end):
-            raise PathError("the path ends at s_f = {:g} but the timing law never stops; use "
-                            "a rest-to-rest or constant-speed law that ends at s_f"
-                            .format(path.s_end))
+            raise PathError(f"the path ends at s_f = {path.s_end:g} but the timing law never "
+                            "stops; use a rest-to-rest or constant-speed law that ends at s_f")
         if not path.periodic and timing.s_end > path.s_end + 1e-12:
             raise PathError(f"the timing law goes to s = {timing.s_end:g}, beyond the path's "
                             f"end s_f = {path.s_end:g}")

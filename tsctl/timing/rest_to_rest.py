@@ -9,7 +9,9 @@ from .timing_law import TimingLaw
 
 
 class RestToRest(TimingLaw):
-    """Quintic :math:`s(t) = s_0 + (s_f - s_0)(10\\tau^3 - 15\\tau^4 + 6\\tau^5)`, :math:`\\tau = t/T`.
+    """Quintic rest-to-rest law from :math:`s_0` to :math:`s_f` in :math:`T` seconds.
+
+    :math:`s(t) = s_0 + (s_f - s_0)(10\\tau^3 - 15\\tau^4 + 6\\tau^5)`, :math:`\\tau = t/T`.
 
     Path velocity and acceleration are zero at :math:`t = 0` and :math:`t = T`;
     :math:`s` is held at :math:`s_f` afterwards.
