@@ -55,6 +55,7 @@ class Metrics:
     c_final: float  # c at the end
     sigma_final: float  # sigma at the end
     mean_sigma_dot: float  # mean path speed over the window [1/s]
+    backward_fraction: float  # fraction of steps with sigma_dot < 0 (moving back along the path)
     finished: bool  # a finite task reached s_f and settled
     finish_time: float | None  # time sigma reached s_f [s] (finite tasks)
     nominal_time: float | None  # time s(t) reaches s_f [s] (finite tasks)
@@ -148,6 +149,7 @@ class Result:
             c_final=float(self.c[-1]),
             sigma_final=float(self.sigma[-1]),
             mean_sigma_dot=float(self.sigma_dot[mask].mean()),
+            backward_fraction=float((self.sigma_dot < 0).mean()),
             finished=bool(self.finished),
             finish_time=finish,
             nominal_time=nominal,

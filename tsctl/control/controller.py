@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..reference import Reference
+from ..reference import Reference, check_gravity_margin
 from ..robot import Robot
 from .model import EstimatedModel
 
@@ -64,6 +64,7 @@ class Controller(ABC):
         self.coulomb_at_rest = coulomb_at_rest
         self._rest_direction = coulomb_at_rest == "reference"
         reference.check_robot(robot)
+        check_gravity_margin(robot, reference)  # (3): warns, naming joint and s
         self.estimate = EstimatedModel(robot)
         self.reference = reference
         self.rate = float(rate)
