@@ -1,0 +1,13 @@
+"""Benchmark tsctl's control step, plant step and closed loop (see docs/performance.md).
+
+Usage: ``python scripts/bench.py [--quick] [--json FILE]``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from tsctl.bench import main
+
+if __name__ == "__main__":
+    sys.exit(main())

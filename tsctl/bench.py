@@ -1,0 +1,401 @@
+"""Benchmarks of the control step, the plant step and the closed loop.
+
+Not a test: it reports numbers, never fails on a slow machine. Every figure is the
+median (with quartiles, min and max) of several samples, each sample the mean of many
+calls timed with :func:`time.perf_counter_ns` after a warm-up. In the same run it
+measures the *floor*, the cost from Python of the Pinocchio calls a step cannot avoid:
+one RNEA plus one CRBA of the estimated model for a controller step, one ABA for a plant
+step. Each figure is also given as a ratio to its floor.
+
+Run ``python scripts/bench.py`` (``--quick`` for a smoke run, ``--json FILE`` for the
+machine-readable report). See ``docs/performance.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import __version__
+from .control import ComputedTorque, Controller, TimeScalingController
+from .model_error import ModelError, make_plant
+from .paths import Circle
+from .reference import Reference
+from .robot import Robot, load_robot
+from .simulate import simulate
+from .simulation import Simulator
+from .timing import PaperTiming
+
+
+@dataclass(frozen=True)
+class BenchRobot:
+    """A robot of the benchmark and the circle it tracks.
+
+    Attributes
+    ----------
+    label:
+        Name in the report.
+    spec:
+        Argument of :func:`tsctl.load_robot`.
+    joints:
+        Controlled joints (``None``: the preset's).
+    circle_joints:
+        Indices of the two joints that trace the circle.
+    """
+
+    label: str
+    spec: str
+    joints: tuple[str, ...] | None
+    circle_joints: tuple[int, int]
+
+
+ROBOTS: tuple[BenchRobot, ...] = (
+    BenchRobot("citedi_2dof", "citedi_2dof", None, (0, 1)),
+    BenchRobot("ur5", "ur5", None, (1, 3)),
+    BenchRobot("panda", "panda", None, (1, 3)),
+)
+"""The robots of part 1: the paper's arm, UR5 and Panda."""
+
+LONG_CHAINS: tuple[BenchRobot, ...] = (
+    BenchRobot("tiago_arm_8dof", "tiago_no_hand",
+               ("torso_lift_joint",) + tuple(f"arm_{i}_joint" for i in range(1, 8)), (2, 4)),
+)
+"""Longer serial chains from example-robot-data, for the scaling with the joint count."""
+
+TARGET_STEP_NS = 15_000  # [ns] Panda time-scaling step, median
+TARGET_STEP_FLOOR_RATIO = 6.0  # Panda time-scaling step / (RNEA + CRBA)
+TARGET_REAL_TIME_FACTOR = 50.0  # 10-s Panda closed-loop run
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Repetition counts of a benchmark run.
+
+    Attributes
+    ----------
+    number:
+        Calls per sample (the sample is their mean).
+    repeat:
+        Samples per figure.
+    run_repeat:
+        Whole closed-loop runs per figure.
+    duration:
+        Length of the timed closed-loop run [s].
+    durations:
+        Lengths of the runs of the duration-scaling table [s].
+    """
+
+    number: int = 2000
+    repeat: int = 15
+    run_repeat: int = 5
+    duration: float = 10.0
+    durations: tuple[float, ...] = (1.0, 2.5, 5.0, 10.0)
+
+
+FULL = Settings()
+QUICK = Settings(number=20, repeat=3, run_repeat=1, duration=0.05, durations=(0.02, 0.04))
+
+
+def stats(samples_ns: Sequence[float]) -> dict[str, float]:
+    """Median, quartiles, min and max of per-call times [ns]."""
+    xs = sorted(float(x) for x in samples_ns)
+    if len(xs) >= 2:
+        q1, _, q3 = statistics.quantiles(xs, n=4, method="inclusive")
+    else:
+        q1 = q3 = xs[0]
+    return {"median_ns": statistics.median(xs), "q1_ns": q1, "q3_ns": q3,
+            "min_ns": xs[0], "max_ns": xs[-1], "samples": len(xs)}
+
+
+def time_per_call(loop: Callable[[int], None], number: int, repeat: int,
+                  setup: Callable[[], None] | None = None) -> dict[str, float]:
+    """Time ``loop(number)`` ``repeat`` times; per-call statistics [ns].
+
+    ``loop(n)`` runs the measured call ``n`` times; ``setup`` (untimed) runs before each
+    sample. One warm-up sample is discarded. The garbage collector is off while timing.
+    """
+    samples = []
+    gc_was_enabled = gc.isenabled()
+    try:
+        for k in range(repeat + 1):
+            if setup is not None:
+                setup()
+            gc.disable()
+            start = time.perf_counter_ns()
+            loop(number)
+            elapsed = time.perf_counter_ns() - start
+            if gc_was_enabled:
+                gc.enable()
+            if k:  # sample 0 is the warm-up
+                samples.append(elapsed / number)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return stats(samples)
+
+
+def load(bench: BenchRobot) -> tuple[Robot, Reference, Robot]:
+    """The estimate, its circle reference and the true plant (masses +20 %)."""
+    robot = load_robot(bench.spec, joints=bench.joints) if bench.joints else load_robot(bench.spec)
+    path = Circle(center=robot.q_initial, radius=0.3, speed=2.0, joints=bench.circle_joints)
+    if bench.spec == "citedi_2dof":  # the paper's scenario, section 5.2.1
+        path = Circle()
+    reference = Reference(path, PaperTiming())
+    return robot, reference, make_plant(robot, ModelError(mass_scale=1.2))
+
+
+def _replay(make: Callable[[], Controller], plant: Robot, steps: int
+            ) -> tuple[list[float], list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+    """Times, states and commands of a closed-loop run, to replay in the benchmarks."""
+    rate = make().rate
+    result = simulate(make(), plant, duration=max(steps, 1) / rate)
+    return (list(result.t), list(result.q), list(result.v), list(result.u))
+
+
+def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
+    """Controller steps, plant step and their floors for one robot."""
+    robot, reference, plant = load(bench)
+    number, repeat = settings.number, settings.repeat
+    ts, qs, vs, us = _replay(lambda: TimeScalingController(robot, reference), plant,
+                             max(number, 2))
+    n_states = len(ts)
+
+    model, data = robot.model, robot.model.createData()
+    pqs = [robot.pin_q(q) for q in qs]
+    zero = np.zeros(robot.dof)
+
+    def floor_controller(n: int) -> None:
+        rnea, crba = pin.rnea, pin.crba
+        for k in range(n):
+            j = k % n_states
+            rnea(model, data, pqs[j], vs[j], zero)
+            crba(model, data, pqs[j])
+
+    p_model, p_data = plant.model, plant.model.createData()
+    p_pqs = [plant.pin_q(q) for q in qs]
+
+    def floor_plant(n: int) -> None:
+        aba = pin.aba
+        for k in range(n):
+            j = k % n_states
+            aba(p_model, p_data, p_pqs[j], vs[j], us[j])
+
+    out: dict[str, Any] = {"dof": robot.dof, "spec": robot.spec or bench.spec,
+                           "joint_names": list(robot.joint_names)}
+    out["floor_controller"] = time_per_call(floor_controller, number, repeat)
+    out["floor_plant"] = time_per_call(floor_plant, number, repeat)
+
+    for key, cls in (("classical_step", ComputedTorque),
+                     ("time_scaling_step", TimeScalingController)):
+        controller = cls(robot, reference)
+
+        def controller_loop(n: int, step: Callable[..., np.ndarray] = controller.step) -> None:
+            for k in range(n):
+                j = k % n_states
+                step(ts[j], qs[j], vs[j])
+
+        out[key] = time_per_call(controller_loop, number, repeat, setup=controller.reset)
+
+    sim = Simulator(plant, rate=1000.0)
+
+    def plant_loop(n: int) -> None:
+        step = sim.step
+        for k in range(n):
+            step(us[k % n_states])
+
+    out["plant_step"] = time_per_call(plant_loop, number, repeat,
+                                      setup=lambda: sim.reset(qs[0], vs[0]))
+    floor_c = out["floor_controller"]["median_ns"]
+    floor_p = out["floor_plant"]["median_ns"]
+    for key in ("classical_step", "time_scaling_step"):
+        out[key]["floor_ratio"] = out[key]["median_ns"] / floor_c
+    out["plant_step"]["floor_ratio"] = out["plant_step"]["median_ns"] / floor_p
+    return out
+
+
+def result_nbytes(result: Any) -> int:
+    """Bytes held by the recorded arrays of a :class:`~tsctl.Result`."""
+    return int(sum(getattr(result, f).nbytes for f in result.__dataclass_fields__
+                   if isinstance(getattr(result, f), np.ndarray)))
+
+
+def bench_run(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
+    """Closed-loop runs: real-time factor, its floor ratio, and cost and memory vs length."""
+    robot, reference, plant = load(bench)
+    controller = TimeScalingController(robot, reference)
+    simulate(controller, plant, duration=min(settings.duration, 0.5))  # warm-up
+    walls = []
+    result = None
+    for _ in range(settings.run_repeat):
+        start = time.perf_counter_ns()
+        result = simulate(controller, plant, duration=settings.duration)
+        walls.append(time.perf_counter_ns() - start)
+    assert result is not None
+    steps = len(result.t)
+    wall = stats(walls)
+    out: dict[str, Any] = {
+        "duration_s": settings.duration,
+        "steps": steps,
+        "wall": wall,
+        "real_time_factor": settings.duration / (wall["median_ns"] * 1e-9),
+        "real_time_factor_worst": settings.duration / (wall["max_ns"] * 1e-9),
+        "per_step_ns": wall["median_ns"] / steps,
+        "result_bytes": result_nbytes(result),
+        "result_bytes_per_step": result_nbytes(result) / steps,
+    }
+    scaling = []
+    for duration in settings.durations:
+        start = time.perf_counter_ns()
+        res = simulate(controller, plant, duration=duration)
+        elapsed = time.perf_counter_ns() - start
+        scaling.append({"duration_s": duration, "steps": len(res.t), "wall_s": elapsed * 1e-9,
+                        "per_step_ns": elapsed / len(res.t), "result_bytes": result_nbytes(res),
+                        "result_bytes_per_step": result_nbytes(res) / len(res.t)})
+    out["by_duration"] = scaling
+    return out
+
+
+def machine() -> dict[str, Any]:
+    """The machine and versions the numbers were measured on."""
+    info: dict[str, Any] = {
+        "python": platform.python_version(),
+        "implementation": platform.python_implementation(),
+        "numpy": np.__version__,
+        "pinocchio": pin.__version__,
+        "tsctl": __version__,
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+    }
+    try:
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        lscpu = ""
+    for line in lscpu.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() in ("Model name", "CPU(s)", "Thread(s) per core", "Hypervisor vendor",
+                           "L2 cache", "L3 cache", "CPU max MHz"):
+            info[key.strip()] = value.strip()
+    try:
+        info["loadavg_start"] = list(os.getloadavg())
+    except OSError:
+        pass
+    return info
+
+
+def run(settings: Settings = FULL, long_chains: bool = True,
+        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every benchmark; the JSON-ready report.
+
+    Keys: ``machine``, ``settings``, ``robots`` (label -> :func:`bench_robot`), ``runs``
+    (label -> :func:`bench_run`, Panda and the 2-DOF arm), ``targets``.
+    """
+    say = progress or (lambda _: None)
+    report: dict[str, Any] = {"machine": machine(), "settings": settings.__dict__.copy(),
+                              "robots": {}, "runs": {}}
+    report["settings"]["durations"] = list(settings.durations)
+    benches = ROBOTS + (LONG_CHAINS if long_chains else ())
+    for bench in benches:
+        say(f"steps: {bench.label}")
+        report["robots"][bench.label] = bench_robot(bench, settings)
+    for bench in ROBOTS:
+        say(f"closed loop: {bench.label}")
+        report["runs"][bench.label] = bench_run(bench, settings)
+    panda, panda_run = report["robots"]["panda"], report["runs"]["panda"]
+    step = panda["time_scaling_step"]
+    report["targets"] = {
+        "panda_step_median_ns": {"value": step["median_ns"], "target": TARGET_STEP_NS,
+                                 "met": step["median_ns"] <= TARGET_STEP_NS},
+        "panda_step_floor_ratio": {"value": step["floor_ratio"],
+                                   "target": TARGET_STEP_FLOOR_RATIO,
+                                   "met": step["floor_ratio"] <= TARGET_STEP_FLOOR_RATIO},
+        "panda_real_time_factor": {"value": panda_run["real_time_factor"],
+                                   "target": TARGET_REAL_TIME_FACTOR,
+                                   "met": panda_run["real_time_factor"]
+                                   >= TARGET_REAL_TIME_FACTOR},
+    }
+    try:
+        report["machine"]["loadavg_end"] = list(os.getloadavg())
+    except OSError:
+        pass
+    return report
+
+
+def _us(ns: float) -> str:
+    return f"{ns / 1000.0:7.2f}"
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The report as plain-text tables (times in µs: median [q1, q3])."""
+    lines = []
+    m = report["machine"]
+    lines.append(f"machine: {m.get('Model name', '?')}, {m.get('cpu_count')} CPUs, "
+                 f"Python {m['python']}, numpy {m['numpy']}, pinocchio {m['pinocchio']}")
+    s = report["settings"]
+    lines.append(f"each figure: median of {s['repeat']} samples x {s['number']} calls "
+                 "[quartiles]; ratio = median / floor")
+    lines.append("")
+    head = (f"{'robot':<15}{'dof':>4} {'step':<17}{'median µs':>10}{'q1':>9}{'q3':>9}"
+            f"{'floor µs':>10}{'ratio':>7}")
+    lines.append(head)
+    lines.append("-" * len(head))
+    for label, r in report["robots"].items():
+        rows = (("floor RNEA+CRBA", r["floor_controller"], None),
+                ("classical", r["classical_step"], r["floor_controller"]),
+                ("time-scaling", r["time_scaling_step"], r["floor_controller"]),
+                ("floor ABA", r["floor_plant"], None),
+                ("plant", r["plant_step"], r["floor_plant"]))
+        for name, x, floor in rows:
+            fl = f"{_us(floor['median_ns']):>10}{x['floor_ratio']:7.2f}" if floor else ""
+            lines.append(f"{label:<15}{r['dof']:>4} {name:<17}{_us(x['median_ns']):>10}"
+                         f"{_us(x['q1_ns']):>9}{_us(x['q3_ns']):>9}{fl}")
+        lines.append("")
+    lines.append(f"{'closed loop':<15}{'s':>6}{'steps':>8}{'wall s':>9}{'× real time':>13}"
+                 f"{'µs/step':>9}{'result MB':>11}{'B/step':>8}")
+    for label, r in report["runs"].items():
+        lines.append(f"{label:<15}{r['duration_s']:>6g}{r['steps']:>8}"
+                     f"{r['wall']['median_ns'] * 1e-9:>9.3f}{r['real_time_factor']:>13.1f}"
+                     f"{r['per_step_ns'] / 1000:>9.2f}{r['result_bytes'] / 1e6:>11.3f}"
+                     f"{r['result_bytes_per_step']:>8.0f}")
+        for row in r["by_duration"]:
+            lines.append(f"{'':<15}{row['duration_s']:>6g}{row['steps']:>8}"
+                         f"{row['wall_s']:>9.3f}{row['duration_s'] / row['wall_s']:>13.1f}"
+                         f"{row['per_step_ns'] / 1000:>9.2f}{row['result_bytes'] / 1e6:>11.3f}"
+                         f"{row['result_bytes_per_step']:>8.0f}")
+    lines.append("")
+    for key, x in report["targets"].items():
+        lines.append(f"target {key}: {x['value']:.4g} vs {x['target']:g} -> "
+                     f"{'met' if x['met'] else 'MISSED'}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: ``python scripts/bench.py [--quick] [--json FILE]``."""
+    parser = argparse.ArgumentParser(description="Benchmark tsctl's control and plant steps.")
+    parser.add_argument("--quick", action="store_true",
+                        help="tiny repeat counts (a smoke run; numbers not meaningful)")
+    parser.add_argument("--json", metavar="FILE", help="write the report as JSON to FILE")
+    parser.add_argument("--no-long-chain", action="store_true",
+                        help="skip the longer example-robot-data chains")
+    args = parser.parse_args(argv)
+    settings = QUICK if args.quick else FULL
+    report = run(settings, long_chains=not args.no_long_chain,
+                 progress=lambda msg: print(f"... {msg}", file=sys.stderr, flush=True))
+    print(format_report(report))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(report, f, indent=2)
+            f.write("\n")
+    return 0
