@@ -151,6 +151,11 @@ class Robot:
                 out[joint.idx_q] = q[joint.idx_v]
         return out
 
+    def __repr__(self) -> str:
+        limits = ", ".join(f"{x:.3g}" for x in self.command_limit)
+        return (f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)}, "
+                f"u_max=[{limits}] {self.command_unit})")
+
     def replace(self, **changes: object) -> Robot:
         """A copy with some attributes replaced (see :func:`dataclasses.replace`)."""
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
