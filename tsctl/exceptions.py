@@ -75,6 +75,10 @@ class PathError(TsctlError, ValueError):
     """A path or timing law violates an assumption of the method (4)-(6)."""
 
 
+class PlanningError(PathError):
+    """An offline planner found no torque-feasible timing for the path."""
+
+
 class SimulationDiverged(TsctlError, RuntimeError):
     """The simulated plant produced NaN, inf or a velocity beyond its bound.
 

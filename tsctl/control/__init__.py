@@ -6,10 +6,12 @@ from .gains import ScalingGains, TrackingGains
 from .model import EstimatedModel
 from .scaling_bounds import joint_scaling_bounds, scaling_bounds, select_scaling_acceleration
 from .time_scaling import TimeScalingController
+from .toppra_tracking import ToppraTracking  # toppra itself is imported only when planning
 
 CONTROLLERS: dict[str, type[Controller]] = {
     "classical": ComputedTorque,
     "time-scaling": TimeScalingController,
+    "toppra": ToppraTracking,
 }
 
 __all__ = [
@@ -20,6 +22,7 @@ __all__ = [
     "EstimatedModel",
     "ScalingGains",
     "TimeScalingController",
+    "ToppraTracking",
     "TrackingGains",
     "joint_scaling_bounds",
     "scaling_bounds",

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, MissingExtra, PathError
+from ..exceptions import ConfigError, MissingExtra, PlanningError
 from ..paths import Circle, Path
 from ..robot import Robot
 from .planned_timing import PlannedTiming
@@ -173,7 +173,7 @@ def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
                                solver_wrapper="seidel")
     _, sd, _ = algo.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
-        raise PathError(f"TOPP-RA found no torque-feasible timing on s in [{grid[0]:g}, "
+        raise PlanningError(f"TOPP-RA found no torque-feasible timing on s in [{grid[0]:g}, "
                         f"{grid[-1]:g}] ({algo.problem_data.return_code.name})")
     return np.maximum(np.asarray(sd, dtype=float), 0.0)
 
@@ -262,7 +262,7 @@ def _repeating_cycle(sd: np.ndarray, segments: int, cycles: int, tol: float = 1e
         nxt = sd[(k + 1) * segments:(k + 2) * segments + 1]
         if np.max(np.abs(this - nxt)) <= tol * scale:
             return k
-    raise PathError(f"no period of the planned motion repeats within {cycles} periods; "
+    raise PlanningError(f"no period of the planned motion repeats within {cycles} periods; "
                     "plan more cycles")
 
 
