@@ -13,6 +13,7 @@ Errors are one line on stderr, with a traceback only under ``--debug``. See
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import sys
@@ -145,7 +146,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler = _configure_logging(args.verbose, args.quiet)
     try:
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("default")
             code = args.func(args)
         for warning in caught:
             log.warning("%s", warning.message)
@@ -267,7 +267,7 @@ def _opt(value: float | None, spec: str) -> str:
 
 def _viewer() -> Any:
     try:
-        from . import viewer
+        viewer = importlib.import_module("tsctl.viewer")
     except Exception as error:  # absent, or failing to import: one line, exit 1
         raise TsctlError(f"the viewer (tsctl.viewer) is not available: {_one_line(error)}"
                          ) from error
@@ -307,8 +307,9 @@ def cmd_play(args: argparse.Namespace) -> int:
         raise ConfigError("--speed and --fps must be > 0")
     viewer = _viewer()
     if args.html:
+        extra = {"ghost": True} if args.ghost else {}
         path = viewer.write_run_html(folder, Path(args.html), fps=args.fps,
-                                     controllers=args.controller)
+                                     controllers=args.controller, **extra)
         if not args.quiet:
             print(f"wrote {path}")
     else:

@@ -16,7 +16,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .exceptions import ConfigError
 from .model_error import ModelError
@@ -35,6 +35,9 @@ from .scenario_toml import (
     text,
     vector,
 )
+
+if TYPE_CHECKING:
+    from .result import Result
 
 PATH_KINDS: dict[str, tuple[str, ...]] = {
     "circle": ("joints", "center", "radius", "speed"),
@@ -227,11 +230,15 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,
-                 progress: bool = False) -> dict:
-    """Run every controller of ``scenario``; see :func:`tsctl.scenario_run.run_scenario`."""
+                 progress: bool = False, figures: bool = True) -> dict[str, Result]:
+    """Run every controller of ``scenario``, writing ``out_dir`` if given.
+
+    The results by controller name; see :func:`tsctl.scenario_run.run_scenario` for the
+    output folder. ``figures=False`` skips the PNG figures.
+    """
     from .scenario_run import run_scenario as run
 
-    return run(scenario, out_dir=out_dir, force=force, progress=progress)
+    return run(scenario, out_dir=out_dir, force=force, progress=progress, figures=figures)
 
 
 def _timing_keys(kind: str | None) -> tuple[str, ...]:
@@ -286,9 +293,13 @@ def _parse(data: Mapping[str, Any], base: Path | None, labels: Mapping[str, str]
     if tkind is not None:
         tkind = choice(lab("timing.kind"), tkind, tuple(TIMING_KINDS))
     check_keys(raw, _timing_keys(tkind), "timing", f" for kind '{tkind}'" if tkind else "")
+    s0 = raw.get("s_start", 1.0)
+    if isinstance(s0, (int, float)) and not isinstance(s0, bool) and s0 <= 0:
+        raise ConfigError(f"{lab('timing.s_start')} must be > 0, got {s0!r}: the method needs "
+                          "s0 > 0 (6), since beta1 = M q_d'(sigma) s vanishes at s = 0")
     timing = TimingSpec(
         kind=tkind,
-        s_start=number(lab("timing.s_start"), raw.get("s_start", 1.0)),
+        s_start=number(lab("timing.s_start"), s0),
         **{k: number(lab(f"timing.{k}"), raw[k]) if k in raw else None
            for k in ("ramp_time", "speed", "move_time")},
     )

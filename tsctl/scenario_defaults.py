@@ -76,7 +76,7 @@ def default_radius(robot: Robot, joints: tuple[int, int]) -> float:
     lower, upper = robot.position_limits
     half = [(upper[k] - lower[k]) / 2.0 for k in joints]
     half = [h if math.isfinite(h) and h > 0 else math.inf for h in half]
-    return min(MAX_RADIUS, RADIUS_FRACTION * min(half))
+    return float(min(MAX_RADIUS, RADIUS_FRACTION * min(half)))
 
 
 def default_center(robot: Robot, joints: tuple[int, int], radius: float) -> tuple[float, ...]:

@@ -1,0 +1,330 @@
+"""The tsctl command line, in process through main(argv) and once as a real subprocess.
+
+Every bad input of the CLI issue has a test asserting the one-line message and the exit
+code: 2 for usage errors, 1 for runtime errors, and no traceback without --debug.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+import tsctl.scenario_robots as scenario_robots
+from tsctl.cli import main
+from tsctl.presets import PRESETS
+
+QUICK = ["--duration", "1", "--no-figures"]
+Cap = pytest.CaptureFixture[str]
+MP = pytest.MonkeyPatch
+
+ARM = """<?xml version="1.0"?>
+<robot name="arm2">
+  <link name="base"/>
+  <link name="upper">
+    <inertial><origin xyz="0.2 0 0"/><mass value="{m}"/>
+      <inertia ixx="0.001" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="fore">
+    <inertial><origin xyz="0.15 0 0"/><mass value="{m}"/>
+      <inertia ixx="0.001" iyy="0.005" izz="0.005" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/>
+    <axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="{e1}" velocity="6"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2.5" upper="2.5" effort="{e2}" velocity="6"/></joint>
+</robot>
+"""
+
+
+def arm(tmp_path: Path, e1: float = 20.0, e2: float = 8.0, m: float = 1.0,
+        name: str = "arm2.urdf") -> Path:
+    """A vertical two-link arm (gravity loads both joints) written as a URDF file."""
+    path = tmp_path / name
+    path.write_text(ARM.format(e1=e1, e2=e2, m=m))
+    return path
+
+
+def run(capsys: Cap, *argv: str) -> tuple[int, str, str]:
+    """Exit code, stdout and stderr of ``tsctl argv``."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def error_line(err: str) -> str:
+    """The single error line; fails if stderr holds more, or a traceback."""
+    lines = [x for x in err.strip().splitlines() if x]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith("tsctl: error: "), err
+    return lines[0]
+
+
+def test_main_job_writes_the_paper_folder(tmp_path: Path, capsys: Cap) -> None:
+    """'tsctl run' runs both controllers on the paper scenario: files, figures, table.
+
+    Time-scaling cuts the RMS error of the last 3 s several times over, with c near 0.73.
+    """
+    out = tmp_path / "paper"
+    code, stdout, err = run(capsys, "run", "--out", str(out))
+    assert code == 0, err
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["classical.metrics.json", "classical.npz", "figures", "scenario.toml",
+                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz"]
+    assert sorted(p.name for p in (out / "figures").iterdir()) == [
+        "commands.png", "errors.png", "joint_space.png", "scaling.png"]
+    summary = json.loads((out / "summary.json").read_text())
+    classical = summary["controllers"]["classical"]
+    scaled = summary["controllers"]["time-scaling"]
+    assert classical["rms_error"] > 3 * scaled["rms_error"]
+    assert 0.65 < scaled["c_final"] < 0.8
+    assert "controller" in stdout and "RMS e [rad]" in stdout
+    assert f"{classical['rms_error']:.3f}" in stdout and f"{scaled['rms_error']:.3f}" in stdout
+    assert "masses x1.2" in stdout
+
+
+def test_resolved_scenario_reproduces_the_run(tmp_path: Path, capsys: Cap) -> None:
+    """'tsctl run OUT/scenario.toml' gives the same metrics as the run that wrote it."""
+    code, _, err = run(capsys, "run", *QUICK, "--robot", str(arm(tmp_path)), "--out",
+                       str(tmp_path / "a"), "--json")
+    assert code == 0, err
+    code, _, err = run(capsys, "run", str(tmp_path / "a" / "scenario.toml"), "--out",
+                       str(tmp_path / "b"), "--no-figures", "-q")
+    assert code == 0, err
+    a, b = (json.loads((tmp_path / x / "summary.json").read_text()) for x in "ab")
+    assert a["controllers"] == b["controllers"] and a["scenario"] == b["scenario"]
+
+
+@pytest.mark.parametrize("spec", ["panda", "ur5", "FILE"])
+def test_run_with_defaults_on_other_arms(spec: str, tmp_path: Path, capsys: Cap) -> None:
+    """--robot panda, ur5 and a URDF file run with the default circle."""
+    spec = str(arm(tmp_path)) if spec == "FILE" else spec
+    code, out, err = run(capsys, "run", *QUICK, "--robot", spec, "--out",
+                         str(tmp_path / "o"), "--json")
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["scenario"]["path"]["kind"] == "circle"
+    assert len(summary["scenario"]["path"]["joints"]) == 2
+    assert set(summary["controllers"]) == {"classical", "time-scaling"}
+
+
+def test_options_override_a_scenario_file(tmp_path: Path, capsys: Cap) -> None:
+    """Options on the command line win over the scenario file's values."""
+    file = tmp_path / "s.toml"
+    file.write_text('[run]\nduration = 0.5\ncontrollers = ["classical"]\n'
+                    "[gains]\nkp = 50.0\n")
+    code, out, err = run(capsys, "run", str(file), "--kp", "60", "--no-figures", "--out",
+                         str(tmp_path / "o"), "--json")
+    assert code == 0, err
+    scenario = json.loads(out)["scenario"]
+    assert scenario["gains"]["kp"] == 60.0 and scenario["run"]["duration"] == 0.5
+    assert scenario["run"]["controllers"] == ["classical"]
+
+
+def test_point_to_point_and_waypoints(tmp_path: Path, capsys: Cap) -> None:
+    """A point-to-point and a waypoint path run, finishing with a time ratio in the table."""
+    code, out, err = run(capsys, "run", *QUICK, "--path", "point-to-point", "--duration",
+                         "4", "--out", str(tmp_path / "p"))
+    assert code == 0, err
+    assert "time ratio" in out
+    wp = tmp_path / "wp.csv"
+    wp.write_text("joint1,joint2\n1.0,0.0\n0.6,0.4\n0.2,0.2\n")
+    code, out, err = run(capsys, "run", *QUICK, "--waypoints", str(wp), "--out",
+                         str(tmp_path / "w"), "--json")
+    assert code == 0, err
+    assert json.loads(out)["scenario"]["path"]["points"][1] == [0.6, 0.4]
+
+
+def test_quiet_prints_nothing_and_verbose_logs(tmp_path: Path, capsys: Cap) -> None:
+    """--quiet leaves stdout empty; -v logs each controller's run on stderr."""
+    code, out, err = run(capsys, "run", *QUICK, "-q", "--out", str(tmp_path / "q"))
+    assert code == 0 and out == "" and err == ""
+    code, out, err = run(capsys, "run", *QUICK, "-v", "--out", str(tmp_path / "v"))
+    assert code == 0 and "tsctl: info: running classical on citedi_2dof" in err
+
+
+def test_robots_lists_presets_then_other_models(monkeypatch: MP, capsys: Cap) -> None:
+    """Presets with DOF and torque limits first; floating-base models marked not loadable."""
+    monkeypatch.setattr(scenario_robots, "PRESETS", PRESETS[:1])
+    code, out, err = run(capsys, "robots")
+    assert code == 0, err
+    assert out.index("citedi_2dof") < out.index("floating base, not loadable")
+    assert "citedi_2dof    2  0.751-4" in out
+    floating = out.split("floating base, not loadable")[1]
+    assert "anymal" in floating and "talos" in floating
+    code, out, _ = run(capsys, "robots", "--json")
+    rows = {r["name"]: r for r in json.loads(out)}
+    assert rows["citedi_2dof"]["dof"] == 2 and rows["anymal"]["loadable"] is False
+
+
+def test_inspect_shows_joints_limits_and_assumption_3(tmp_path: Path, capsys: Cap) -> None:
+    """Inspect lists K, u_max and friction; (3) holds on the paper arm, fails when weak."""
+    code, out, err = run(capsys, "inspect", "citedi_2dof")
+    assert code == 0, err
+    assert "joint2" in out and "0.3753" in out and "N·m/V" in out
+    assert "at q = 0: holds" in out
+    code, out, err = run(capsys, "inspect", str(arm(tmp_path, e1=1.0, e2=8.0)))
+    assert code == 0, err
+    assert "at q = 0: FAILS" in out and "joint shoulder" in out
+
+
+def test_play_calls_the_viewer(tmp_path: Path, monkeypatch: MP, capsys: Cap) -> None:
+    """'play DIR --html F' calls tsctl.viewer.write_run_html; 'play DIR' calls play_run."""
+    calls = []
+    fake = types.ModuleType("tsctl.viewer")
+    fake.write_run_html = lambda d, h, fps, controllers: calls.append(("html", d, h, fps)) or h
+    fake.play_run = lambda d, speed, ghost, controllers: calls.append(("play", d, speed, ghost))
+    monkeypatch.setitem(sys.modules, "tsctl.viewer", fake)
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
+    assert code == 0, err
+    code, _, err = run(capsys, "play", str(tmp_path / "r"), "--html", str(tmp_path / "x.html"),
+                       "--fps", "12")
+    assert code == 0, err
+    code, _, err = run(capsys, "play", str(tmp_path / "r"), "--speed", "2", "--ghost")
+    assert code == 0, err
+    assert calls == [("html", tmp_path / "r", tmp_path / "x.html", 12.0),
+                     ("play", tmp_path / "r", 2.0, True)]
+
+
+def test_play_without_the_viewer_is_a_runtime_error(tmp_path: Path, monkeypatch: MP,
+                                                    capsys: Cap) -> None:
+    """If tsctl.viewer cannot be imported, play exits 1 with one line."""
+    monkeypatch.setitem(sys.modules, "tsctl.viewer", None)
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "summary.json").write_text("{}")
+    code, _, err = run(capsys, "play", str(tmp_path / "r"))
+    assert code == 1 and "viewer (tsctl.viewer) is not available" in error_line(err)
+
+
+# ---- bad input: message and exit code ------------------------------------------------
+
+
+@pytest.mark.parametrize("argv, code, needle", [
+    (["run", "missing.toml"], 2, "scenario file missing.toml does not exist"),
+    (["run", "--robot", "missing.urdf"], 2, "missing.urdf does not exist"),
+    (["run", "--waypoints", "missing.csv"], 2, "missing.csv does not exist"),
+    (["play", "missing_dir"], 2, "missing_dir is not a results folder"),
+    (["run", "--robot", "pandda"], 2, "unknown robot 'pandda'"),
+    (["run", "--robot", "pandda"], 2, "Did you mean panda"),
+    (["run", "--robot", "panda", "--center", "0,0"], 2, "controls 7 joints"),
+    (["run", "--kp", "0"], 2, "--kp must be > 0, got 0.0"),
+    (["run", "--kv", "-3"], 2, "--kv must be > 0"),
+    (["run", "--kpc", "nan"], 2, "--kpc must be a finite number"),
+    (["run", "--torque-limit", "inf"], 2, "--torque-limit must be a finite number"),
+    (["run", "--command-limit", "joint1=0"], 2, "--command-limit.joint1 must be > 0"),
+    (["run", "--command-gain", "-1"], 2, "--command-gain must be > 0"),
+    (["run", "--rate", "0"], 2, "--rate must be > 0"),
+    (["run", "--duration", "-1"], 2, "--duration must be > 0"),
+    (["run", "--s0", "0"], 2, "--s0 must be > 0, got 0.0: the method needs s0 > 0 (6)"),
+    (["run", "--s0", "-1"], 2, "the method needs s0 > 0 (6)"),
+    (["run", "--controller", "fastest"], 2, "unknown controller 'fastest'"),
+    (["run", "--kp", "abc"], 2, "--kp: cannot read 'abc'"),
+    (["run", "--path", "spiral"], 2, "invalid choice: 'spiral'"),
+    (["run", "--no-such-option"], 2, "unrecognized arguments: --no-such-option"),
+    (["launch"], 2, "invalid choice: 'launch'"),
+])
+def test_bad_command_lines(argv: list[str], code: int, needle: str, tmp_path: Path,
+                           monkeypatch: MP, capsys: Cap) -> None:
+    """Each bad command line gets one error line naming the problem, and its exit code."""
+    monkeypatch.chdir(tmp_path)
+    got, _, err = run(capsys, *argv, "--out", "o") if argv[0] == "run" else run(capsys, *argv)
+    assert got == code and needle in error_line(err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_nan_in_a_scenario_file(tmp_path: Path, capsys: Cap) -> None:
+    """A NaN in a scenario file: exit 2, the key named."""
+    file = tmp_path / "s.toml"
+    file.write_text("[path]\nradius = nan\n")
+    code, _, err = run(capsys, "run", str(file), "--out", str(tmp_path / "o"))
+    assert code == 2 and "path.radius must be a finite number, got nan" in error_line(err)
+
+
+def test_unknown_scenario_key(tmp_path: Path, capsys: Cap) -> None:
+    """An unknown key in a scenario file: exit 2, the key and the valid ones named."""
+    file = tmp_path / "s.toml"
+    file.write_text("[gains]\nkpp = 3.0\n")
+    code, _, err = run(capsys, "run", str(file))
+    line = error_line(err)
+    assert code == 2 and "unknown key 'gains.kpp'" in line and "kpc, kr, kv" in line
+
+
+def test_malformed_urdf(tmp_path: Path, capsys: Cap) -> None:
+    """A URDF that does not parse: exit 1, 'cannot read URDF'."""
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    code, _, err = run(capsys, "run", "--robot", str(bad), "--out", str(tmp_path / "o"))
+    assert code == 1 and "cannot read URDF" in error_line(err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_waypoints_of_the_wrong_dimension(tmp_path: Path, capsys: Cap) -> None:
+    """Waypoints with three columns for a 2-joint arm: exit 2, the dimension named."""
+    wp = tmp_path / "wp.csv"
+    wp.write_text("0,0,0\n1,1,1\n")
+    code, _, err = run(capsys, "run", "--waypoints", str(wp), "--out", str(tmp_path / "o"))
+    assert code == 2 and "has 3 values but citedi_2dof controls 2 joints" in error_line(err)
+
+
+def test_zero_effort_needs_an_override(tmp_path: Path, capsys: Cap) -> None:
+    """URDF effort 0 without --torque-limit: exit 2 naming the joint; with it the run works."""
+    urdf = arm(tmp_path, e1=0.0)
+    code, _, err = run(capsys, "run", *QUICK, "--robot", str(urdf), "--out",
+                       str(tmp_path / "o"))
+    line = error_line(err)
+    assert code == 2 and "joint 'shoulder' has no usable effort limit" in line
+    assert "--torque-limit shoulder=VALUE" in line
+    code, _, err = run(capsys, "run", *QUICK, "--robot", str(urdf), "--torque-limit",
+                       "shoulder=25", "--out", str(tmp_path / "o"), "-q")
+    assert code == 0, err
+
+
+def test_unwritable_output_folder(tmp_path: Path, capsys: Cap) -> None:
+    """An output folder that cannot be created: exit 1, 'cannot write output folder'."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(blocker / "out"))
+    assert code == 1 and "cannot write output folder" in error_line(err)
+
+
+def test_existing_output_folder_needs_force(tmp_path: Path, capsys: Cap) -> None:
+    """An existing --out is left alone (exit 2) unless --force, which replaces it."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(out))
+    assert code == 2 and "exists; pass --force" in error_line(err)
+    assert (out / "mine.txt").read_text() == "keep"
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(out), "--force", "-q")
+    assert code == 0 and not (out / "mine.txt").exists() and (out / "summary.json").exists()
+
+
+def test_debug_shows_the_traceback(tmp_path: Path, capsys: Cap) -> None:
+    """With --debug the error keeps its traceback, and the exit code."""
+    code, _, err = run(capsys, "run", "--kp", "0", "--debug")
+    assert code == 2 and "Traceback" in err and "tsctl: error: --kp must be > 0" in err
+
+
+def test_installed_entry_point_runs_as_a_subprocess(tmp_path: Path) -> None:
+    """The installed 'tsctl' script runs a short job (JSON on stdout) and reports errors."""
+    exe = Path(sys.executable).with_name("tsctl")
+    assert exe.is_file(), exe
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    done = subprocess.run([str(exe), "run", *QUICK, "--out", str(tmp_path / "o"), "--json"],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "progress" not in done.stderr and "step/s" not in done.stderr  # not a terminal
+    assert set(json.loads(done.stdout)["controllers"]) == {"classical", "time-scaling"}
+    bad = subprocess.run([str(exe), "run", "--robot", "pandda"], capture_output=True,
+                         text=True, env=env, timeout=300)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().splitlines() == [bad.stderr.strip()]
+    mod = subprocess.run([sys.executable, "-m", "tsctl", "--version"], capture_output=True,
+                         text=True, timeout=300)
+    assert mod.returncode == 0 and mod.stdout.startswith("tsctl ")

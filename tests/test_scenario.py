@@ -1,0 +1,271 @@
+"""Scenarios: TOML round trip, validation of every value, defaults, running, output folder."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scenarios import robot
+
+import tsctl
+import tsctl.scenario_run as scenario_run
+from tsctl.control import CONTROLLERS, ComputedTorque
+from tsctl.exceptions import ConfigError, JointError, TsctlError
+from tsctl.scenario import PathSpec, Scenario, load_scenario, run_scenario
+from tsctl.scenario_build import build_reference, read_waypoints
+from tsctl.scenario_defaults import (
+    TORQUE_DEMAND,
+    VELOCITY_MARGIN,
+    default_center,
+    default_circle_joints,
+    default_radius,
+    demanding_speed,
+    resolve,
+)
+from tsctl.scenario_options import OPTIONS, apply_overrides
+from tsctl.scenario_run import controller_names, expand_controllers, make_controller
+
+
+def short(scenario: Scenario, duration: float = 0.5) -> Scenario:
+    """The same scenario, shortened for a quick test."""
+    return scenario.replace(duration=duration, metrics_window=0.2)
+
+
+def test_paper_scenario_round_trips_through_toml(tmp_path: Path) -> None:
+    """Writing the paper scenario to TOML and reading it back gives the same scenario."""
+    file = tmp_path / "paper.toml"
+    file.write_text(Scenario.paper().to_toml(("a header line",)))
+    assert load_scenario(file) == Scenario.paper()
+
+
+def test_paper_scenario_is_the_documented_main_job() -> None:
+    """The main job: citedi_2dof, radius 1 rad, v0 = 7.5, 10 s, both controllers, masses x1.2."""
+    s = Scenario.paper()
+    assert (s.robot.spec, s.path.radius, s.path.speed, s.duration) == ("citedi_2dof", 1.0,
+                                                                      7.5, 10.0)
+    assert s.controllers == ("classical", "time-scaling")
+    assert s.model_error.mass_scale == 1.2 and s.model_error.payload_mass == 0.0
+
+
+@pytest.mark.parametrize("section, key", [
+    ("path", "radius"), ("path", "speed"), ("gains", "kp"), ("gains", "kpc"),
+    ("run", "duration"), ("run", "rate"), ("model_error", "mass_scale"),
+    ("timing", "s_start"), ("robot", "torque_limits"),
+])
+def test_nan_in_a_scenario_is_an_error_naming_the_key(tmp_path: Path, section: str,
+                                                       key: str) -> None:
+    """A NaN anywhere in a scenario file is a ConfigError whose message names the key."""
+    file = tmp_path / "nan.toml"
+    file.write_text(f"[{section}]\n{key} = nan\n")
+    with pytest.raises(ConfigError, match=rf"{section}\.{key}.*finite"):
+        load_scenario(file)
+
+
+@pytest.mark.parametrize("text, key", [
+    ("radus = 1.0", "path.radus"), ("", None),
+])
+def test_unknown_key_names_it_and_the_valid_ones(tmp_path: Path, text: str,
+                                                  key: str | None) -> None:
+    """An unknown key is an error that names it, suggests the close key, lists the valid ones."""
+    file = tmp_path / "bad.toml"
+    file.write_text(f"[path]\n{text}\n" if key else "durration = 3\n")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(file)
+    message = str(info.value)
+    if key:
+        assert key in message and "radius" in message and "speed" in message
+    else:
+        assert "durration" in message and "robot" in message
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("gains.kp", 0.0, "must be > 0"), ("gains.kv", -1.0, "must be > 0"),
+    ("gains.kvc", math.inf, "finite"), ("robot.command_limits", {"joint1": 0.0}, "> 0"),
+    ("robot.command_gain", -2.0, "> 0"), ("path.radius", -0.5, "> 0"),
+    ("run.substeps", 1.5, "integer"),
+])
+def test_non_positive_or_non_finite_values_are_rejected(key: str, value: object,
+                                                        needle: str) -> None:
+    """Zero, negative or non-finite gains and limits raise ConfigError naming the option."""
+    with pytest.raises(ConfigError, match=needle) as info:
+        apply_overrides(Scenario.paper(), {key: value})
+    flag = {o.key: o.flag for o in OPTIONS}.get(key, key)
+    assert flag in str(info.value)
+
+
+@pytest.mark.parametrize("s0", [0.0, -1.0])
+def test_s0_must_be_positive(s0: float) -> None:
+    """s0 <= 0 is rejected (6)."""
+    with pytest.raises(ConfigError, match="--s0 must be > 0"):
+        apply_overrides(Scenario.paper(), {"timing.s_start": s0})
+
+
+def test_controller_aliases_expand_from_the_registry() -> None:
+    """'both' is classical + time-scaling, 'all' every registered controller; others fail."""
+    assert expand_controllers(["both"]) == ("classical", "time-scaling")
+    assert expand_controllers(["all"]) == tuple(sorted(CONTROLLERS))
+    with pytest.raises(ConfigError, match="unknown controller 'fast'.*classical"):
+        expand_controllers(["fast"])
+
+
+def test_a_controller_added_to_the_registry_is_runnable(monkeypatch: pytest.MonkeyPatch
+                                                        ) -> None:
+    """A new CONTROLLERS entry is listed and built with the scenario's gains and rate."""
+    class Slow(ComputedTorque):
+        name = "slow"
+
+    monkeypatch.setitem(CONTROLLERS, "slow", Slow)
+    assert "slow" in controller_names()
+    scenario = apply_overrides(Scenario.paper(), {"run.controllers": ["slow"],
+                                                  "run.rate": 500.0, "gains.kp": 50.0})
+    r = robot("citedi_2dof")
+    resolved = resolve(scenario, r)
+    ctl = make_controller("slow", r, build_reference(resolved, r), resolved)
+    assert isinstance(ctl, Slow) and ctl.rate == 500.0 and ctl.gains.kp == 50.0
+
+
+@pytest.mark.parametrize("name", ["citedi_2dof", "ur5", "panda"])
+def test_default_circle_stays_inside_joint_limits(name: str) -> None:
+    """The default circle lies within the joint limits, radius <= 1 rad, 25 % of a half-range."""
+    r = robot(name)
+    pair = default_circle_joints(r)
+    radius = default_radius(r, pair)
+    center = np.array(default_center(r, pair, radius))
+    lower, upper = r.position_limits
+    assert 0 < radius <= 1.0
+    for k in pair:
+        assert lower[k] <= center[k] - radius and center[k] + radius <= upper[k], name
+        assert radius <= 0.25 * (upper[k] - lower[k]) / 2 + 1e-12, name
+
+
+def test_default_circle_joints_follow_gravity() -> None:
+    """Planar arm: the first two joints. UR5: shoulder lift and elbow, which carry gravity."""
+    assert default_circle_joints(robot("citedi_2dof")) == (0, 1)
+    ur5 = robot("ur5")
+    pair = default_circle_joints(ur5)
+    assert [ur5.joint_names[k] for k in pair] == ["shoulder_lift_joint", "elbow_joint"]
+
+
+def test_default_speed_is_demanding_or_capped_by_velocity_limits() -> None:
+    """v0 makes the nominal circle need >= 1.5 tau_max, unless capped at 2x velocity limits."""
+    import pinocchio as pin
+
+    for name in ("citedi_2dof", "ur5", "panda"):
+        r = robot(name)
+        pair = default_circle_joints(r)
+        radius = default_radius(r, pair)
+        center = default_center(r, pair, radius)
+        v0 = demanding_speed(r, pair, center, radius, 1.0)
+        path = tsctl.paths.Circle(center, radius, v0, pair)
+        data = r.model.createData()
+        peak = max(np.max(np.abs(pin.rnea(r.model, data, r.pin_q(q), dq, ddq))
+                          / r.torque_limit)
+                   for q, dq, ddq in (path.evaluate(s) for s in np.linspace(1, 3, 400)))
+        capped = radius * v0 >= 0.9 * VELOCITY_MARGIN * r.velocity_limit[list(pair)].min()
+        assert peak >= 0.95 * TORQUE_DEMAND or capped, (name, v0, peak)
+
+
+def test_path_dimension_must_match_the_controlled_joints() -> None:
+    """A centre with the wrong number of values is a ConfigError naming the joints."""
+    scenario = apply_overrides(Scenario.paper(), {"path.center": [0.0, 0.0, 0.0]})
+    with pytest.raises(ConfigError, match="path.center has 3 values but citedi_2dof "
+                                          "controls 2 joints"):
+        resolve(scenario, robot("citedi_2dof"))
+
+
+def test_circle_joint_must_be_controlled() -> None:
+    """A circle joint that the robot does not control is a JointError listing valid joints."""
+    scenario = Scenario.paper().replace(path=PathSpec(joints=("joint1", "elbow")))
+    with pytest.raises(JointError, match="Valid joints: joint1, joint2"):
+        resolve(scenario, robot("citedi_2dof"))
+
+
+def test_waypoint_files_csv_with_header_and_json(tmp_path: Path) -> None:
+    """A CSV header reorders the columns to the robot's joints; JSON gives the same rows."""
+    csv = tmp_path / "wp.csv"
+    csv.write_text("# a comment\njoint2,joint1\n0.0,1.0\n0.5,0.5\n1.0,0.0\n")
+    js = tmp_path / "wp.json"
+    js.write_text(json.dumps({"joints": ["joint1", "joint2"],
+                              "points": [[1, 0], [0.5, 0.5], [0, 1]]}))
+    r = robot("citedi_2dof")
+    got = [resolve(apply_overrides(Scenario.paper(), {"path.file": str(f)}), r).path.points
+           for f in (csv, js)]
+    assert got[0] == got[1] == ((1.0, 0.0), (0.5, 0.5), (0.0, 1.0))
+
+
+def test_a_bad_waypoint_cell_names_the_row(tmp_path: Path) -> None:
+    """A cell that is not a number is a ConfigError naming the file and the row."""
+    csv = tmp_path / "wp.csv"
+    csv.write_text("1.0,0.0\n0.5,abc\n")
+    with pytest.raises(ConfigError, match=r"row 2: 'abc' is not a number"):
+        read_waypoints(csv)
+
+
+def test_changing_the_robot_drops_robot_dependent_values() -> None:
+    """Overriding the robot resets the paper's circle so it is chosen for the new robot."""
+    scenario = apply_overrides(Scenario.paper(), {"robot.spec": "ur5"})
+    assert scenario.path == PathSpec("circle") and scenario.robot.joints is None
+    assert scenario.name == "ur5-circle" and scenario.model_error.mass_scale == 1.2
+
+
+def test_run_writes_a_folder_whose_scenario_reproduces_the_run(tmp_path: Path) -> None:
+    """OUT/scenario.toml run again gives the same recorded signals."""
+    scenario = short(apply_overrides(Scenario.paper(), {"path.kind": "point-to-point"}))
+    first = run_scenario(scenario, tmp_path / "a", figures=False)
+    files = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert files == ["classical.metrics.json", "classical.npz", "scenario.toml",
+                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz"]
+    again = run_scenario(load_scenario(tmp_path / "a" / "scenario.toml"), None)
+    for name, res in first.items():
+        np.testing.assert_array_equal(res.u, again[name].u, err_msg=name)
+
+
+def test_existing_folder_is_kept_unless_forced(tmp_path: Path) -> None:
+    """An existing output folder is never replaced without force; with force it is."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="exists; pass --force"):
+        run_scenario(short(Scenario.paper()), out, figures=False)
+    assert (out / "keep.txt").read_text() == "mine"
+    run_scenario(short(Scenario.paper()), out, force=True, figures=False)
+    assert not (out / "keep.txt").exists() and (out / "summary.json").is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_a_failed_run_leaves_no_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """If the second controller fails, neither OUT nor a partial sibling remains."""
+    calls = []
+    real = scenario_run.simulate
+
+    def flaky(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        if len(calls) == 2:
+            raise tsctl.exceptions.SimulationDiverged(0.1, "test")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scenario_run, "simulate", flaky)
+    with pytest.raises(TsctlError, match="diverged"):
+        run_scenario(short(Scenario.paper()), tmp_path / "out", figures=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unwritable_output_folder_is_an_error(tmp_path: Path) -> None:
+    """An output folder below a file cannot be created: TsctlError naming it."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(TsctlError, match="cannot write output folder"):
+        run_scenario(short(Scenario.paper()), blocker / "out", figures=False)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_resolved_scenarios_round_trip_through_toml(name: str, tmp_path: Path) -> None:
+    """A scenario resolved for another arm writes TOML that reads back unchanged."""
+    scenario = apply_overrides(Scenario.paper(), {"robot.spec": name})
+    resolved = resolve(scenario, robot(name))
+    file = tmp_path / "s.toml"
+    file.write_text(resolved.to_toml())
+    assert load_scenario(file) == resolved
