@@ -132,3 +132,10 @@ def test_presets_are_sorted_and_all_load():
         expected = len(preset.controlled_joints) if preset.controlled_joints else r.dof
         assert r.dof == expected, preset.name
         assert np.all(r.torque_limit > 0), preset.name
+
+
+def test_folder_named_like_a_robot_is_not_a_urdf(tmp_path, monkeypatch):
+    """A folder ./panda in the working directory does not shadow the robot name."""
+    (tmp_path / "panda").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert tsctl.load_robot("panda").dof == 7

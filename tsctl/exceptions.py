@@ -107,3 +107,7 @@ class MissingExtra(TsctlError, ImportError):
 
 class AssumptionWarning(UserWarning):
     """A soft assumption of the method (e.g. (3)) does not hold; the run goes on."""
+
+
+class MissingMeshWarning(UserWarning):
+    """Some mesh files of a robot do not resolve; it is drawn with simple shapes."""

@@ -221,7 +221,7 @@ def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]
     """Resolve ``spec`` to (name, URDF path or None, example-robot-data name or None)."""
     text = os.fspath(spec)
     path = Path(text).expanduser()
-    if path.suffix == ".urdf" or os.sep in text or path.exists():
+    if path.suffix == ".urdf" or os.sep in text or path.is_file():
         if not path.exists():
             raise URDFError(f"URDF file {path} does not exist")
         return path.stem, path, None

@@ -18,14 +18,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import MissingMeshWarning
 from .robot import Robot
 
 GREY = (0.75, 0.76, 0.78, 1.0)
 JOINT_COLOR = (0.20, 0.20, 0.22, 1.0)
-
-
-class MissingMeshWarning(UserWarning):
-    """Some mesh files of a robot do not resolve; it is drawn with simple shapes."""
 
 
 @dataclass(frozen=True)
