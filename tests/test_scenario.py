@@ -269,3 +269,27 @@ def test_resolved_scenarios_round_trip_through_toml(name: str, tmp_path: Path) -
     file = tmp_path / "s.toml"
     file.write_text(resolved.to_toml())
     assert load_scenario(file) == resolved
+
+
+def test_changing_the_path_kind_renames_and_drops_the_paper_timing() -> None:
+    """A point-to-point run of the paper arm is named for it and gets a rest-to-rest law."""
+    scenario = apply_overrides(Scenario.paper(), {"path.kind": "point-to-point"})
+    assert scenario.name == "citedi_2dof-point-to-point"
+    assert scenario.timing.kind is None and scenario.path == PathSpec("point-to-point")
+    assert resolve(scenario, robot("citedi_2dof")).timing.kind == "rest-to-rest"
+
+
+EXAMPLES = sorted((Path(__file__).parents[1] / "docs" / "scenarios").glob("*.toml"))
+
+
+@pytest.mark.parametrize("file", EXAMPLES, ids=[f.stem for f in EXAMPLES])
+def test_example_scenarios_load_and_resolve(file: Path) -> None:
+    """Every scenario in docs/scenarios reads, resolves for its robot and round-trips."""
+    scenario = load_scenario(file)
+    resolved = resolve(scenario, robot(scenario.robot.spec))
+    assert Scenario.from_dict(resolved.to_dict()) == resolved, file.name
+
+
+def test_docs_paper_scenario_is_the_main_job() -> None:
+    """docs/scenarios/paper.toml describes exactly Scenario.paper()."""
+    assert load_scenario(EXAMPLES[0].with_name("paper.toml")) == Scenario.paper()

@@ -170,10 +170,11 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
     if "path.file" in new and "path.kind" not in new:
         new["path.kind"] = "waypoints"
     kind = new.get("path.kind", data["path"]["kind"])
-    if kind != data["path"]["kind"]:
+    kind_changed = kind != data["path"]["kind"]
+    if kind_changed:
         data["path"] = {}
         new.setdefault("timing.kind", None)
-    if robot_changed or kind != data["path"].get("kind", kind):
+    if robot_changed or kind_changed:
         data["name"] = f"{Path(data['robot']['spec'] if spec is None else spec).stem}-{kind}"
     if new.get("timing.kind", data["timing"].get("kind")) != data["timing"].get("kind"):
         data["timing"] = {k: v for k, v in data["timing"].items() if k == "s_start"}
