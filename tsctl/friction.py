@@ -53,6 +53,8 @@ class Friction:
         n = self.viscous.size
         if self.coulomb_positive.size != n or self.coulomb_negative.size != n:
             raise ConfigError("friction arrays must all have one entry per joint")
+        has_coulomb = bool(np.any(self.coulomb_positive > 0) or np.any(self.coulomb_negative > 0))
+        object.__setattr__(self, "_has_coulomb", has_coulomb)  # not a field: read per step
 
     @classmethod
     def zero(cls, n: int) -> Friction:
@@ -67,7 +69,7 @@ class Friction:
     @property
     def has_coulomb(self) -> bool:
         """Whether any joint has Coulomb friction."""
-        return bool(np.any(self.coulomb_positive > 0) or np.any(self.coulomb_negative > 0))
+        return self._has_coulomb  # type: ignore[attr-defined, no-any-return]
 
     def scaled(self, factor: float) -> Friction:
         """Every coefficient multiplied by ``factor`` (0 leaves friction out)."""
@@ -94,7 +96,9 @@ class Friction:
         return out
 
     def torque(self, v: np.ndarray, direction: np.ndarray | None = None) -> np.ndarray:
-        """Friction torque :math:`F_v \\dot q + f_c(\\dot q)` of (1) [N·m] (see :meth:`coulomb`)."""
+        """Friction torque :math:`F_v \\dot q + f_c(\\dot q)` of (1) [N·m]; see :meth:`coulomb`."""
+        if not self._has_coulomb:  # type: ignore[attr-defined]
+            return self.viscous * v  # f_c = 0 for every velocity and direction
         return self.viscous * v + self.coulomb(v, direction)
 
     def static_bound(self) -> np.ndarray:

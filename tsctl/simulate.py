@@ -101,15 +101,16 @@ def simulate(
     q, v = sim.q, sim.v
     finished = False
     k = 0
+    control, advance = controller.step, sim.step  # bound once, called every step
     for k in range(steps):
         t = k * dt
-        u = controller.step(t, q, v)
+        u = control(t, q, v)
         d = controller.diagnostics
         Q[k], V[k], U[k] = q, v, u
         QR[k], VR[k] = d.q_ref, d.v_ref
         SG[k], SGD[k], C[k], CD[k], CDD[k] = d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot
         CMIN[k], CMAX[k], R[k], crossed[k] = d.c_ddot_min, d.c_ddot_max, d.r, d.crossed
-        q, v = sim.step(u)
+        q, v = advance(u)
         UA[k] = sim.u_applied
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))

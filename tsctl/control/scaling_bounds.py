@@ -26,18 +26,23 @@ def joint_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
 
 def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
                    ) -> tuple[float, float]:
-    """:math:`\\ddot c^{min} = \\max_i \\ddot c_i^{min}` (21), :math:`\\ddot c^{max} = \\min_i \\ddot c_i^{max}` (20).
+    """Admissible interval of :math:`\\ddot c`, reduced over joints, (20)-(21).
 
+    :math:`\\ddot c^{min} = \\max_i \\ddot c_i^{min}` (21),
+    :math:`\\ddot c^{max} = \\min_i \\ddot c_i^{max}` (20).
     Same result as :func:`joint_scaling_bounds` reduced over joints, written for the
     1 kHz loop: since :math:`u^{max} > 0`, the two candidate bounds of a joint are
     ordered by the sign of :math:`\\beta_{1i}`, so min/max of the pair select them.
     """
-    if not beta1.all():
+    if 0.0 in beta1.tolist():  # a joint with beta1 = 0 does not bound c̈
         c_min, c_max = joint_scaling_bounds(beta1, beta2, u_max)
         return float(c_min.max()), float(c_max.min())
-    a = (u_max - beta2) / beta1
-    b = (-u_max - beta2) / beta1
-    return float(np.minimum(a, b).max()), float(np.maximum(a, b).min())
+    a = u_max - beta2
+    a /= beta1  # candidate (u_max - beta2) / beta1
+    b = -u_max - beta2
+    b /= beta1  # candidate (-u_max - beta2) / beta1
+    # Reductions of a few floats are cheaper on Python lists than through numpy's.
+    return max(np.minimum(a, b).tolist()), min(np.maximum(a, b).tolist())  # (21), (20)
 
 
 def select_scaling_acceleration(v: float, c_min: float, c_max: float) -> tuple[float, bool]:

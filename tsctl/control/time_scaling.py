@@ -57,12 +57,13 @@ class TimeScalingController(Controller):
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
         d, m, g = self.diagnostics, self.estimate, self.scaling
-        timing, path = self.reference.timing, self.reference.path
+        reference = self.reference
+        timing, path = reference.timing, reference.path
         s, s_dot, s_ddot = timing.evaluate(t)
         c, c_dot, r = self.c, self.c_dot, self.r
         d.c, d.r = c, r
         sigma = c * s  # (11)
-        s_end = self.reference.s_end
+        s_end = self._s_end if reference is self._s_end_of else self._cache_s_end(reference)
         if sigma >= s_end:  # finite path done: hold q_d(s_f)
             qd, dqd, ddqd = path.evaluate(s_end)
             self.c_dot = 0.0
@@ -70,28 +71,33 @@ class TimeScalingController(Controller):
             d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
             a = self.kv * (-v) + self.kp * (qd - q)
             d.q_ref, d.v_ref = qd, 0.0 * dqd
-            tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a) + m.friction.torque(v, 0.0 * v if self._rest_direction else None)
+            tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)
+            tau += m.friction.torque(v, 0.0 * v if self._rest_direction else None)
             return tau * m.inv_gain
         sigma_dot = c_dot * s + c * s_dot  # below (11)
         gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
         qd, dqd, ddqd = path.evaluate(sigma)
         v_ref = dqd * sigma_dot
         pq = m.pin_q(q)
-        a = dqd * gamma + ddqd * (sigma_dot * sigma_dot)  # (13) without c̈ s
+        a = dqd * gamma
+        a += ddqd * (sigma_dot * sigma_dot)  # (13) without c̈ s
         a += self.kv * (v_ref - v)  # K_v ė  (16)
         a += self.kp * (qd - q)  # K_p e  (16)
-        beta2 = pin.rnea(m.model, m.data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
-        beta2 += m.friction.torque(v, v_ref if self._rest_direction else None)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
-        beta2 *= m.inv_gain  # command space (28)
-        beta1 = pin.crba(m.model, m.data, pq) @ dqd  # M̂ q_d'  (18)
-        beta1 *= s * m.inv_gain  # · s, command space
+        model, data, inv_gain = m.model, m.data, m.inv_gain
+        beta2 = pin.rnea(model, data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
+        direction = v_ref if self._rest_direction else None
+        beta2 += m.friction.torque(v, direction)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
+        beta2 *= inv_gain  # command space (28)
+        beta1 = pin.crba(model, data, pq).dot(dqd)  # M̂ q_d'  (18)
+        beta1 *= s * inv_gain  # · s, command space
         c_min, c_max = scaling_bounds(beta1, beta2, m.command_limit)  # (20)-(21)
+        kr = g.kr
         if t >= timing.t_end:  # finite path, timing law ended: home r to r* > 1
-            r_dot = g.kr * (g.homing_target - r)
-            r_ddot = -g.kr * r_dot
+            r_dot = kr * (g.homing_target - r)
+            r_ddot = -kr * r_dot
         else:
-            r_dot = -g.kr * (r - c)  # (25)
-            r_ddot = -g.kr * (r_dot - c_dot)  # derivative of (25)
+            r_dot = -kr * (r - c)  # (25)
+            r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
         v_law = r_ddot + g.kvc * (r_dot - c_dot) + g.kpc * (r - c)  # (24)
         c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
         u = beta1 * c_ddot  # (17)
@@ -103,3 +109,10 @@ class TimeScalingController(Controller):
         d.q_ref, d.v_ref, d.sigma, d.sigma_dot, d.c_dot = qd, v_ref, sigma, sigma_dot, c_dot
         d.c_ddot, d.c_ddot_min, d.c_ddot_max, d.crossed = c_ddot, c_min, c_max, crossed
         return u
+
+    _s_end_of: Reference | None = None  # the reference _s_end was read from
+
+    def _cache_s_end(self, reference: Reference) -> float:
+        """:math:`s_f` of ``reference``, kept for the next steps (a property chain)."""
+        self._s_end, self._s_end_of = reference.s_end, reference
+        return self._s_end

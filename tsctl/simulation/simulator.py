@@ -100,19 +100,32 @@ class Simulator:
         The applied command :math:`\\mathrm{sat}(u)` is available as
         :attr:`u_applied` afterwards.
         """
-        self.u_applied = self.actuator.saturate(u)
-        tau = self.actuator.torque(self.u_applied)
+        actuator = self.actuator
+        self.u_applied = u_applied = actuator.saturate(u)
+        tau = actuator.torque(u_applied)
         q, v, h = self.q, self.v, self.h
-        model, data, pin_q = self.model, self.data, self.plant.pin_q
+        model, data, pin_q, viscous = self.model, self.data, self.plant.pin_q, self._viscous
         for _ in range(self.substeps):
             pq = pin_q(q)
-            tau_net = tau - self._viscous * v
+            tau_net = tau - viscous * v
             if self._coulomb:
                 v = self._coulomb_step(pq, v, tau_net)
             else:
-                v = v + h * pin.aba(model, data, pq, v, tau_net)
+                dv = pin.aba(model, data, pq, v, tau_net)
+                dv *= h
+                v = v + dv
             q = q + h * v
         self.t += self.dt
+        # Cheap screen: False for a NaN speed or one beyond the bound; the sum of q is not
+        # finite if an entry is not. Only a failed screen runs the full checks.
+        if False in (np.abs(v) <= self.velocity_bound).tolist() \
+                or not math.isfinite(sum(q.tolist())):
+            self._check_state(q, v)
+        self.q, self.v = q, v
+        return q, v
+
+    def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Raise :class:`~tsctl.SimulationDiverged` if the state is not finite or too fast."""
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
             raise SimulationDiverged(self.t, "the plant state is NaN or inf")
         if np.any(np.abs(v) > self.velocity_bound):
@@ -120,8 +133,6 @@ class Simulator:
             raise SimulationDiverged(
                 self.t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
                 f"the bound {self.velocity_bound[i]:.3g}")
-        self.q, self.v = q, v
-        return q, v
 
     def _coulomb_step(self, pq: np.ndarray, v: np.ndarray, tau_net: np.ndarray) -> np.ndarray:
         """End-of-step velocity with Coulomb friction implicit in it."""
