@@ -3,11 +3,11 @@
 A :class:`Scenario` names the robot (and its limit overrides), the path, the timing
 law, the controllers, their gains, the model error and the run's length and rate. It
 is read from TOML (:meth:`Scenario.from_toml`), written back (:meth:`Scenario.to_toml`)
-and run by :func:`run_scenario`, the one call behind ``tsctl run``. Every key left out
-takes the value of the main job, :meth:`Scenario.paper`; path and timing values that
-depend on the robot are chosen by :func:`tsctl.scenario_defaults.resolve` and written
-into the resolved scenario of every run. The file format is documented in
-``docs/cli.md``.
+and run by :func:`run_scenario`, the one call behind ``tsctl run``. A key left out takes
+the value of the main job, :meth:`Scenario.paper`, except the path and timing values
+that depend on the robot: :func:`tsctl.scenario_defaults.resolve` chooses those for the
+loaded robot, and every run writes them into its resolved scenario. The file format
+is documented in ``docs/cli.md``; :mod:`tsctl.scenario_parse` checks it.
 """
 
 from __future__ import annotations
@@ -18,22 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .exceptions import ConfigError
 from .model_error import ModelError
 from .scenario_toml import (
     PerJoint,
-    check_keys,
-    choice,
     dumps,
-    existing_file,
-    gain,
-    matrix,
-    names,
-    number,
-    per_joint,
     read_toml,
-    text,
-    vector,
 )
 
 if TYPE_CHECKING:
@@ -53,12 +42,12 @@ TIMING_KINDS: dict[str, tuple[str, ...]] = {
 }
 """Timing-law kinds and the keys each takes (besides ``kind``)."""
 
-_ROBOT = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
-_RUN = ("controllers", "duration", "rate", "substeps", "metrics_window")
-_GAINS = ("kp", "kv", "kpc", "kvc", "kr")
-_ERROR = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
-          "plant_urdf")
-_SECTIONS = ("robot", "path", "timing", "gains", "model_error", "run")
+ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
+RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window")
+GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr")
+ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
+              "plant_urdf")
+SECTIONS = ("robot", "path", "timing", "gains", "model_error", "run")
 
 
 @dataclass(frozen=True)
@@ -180,7 +169,9 @@ class Scenario:
         ``labels`` maps a key such as ``"gains.kp"`` to the name errors should use
         (``"--kp"`` for a command-line value).
         """
-        return _parse(data, base_dir, labels or {})
+        from .scenario_parse import parse_scenario
+
+        return parse_scenario(data, base_dir, labels or {})
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scenario:
@@ -201,16 +192,16 @@ class Scenario:
                     out[key] = value
             return out
 
-        error = table(self.model_error, _ERROR)
+        error = table(self.model_error, ERROR_KEYS)
         if error.get("payload_offset") == (0.0, 0.0, 0.0):
             del error["payload_offset"]
-        run = table(self, _RUN)
+        run = table(self, RUN_KEYS)
         return {
             "name": self.name,
-            "robot": table(self.robot, _ROBOT),
+            "robot": table(self.robot, ROBOT_KEYS),
             "path": table(self.path, ("kind",) + PATH_KINDS[self.path.kind]),
-            "timing": table(self.timing, ("kind",) + _timing_keys(self.timing.kind)),
-            "gains": table(self.gains, _GAINS),
+            "timing": table(self.timing, ("kind",) + timing_keys(self.timing.kind)),
+            "gains": table(self.gains, GAIN_KEYS),
             "model_error": error,
             "run": run if self.metrics_window is not None else {**run, "metrics_window": 0.0},
         }
@@ -241,110 +232,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     return run(scenario, out_dir=out_dir, force=force, progress=progress, figures=figures)
 
 
-def _timing_keys(kind: str | None) -> tuple[str, ...]:
+def timing_keys(kind: str | None) -> tuple[str, ...]:
+    """Keys of timing kind ``kind``; for ``None`` (chosen later) those of every kind."""
     if kind is None:
         return tuple(dict.fromkeys(k for keys in TIMING_KINDS.values() for k in keys))
     return TIMING_KINDS[kind]
-
-
-def _parse(data: Mapping[str, Any], base: Path | None, labels: Mapping[str, str]) -> Scenario:
-    def lab(key: str) -> str:
-        return labels.get(key, key)
-
-    check_keys(data, ("name",) + _SECTIONS, "")
-    for section in _SECTIONS:
-        if not isinstance(data.get(section, {}), Mapping):
-            raise ConfigError(f"[{section}] must be a table")
-    default = Scenario.paper()
-    name = text(lab("name"), data.get("name", default.name))
-
-    raw = dict(data.get("robot", {}))
-    check_keys(raw, _ROBOT, "robot")
-    spec = text(lab("robot.spec"), raw.get("spec", default.robot.spec))
-    if spec.endswith(".urdf") or "/" in spec:
-        spec = existing_file(lab("robot.spec"), spec, base)
-    robot = RobotSpec(
-        spec=spec,
-        joints=names(lab("robot.joints"), raw["joints"]) if "joints" in raw else None,
-        **{k: per_joint(lab(f"robot.{k}"), raw.get(k))
-           for k in ("torque_limits", "command_gain", "command_limits")},
-    )
-
-    raw = dict(data.get("path", {}))
-    kind = choice(lab("path.kind"), raw.pop("kind", "circle"), tuple(PATH_KINDS))
-    check_keys(raw, PATH_KINDS[kind], "path", f" for kind '{kind}'")
-    path = PathSpec(
-        kind=kind,
-        joints=names(lab("path.joints"), raw["joints"], 2) if "joints" in raw else None,
-        center=vector(lab("path.center"), raw["center"]) if "center" in raw else None,
-        radius=number(lab("path.radius"), raw["radius"]) if "radius" in raw else None,
-        speed=number(lab("path.speed"), raw["speed"]) if "speed" in raw else None,
-        start=vector(lab("path.start"), raw["start"]) if "start" in raw else None,
-        goal=vector(lab("path.goal"), raw["goal"]) if "goal" in raw else None,
-        points=matrix(lab("path.points"), raw["points"]) if "points" in raw else None,
-        file=existing_file(lab("path.file"), raw["file"], base) if "file" in raw else None,
-        s_end=number(lab("path.s_end"), raw["s_end"]) if "s_end" in raw else None,
-    )
-    if path.points is not None and path.file is not None:
-        raise ConfigError(f"give {lab('path.points')} or {lab('path.file')}, not both")
-
-    raw = dict(data.get("timing", {}))
-    tkind = raw.pop("kind", None)
-    if tkind is not None:
-        tkind = choice(lab("timing.kind"), tkind, tuple(TIMING_KINDS))
-    check_keys(raw, _timing_keys(tkind), "timing", f" for kind '{tkind}'" if tkind else "")
-    s0 = raw.get("s_start", 1.0)
-    if isinstance(s0, (int, float)) and not isinstance(s0, bool) and s0 <= 0:
-        raise ConfigError(f"{lab('timing.s_start')} must be > 0, got {s0!r}: the method needs "
-                          "s0 > 0 (6), since beta1 = M q_d'(sigma) s vanishes at s = 0")
-    timing = TimingSpec(
-        kind=tkind,
-        s_start=number(lab("timing.s_start"), s0),
-        **{k: number(lab(f"timing.{k}"), raw[k]) if k in raw else None
-           for k in ("ramp_time", "speed", "move_time")},
-    )
-
-    raw = dict(data.get("gains", {}))
-    check_keys(raw, _GAINS, "gains")
-    gains = GainSpec(
-        kp=gain(lab("gains.kp"), raw.get("kp", 70.0)),
-        kv=gain(lab("gains.kv"), raw.get("kv", 3.5)),
-        kpc=number(lab("gains.kpc"), raw.get("kpc", 10.0)),
-        kvc=number(lab("gains.kvc"), raw["kvc"]) if "kvc" in raw else None,
-        kr=number(lab("gains.kr"), raw["kr"]) if "kr" in raw else None,
-    )
-
-    raw = dict(data.get("model_error", {}))
-    check_keys(raw, _ERROR, "model_error")
-    error = ModelError(
-        mass_scale=number(lab("model_error.mass_scale"), raw.get("mass_scale", 1.2)),
-        payload_mass=number(lab("model_error.payload_mass"), raw.get("payload_mass", 0.0),
-                            strict=False),
-        payload_frame=text(lab("model_error.payload_frame"), raw["payload_frame"])
-        if "payload_frame" in raw else None,
-        payload_offset=vector(lab("model_error.payload_offset"),
-                              raw.get("payload_offset", (0.0, 0.0, 0.0)), 3),
-        friction_scale=number(lab("model_error.friction_scale"),
-                              raw.get("friction_scale", 1.0), strict=False),
-        plant_urdf=existing_file(lab("model_error.plant_urdf"), raw["plant_urdf"], base)
-        if "plant_urdf" in raw else None,
-    )
-
-    raw = dict(data.get("run", {}))
-    check_keys(raw, _RUN, "run")
-    from .scenario_run import expand_controllers
-
-    controllers = expand_controllers(
-        names(lab("run.controllers"), raw.get("controllers", default.controllers)),
-        lab("run.controllers"))
-    window = number(lab("run.metrics_window"), raw.get("metrics_window", 3.0), strict=False)
-    return Scenario(
-        name=name, robot=robot, path=path, timing=timing, gains=gains, model_error=error,
-        controllers=controllers,
-        duration=number(lab("run.duration"), raw.get("duration", default.duration)),
-        rate=number(lab("run.rate"), raw.get("rate", default.rate)),
-        substeps=int(number(lab("run.substeps"), raw.get("substeps", 1), integer=True)),
-        metrics_window=window or None,
-        base_dir=base,
-    )
-

@@ -16,6 +16,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .exceptions import ConfigError
 from .paths import Circle, PointToPoint, Spline
@@ -23,6 +24,9 @@ from .paths import Path as JointPath
 from .reference import Reference
 from .robot import Robot
 from .timing import ConstantSpeed, PaperTiming, RestToRest, TimingLaw
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 
 def read_waypoints(path: Path) -> tuple[tuple[str, ...] | None, list[list[float]]]:
@@ -101,7 +105,7 @@ def order_columns(rows: Sequence[Sequence[float]], header: Sequence[str] | None,
     return tuple(tuple(float(x) for x in row) for row in rows)
 
 
-def build_path(scenario, robot: Robot) -> JointPath:  # type: ignore[no-untyped-def]
+def build_path(scenario: Scenario, robot: Robot) -> JointPath:
     """Build the path of a resolved scenario, :math:`q_d(s)` on :math:`[s_0, s_f]` (4)."""
     spec, s0 = scenario.path, scenario.timing.s_start
     if spec.kind == "circle":
@@ -115,7 +119,7 @@ def build_path(scenario, robot: Robot) -> JointPath:  # type: ignore[no-untyped-
     return Spline(spec.points, s0, spec.s_end)
 
 
-def build_timing(scenario, path: JointPath) -> TimingLaw:  # type: ignore[no-untyped-def]
+def build_timing(scenario: Scenario, path: JointPath) -> TimingLaw:
     """Build the timing law :math:`s(t)` of a resolved scenario (5), (39)."""
     spec = scenario.timing
     if spec.kind == "paper":
@@ -128,7 +132,7 @@ def build_timing(scenario, path: JointPath) -> TimingLaw:  # type: ignore[no-unt
     return RestToRest(spec.s_start, path.s_end, spec.move_time)
 
 
-def build_reference(scenario, robot: Robot) -> Reference:  # type: ignore[no-untyped-def]
+def build_reference(scenario: Scenario, robot: Robot) -> Reference:
     """Path and timing law of a resolved scenario, checked against (4)-(6) and the robot."""
     path = build_path(scenario, robot)
     reference = Reference(path, build_timing(scenario, path))

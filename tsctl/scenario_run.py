@@ -44,6 +44,7 @@ from .robot import Robot, load_robot
 from .scenario import Scenario
 from .scenario_build import build_reference
 from .scenario_defaults import resolve
+from .scenario_summary import summary
 from .scenario_toml import per_joint_arg
 from .simulate import simulate
 
@@ -169,25 +170,6 @@ def _publish(staging: Path, out: Path) -> None:
     os.replace(staging, out)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
-
-
-def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str] = (),
-            files: dict[str, list[str]] | None = None) -> dict[str, Any]:
-    """Gather the content of ``summary.json``: scenario, metrics by controller, warnings, files."""
-    window = scenario.metrics_window
-    first = next(iter(results.values()))
-    return {
-        "tsctl": __version__,
-        "scenario": scenario.to_dict(),
-        "robot": first.robot,
-        "joint_names": list(first.joint_names),
-        "command_unit": first.command_unit,
-        "command_limit": list(first.command_limit),
-        "metrics_window": window,
-        "controllers": {name: res.metrics(window).to_dict() for name, res in results.items()},
-        "warnings": list(notes),
-        "files": files or {},
-    }
 
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],

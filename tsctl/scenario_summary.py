@@ -1,0 +1,71 @@
+"""The summary of a run: ``summary.json`` and the table ``tsctl run`` prints.
+
+:func:`summary` gathers the resolved scenario, the metrics of every controller over the
+scenario's metrics window, the warnings and the files written; ``tsctl run --json``
+prints it. :func:`format_summary` turns it into the terminal table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from . import __version__
+from .result import Result
+from .scenario import Scenario
+
+
+def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str] = (),
+            files: dict[str, list[str]] | None = None) -> dict[str, Any]:
+    """Gather the content of ``summary.json``: scenario, metrics by controller, warnings, files."""
+    window = scenario.metrics_window
+    first = next(iter(results.values()))
+    return {
+        "tsctl": __version__,
+        "scenario": scenario.to_dict(),
+        "robot": first.robot,
+        "joint_names": list(first.joint_names),
+        "command_unit": first.command_unit,
+        "command_limit": list(first.command_limit),
+        "metrics_window": window,
+        "controllers": {name: res.metrics(window).to_dict() for name, res in results.items()},
+        "warnings": list(notes),
+        "files": files or {},
+    }
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """Format a ``summary.json`` as the terminal table, one row per controller."""
+    scn = summary["scenario"]
+    window = summary["metrics_window"]
+    run, error = scn["run"], scn["model_error"]
+    head = (f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
+            f"{scn['timing']['kind']} timing, {run['duration']:g} s at {run['rate']:g} Hz, "
+            f"plant masses x{error.get('mass_scale', 1.0):g}")
+    finite = any(m["nominal_time"] is not None for m in summary["controllers"].values())
+    cols = ["controller", "RMS e [rad]", "max e [rad]", "saturated [%]", "max|u|/u_max",
+            "crossed [%]", "c final"] + (["finish [s]", "time ratio"] if finite else [])
+    limit = summary["command_limit"]
+    rows = []
+    for name, m in summary["controllers"].items():
+        peak = max(u / lim for u, lim in zip(m["max_abs_u"], limit, strict=True))
+        row = [name, f"{m['rms_error']:.3f}", f"{m['max_error']:.3f}",
+               f"{100 * max(m['saturation_fraction']):.1f}", f"{peak:.2f}",
+               f"{100 * m['crossed_fraction']:.1f}", f"{m['c_final']:.3f}"]
+        if finite:
+            row += [_opt(m["finish_time"], ".2f"), _opt(m["time_ratio"], ".2f")]
+        rows.append(row)
+    widths = [max(len(r[k]) for r in [cols] + rows) for k in range(len(cols))]
+    lines = [head, ""]
+    for row in [cols] + rows:
+        lines.append("  ".join(c.ljust(w) if k == 0 else c.rjust(w)
+                               for k, (c, w) in enumerate(zip(row, widths, strict=True))))
+    span = f"the last {window:g} s" if window else "the whole run"
+    lines += ["", f"errors over {span}; saturated: the joint most often at its limit",
+              f"results: {summary['out']}"]
+    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
+    return "\n".join(lines)
+
+
+def _opt(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
