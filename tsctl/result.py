@@ -177,8 +177,8 @@ class Result:
                 raise TsctlError(f"{target} exists; pass overwrite=True to replace it")
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays["e"] = self.e
-        np.savez_compressed(npz, meta=np.array(json.dumps(_jsonable(self.meta()))), **arrays)
-        js.write_text(json.dumps(_jsonable(self.metrics(metrics_window).to_dict()), indent=2)
+        np.savez_compressed(npz, meta=np.array(json.dumps(jsonable(self.meta()))), **arrays)
+        js.write_text(json.dumps(jsonable(self.metrics(metrics_window).to_dict()), indent=2)
                       + "\n")
         return npz, js
 
@@ -199,12 +199,12 @@ class Result:
         return cls(**arrays, **meta)
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Replace non-finite floats by ``None`` and numpy scalars by Python ones."""
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, (np.floating, float)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, (np.integer,)):

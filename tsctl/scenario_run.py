@@ -174,7 +174,7 @@ def _publish(staging: Path, out: Path) -> None:
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            reference: Reference, notes: Sequence[str], figures: bool) -> None:
-    from .result import _jsonable
+    from .result import jsonable
 
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
@@ -194,5 +194,5 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         paths = paper_figures(results, folder / "figures", reference=reference,
                               joints=joints, last=scenario.metrics_window or 3.0)
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
-    text = json.dumps(_jsonable(summary(scenario, results, notes, files)), indent=2)
+    text = json.dumps(jsonable(summary(scenario, results, notes, files)), indent=2)
     (folder / "summary.json").write_text(text + "\n")
