@@ -140,7 +140,8 @@ def test_paper_doc_line_references_point_at_the_code() -> None:
             if not ok:
                 bad.append(f"{path}:{n} ({excerpt or 'tag ' + (eq.group(1) if eq else '?')}): "
                            f"{line.strip()!r}")
-    assert not bad, "stale references in docs/paper.md:\n" + "\n".join(bad)
+    assert not bad, ("stale references in docs/paper.md (python scripts/update_paper_refs.py "
+                     "re-points them):\n" + "\n".join(bad))
 
 
 def test_paper_doc_name_references_exist() -> None:

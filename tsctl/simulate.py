@@ -122,7 +122,7 @@ def simulate(
     if bar is not None:
         bar.close()
     m = k + 1
-    limit = estimate.command_limit
+    limit = plant.command_limit  # saturated: the plant's actuator clipped the command
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
     return Result(
         t=np.arange(m) * dt,

@@ -50,9 +50,9 @@ def select_scaling_acceleration(v: float, c_min: float, c_max: float) -> tuple[f
 
     Returns ``(c_ddot, crossed)``. When the bounds cross (:math:`\\ddot c^{max} <
     \\ddot c^{min}`) no :math:`\\ddot c` keeps every joint admissible; (26) then takes
-    :math:`\\min(v, \\ddot c^{min})`, which keeps :math:`c` from accelerating but lets the
-    actuators saturate. Otherwise :math:`\\ddot c = \\mathrm{sat}(v; \\ddot c^{min},
-    \\ddot c^{max})` (23).
+    :math:`\\min(v, \\ddot c^{min})`: :math:`\\ddot c` never exceeds the law's ``v``
+    (it may still be positive), and the actuators saturate. Otherwise
+    :math:`\\ddot c = \\mathrm{sat}(v; \\ddot c^{min}, \\ddot c^{max})` (23).
     """
     if c_max < c_min:
         return (c_min if c_min < v else v), True
