@@ -96,6 +96,26 @@ def test_non_positive_or_non_finite_values_are_rejected(key: str, value: object,
     assert flag in str(info.value)
 
 
+@pytest.mark.parametrize("value", [0.0, 1.5])
+def test_toppra_margin_must_be_a_fraction(value: float) -> None:
+    """The TOPP-RA margin outside (0, 1] is refused, naming --toppra-margin."""
+    with pytest.raises(ConfigError, match=r"--toppra-margin must be"):
+        apply_overrides(Scenario.paper(), {"gains.margin": value})
+
+
+def test_toppra_margin_reaches_the_planner(tmp_path: Path) -> None:
+    """gains.margin round-trips through TOML and is the margin the toppra controller uses."""
+    scenario = apply_overrides(Scenario.paper(), {"gains.margin": 0.6})
+    file = tmp_path / "m.toml"
+    file.write_text(scenario.to_toml(()))
+    again = load_scenario(file)
+    assert again.gains.margin == 0.6
+    r = robot("citedi_2dof")
+    ctl = make_controller("toppra", r, tsctl.Reference(tsctl.paths.Circle(),
+                                                       tsctl.timing.PaperTiming()), again)
+    assert ctl.margin == 0.6
+
+
 @pytest.mark.parametrize("s0", [0.0, -1.0])
 def test_s0_must_be_positive(s0: float) -> None:
     """s0 <= 0 is rejected (6)."""

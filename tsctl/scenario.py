@@ -44,7 +44,7 @@ TIMING_KINDS: dict[str, tuple[str, ...]] = {
 
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
 RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window")
-GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr")
+GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin")
 ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
               "plant_urdf")
 SECTIONS = ("robot", "path", "timing", "gains", "model_error", "run")
@@ -103,6 +103,7 @@ class GainSpec:
     r""":math:`K_p` [1/s²], :math:`K_v` [1/s] (41)-(42), :math:`k_{pc}, k_{vc}, k_r` (24)-(25).
 
     ``kvc = None`` means :math:`2\sqrt{k_{pc}}`, ``kr = None`` means :math:`k_{pc}/2`.
+    ``margin`` is the fraction of the limits the TOPP-RA baseline (``toppra``) plans for.
     """
 
     kp: float | tuple[float, ...] = 70.0
@@ -110,6 +111,7 @@ class GainSpec:
     kpc: float = 10.0
     kvc: float | None = None
     kr: float | None = None
+    margin: float = 0.9
 
 
 @dataclass(frozen=True)

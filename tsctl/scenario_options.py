@@ -94,6 +94,8 @@ OPTIONS: tuple[Option, ...] = (
            group="gains"),
     Option("--kr", "gains.kr", "float", "k_r [1/s] of (25), default k_pc / 2", "K",
            group="gains"),
+    Option("--toppra-margin", "gains.margin", "float", "fraction of the limits the toppra "
+           "baseline plans for, in (0, 1] (default 0.9)", "M", group="gains"),
     Option("--plant-mass-scale", "model_error.mass_scale", "float", "plant masses and "
            "inertias = estimate x this (default 1.2)", "X", group="model error"),
     Option("--payload-mass", "model_error.payload_mass", "float", "unmodelled payload [kg]",

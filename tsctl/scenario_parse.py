@@ -109,7 +109,10 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         kpc=number(lab("gains.kpc"), raw.get("kpc", 10.0)),
         kvc=number(lab("gains.kvc"), raw["kvc"]) if "kvc" in raw else None,
         kr=number(lab("gains.kr"), raw["kr"]) if "kr" in raw else None,
+        margin=number(lab("gains.margin"), raw.get("margin", 0.9)),
     )
+    if gains.margin > 1.0:
+        raise ConfigError(f"{lab('gains.margin')} must be in (0, 1], got {gains.margin!r}")
 
     raw = dict(data.get("model_error", {}))
     check_keys(raw, ERROR_KEYS, "model_error")

@@ -94,6 +94,7 @@ def make_controller(name: str, robot: Robot, reference: Reference,
         "gains": TrackingGains(g.kp, g.kv),
         "scaling": ScalingGains(g.kpc, g.kvc, g.kr),
         "rate": scenario.rate,
+        "margin": g.margin,
     }
     accepted = inspect.signature(cls).parameters
     return cls(robot, reference, **{k: v for k, v in offered.items() if k in accepted})
