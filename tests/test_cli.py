@@ -328,3 +328,19 @@ def test_installed_entry_point_runs_as_a_subprocess(tmp_path: Path) -> None:
     mod = subprocess.run([sys.executable, "-m", "tsctl", "--version"], capture_output=True,
                          text=True, timeout=300)
     assert mod.returncode == 0 and mod.stdout.startswith("tsctl ")
+
+
+def test_missing_plots_extra_names_the_extra_and_the_way_around(
+        tmp_path: Path, capsys: Cap, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without matplotlib, run exits 1 naming tsctl[plots] and --no-figures, and writes nothing."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    out = tmp_path / "no-plots"
+    code, _, err = run(capsys, "run", "--duration", "0.5", "--out", str(out))
+    assert code == 1
+    assert "pip install 'tsctl[plots]'" in err and "--no-figures" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()

@@ -29,6 +29,7 @@ from .exceptions import (
     ConfigError,
     FrameNotFound,
     JointError,
+    MissingExtra,
     PathError,
     RobotNotFound,
     TsctlError,
@@ -170,6 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _one_line(error: BaseException) -> str:
     text = " ".join(str(error).split()) or type(error).__name__
+    if isinstance(error, MissingExtra) and error.extra == "plots":
+        text += ", or run without figures: --no-figures"
     if isinstance(error, OSError) and error.filename and error.strerror:
         text = f"{error.filename}: {error.strerror}"
     return text
