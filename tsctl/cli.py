@@ -52,8 +52,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
-def _common() -> argparse.ArgumentParser:
-    common = argparse.ArgumentParser(add_help=False)
+def _common() -> _Parser:
+    common = _Parser(add_help=False)
     out = common.add_argument_group("output")
     s = argparse.SUPPRESS
     out.add_argument("-v", "--verbose", action="count", default=s,

@@ -248,7 +248,7 @@ def load_robot(
     command_limits: Mapping[str, float] | float | None = None,
     friction: Friction | None = None,
     sidecar: str | os.PathLike[str] | None = None,
-    q_initial: Sequence[float] | None = None,
+    q_initial: Sequence[float] | np.ndarray | None = None,
     command_unit: str | None = None,
 ) -> Robot:
     """Load a fixed-base arm from a URDF file or a robot name.

@@ -16,7 +16,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar, cast
 
 from .exceptions import ConfigError
 from .paths import Circle, PointToPoint, Spline
@@ -27,6 +27,13 @@ from .timing import ConstantSpeed, PaperTiming, RestToRest, TimingLaw
 
 if TYPE_CHECKING:
     from .scenario import Scenario
+
+_T = TypeVar("_T")
+
+
+def _resolved(value: _T | None) -> _T:
+    """``value`` of a resolved scenario, which is never ``None``: a typing cast, no check."""
+    return cast(_T, value)
 
 
 def read_waypoints(path: Path) -> tuple[tuple[str, ...] | None, list[list[float]]]:
@@ -109,27 +116,29 @@ def build_path(scenario: Scenario, robot: Robot) -> JointPath:
     """Build the path of a resolved scenario, :math:`q_d(s)` on :math:`[s_0, s_f]` (4)."""
     spec, s0 = scenario.path, scenario.timing.s_start
     if spec.kind == "circle":
-        joints = tuple(robot.joint_names.index(j) for j in spec.joints)
-        return Circle(center=spec.center, radius=spec.radius, speed=spec.speed,
-                      joints=joints, s_ref=s0)  # type: ignore[arg-type]
-    if spec.s_end <= s0:
-        raise ConfigError(f"path.s_end = {spec.s_end:g} must exceed timing.s_start = {s0:g}")
+        joints = tuple(robot.joint_names.index(j) for j in _resolved(spec.joints))
+        return Circle(center=_resolved(spec.center), radius=_resolved(spec.radius),
+                      speed=_resolved(spec.speed), joints=cast("tuple[int, int]", joints),
+                      s_ref=s0)
+    s_end = _resolved(spec.s_end)
+    if s_end <= s0:
+        raise ConfigError(f"path.s_end = {s_end:g} must exceed timing.s_start = {s0:g}")
     if spec.kind == "point-to-point":
-        return PointToPoint(spec.start, spec.goal, s0, spec.s_end)
-    return Spline(spec.points, s0, spec.s_end)
+        return PointToPoint(_resolved(spec.start), _resolved(spec.goal), s0, s_end)
+    return Spline(_resolved(spec.points), s0, s_end)
 
 
 def build_timing(scenario: Scenario, path: JointPath) -> TimingLaw:
     """Build the timing law :math:`s(t)` of a resolved scenario (5), (39)."""
     spec = scenario.timing
     if spec.kind == "paper":
-        return PaperTiming(spec.s_start, spec.ramp_time, spec.speed)
+        return PaperTiming(spec.s_start, _resolved(spec.ramp_time), _resolved(spec.speed))
     if spec.kind == "constant":
-        return ConstantSpeed(spec.speed, spec.s_start, path.s_end)
+        return ConstantSpeed(_resolved(spec.speed), spec.s_start, path.s_end)
     if path.periodic:
         raise ConfigError("timing 'rest-to-rest' needs a path with an end (point-to-point or "
                           "waypoints); use 'paper' or 'constant' on a circle")
-    return RestToRest(spec.s_start, path.s_end, spec.move_time)
+    return RestToRest(spec.s_start, path.s_end, _resolved(spec.move_time))
 
 
 def build_reference(scenario: Scenario, robot: Robot) -> Reference:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pinocchio as pin
@@ -132,7 +132,7 @@ def resolve(scenario: Scenario, robot: Robot) -> Scenario:
             if joint not in names:
                 raise JointError(joint, f"path.joints: '{joint}' is not a controlled joint "
                                  f"of {robot.name}.", names)
-        pair = tuple(names.index(j) for j in path.joints)
+        pair = cast("tuple[int, int]", tuple(names.index(j) for j in path.joints))
     elif path.kind != "waypoints":
         pair = default_circle_joints(robot)
     radius = path.radius or default_radius(robot, pair) if path.kind != "waypoints" else None
@@ -143,18 +143,18 @@ def resolve(scenario: Scenario, robot: Robot) -> Scenario:
                               f"{robot.dof} joints ({', '.join(names)}); give one per joint")
     s_end = path.s_end if path.s_end is not None else timing.s_start + 1.0
     if path.kind == "circle":
-        center = path.center or default_center(robot, pair, radius)
-        speed = path.speed or demanding_speed(robot, pair, center, radius,
-                                              timing.speed or 1.0)
+        r0 = cast(float, radius)  # not None: set for every kind but waypoints
+        center = path.center or default_center(robot, pair, r0)
+        speed = path.speed or demanding_speed(robot, pair, center, r0, timing.speed or 1.0)
         path = dataclasses.replace(path, joints=(names[pair[0]], names[pair[1]]),
                                    center=center, radius=radius, speed=speed)
     elif path.kind == "point-to-point":
-        center = np.array(default_center(robot, pair, radius))
+        middle = np.array(default_center(robot, pair, cast(float, radius)))
         step = np.zeros(robot.dof)
         step[list(pair)] = radius
         path = dataclasses.replace(
-            path, start=path.start or tuple((center - step).tolist()),
-            goal=path.goal or tuple((center + step).tolist()), s_end=s_end)
+            path, start=path.start or tuple((middle - step).tolist()),
+            goal=path.goal or tuple((middle + step).tolist()), s_end=s_end)
     else:
         if path.file is not None:
             header, rows = read_waypoints(Path(path.file))

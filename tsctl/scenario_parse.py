@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from .exceptions import ConfigError
 from .model_error import ModelError
@@ -72,7 +72,8 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
     check_keys(raw, PATH_KINDS[kind], "path", f" for kind '{kind}'")
     path = PathSpec(
         kind=kind,
-        joints=names(lab("path.joints"), raw["joints"], 2) if "joints" in raw else None,
+        joints=cast("tuple[str, str]", names(lab("path.joints"), raw["joints"], 2))
+        if "joints" in raw else None,
         center=vector(lab("path.center"), raw["center"]) if "center" in raw else None,
         radius=number(lab("path.radius"), raw["radius"]) if "radius" in raw else None,
         speed=number(lab("path.speed"), raw["speed"]) if "speed" in raw else None,
@@ -122,8 +123,8 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
                             strict=False),
         payload_frame=text(lab("model_error.payload_frame"), raw["payload_frame"])
         if "payload_frame" in raw else None,
-        payload_offset=vector(lab("model_error.payload_offset"),
-                              raw.get("payload_offset", (0.0, 0.0, 0.0)), 3),
+        payload_offset=cast("tuple[float, float, float]", vector(
+            lab("model_error.payload_offset"), raw.get("payload_offset", (0.0, 0.0, 0.0)), 3)),
         friction_scale=number(lab("model_error.friction_scale"),
                               raw.get("friction_scale", 1.0), strict=False),
         plant_urdf=existing_file(lab("model_error.plant_urdf"), raw["plant_urdf"], base)

@@ -73,7 +73,7 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
     result_dir = Path(result_dir)
     if not result_dir.is_dir():
         raise TsctlError(f"{result_dir} is not a folder; give the output folder of 'tsctl run'")
-    found = {}
+    found: dict[str, Result] = {}
     for path in sorted(result_dir.glob("*.npz")):
         res = Result.load(path)
         found.setdefault(res.controller or path.stem, res)
@@ -176,8 +176,8 @@ def play(results: Sequence[Result], robot: Robot, *, speed: float = 1.0,
     shown = 0
     while shown < len(scene.times) - 1:
         elapsed = (time.perf_counter() - start) * speed
-        due = int(min(len(scene.times) - 1,
-                      scene.times.searchsorted(elapsed, side="right") - 1))
+        due = min(len(scene.times) - 1,
+                  int(scene.times.searchsorted(elapsed, side="right")) - 1)
         if due > shown:
             shown = due
             _show(vis, scene, shown)

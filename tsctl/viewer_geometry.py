@@ -14,6 +14,7 @@ import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -130,8 +131,8 @@ def _visual_parts(robot: Robot) -> list[Part] | None:
         common = {"name": obj.name, "joint": int(obj.parentJoint), "placement": placement,
                   "color": color}
         if _is_mesh_file(obj.meshPath):
-            parts.append(Part(kind="mesh", mesh_path=obj.meshPath,
-                              scale=tuple(float(s) for s in obj.meshScale), **common))
+            scale = cast("tuple[float, float, float]", tuple(float(s) for s in obj.meshScale))
+            parts.append(Part(kind="mesh", mesh_path=obj.meshPath, scale=scale, **common))
         elif isinstance(geom, coal.Box):
             parts.append(Part(kind="box", size=tuple(2.0 * geom.halfSide), **common))
         elif isinstance(geom, coal.Cylinder):

@@ -44,7 +44,8 @@ class ComputedTorque(Controller):
         a += self.kp * (qd - q)  # K_p e_p  (10)
         m = self.estimate
         tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)  # (9) without friction
-        tau += m.friction.torque(v, v_ref if self._rest_direction else None)  # + F̂v q̇ + f̂c(q̇)  (9), (33)
+        tau += m.friction.torque(
+            v, v_ref if self._rest_direction else None)  # + F̂v q̇ + f̂c(q̇)  (9), (33)
         d = self.diagnostics
         d.q_ref, d.v_ref = qd, v_ref
         d.sigma, d.sigma_dot = s, s_dot

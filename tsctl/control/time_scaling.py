@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pinocchio as pin
 
@@ -91,14 +93,14 @@ class TimeScalingController(Controller):
         beta1 = pin.crba(model, data, pq).dot(dqd)  # M̂ q_d'  (18)
         beta1 *= s * inv_gain  # · s, command space
         c_min, c_max = scaling_bounds(beta1, beta2, m.command_limit)  # (20)-(21)
-        kr = g.kr
+        kr = cast(float, g.kr)  # ScalingGains.__post_init__ sets kr and kvc
         if t >= timing.t_end:  # finite path, timing law ended: home r to r* > 1
             r_dot = kr * (g.homing_target - r)
             r_ddot = -kr * r_dot
         else:
             r_dot = -kr * (r - c)  # (25)
             r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
-        v_law = r_ddot + g.kvc * (r_dot - c_dot) + g.kpc * (r - c)  # (24)
+        v_law = r_ddot + cast(float, g.kvc) * (r_dot - c_dot) + g.kpc * (r - c)  # (24)
         c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
         u = beta1 * c_ddot  # (17)
         u += beta2

@@ -36,8 +36,8 @@ class Circle(Path):
         Path parameter at which the circle passes through angle 0.
     """
 
-    def __init__(self, center: Sequence[float] = (0.0, 0.0), radius: float = 1.0,
-                 speed: float = 7.5, joints: tuple[int, int] = (0, 1),
+    def __init__(self, center: Sequence[float] | np.ndarray = (0.0, 0.0),
+                 radius: float = 1.0, speed: float = 7.5, joints: tuple[int, int] = (0, 1),
                  s_ref: float = 1.0) -> None:
         self.center = np.array(center, dtype=float).reshape(-1)
         self.dim = self.center.size
@@ -49,7 +49,8 @@ class Circle(Path):
             raise PathError(f"circle radius and speed must be > 0, got {radius}, {speed}")
         if not np.all(np.isfinite(self.center)):
             raise PathError("circle center must be finite")
-        self.radius, self.speed, self.joints, self.s_ref = float(radius), float(speed), (i, j), s_ref
+        self.radius, self.speed, self.joints, self.s_ref = (float(radius), float(speed),
+                                                            (i, j), s_ref)
         self.s_start, self.s_end = 0.0, math.inf
         self._zero = np.zeros(self.dim)
 

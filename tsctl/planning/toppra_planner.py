@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -249,7 +250,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
         cycle_sd = sd[lo:hi + 1].copy()
         cycle_sd[-1] = cycle_sd[0]  # close the cycle exactly
         timing = PlannedTiming(grid[:lo + 1], sd[:lo + 1], (grid[lo:hi + 1], cycle_sd))
-        mean = float(timing.cycle_mean_speed)
+        mean = float(cast(float, timing.cycle_mean_speed))  # not None: timing has a cycle
     return Plan(timing=timing, grid=grid, s_dot=sd, torque_limit=limit, margin=float(margin),
                 planning_time=time.perf_counter() - start, mean_speed=float(mean))
 

@@ -25,6 +25,7 @@ solution is the explicit one, and one ABA call is the whole step.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -81,7 +82,8 @@ class Simulator:
                                               (plant.dof,)).copy()
         self.reset(plant.q_initial, np.zeros(plant.dof))
 
-    def reset(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
+    def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
+              t: float = 0.0) -> None:
         """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s]."""
         q = np.array(q, dtype=float).reshape(-1)
         v = np.array(v, dtype=float).reshape(-1)
