@@ -1,0 +1,60 @@
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tsctl.simulation.friction_solver import _gauss_seidel, solve_coulomb
+
+
+def problem(seed: int, n: int, scale: float):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    W = 1e-3 * (A @ A.T + 0.05 * np.eye(n)) * rng.uniform(0.1, 10.0, size=n)[:, None] ** 0
+    W = 0.5 * (W + W.T)
+    v_free = rng.normal(0.0, scale, size=n)
+    f_pos = rng.uniform(0.0, 2.0, size=n) * (rng.random(n) > 0.15)
+    f_neg = rng.uniform(0.0, 2.0, size=n) * (f_pos > 0)
+    return W, v_free, f_pos, f_neg
+
+
+def assert_complementary(W, v_free, f_pos, f_neg, f, v_plus):
+    tol_v = 1e-9 * (1 + np.abs(v_free).max())
+    tol_f = 1e-9 * (1 + max(f_pos.max(), f_neg.max()))
+    np.testing.assert_allclose(v_plus, v_free - W @ f, atol=tol_v)
+    assert np.all(f <= f_pos + tol_f) and np.all(f >= -f_neg - tol_f)
+    moving_fwd, moving_back = v_plus > tol_v, v_plus < -tol_v
+    frictional = (f_pos + f_neg) > 0
+    assert np.allclose(f[moving_fwd & frictional], f_pos[moving_fwd & frictional], atol=tol_f)
+    assert np.allclose(f[moving_back & frictional], -f_neg[moving_back & frictional],
+                       atol=tol_f)
+    assert np.all(f[~frictional] == 0.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 8), st.sampled_from([1e-4, 1e-3, 1e-2, 1.0]))
+def test_solution_satisfies_the_coulomb_conditions(seed, n, scale):
+    """The solver's forces are inside the friction box and oppose every sliding velocity."""
+    W, v_free, f_pos, f_neg = problem(seed, n, scale)
+    f, v_plus = solve_coulomb(W, v_free, f_pos, f_neg)
+    assert_complementary(W, v_free, f_pos, f_neg, f, v_plus)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 7))
+def test_solution_is_unique_whatever_the_warm_start(seed, n):
+    """Cold, warm and Gauss-Seidel solutions agree: the box QP has one solution."""
+    W, v_free, f_pos, f_neg = problem(seed, n, 1e-3)
+    rng = np.random.default_rng(seed + 1)
+    cold = solve_coulomb(W, v_free, f_pos, f_neg)[0]
+    warm = solve_coulomb(W, v_free, f_pos, f_neg, rng.uniform(-f_neg, f_pos))[0]
+    slow = _gauss_seidel(W, v_free, -f_neg, f_pos)[0]
+    np.testing.assert_allclose(warm, cold, atol=1e-9)
+    np.testing.assert_allclose(slow, cold, atol=1e-7)
+
+
+def test_sticking_joints_end_exactly_at_rest():
+    """A joint whose free velocity is below what friction removes in one step sticks at 0."""
+    W = np.diag([1e-3, 2e-3])
+    f, v_plus = solve_coulomb(W, np.array([5e-4, 0.5]), np.array([1.0, 1.0]),
+                              np.array([1.0, 1.0]))
+    assert v_plus[0] == 0.0 and f[0] == 0.5
+    assert f[1] == 1.0 and v_plus[1] == 0.5 - 2e-3
