@@ -66,3 +66,25 @@ def test_unknown_payload_frame():
     """A payload on a frame that does not exist lists valid frames."""
     with pytest.raises(FrameNotFound, match="frame 'hand'"):
         tsctl.make_plant(robot("ur5"), tsctl.ModelError(payload_mass=1.0, payload_frame="hand"))
+
+
+def test_estimate_and_plant_applies_every_field():
+    """estimate_and_plant scales the estimate's friction and the plant's masses together."""
+    r = robot("citedi_2dof")
+    estimate, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(mass_scale=1.2,
+                                                                   friction_scale=0.0))
+    assert not estimate.friction.has_coulomb and plant.friction.has_coulomb
+    assert plant.model.inertias[1].mass == pytest.approx(1.2 * r.model.inertias[1].mass)
+    assert estimate.model.inertias[1].mass == r.model.inertias[1].mass
+
+
+def test_friction_left_out_of_the_estimate_changes_the_run():
+    """Leaving friction out of the estimate changes the closed loop (it is a real error)."""
+    from scenarios import paper_reference
+
+    r = robot("citedi_2dof")
+    exact = tsctl.simulate(tsctl.TimeScalingController(r, paper_reference()), duration=3.0)
+    estimate, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(friction_scale=0.0))
+    wrong = tsctl.simulate(tsctl.TimeScalingController(estimate, paper_reference()), plant,
+                           duration=3.0)
+    assert abs(wrong.metrics().rms_error - exact.metrics().rms_error) > 1e-3

@@ -5,7 +5,7 @@ __version__ = "0.1.0"
 from .control import ComputedTorque, ScalingGains, TimeScalingController, TrackingGains
 from .exceptions import TsctlError
 from .friction import Friction
-from .model_error import ModelError, make_plant
+from .model_error import ModelError, estimate_and_plant, make_plant
 from .reference import Reference
 from .result import Metrics, Result
 from .robot import Robot, load_robot
@@ -24,6 +24,7 @@ __all__ = [
     "TrackingGains",
     "TsctlError",
     "__version__",
+    "estimate_and_plant",
     "load_robot",
     "make_plant",
     "simulate",

@@ -35,7 +35,9 @@ class ModelError:
     payload_offset:
         Position of the payload in that frame [m].
     friction_scale:
-        The estimate's friction is the plant's times this factor (0 = left out).
+        The estimate's friction is the plant's times this factor (0 = left out). It
+        changes the controller's model, not the plant: :func:`estimate_and_plant`
+        applies it (and :func:`make_plant` does not).
     plant_urdf:
         A second URDF used as the plant, with the same controlled joints.
     """
@@ -91,7 +93,11 @@ def add_payload(model: pin.Model, frame: str, mass: float,
 
 
 def make_plant(estimate: Robot, error: ModelError) -> Robot:
-    """The true plant that the simulator integrates, given the estimate and the error."""
+    """The true plant that the simulator integrates, given the estimate and the error.
+
+    Applies ``mass_scale``, ``payload_*`` and ``plant_urdf``; ``friction_scale`` concerns
+    the estimate (see :func:`estimate_and_plant`).
+    """
     plant = estimate
     if error.plant_urdf is not None:
         plant = load_robot(os.fspath(error.plant_urdf), joints=estimate.joint_names,
@@ -108,6 +114,16 @@ def make_plant(estimate: Robot, error: ModelError) -> Robot:
         model = add_payload(model, error.payload_frame or estimate.tool_frame,
                             error.payload_mass, error.payload_offset)
     return plant.replace(model=model, name=f"{estimate.name} (plant)")
+
+
+def estimate_and_plant(robot: Robot, error: ModelError) -> tuple[Robot, Robot]:
+    """The controller's estimate and the true plant for ``robot`` under ``error``.
+
+    ``robot`` is what was identified: the plant is built from it by :func:`make_plant`
+    (mass scale, payload, second URDF) and the estimate by :func:`estimated` (friction
+    scale). Pass the first to the controller and the second to :func:`tsctl.simulate`.
+    """
+    return estimated(robot, error), make_plant(robot, error)
 
 
 def estimated(robot: Robot, error: ModelError) -> Robot:
