@@ -139,3 +139,38 @@ def test_folder_named_like_a_robot_is_not_a_urdf(tmp_path, monkeypatch):
     (tmp_path / "panda").mkdir()
     monkeypatch.chdir(tmp_path)
     assert tsctl.load_robot("panda").dof == 7
+
+
+def test_malformed_urdf_reason_in_one_line(tmp_path, capfd):
+    """The parser's reason (a revolute joint without limits) is in the error, not on fd 2."""
+    bad = tmp_path / "nolimit.urdf"
+    bad.write_text('<robot name="x"><link name="a"/><link name="b"/>'
+                   '<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+                   '<axis xyz="0 0 1"/></joint></robot>')
+    with pytest.raises(URDFError, match=r"Joint \[j\] is of type REVOLUTE but it does not "
+                                        r"specify limits"):
+        tsctl.load_robot(bad)
+    out, err = capfd.readouterr()
+    assert err == "" and out == ""
+
+
+def test_subset_of_sidecar_joints_keeps_the_sidecar_posture():
+    """Controlling joint2 of the paper arm locks joint1 at the sidecar's q(0) = 1 rad."""
+    r = tsctl.load_robot("citedi_2dof", joints=["joint2"])
+    assert r.dof == 1 and r.q_initial.tolist() == [0.0]
+    data = r.model.createData()
+    pin.forwardKinematics(r.model, data, np.zeros(1))
+    full = tsctl.load_robot("citedi_2dof")
+    full_data = full.model.createData()
+    pin.forwardKinematics(full.model, full_data, np.array([1.0, 0.0]))
+    np.testing.assert_allclose(data.oMi[1].translation, full_data.oMi[2].translation)
+
+
+def test_sidecar_with_an_unknown_joint_is_refused(tmp_path):
+    """A sidecar table for a joint the URDF does not have names it and the valid joints."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text((ROBOTS / "citedi_2dof.urdf").read_text())
+    (tmp_path / "arm.tsctl.toml").write_text("[joints.jointl]\ncommand_limit = 1.0\n")
+    with pytest.raises(JointError, match=r"\[joints.jointl\] is not a movable joint.*"
+                                         r"Valid joints: joint1, joint2"):
+        tsctl.load_robot(urdf)

@@ -12,11 +12,14 @@ Pinocchio stores as ``(cos q, sin q)``, is converted by :meth:`Robot.pin_q`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
 import os
-from collections.abc import Mapping, Sequence
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -197,23 +200,61 @@ def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], wh
     return {j: float(v) for j, v in items.items()}
 
 
+@contextlib.contextmanager
+def _c_stderr() -> Iterator[list[str]]:
+    """Collect what C++ code writes to file descriptor 2 (urdfdom's parse errors).
+
+    The parser prints its reasons there and raises a generic error; the reasons become
+    part of tsctl's one-line message instead of stray lines on the terminal.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    lines: list[str] = []
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode(errors="replace").splitlines())
+    for line in lines:
+        log.debug("urdf parser: %s", line)
+
+
+def _parser_reason(error: Exception, lines: list[str]) -> str:
+    """The first reason the URDF parser gave, else the exception's first line."""
+    for line in lines:
+        if line.strip().startswith("Error:"):
+            return line.strip().removeprefix("Error:").strip()
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
 def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | None,
                                      tuple[str, ...]]:
     if not path.is_file():
         raise URDFError(f"URDF file {path} does not exist")
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as error:
-        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise URDFError(f"cannot read URDF {path}: {first}") from error
+    with _c_stderr() as lines:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as error:
+            failure: Exception | None = error
+        else:
+            failure = None
+    if failure is not None:
+        raise URDFError(f"cannot read URDF {path}: {_parser_reason(failure, lines)}; "
+                        "fix the file") from failure
     dirs = [str(p) for p in list(path.resolve().parents)[:4]]
     dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-    try:
-        visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL,
-                                       package_dirs=dirs)
-        error_text = None
-    except (RuntimeError, ValueError) as error:
-        visual, error_text = None, str(error).strip().splitlines()[0]
+    with _c_stderr() as lines:
+        try:
+            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL,
+                                           package_dirs=dirs)
+            error_text = None
+        except (RuntimeError, ValueError) as error:
+            visual, error_text = None, _parser_reason(error, lines)
     return model, visual, error_text, tuple(dirs)
 
 
@@ -320,6 +361,16 @@ def load_robot(
     if not movable:
         raise URDFError(f"{urdf or name} has no movable joint")
 
+    unknown = [j for j in side.joints if j not in movable]
+    if unknown:
+        raise JointError(unknown[0], f"sidecar {side.path}: [joints.{unknown[0]}] is not a "
+                         f"movable joint of {name}.", movable)
+    side_joints = list(side.robot.get("controlled_joints") or movable)
+    side_q = side.robot.get("initial_configuration")
+    if side_q is not None and len(side_q) != len(side_joints):
+        raise ConfigError(f"sidecar {side.path}: initial_configuration has {len(side_q)} values "
+                          f"for {len(side_joints)} joints ({', '.join(side_joints)})")
+    side_q_of = dict(zip(side_joints, side_q, strict=True)) if side_q is not None else {}
     preset = find_preset(os.fspath(spec))
     wanted = joints or side.robot.get("controlled_joints") or (
         preset.controlled_joints if preset else None) or movable
@@ -336,7 +387,7 @@ def load_robot(
                              lock_names)
     q_full = q_ref if q_ref is not None else pin.neutral(full)
     q_full = np.array(q_full, dtype=float)
-    for jname, value in locked.items():
+    for jname, value in {**side_q_of, **locked}.items():  # sidecar posture, then overrides
         joint = full.joints[full.getJointId(jname)]
         if joint.nq == 2:
             q_full[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
@@ -378,9 +429,6 @@ def load_robot(
         visc[i] = entry.get("viscous", visc[i])
         f_pos[i] = entry.get("coulomb_positive", f_pos[i])
         f_neg[i] = entry.get("coulomb_negative", entry.get("coulomb_positive", f_neg[i]))
-    side_q = side.robot.get("initial_configuration")
-    if q_initial is None and side_q is not None:
-        q_initial = side_q
     if q_initial is None:
         idx = [full.joints[full.getJointId(j)] for j in names]
         q_initial = [
