@@ -32,21 +32,6 @@ def direct_15(ctl, q, v, t):
     return tau / m.robot.command_gain
 
 
-def test_paper_friction_convention_costs_a_start_up_error():
-    """With (33) as printed, the exact-model start-up error is joint 1's stiction.
-
-    It is about 1e-2 rad while the joint is held at rest, then decays: not a
-    tracking-law error.
-    """
-    r = loose(robot("citedi_2dof"))
-    res = tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=5000.0),
-                         duration=3.0)
-    early, late = res.t < 1.0, res.t > 1.5
-    assert 5e-3 < res.error_norm[early].max() < 3e-2
-    assert res.error_norm[late].max() < 0.2 * res.error_norm[early].max()  # it decays
-    assert np.count_nonzero(res.v[early, 0] == 0.0) > 100  # joint 1 stuck at start
-
-
 @pytest.mark.parametrize("name", ["citedi_2dof", "ur5"])
 def test_affine_form_17_equals_15(name):
     """U = β1·c̈ + β2 (17)-(19) equals (15) evaluated directly, at random states."""
@@ -180,20 +165,30 @@ def test_exact_model_tracks_the_paper_circle(controller):
 
     The only error left is the zero-order hold's, about jerk·Δt/(2 Kp): 3.3e-3 rad at
     1 kHz on this circle (jerk r0·v0³ = 422 rad/s³), so the claim is checked at 5 kHz,
-    and the next test checks that the error is the hold's (proportional to Δt). Joint 1
-    leaves rest at t = 0 in the negative direction, where (33)'s f̂c(0) = f̂c⁺ pushes
-    the wrong way; the compensation at rest follows the reference's direction here.
+    and the next test checks that the error is the hold's (proportional to Δt).
     """
     r = loose(robot("citedi_2dof"))
-    res = tsctl.simulate(controller(r, paper_reference(), rate=5000.0,
-                                    coulomb_at_rest="reference"), duration=10.0)
+    res = tsctl.simulate(controller(r, paper_reference(), rate=5000.0), duration=10.0)
     assert res.error_norm.max() < 1e-3, res.error_norm.max()
 
 
 def test_exact_model_error_is_the_zero_order_hold():
     """The exact-model tracking error halves when the control period halves (ZOH, O(Δt))."""
     r = loose(robot("citedi_2dof"))
-    errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=rate,
-                                                  coulomb_at_rest="reference"),
+    errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=rate),
                              duration=5.0).error_norm.max() for rate in (1000.0, 2000.0)]
     assert 1.8 < errors[0] / errors[1] < 2.2, errors
+
+
+@pytest.mark.parametrize("value", [np.int64(70), np.float32(70.0), 70])
+def test_numpy_scalars_are_gains(value):
+    """Gains given as numpy scalars are accepted and stored as floats."""
+    assert tsctl.TrackingGains(kp=value).kp == 70.0
+    assert tsctl.ScalingGains(kpc=value).kpc == 70.0
+
+
+@pytest.mark.parametrize("value", [None, "abc", True])
+def test_non_numbers_are_not_gains(value):
+    """A gain that is not a number (or one per joint) raises ConfigError, not TypeError."""
+    with pytest.raises(ConfigError, match="kp must be"):
+        tsctl.TrackingGains(kp=value)

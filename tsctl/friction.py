@@ -79,27 +79,15 @@ class Friction:
             self.viscous * factor, self.coulomb_positive * factor, self.coulomb_negative * factor
         )
 
-    def coulomb(self, v: np.ndarray, direction: np.ndarray | None = None) -> np.ndarray:
-        """Coulomb term :math:`f_c(\\dot q)` of (33) [N·m].
+    def coulomb(self, v: np.ndarray) -> np.ndarray:
+        """Coulomb term :math:`f_c(\\dot q)` of (33) [N·m], with :math:`f_c(0) = f_c^+`."""
+        return np.where(v >= 0.0, self.coulomb_positive, -self.coulomb_negative)
 
-        (33) assigns :math:`f_c(0) = f_c^+`. Given ``direction`` (the velocity the
-        joint is commanded to take, e.g. the reference velocity), a joint exactly at rest
-        gets the friction of that direction instead, and none if it is 0 as well.
-        """
-        out = np.where(v >= 0.0, self.coulomb_positive, -self.coulomb_negative)
-        if direction is not None:
-            rest = v == 0.0
-            if rest.any():
-                toward = np.where(direction > 0.0, self.coulomb_positive,
-                                  np.where(direction < 0.0, -self.coulomb_negative, 0.0))
-                out = np.where(rest, toward, out)
-        return out
-
-    def torque(self, v: np.ndarray, direction: np.ndarray | None = None) -> np.ndarray:
+    def torque(self, v: np.ndarray) -> np.ndarray:
         """Friction torque :math:`F_v \\dot q + f_c(\\dot q)` of (1) [N·m]; see :meth:`coulomb`."""
         if not self._has_coulomb:  # type: ignore[attr-defined]
             return self.viscous * v  # f_c = 0 for every velocity and direction
-        return self.viscous * v + self.coulomb(v, direction)
+        return self.viscous * v + self.coulomb(v)
 
     def static_bound(self) -> np.ndarray:
         """Largest Coulomb magnitude per joint, :math:`f^M_{c,i}` of (3) [N·m]."""

@@ -21,18 +21,16 @@ class ComputedTorque(Controller):
         \\ddot q_0 = q_d''\\dot s^2 + q_d'\\ddot s + K_v\\dot e_p + K_p e_p
 
     One RNEA call of the estimated model gives the bracket. The command is not
-    limited here: the actuator saturates in the plant, as on a real arm. The Coulomb
-    compensation of a joint at rest follows ``coulomb_at_rest`` (see
-    :class:`~tsctl.control.Controller`).
+    limited here: the actuator saturates in the plant, as on a real arm.
     """
 
     name = "classical"
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
-                 rate: float = 1000.0, coulomb_at_rest: str = "paper") -> None:
+                 rate: float = 1000.0) -> None:
         self.gains = gains or TrackingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
-        super().__init__(robot, reference, rate, coulomb_at_rest)
+        super().__init__(robot, reference, rate)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (9)-(10) [command unit]."""
@@ -44,8 +42,7 @@ class ComputedTorque(Controller):
         a += self.kp * (qd - q)  # K_p e_p  (10)
         m = self.estimate
         tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)  # (9) without friction
-        tau += m.friction.torque(
-            v, v_ref if self._rest_direction else None)  # + F̂v q̇ + f̂c(q̇)  (9), (33)
+        tau += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (9), (33)
         d = self.diagnostics
         d.q_ref, d.v_ref = qd, v_ref
         d.sigma, d.sigma_dot = s, s_dot

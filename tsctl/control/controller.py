@@ -44,25 +44,13 @@ class Controller(ABC):
         Path and timing law to follow.
     rate:
         Control rate [Hz]; the period :math:`\\Delta t = 1/\\text{rate}` is fixed.
-    coulomb_at_rest:
-        Coulomb compensation of a joint whose measured velocity is exactly 0:
-        ``"paper"`` uses (33) as printed, :math:`\\hat f_c(0) = \\hat f_c^+`;
-        ``"reference"`` uses the direction of the joint's reference velocity (none if
-        that is 0 too), which removes the start-up error of a joint that must leave rest
-        in the negative direction. See :meth:`tsctl.Friction.coulomb`.
     """
 
     name: str = "controller"
 
-    def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0,
-                 coulomb_at_rest: str = "paper") -> None:
+    def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0) -> None:
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"control rate must be a finite number > 0 Hz, got {rate}")
-        if coulomb_at_rest not in ("paper", "reference"):
-            raise ConfigError(f"coulomb_at_rest must be 'paper' or 'reference', got "
-                              f"{coulomb_at_rest!r}")
-        self.coulomb_at_rest = coulomb_at_rest
-        self._rest_direction = coulomb_at_rest == "reference"
         reference.check_robot(robot)
         check_gravity_margin(robot, reference)  # (3): warns, naming joint and s
         self.estimate = EstimatedModel(robot)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,10 +11,16 @@ import numpy as np
 from ..exceptions import ConfigError
 
 
-def _positive(name: str, value: float) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+def _is_number(value: object) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _positive(name: str, value: object) -> float:
+    number = float(value) if _is_number(value) else math.nan  # type: ignore[arg-type]
+    if not math.isfinite(number) or number <= 0:
         raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
+    return number
 
 
 @dataclass(frozen=True)
@@ -29,9 +36,12 @@ class TrackingGains:
     def __post_init__(self) -> None:
         for name in ("kp", "kv"):
             value = getattr(self, name)
-            if isinstance(value, (int, float)):
-                _positive(name, value)
+            if _is_number(value):
+                object.__setattr__(self, name, _positive(name, value))
             else:
+                if isinstance(value, str) or not hasattr(value, "__iter__"):
+                    raise ConfigError(f"{name} must be a number > 0 or one per joint, got "
+                                      f"{value!r}")
                 values = tuple(_positive(f"{name}[{i}]", v) for i, v in enumerate(value))
                 object.__setattr__(self, name, values)
 
@@ -72,7 +82,7 @@ class ScalingGains:
     homing_target: float = 1.02
 
     def __post_init__(self) -> None:
-        _positive("kpc", self.kpc)
+        object.__setattr__(self, "kpc", _positive("kpc", self.kpc))
         object.__setattr__(self, "kvc", _positive("kvc", self.kvc if self.kvc is not None
                                                   else 2.0 * math.sqrt(self.kpc)))
         object.__setattr__(self, "kr", _positive("kr", self.kr if self.kr is not None

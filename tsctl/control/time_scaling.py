@@ -42,19 +42,16 @@ class TimeScalingController(Controller):
     :math:`\\dot r = k_r(r^* - r)` with :math:`r^* =` ``homing_target`` (1.02): :math:`c`
     rises, still under the torque limits (20)-(26), :math:`\\sigma` reaches :math:`s_f`
     in finite time, and from then on the reference holds :math:`q_d(s_f)`.
-
-    Friction at rest: see ``coulomb_at_rest`` of :class:`~tsctl.control.Controller`.
     """
 
     name = "time-scaling"
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
-                 scaling: ScalingGains | None = None, rate: float = 1000.0,
-                 coulomb_at_rest: str = "paper") -> None:
+                 scaling: ScalingGains | None = None, rate: float = 1000.0) -> None:
         self.gains = gains or TrackingGains()
         self.scaling = scaling or ScalingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
-        super().__init__(robot, reference, rate, coulomb_at_rest)
+        super().__init__(robot, reference, rate)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
@@ -74,7 +71,7 @@ class TimeScalingController(Controller):
             a = self.kv * (-v) + self.kp * (qd - q)
             d.q_ref, d.v_ref = qd, 0.0 * dqd
             tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)
-            tau += m.friction.torque(v, 0.0 * v if self._rest_direction else None)
+            tau += m.friction.torque(v)
             return tau * m.inv_gain
         sigma_dot = c_dot * s + c * s_dot  # below (11)
         gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
@@ -87,8 +84,7 @@ class TimeScalingController(Controller):
         a += self.kp * (qd - q)  # K_p e  (16)
         model, data, inv_gain = m.model, m.data, m.inv_gain
         beta2 = pin.rnea(model, data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
-        direction = v_ref if self._rest_direction else None
-        beta2 += m.friction.torque(v, direction)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
+        beta2 += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
         beta2 *= inv_gain  # command space (28)
         beta1 = pin.crba(model, data, pq).dot(dqd)  # M̂ q_d'  (18)
         beta1 *= s * inv_gain  # · s, command space
