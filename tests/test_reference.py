@@ -66,3 +66,15 @@ def test_gravity_margin_silent_when_it_holds():
         warnings.simplefilter("error")
         assert check_gravity_margin(robot("citedi_2dof"), tsctl.Reference(Circle(),
                                                                          PaperTiming())) == []
+
+
+def test_wrong_custom_derivatives_are_refused():
+    """A custom path whose dq_d/ds is not the derivative of q_d is refused, naming s."""
+    path = CustomPath(lambda s: np.array([np.sin(s), s]), lambda s: np.array([np.sin(s), 1.0]),
+                      lambda s: np.array([np.cos(s), 0.0]), 1.0, 2.0)
+    with pytest.raises(PathError, match=r"dq_d/ds of the path disagrees .* at s = "):
+        tsctl.Reference(path, RestToRest(1.0, 2.0, 1.0))
+    path = CustomPath(lambda s: np.array([np.sin(s), s]), lambda s: np.array([np.cos(s), 1.0]),
+                      lambda s: np.array([np.sin(s), 0.0]), 1.0, 2.0)
+    with pytest.raises(PathError, match=r"d²q_d/ds² of the path disagrees"):
+        tsctl.Reference(path, RestToRest(1.0, 2.0, 1.0))

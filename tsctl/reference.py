@@ -101,6 +101,22 @@ class Reference:
             k = int(np.argmin(speed))
             raise PathError(f"dq_d/ds vanishes at s = {s[k]:g}; the method needs "
                             "dq_d/ds != 0 along the path (4)")
+        self._check_derivatives(s[1:-1:40])
+
+    def _check_derivatives(self, s: np.ndarray) -> None:
+        """Refuse a path whose derivatives disagree with central differences of it."""
+        h = 1e-5 * max(1.0, float(s[-1] - s[0]))
+        q_p, dq_p, _ = self.path.derivatives(s + h)
+        q_m, dq_m, _ = self.path.derivatives(s - h)
+        _, dq, ddq = self.path.derivatives(s)
+        for name, exact, numeric in (("dq_d/ds", dq, (q_p - q_m) / (2 * h)),
+                                     ("d²q_d/ds²", ddq, (dq_p - dq_m) / (2 * h))):
+            scale = 1.0 + np.abs(exact).max()
+            bad = np.abs(exact - numeric).max(axis=1) > 1e-4 * scale
+            if bad.any():
+                k = int(np.flatnonzero(bad)[0])
+                raise PathError(f"{name} of the path disagrees with finite differences of "
+                                f"it at s = {s[k]:.4g}; give the exact derivatives")
 
     def check_robot(self, robot: Robot) -> None:
         """Check that the path has one coordinate per controlled joint of ``robot``."""
