@@ -47,3 +47,17 @@ def test_spline_task_on_ur5_completes():
     res = tsctl.simulate(tsctl.TimeScalingController(r, ref))
     assert res.finished
     assert np.abs(res.q[-1] - pts[-1]).max() < 5e-3
+
+
+def test_reference_never_runs_ahead_of_a_finite_timing_law():
+    """While a finite timing law runs, c <= 1: the reference cannot reach s_f early, still
+    moving, where braking needs more torque than the limits give (it saturates instead)."""
+    r = robot("citedi_2dof")
+    points = [[1.0, 0.0], [0.2, 1.0], [-0.8, 0.4], [-0.6, -0.8]]
+    ref = tsctl.Reference(Spline(points, 1.0, 2.0), RestToRest(1.0, 2.0, 1.2))
+    plant = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
+    res = tsctl.simulate(tsctl.TimeScalingController(r, ref), plant)
+    timed = res.t < 1.2
+    assert res.c[timed].max() <= 1.0 + 1e-12
+    assert res.metrics().finish_time >= 1.2 - 1e-9
+    assert res.finished

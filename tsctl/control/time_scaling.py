@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import cast
 
 import numpy as np
@@ -41,7 +42,12 @@ class TimeScalingController(Controller):
     reach the end. Once the timing law has ended, the estimator is replaced by
     :math:`\\dot r = k_r(r^* - r)` with :math:`r^* =` ``homing_target`` (1.02): :math:`c`
     rises, still under the torque limits (20)-(26), :math:`\\sigma` reaches :math:`s_f`
-    in finite time, and from then on the reference holds :math:`q_d(s_f)`.
+    in finite time, and from then on the reference holds :math:`q_d(s_f)`. While a
+    finite timing law runs, :math:`c` may not exceed 1: :math:`\\ddot c \\le
+    k_{pc}(1 - c) - k_{vc}\\dot c`. Where braking needs more torque than the limits give,
+    (21) would push :math:`c` above 1 and the reference would reach :math:`s_f` early,
+    still moving; under the ceiling the actuators saturate instead, and the step is
+    recorded as crossed.
     """
 
     name = "time-scaling"
@@ -98,6 +104,10 @@ class TimeScalingController(Controller):
             r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
         v_law = r_ddot + cast(float, g.kvc) * (r_dot - c_dot) + g.kpc * (r - c)  # (24)
         c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
+        if s_end < math.inf and t < timing.t_end:  # finite task, timed: c <= 1 (ceiling)
+            ceiling = g.kpc * (1.0 - c) - cast(float, g.kvc) * c_dot
+            if c_ddot > ceiling:
+                c_ddot, crossed = ceiling, crossed or ceiling < c_min
         u = beta1 * c_ddot  # (17)
         u += beta2
         dt = self.dt
