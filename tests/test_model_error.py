@@ -64,7 +64,8 @@ def test_bad_model_errors(kwargs):
 
 def test_unknown_payload_frame():
     """A payload on a frame that does not exist lists valid frames."""
-    with pytest.raises(FrameNotFound, match="frame 'hand'"):
+    with pytest.raises(FrameNotFound, match=r"frame 'hand' is not in the model.* Valid frames: "
+                                            r"world, base_link, .*tool0"):
         tsctl.make_plant(robot("ur5"), tsctl.ModelError(payload_mass=1.0, payload_frame="hand"))
 
 

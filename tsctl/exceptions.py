@@ -68,7 +68,9 @@ class FrameNotFound(TsctlError, LookupError):
         self.valid = list(valid)
         close = difflib.get_close_matches(frame, self.valid, n=3, cutoff=0.5)
         hint = f" Did you mean {', '.join(close)}?" if close else ""
-        super().__init__(f"frame '{frame}' is not in the model.{hint}")
+        shown = ", ".join(self.valid[:12]) + (f" and {len(self.valid) - 12} more"
+                                               if len(self.valid) > 12 else "")
+        super().__init__(f"frame '{frame}' is not in the model.{hint} Valid frames: {shown}.")
 
 
 class PathError(TsctlError, ValueError):

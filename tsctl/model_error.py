@@ -84,7 +84,8 @@ def add_payload(model: pin.Model, frame: str, mass: float,
                 offset: tuple[float, float, float]) -> pin.Model:
     """A copy of ``model`` with a point mass [kg] at ``offset`` [m] in ``frame``."""
     if not model.existFrame(frame):
-        raise FrameNotFound(frame, [f.name for f in model.frames])
+        raise FrameNotFound(frame, [f.name for f in model.frames
+                                    if f.type == pin.FrameType.BODY])
     out = model.copy()
     fr = out.frames[out.getFrameId(frame)]
     point = pin.Inertia(mass, np.array(offset, dtype=float), np.zeros((3, 3)))
