@@ -192,3 +192,21 @@ def test_non_numbers_are_not_gains(value):
     """A gain that is not a number (or one per joint) raises ConfigError, not TypeError."""
     with pytest.raises(ConfigError, match="kp must be"):
         tsctl.TrackingGains(kp=value)
+
+
+def test_estimated_model_can_change_during_a_run():
+    """A new estimate assigned to controller.estimate.robot takes effect at the next step.
+
+    The command then equals that of a controller built on that estimate from the start.
+    """
+    r = robot("ur5")
+    heavier = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.5)).replace(name="heavier")
+    ref = circle_for(r, (1, 2))
+    swapped, fresh = tsctl.TimeScalingController(r, ref), tsctl.TimeScalingController(heavier, ref)
+    q, v = r.q_initial + 0.01, np.full(6, 0.05)
+    before = swapped.step(0.3, q, v)
+    swapped.reset()
+    swapped.estimate.robot = heavier
+    expected = fresh.step(0.3, q, v)
+    np.testing.assert_allclose(swapped.step(0.3, q, v), expected, rtol=1e-12)
+    assert not np.allclose(before, expected)
