@@ -5,13 +5,14 @@ from __future__ import annotations
 import importlib.util
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 import pytest
+
+from tsctl.sidecar import tomllib  # the standard library one on Python >= 3.11
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "fit_citedi_arm.py"

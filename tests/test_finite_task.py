@@ -50,8 +50,11 @@ def test_spline_task_on_ur5_completes():
 
 
 def test_reference_never_runs_ahead_of_a_finite_timing_law():
-    """While a finite timing law runs, c <= 1: the reference cannot reach s_f early, still
-    moving, where braking needs more torque than the limits give (it saturates instead)."""
+    """While a finite timing law runs, c <= 1, so the reference cannot reach s_f early.
+
+    Where braking needs more torque than the limits give, it saturates instead of
+    arriving still moving.
+    """
     r = robot("citedi_2dof")
     points = [[1.0, 0.0], [0.2, 1.0], [-0.8, 0.4], [-0.6, -0.8]]
     ref = tsctl.Reference(Spline(points, 1.0, 2.0), RestToRest(1.0, 2.0, 1.2))
