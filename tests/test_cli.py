@@ -87,6 +87,7 @@ def test_main_job_writes_the_paper_folder(tmp_path: Path, capsys: Cap) -> None:
     assert "controller" in stdout and "RMS e [rad]" in stdout
     assert f"{classical['rms_error']:.3f}" in stdout and f"{scaled['rms_error']:.3f}" in stdout
     assert "masses x1.2" in stdout
+    assert "errors over the last 3 s (t = 7-10 s)" in stdout
 
 
 def test_resolved_scenario_reproduces_the_run(tmp_path: Path, capsys: Cap) -> None:
@@ -141,6 +142,87 @@ def test_point_to_point_and_waypoints(tmp_path: Path, capsys: Cap) -> None:
     assert json.loads(out)["scenario"]["path"]["points"][1] == [0.6, 0.4]
 
 
+def test_one_joint_point_to_point(tmp_path: Path, capsys: Cap) -> None:
+    """A point-to-point move of one controlled joint runs, given its ends or not."""
+    code, out, err = run(capsys, "run", "--robot", "ur5", "--joints", "elbow_joint", "--path",
+                         "point-to-point", "--start", "0", "--goal", "1", "--duration", "3",
+                         "--out", str(tmp_path / "a"), "--json")
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["joint_names"] == ["elbow_joint"]
+    assert summary["scenario"]["path"]["goal"] == [1.0]
+    assert "figures/errors.png" in summary["files"]["figures"]
+    code, out, err = run(capsys, "run", *QUICK, "--robot", "ur5", "--joints", "elbow_joint",
+                         "--path", "point-to-point", "--out", str(tmp_path / "b"), "--json")
+    assert code == 0, err
+    path = json.loads(out)["scenario"]["path"]
+    assert len(path["start"]) == 1 and path["goal"][0] - path["start"][0] > 0
+
+
+def test_joint_space_figure_shows_the_joints_the_path_moves(
+        tmp_path: Path, monkeypatch: MP, capsys: Cap) -> None:
+    """UR5 point-to-point moves shoulder_lift and elbow (1, 2): the plane figure shows those."""
+    import tsctl.plots
+
+    seen = []
+    real = tsctl.plots.paper_figures
+
+    def spy(*args: object, **kwargs: object) -> object:
+        seen.append(kwargs["joints"])
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(tsctl.plots, "paper_figures", spy)
+    code, _, err = run(capsys, "run", "--robot", "ur5", "--path", "point-to-point",
+                       "--duration", "0.5", "--out", str(tmp_path / "o"), "-q")
+    assert code == 0, err
+    assert seen == [(1, 2)] and (tmp_path / "o" / "figures" / "joint_space.png").is_file()
+
+
+def test_footer_states_the_window_the_errors_cover(tmp_path: Path, capsys: Cap) -> None:
+    """A 1 s run with a 5 s metrics window: the errors cover the whole run, and it says so."""
+    code, out, err = run(capsys, "run", *QUICK, "--metrics-window", "5", "--out",
+                         str(tmp_path / "o"))
+    assert code == 0, err
+    assert "errors over the whole run (t = 0-1 s; shorter than the 5 s metrics window)" in out
+    assert "last 5 s" not in out
+
+
+def test_each_warning_is_printed_once(tmp_path: Path, capfd: pytest.CaptureFixture[str]
+                                      ) -> None:
+    """A failed assumption (3) is warned once on stderr, under the table and in summary.json.
+
+    Both controllers check (3) when built, so the same warning arises twice.
+    """
+    code = main(["run", *QUICK, "--robot", "ur5", "--torque-limit", "shoulder_lift_joint=5",
+                 "--out", str(tmp_path / "o")])
+    out, err = capfd.readouterr()
+    assert code == 0, err
+    needle = "assumption (3) fails on joint 'shoulder_lift_joint'"
+    assert err.count(needle) == 1 and err.count("tsctl: warning:") == 1, err
+    assert out.count(needle) == 1
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert len(summary["warnings"]) == 1 and needle in summary["warnings"][0]
+
+
+def test_identical_warnings_from_two_places_print_once(monkeypatch: MP, capsys: Cap) -> None:
+    """The CLI prints each distinct warning message once, wherever it was raised."""
+    import warnings
+
+    import tsctl.cli
+
+    def twice(args: object) -> int:
+        warnings.warn("the same thing", UserWarning, stacklevel=1)
+        warnings.warn("the same thing", UserWarning, stacklevel=1)
+        warnings.warn("another thing", UserWarning, stacklevel=1)
+        return 0
+
+    monkeypatch.setattr(tsctl.cli, "cmd_robots", twice)
+    code, _, err = run(capsys, "robots")
+    assert code == 0
+    assert err.splitlines() == ["tsctl: warning: the same thing",
+                                "tsctl: warning: another thing"]
+
+
 def test_quiet_prints_nothing_and_verbose_logs(tmp_path: Path, capsys: Cap) -> None:
     """--quiet leaves stdout empty; -v logs each controller's run on stderr."""
     code, out, err = run(capsys, "run", *QUICK, "-q", "--out", str(tmp_path / "q"))
@@ -178,7 +260,8 @@ def test_play_calls_the_viewer(tmp_path: Path, monkeypatch: MP, capsys: Cap) -> 
     """'play DIR --html F' calls tsctl.viewer.write_run_html; 'play DIR' calls play_run."""
     calls = []
     fake = types.ModuleType("tsctl.viewer")
-    fake.write_run_html = lambda d, h, fps, controllers: calls.append(("html", d, h, fps)) or h
+    fake.write_run_html = lambda d, h, fps, controllers, force: calls.append(
+        ("html", d, h, fps, force)) or h
     fake.play_run = lambda d, speed, ghost, controllers: calls.append(("play", d, speed, ghost))
     monkeypatch.setitem(sys.modules, "tsctl.viewer", fake)
     code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
@@ -188,8 +271,43 @@ def test_play_calls_the_viewer(tmp_path: Path, monkeypatch: MP, capsys: Cap) -> 
     assert code == 0, err
     code, _, err = run(capsys, "play", str(tmp_path / "r"), "--speed", "2", "--ghost")
     assert code == 0, err
-    assert calls == [("html", tmp_path / "r", tmp_path / "x.html", 12.0),
+    assert calls == [("html", tmp_path / "r", tmp_path / "x.html", 12.0, False),
                      ("play", tmp_path / "r", 2.0, True)]
+
+
+def test_an_existing_html_file_is_kept_unless_forced(tmp_path: Path, capsys: Cap) -> None:
+    """'play --html F' and 'run --html F' refuse an existing F (exit 2) unless --force.
+
+    run checks before it runs: no results folder is written when the HTML would fail.
+    """
+    pytest.importorskip("meshcat")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
+    assert code == 0, err
+    page = tmp_path / "x.html"
+    page.write_text("mine")
+    code, _, err = run(capsys, "play", str(tmp_path / "r"), "--html", str(page))
+    assert code == 2 and f"--html file {page} exists; pass --force" in error_line(err)
+    assert page.read_text() == "mine"
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r2"), "--html",
+                       str(page))
+    assert code == 2 and f"--html file {page} exists; pass --force" in error_line(err)
+    assert page.read_text() == "mine" and not (tmp_path / "r2").exists()
+    code, _, err = run(capsys, "play", str(tmp_path / "r"), "--html", str(page), "--force",
+                       "--fps", "5", "-q")
+    assert code == 0, err
+    assert "MeshCat" in page.read_text()
+
+
+def test_play_with_an_unknown_controller_is_a_usage_error(tmp_path: Path,
+                                                         capsys: Cap) -> None:
+    """'play --controller foo' exits 2 and names the controllers the folder holds."""
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
+    assert code == 0, err
+    code, _, err = run(capsys, "play", str(tmp_path / "r"), "--controller", "foo", "--html",
+                       str(tmp_path / "x.html"))
+    line = error_line(err)
+    assert code == 2 and "no result of controller 'foo'" in line
+    assert "it has: classical, time-scaling" in line and not (tmp_path / "x.html").exists()
 
 
 def test_play_without_the_viewer_is_a_runtime_error(tmp_path: Path, monkeypatch: MP,
@@ -225,6 +343,23 @@ def test_play_without_the_viewer_is_a_runtime_error(tmp_path: Path, monkeypatch:
     (["run", "--s0", "-1"], 2, "the method needs s0 > 0 (6)"),
     (["run", "--controller", "fastest"], 2, "unknown controller 'fastest'"),
     (["run", "--kp", "abc"], 2, "--kp: cannot read 'abc'"),
+    (["run", "--command-limit", "joint1=abc"], 2,
+     "--command-limit joint1: cannot read 'abc' as a number; give VALUE for all joints, "
+     "or JOINT=VALUE"),
+    (["run", "--torque-limit", "abc"], 2,
+     "--torque-limit: cannot read 'abc' as a number; give VALUE for all joints, or "
+     "JOINT=VALUE"),
+    (["run", "--path", "point-to-point", "--ramp-time", "2"], 2,
+     "--ramp-time does not apply to the rest-to-rest timing law, the default on a "
+     "point-to-point path: it sets the ramp time T of the paper law (39); use --move-time, "
+     "or choose --timing paper"),
+    (["run", "--path", "point-to-point", "--path-speed", "2"], 2,
+     "--path-speed does not apply to the rest-to-rest timing law"),
+    (["run", "--move-time", "3"], 2,
+     "--move-time does not apply to the paper timing law: it sets the duration of the "
+     "rest-to-rest law; use --ramp-time or --path-speed, or choose --timing rest-to-rest"),
+    (["run", "--timing", "constant", "--ramp-time", "3"], 2,
+     "--ramp-time does not apply to the constant timing law"),
     (["run", "--path", "spiral"], 2, "invalid choice: 'spiral'"),
     (["run", "--no-such-option"], 2, "unrecognized arguments: --no-such-option"),
     (["launch"], 2, "invalid choice: 'launch'"),
@@ -294,15 +429,38 @@ def test_unwritable_output_folder(tmp_path: Path, capsys: Cap) -> None:
 
 
 def test_existing_output_folder_needs_force(tmp_path: Path, capsys: Cap) -> None:
-    """An existing --out is left alone (exit 2) unless --force, which replaces it."""
+    """An existing --out is left alone (exit 2) unless --force, which replaces a results folder."""
     out = tmp_path / "o"
-    out.mkdir()
-    (out / "mine.txt").write_text("keep")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(out), "-q")
+    assert code == 0, err
+    (out / "old.txt").write_text("of the first run")
     code, _, err = run(capsys, "run", *QUICK, "--out", str(out))
     assert code == 2 and "exists; pass --force" in error_line(err)
-    assert (out / "mine.txt").read_text() == "keep"
+    assert (out / "old.txt").exists()
     code, _, err = run(capsys, "run", *QUICK, "--out", str(out), "--force", "-q")
-    assert code == 0 and not (out / "mine.txt").exists() and (out / "summary.json").exists()
+    assert code == 0 and not (out / "old.txt").exists() and (out / "summary.json").exists()
+
+
+def test_force_replaces_only_a_results_folder(tmp_path: Path, capsys: Cap) -> None:
+    """--force on a folder tsctl did not write (or a file) exits 2 and deletes nothing."""
+    project = tmp_path / "proj"
+    project.mkdir()
+    (project / "notes.txt").write_text("x")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(project), "--force")
+    line = error_line(err)
+    assert code == 2 and f"output folder {project} is not a tsctl results folder" in line
+    assert "--force does not replace it" in line
+    assert (project / "notes.txt").read_text() == "x"
+    file = tmp_path / "file.txt"
+    file.write_text("y")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(file), "--force")
+    assert code == 2 and "is a file, not a tsctl results folder" in error_line(err)
+    assert file.read_text() == "y"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "proj"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(empty), "--force", "-q")
+    assert code == 0 and (empty / "summary.json").is_file()
 
 
 def test_debug_shows_the_traceback(tmp_path: Path, capsys: Cap) -> None:

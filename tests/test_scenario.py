@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +16,7 @@ import tsctl
 import tsctl.scenario_run as scenario_run
 from tsctl.control import CONTROLLERS, ComputedTorque
 from tsctl.exceptions import ConfigError, JointError, TsctlError
-from tsctl.scenario import PathSpec, Scenario, load_scenario, run_scenario
+from tsctl.scenario import PathSpec, Scenario, TimingSpec, load_scenario, run_scenario
 from tsctl.scenario_build import build_reference, read_waypoints
 from tsctl.scenario_defaults import (
     TORQUE_DEMAND,
@@ -23,10 +25,17 @@ from tsctl.scenario_defaults import (
     default_circle_joints,
     default_radius,
     demanding_speed,
+    floor_two_digits,
     resolve,
 )
+from tsctl.scenario_folder import results_folder
 from tsctl.scenario_options import OPTIONS, apply_overrides
-from tsctl.scenario_run import controller_names, expand_controllers, make_controller
+from tsctl.scenario_run import (
+    controller_names,
+    expand_controllers,
+    make_controller,
+    plane_joints,
+)
 
 
 def short(scenario: Scenario, duration: float = 0.5) -> Scenario:
@@ -184,8 +193,18 @@ def test_default_speed_is_demanding_or_capped_by_velocity_limits() -> None:
         peak = max(np.max(np.abs(pin.rnea(r.model, data, r.pin_q(q), dq, ddq))
                           / r.torque_limit)
                    for q, dq, ddq in (path.evaluate(s) for s in np.linspace(1, 3, 400)))
-        capped = radius * v0 >= 0.9 * VELOCITY_MARGIN * r.velocity_limit[list(pair)].min()
+        cap = VELOCITY_MARGIN * r.velocity_limit[list(pair)].min()
+        capped = radius * v0 >= 0.9 * cap
         assert peak >= 0.95 * TORQUE_DEMAND or capped, (name, v0, peak)
+        speeds = max(np.max(np.abs(dq[list(pair)]))
+                     for _, dq, _ in (path.evaluate(s) for s in np.linspace(1, 3, 400)))
+        assert speeds <= cap, (name, v0, speeds, cap)  # Panda: 4.50 > 4.35 rad/s when rounded up
+
+
+def test_default_speed_keeps_two_digits_below_the_cap() -> None:
+    """v0 is rounded to two significant digits, and down where nearest would pass the cap."""
+    assert floor_two_digits(4.357) == 4.3 and floor_two_digits(12.9) == 12.0
+    assert floor_two_digits(0.0999) == 0.099 and floor_two_digits(4.4) == 4.4
 
 
 def test_path_dimension_must_match_the_controlled_joints() -> None:
@@ -244,9 +263,9 @@ def test_run_writes_a_folder_whose_scenario_reproduces_the_run(tmp_path: Path) -
 
 
 def test_existing_folder_is_kept_unless_forced(tmp_path: Path) -> None:
-    """An existing output folder is never replaced without force; with force it is."""
+    """An existing output folder is never replaced without force; with force a results one is."""
     out = tmp_path / "out"
-    out.mkdir()
+    run_scenario(short(Scenario.paper()), out, figures=False)
     (out / "keep.txt").write_text("mine")
     with pytest.raises(ConfigError, match="exists; pass --force"):
         run_scenario(short(Scenario.paper()), out, figures=False)
@@ -254,6 +273,91 @@ def test_existing_folder_is_kept_unless_forced(tmp_path: Path) -> None:
     run_scenario(short(Scenario.paper()), out, force=True, figures=False)
     assert not (out / "keep.txt").exists() and (out / "summary.json").is_file()
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_force_never_replaces_a_folder_tsctl_did_not_write(tmp_path: Path) -> None:
+    """With force, only an empty or a tsctl results folder is replaced; others are kept."""
+    project = tmp_path / "proj"
+    project.mkdir()
+    (project / "notes.txt").write_text("x")
+    with pytest.raises(ConfigError, match="is not a tsctl results folder"):
+        run_scenario(short(Scenario.paper()), project, force=True, figures=False)
+    assert [p.name for p in project.iterdir()] == ["notes.txt"]
+    (project / "summary.json").write_text('{"not": "tsctl"}')
+    (project / "scenario.toml").write_text("name = 'x'\n")
+    (project / "a.npz").write_bytes(b"")
+    assert not results_folder(project)
+    (tmp_path / "link").symlink_to(project)
+    with pytest.raises(ConfigError, match="is a symbolic link, not a tsctl results folder"):
+        run_scenario(short(Scenario.paper()), tmp_path / "link", force=True, figures=False)
+    assert (project / "notes.txt").read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "proj"]
+
+
+def test_results_folder_recognises_what_tsctl_writes(tmp_path: Path) -> None:
+    """A folder with tsctl's summary.json, or its scenario.toml beside *.npz, is replaceable."""
+    run_scenario(short(Scenario.paper()), tmp_path / "a", figures=False)
+    assert results_folder(tmp_path / "a")
+    (tmp_path / "a" / "summary.json").unlink()
+    assert results_folder(tmp_path / "a")  # scenario.toml with tsctl's header, and *.npz
+    for npz in (tmp_path / "a").glob("*.npz"):
+        npz.unlink()
+    assert not results_folder(tmp_path / "a")
+
+
+def test_a_folder_that_appears_during_the_run_is_not_replaced(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A second run into the same folder, finishing first, is kept; this run fails.
+
+    Without force as with it (the other folder is not tsctl's), nothing is overwritten
+    and no hidden staging folder remains.
+    """
+    out = tmp_path / "out"
+    real = scenario_run.simulate
+
+    def other_run_finishes(*args, **kwargs):  # type: ignore[no-untyped-def]
+        out.mkdir(exist_ok=True)
+        (out / "other.txt").write_text("the other run")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scenario_run, "simulate", other_run_finishes)
+    for force in (False, True):
+        with pytest.raises(ConfigError, match="appeared while this run was going|not a tsctl"):
+            run_scenario(short(Scenario.paper()), out, force=force, figures=False)
+        assert [p.name for p in out.iterdir()] == ["other.txt"]
+        assert [p.name for p in tmp_path.iterdir()] == ["out"]
+        (out / "other.txt").unlink()
+        out.rmdir()
+
+
+def test_a_concurrent_results_folder_is_not_overwritten(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """If another tsctl run publishes the same OUT first, this run (no force) leaves it."""
+    out = tmp_path / "out"
+    run_scenario(short(Scenario.paper(), 0.5), tmp_path / "first", figures=False)
+    real = scenario_run.simulate
+
+    def other_run_publishes(*args, **kwargs):  # type: ignore[no-untyped-def]
+        if not out.exists():
+            (tmp_path / "first").rename(out)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scenario_run, "simulate", other_run_publishes)
+    with pytest.raises(ConfigError, match="appeared while this run was going"):
+        run_scenario(short(Scenario.paper(), 0.3), out, figures=False)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"]["run"]["duration"] == 0.5  # the other run's
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+
+
+def test_the_published_folder_follows_the_umask(tmp_path: Path) -> None:
+    """The results folder gets 0777 & ~umask, not the 0700 of its temporary staging folder."""
+    old = os.umask(0o022)
+    try:
+        run_scenario(short(Scenario.paper()), tmp_path / "out", figures=False)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "out").stat().st_mode) == 0o755
 
 
 def test_a_failed_run_leaves_no_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -289,6 +393,74 @@ def test_resolved_scenarios_round_trip_through_toml(name: str, tmp_path: Path) -
     file = tmp_path / "s.toml"
     file.write_text(resolved.to_toml())
     assert load_scenario(file) == resolved
+
+
+def test_a_timing_key_of_the_default_law_only_is_an_error(tmp_path: Path) -> None:
+    """[timing] move_time on the default circle (paper law) is refused, naming the key."""
+    file = tmp_path / "s.toml"
+    file.write_text("[timing]\nmove_time = 3.0\n")
+    with pytest.raises(ConfigError, match=r'timing.move_time does not apply to the paper '
+                       r'timing law, the default on a circle path: .*timing.kind = '
+                       r'"rest-to-rest"'):
+        load_scenario(file)
+    file.write_text('[path]\nkind = "point-to-point"\n[timing]\nramp_time = 2.0\n')
+    with pytest.raises(ConfigError, match="timing.ramp_time does not apply to the "
+                       "rest-to-rest timing law"):
+        load_scenario(file)
+    file.write_text('[timing]\nkind = "constant"\nmove_time = 2.0\n')
+    with pytest.raises(ConfigError, match="timing.move_time does not apply to the constant"):
+        load_scenario(file)
+
+
+def test_resolve_refuses_a_timing_value_its_law_ignores() -> None:
+    """A Scenario built in Python with a ramp time on a point-to-point path is an error."""
+    scenario = Scenario(path=PathSpec("point-to-point"), timing=TimingSpec(ramp_time=2.0))
+    with pytest.raises(ConfigError, match="timing.ramp_time does not apply to the "
+                       "rest-to-rest timing law"):
+        resolve(scenario, robot("citedi_2dof"))
+
+
+def test_changing_the_timing_law_drops_the_old_laws_values(tmp_path: Path) -> None:
+    """A file's ramp time (default circle, paper law) goes when --path makes it rest-to-rest."""
+    file = tmp_path / "s.toml"
+    file.write_text("[timing]\nramp_time = 2.0\n")
+    base = load_scenario(file)
+    assert base.timing.ramp_time == 2.0 and base.timing.kind is None
+    moved = apply_overrides(base, {"path.kind": "point-to-point"})
+    assert moved.timing == TimingSpec()
+    assert apply_overrides(base, {"gains.kp": 50.0}).timing.ramp_time == 2.0
+    kept = apply_overrides(base, {"path.kind": "point-to-point", "timing.move_time": 3.0})
+    assert resolve(kept, robot("citedi_2dof")).timing.move_time == 3.0
+
+
+def test_one_joint_point_to_point_resolves() -> None:
+    """A one-joint arm moves point-to-point, with its ends given or chosen by default."""
+    r = tsctl.load_robot("ur5", joints=["elbow_joint"])
+    one = {"robot.spec": "ur5", "robot.joints": ["elbow_joint"]}
+    move = apply_overrides(Scenario.paper(), {**one, "path.kind": "point-to-point"})
+    path = resolve(apply_overrides(move, {"path.start": [0.0], "path.goal": [1.0]}), r).path
+    assert (path.start, path.goal) == ((0.0,), (1.0,))
+    default = resolve(move, r).path
+    assert default.start is not None and default.goal is not None
+    assert default.goal[0] - default.start[0] == pytest.approx(2 * default_radius(r, (0,)))
+    with pytest.raises(ConfigError, match="a circle needs two"):
+        resolve(apply_overrides(Scenario.paper(), one), r)
+
+
+def test_plane_joints_are_the_joints_the_path_moves() -> None:
+    """joint_space.png: a circle's joints; a finite path's two widest-moving joints."""
+    ur5 = robot("ur5")
+    p2p = resolve(apply_overrides(Scenario.paper(), {"robot.spec": "ur5",
+                                                     "path.kind": "point-to-point"}), ur5)
+    assert plane_joints(p2p) == (1, 2)
+    moved = p2p.replace(path=PathSpec("point-to-point", start=(0, 0, 0, 0, 0, 0),
+                                      goal=(0, 0.1, 0, 0.5, 0, -1.0)))
+    assert plane_joints(moved) == (3, 5)
+    points = ((0, 0, 0, 0, 0, 0), (0.2, 0, 0, 0, 0, 0.3), (0.1, 0, -0.6, 0, 0, 0))
+    waypoints = p2p.replace(path=PathSpec("waypoints", points=points))
+    assert plane_joints(waypoints) == (2, 5)
+    circle = resolve(apply_overrides(Scenario.paper(), {"robot.spec": "ur5"}), ur5)
+    assert plane_joints(circle) == (1, 2)
 
 
 def test_changing_the_path_kind_renames_and_drops_the_paper_timing() -> None:

@@ -188,11 +188,27 @@ def test_stick_figure_joins_the_joints() -> None:
 
 
 def test_load_run_errors(run_dir: Path, tmp_path: Path) -> None:
-    """An empty folder or an absent controller raises a TsctlError that says what exists."""
+    """An empty folder is a TsctlError; an absent controller a ConfigError naming those present."""
     with pytest.raises(TsctlError, match="no .npz result"):
         viewer.load_run(tmp_path)
-    with pytest.raises(TsctlError, match="it has: classical, time-scaling"):
+    with pytest.raises(ConfigError, match="it has: classical, time-scaling"):
         viewer.load_run(run_dir, ["fancy"])
+
+
+def test_an_existing_html_file_is_kept_unless_forced(run_dir: Path, tmp_path: Path) -> None:
+    """write_run_html and write_html refuse an existing file, or a folder; force overwrites."""
+    page = tmp_path / "run.html"
+    page.write_text("mine")
+    with pytest.raises(ConfigError, match="exists; pass --force"):
+        viewer.write_run_html(run_dir, page, fps=5.0)
+    results, robot = viewer.load_run(run_dir)
+    with pytest.raises(ConfigError, match="exists; pass --force"):
+        viewer.write_html(results, robot, page, fps=5.0)
+    assert page.read_text() == "mine"
+    with pytest.raises(ConfigError, match="is a folder"):
+        viewer.write_run_html(run_dir, tmp_path, fps=5.0, force=True)
+    viewer.write_run_html(run_dir, page, fps=5.0, force=True)
+    assert "MeshCat.Viewer" in page.read_text()
 
 
 def test_play_streams_to_the_final_pose(run_dir: Path) -> None:

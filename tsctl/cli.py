@@ -4,7 +4,8 @@ Each subcommand is a thin layer over one API call: ``run`` over
 :func:`tsctl.scenario.run_scenario`, ``robots`` over :func:`tsctl.load_robot` on
 :data:`tsctl.presets.PRESETS`, ``inspect`` over :func:`tsctl.load_robot`, ``play`` over
 :mod:`tsctl.viewer`. Exit codes: 0 success, 2 usage error (bad option or scenario
-value, unknown robot or joint, missing input file, existing output folder), 1 runtime
+value, unknown robot or joint, missing input file, existing output folder or HTML file
+without ``--force``, ``--force`` on a folder that tsctl did not write), 1 runtime
 error (unreadable URDF, output not writable, diverged simulation, missing extra).
 Errors are one line on stderr, with a traceback only under ``--debug``. See
 ``docs/cli.md``.
@@ -101,7 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     out = run.add_argument_group("results")
     out.add_argument("--out", metavar="DIR", help="results folder (default "
                      "runs/<name>-<date>-<time>); never replaced without --force")
-    out.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    out.add_argument("--force", action="store_true", help="replace an existing --out "
+                     "results folder of tsctl, and an existing --html file")
     out.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     out.add_argument("--view", action="store_true", help="play the run in Meshcat afterwards")
     out.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
@@ -122,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
     play.add_argument("--ghost", action="store_true", help="show the reference as a ghost arm")
     play.add_argument("--html", metavar="FILE", help="write an HTML animation instead")
+    play.add_argument("--force", action="store_true", help="overwrite an existing --html file")
     play.add_argument("--fps", type=float, default=30.0, help="HTML frame rate (default 30)")
     play.add_argument("--controller", action="append", metavar="NAME",
                       help="only this controller (repeatable)")
@@ -149,8 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             code = args.func(args)
-        for warning in caught:
-            log.warning("%s", warning.message)
+        for message in dict.fromkeys(str(w.message) for w in caught):  # each one once
+            log.warning("%s", message)
         return code
     except KeyboardInterrupt:
         print("tsctl: interrupted", file=sys.stderr)
@@ -205,6 +208,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides["run.controllers"] = [c.strip() for c in args.controller.split(",")]
     scenario = apply_overrides(base, overrides)
     out = Path(args.out) if args.out else _default_out(scenario.name)
+    if args.html:  # before the run, not after it
+        _check_html(Path(args.html), args.force)
     progress = sys.stderr.isatty() and not args.quiet
     run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
                  figures=not args.no_figures)
@@ -213,7 +218,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.view or args.html:
         viewer = _viewer()
         if args.html:
-            summary["html"] = str(viewer.write_run_html(out, Path(args.html)))
+            summary["html"] = str(viewer.write_run_html(out, Path(args.html),
+                                                        force=args.force))
         if args.view:
             viewer.play_run(out)
     if args.json:
@@ -221,6 +227,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     elif not args.quiet:
         print(format_summary(summary))
     return 0
+
+
+def _check_html(path: Path, force: bool) -> None:
+    if path.is_dir():
+        raise ConfigError(f"--html {path} is a folder; give the name of an HTML file")
+    if (path.exists() or path.is_symlink()) and not force:
+        raise ConfigError(f"--html file {path} exists; pass --force to overwrite it, or "
+                          "choose another file")
 
 
 def _default_out(name: str) -> Path:
@@ -272,11 +286,13 @@ def cmd_play(args: argparse.Namespace) -> int:
         raise ConfigError(f"{folder} is not a results folder of tsctl run (no summary.json)")
     if not (args.speed > 0 and args.fps > 0):
         raise ConfigError("--speed and --fps must be > 0")
+    if args.html:
+        _check_html(Path(args.html), args.force)
     viewer = _viewer()
     if args.html:
         extra = {"ghost": True} if args.ghost else {}
         path = viewer.write_run_html(folder, Path(args.html), fps=args.fps,
-                                     controllers=args.controller, **extra)
+                                     controllers=args.controller, force=args.force, **extra)
         if not args.quiet:
             print(f"wrote {path}")
     else:

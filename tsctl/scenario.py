@@ -13,11 +13,12 @@ is documented in ``docs/cli.md``; :mod:`tsctl.scenario_parse` checks it.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .exceptions import ConfigError
 from .model_error import ModelError
 from .scenario_toml import (
     PerJoint,
@@ -41,6 +42,13 @@ TIMING_KINDS: dict[str, tuple[str, ...]] = {
     "rest-to-rest": ("s_start", "move_time"),
 }
 """Timing-law kinds and the keys each takes (besides ``kind``)."""
+
+TIMING_ROLES: dict[str, str] = {
+    "ramp_time": "the ramp time T of the paper law (39)",
+    "speed": "the final path speed of the paper and constant laws",
+    "move_time": "the duration of the rest-to-rest law",
+}
+"""What each timing key sets, for the error naming a key of another timing law."""
 
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
 RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window")
@@ -232,6 +240,34 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     from .scenario_run import run_scenario as run
 
     return run(scenario, out_dir=out_dir, force=force, progress=progress, figures=figures)
+
+
+def default_timing(path_kind: str) -> str:
+    """The timing law a path of kind ``path_kind`` gets when ``timing.kind`` is left out."""
+    return "paper" if path_kind == "circle" else "rest-to-rest"
+
+
+def check_timing_keys(keys: Iterable[str], kind: str | None, path_kind: str,
+                      label: Callable[[str], str] = str) -> None:
+    """Raise if a key in ``keys`` belongs to another timing law than the one chosen.
+
+    The law is ``kind``, or :func:`default_timing` of ``path_kind`` when ``kind`` is
+    ``None``. ``label`` maps a key (``"timing.ramp_time"``) to the name the message
+    uses (``"--ramp-time"`` for a value given on the command line).
+    """
+    law = kind or default_timing(path_kind)
+    for key in keys:
+        if key in TIMING_KINDS[law] or key not in TIMING_ROLES:
+            continue
+        where = f", the default on a {path_kind} path" if kind is None else ""
+        own = [label(f"timing.{k}") for k in TIMING_KINDS[law] if k != "s_start"]
+        setting = label("timing.kind")
+        owners = [k for k, keys_of in TIMING_KINDS.items() if key in keys_of]
+        choose = " or ".join(f"{setting} {k}" if setting.startswith("-")
+                             else f'{setting} = "{k}"' for k in owners)
+        raise ConfigError(f"{label(f'timing.{key}')} does not apply to the {law} timing "
+                          f"law{where}: it sets {TIMING_ROLES[key]}; use "
+                          f"{' or '.join(own)}, or choose {choose}")
 
 
 def timing_keys(kind: str | None) -> tuple[str, ...]:

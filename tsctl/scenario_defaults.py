@@ -15,10 +15,12 @@ The default circle for any arm (``docs/cli.md``, "Default path"):
    :math:`\max_i |\tau_i|/\tau^{max}_i \ge 1.5` (inverse dynamics of the estimate;
    the paper's circle needs 1.6), so the classical controller saturates. It is capped
    so that joint speeds stay within twice the URDF velocity limits; on a slow arm the
-   circle may then not saturate at all.
+   circle may then not saturate at all. :math:`v_0` keeps two significant digits,
+   rounded down where rounding to nearest would pass the cap.
 
 A point-to-point default goes from :math:`q_0 - r_0` to :math:`q_0 + r_0` on the same
-two joints. Timing: the paper's law (39) on a circle, a 2 s rest-to-rest otherwise.
+two joints (on a one-joint arm, on that joint); one that gives both ends needs no
+default joints. Timing: the paper's law (39) on a circle, a 2 s rest-to-rest otherwise.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import pinocchio as pin
 
 from .exceptions import ConfigError, JointError
 from .robot import Robot
+from .scenario import check_timing_keys, default_timing
 from .scenario_build import order_columns, read_waypoints
 
 if TYPE_CHECKING:
@@ -71,7 +74,12 @@ def default_circle_joints(robot: Robot) -> tuple[int, int]:
     return (int(i), int(j)) if i < j else (int(j), int(i))
 
 
-def default_radius(robot: Robot, joints: tuple[int, int]) -> float:
+def default_move_joints(robot: Robot) -> tuple[int, ...]:
+    """The joints a default point-to-point move turns: the circle's two, or the only one."""
+    return (0,) if robot.dof == 1 else default_circle_joints(robot)
+
+
+def default_radius(robot: Robot, joints: tuple[int, ...]) -> float:
     """:math:`r_0` [rad] (rule 2 above)."""
     lower, upper = robot.position_limits
     half = [(upper[k] - lower[k]) / 2.0 for k in joints]
@@ -79,7 +87,8 @@ def default_radius(robot: Robot, joints: tuple[int, int]) -> float:
     return float(min(MAX_RADIUS, RADIUS_FRACTION * min(half)))
 
 
-def default_center(robot: Robot, joints: tuple[int, int], radius: float) -> tuple[float, ...]:
+def default_center(robot: Robot, joints: tuple[int, ...], radius: float
+                   ) -> tuple[float, ...]:
     """:math:`q_0` with the circle's joints kept :math:`r_0` inside their limits."""
     lower, upper = robot.position_limits
     center = np.array(robot.q_initial, dtype=float)
@@ -112,30 +121,35 @@ def demanding_speed(robot: Robot, joints: tuple[int, int], center: tuple[float, 
             tau = pin.rnea(model, data, robot.pin_q(q), v, acc)
             worst = max(worst, float(np.max(np.abs(tau) / robot.torque_limit)))
         if worst >= TORQUE_DEMAND:
-            return float(f"{v0:.2g}")
-    return float(f"{min(cap, SPEED_GRID[-1]):.2g}")
+            return _two_digits(float(v0), cap)
+    return floor_two_digits(min(cap, float(SPEED_GRID[-1])))
+
+
+def floor_two_digits(x: float) -> float:
+    """``x > 0`` rounded down to two significant digits (4.357 -> 4.3)."""
+    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return float(f"{math.floor(round(x / unit, 9)) * unit:.2g}")
+
+
+def _two_digits(v0: float, cap: float) -> float:
+    """``v0`` to two significant digits, rounded down if rounding to nearest passes ``cap``."""
+    near = float(f"{v0:.2g}")
+    return near if near <= cap else floor_two_digits(v0)
 
 
 def resolve(scenario: Scenario, robot: Robot) -> Scenario:
     """``scenario`` with every robot-dependent value chosen for the loaded ``robot``."""
     path, timing = scenario.path, scenario.timing
     names = robot.joint_names
-    kind = timing.kind or ("paper" if path.kind == "circle" else "rest-to-rest")
+    check_timing_keys([k for k in ("ramp_time", "speed", "move_time")
+                       if getattr(timing, k) is not None], timing.kind, path.kind)
+    kind = timing.kind or default_timing(path.kind)
     timing = dataclasses.replace(
         timing, kind=kind,
         ramp_time=(timing.ramp_time or 1.0) if kind == "paper" else None,
         speed=(timing.speed or 1.0) if kind in ("paper", "constant") else None,
         move_time=(timing.move_time or MOVE_TIME) if kind == "rest-to-rest" else None,
     )
-    if path.joints is not None:
-        for joint in path.joints:
-            if joint not in names:
-                raise JointError(joint, f"path.joints: '{joint}' is not a controlled joint "
-                                 f"of {robot.name}.", names)
-        pair = cast("tuple[int, int]", tuple(names.index(j) for j in path.joints))
-    elif path.kind != "waypoints":
-        pair = default_circle_joints(robot)
-    radius = path.radius or default_radius(robot, pair) if path.kind != "waypoints" else None
     for key in ("center", "start", "goal"):
         value = getattr(path, key)
         if value is not None and len(value) != robot.dof:
@@ -143,18 +157,30 @@ def resolve(scenario: Scenario, robot: Robot) -> Scenario:
                               f"{robot.dof} joints ({', '.join(names)}); give one per joint")
     s_end = path.s_end if path.s_end is not None else timing.s_start + 1.0
     if path.kind == "circle":
-        r0 = cast(float, radius)  # not None: set for every kind but waypoints
+        if path.joints is not None:
+            for joint in path.joints:
+                if joint not in names:
+                    raise JointError(joint, f"path.joints: '{joint}' is not a controlled "
+                                     f"joint of {robot.name}.", names)
+            pair = cast("tuple[int, int]", tuple(names.index(j) for j in path.joints))
+        else:
+            pair = default_circle_joints(robot)
+        r0 = path.radius or default_radius(robot, pair)
         center = path.center or default_center(robot, pair, r0)
         speed = path.speed or demanding_speed(robot, pair, center, r0, timing.speed or 1.0)
         path = dataclasses.replace(path, joints=(names[pair[0]], names[pair[1]]),
-                                   center=center, radius=radius, speed=speed)
+                                   center=center, radius=r0, speed=speed)
     elif path.kind == "point-to-point":
-        middle = np.array(default_center(robot, pair, cast(float, radius)))
-        step = np.zeros(robot.dof)
-        step[list(pair)] = radius
-        path = dataclasses.replace(
-            path, start=path.start or tuple((middle - step).tolist()),
-            goal=path.goal or tuple((middle + step).tolist()), s_end=s_end)
+        start, goal = path.start, path.goal
+        if start is None or goal is None:  # q0 -/+ r0 on the default joints
+            moved = default_move_joints(robot)
+            r0 = default_radius(robot, moved)
+            middle = np.array(default_center(robot, moved, r0))
+            step = np.zeros(robot.dof)
+            step[list(moved)] = r0
+            start = start or tuple((middle - step).tolist())
+            goal = goal or tuple((middle + step).tolist())
+        path = dataclasses.replace(path, start=start, goal=goal, s_end=s_end)
     else:
         if path.file is not None:
             header, rows = read_waypoints(Path(path.file))

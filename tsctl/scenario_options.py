@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import ConfigError
-from .scenario import PATH_KINDS, TIMING_KINDS, Scenario
+from .scenario import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 
 
 @dataclass(frozen=True)
@@ -118,6 +118,8 @@ _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits")
 def parse_value(option: Option, raw: Any) -> Any:
     """Parse the scenario value of a command-line string (or list of strings, for ``joints``)."""
     flag = option.flag
+    if option.kind == "joints":
+        return _per_joint(flag, raw)
     try:
         if option.kind == "float":
             return float(raw)
@@ -132,24 +134,35 @@ def parse_value(option: Option, raw: Any) -> Any:
         if option.kind == "gain":
             values = [float(x) for x in raw.split(",")]
             return values[0] if len(values) == 1 else values
-        if option.kind == "joints":
-            return _per_joint(flag, raw)
     except ValueError:
-        raise ConfigError(f"{flag}: cannot read {raw!r} as {option.kind}") from None
+        form = _FORMS.get(option.kind, option.kind)
+        raise ConfigError(f"{flag}: cannot read {raw!r} as {form}") from None
     return raw
 
 
+_FORMS = {"float": "a number", "int": "an integer",
+          "list": "comma-separated numbers (Q1,Q2,...)",
+          "gain": "a number, or comma-separated numbers (one per joint)"}
+
+
 def _per_joint(flag: str, items: Sequence[str]) -> float | dict[str, float]:
+    form = f"give VALUE for all joints, or JOINT=VALUE (e.g. {flag} joint1=2.5)"
     if len(items) == 1 and "=" not in items[0]:
-        return float(items[0])
+        return _number(flag, items[0], form)
     table: dict[str, float] = {}
     for item in items:
         joint, sep, value = item.partition("=")
-        if not sep or not joint:
-            raise ConfigError(f"{flag}: give one VALUE for all joints, or JOINT=VALUE "
-                              f"entries; got {item!r}")
-        table[joint.strip()] = float(value)
+        if not sep or not joint.strip():
+            raise ConfigError(f"{flag}: cannot read {item!r}; {form}")
+        table[joint.strip()] = _number(f"{flag} {joint.strip()}", value, form)
     return table
+
+
+def _number(what: str, text: str, form: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"{what}: cannot read {text!r} as a number; {form}") from None
 
 
 def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
@@ -171,17 +184,21 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
             data["robot"].pop("joints", None)
     if "path.file" in new and "path.kind" not in new:
         new["path.kind"] = "waypoints"
-    kind = new.get("path.kind", data["path"]["kind"])
-    kind_changed = kind != data["path"]["kind"]
+    old_kind = data["path"]["kind"]
+    old_law = data["timing"].get("kind") or default_timing(old_kind)
+    kind = new.get("path.kind", old_kind)
+    kind_changed = kind != old_kind
     if kind_changed:
         data["path"] = {}
         new.setdefault("timing.kind", None)
     if robot_changed or kind_changed:
         data["name"] = f"{Path(data['robot']['spec'] if spec is None else spec).stem}-{kind}"
-    if new.get("timing.kind", data["timing"].get("kind")) != data["timing"].get("kind"):
+    timing_kind = new["timing.kind"] if "timing.kind" in new else data["timing"].get("kind")
+    if (timing_kind or default_timing(kind)) != old_law:  # the law changes: drop its values
         data["timing"] = {k: v for k, v in data["timing"].items() if k == "s_start"}
-    if new.get("timing.kind", 0) is None:
+    if "timing.kind" in new and new["timing.kind"] is None:
         del new["timing.kind"]
+        data["timing"].pop("kind", None)
     if "path.file" in new:
         data["path"].pop("points", None)
     for key, value in new.items():

@@ -26,6 +26,8 @@ from .scenario import (
     RobotSpec,
     Scenario,
     TimingSpec,
+    check_timing_keys,
+    default_timing,
     timing_keys,
 )
 from .scenario_toml import (
@@ -90,7 +92,9 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
     tkind = raw.pop("kind", None)
     if tkind is not None:
         tkind = choice(lab("timing.kind"), tkind, tuple(TIMING_KINDS))
-    check_keys(raw, timing_keys(tkind), "timing", f" for kind '{tkind}'" if tkind else "")
+    law = tkind or default_timing(kind)
+    check_timing_keys([k for k in raw if k in timing_keys(None)], tkind, kind, lab)
+    check_keys(raw, TIMING_KINDS[law], "timing", f" for the {law} timing law")
     s0 = raw.get("s_start", 1.0)
     if isinstance(s0, (int, float)) and not isinstance(s0, bool) and s0 <= 0:
         raise ConfigError(f"{lab('timing.s_start')} must be > 0, got {s0!r}: the method needs "

@@ -16,8 +16,9 @@ The output folder (:func:`run_scenario` with ``out_dir``)::
     OUT/summary.json               the scenario, metrics and file names, for scripts
     OUT/figures/*.png              the figures of tsctl.plots.paper_figures
 
-It is written into a hidden sibling folder and renamed at the end, so a failed run
-leaves no folder that looks complete; an existing OUT is replaced only with ``force``.
+It is written into a hidden sibling folder and renamed at the end
+(:mod:`tsctl.scenario_folder`), so a failed run leaves no folder that looks complete;
+an existing OUT is replaced only with ``force``, and only if tsctl wrote it.
 """
 
 from __future__ import annotations
@@ -26,24 +27,25 @@ import importlib.util
 import inspect
 import json
 import logging
-import os
 import shutil
-import tempfile
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import __version__
 from .control import CONTROLLERS, Controller, ScalingGains, TrackingGains
-from .exceptions import ConfigError, MissingExtra, TsctlError
+from .exceptions import ConfigError, MissingExtra
 from .model_error import estimated, make_plant
-from .reference import Reference, check_gravity_margin
+from .reference import Reference
 from .result import Result
 from .robot import Robot, load_robot
 from .scenario import Scenario
 from .scenario_build import build_reference
 from .scenario_defaults import resolve
+from .scenario_folder import check_target, publish, staging_folder
 from .scenario_summary import summary
 from .scenario_toml import per_joint_arg
 from .simulate import simulate
@@ -113,14 +115,17 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
                  progress: bool = False, figures: bool = True) -> dict[str, Result]:
     """Run every controller of ``scenario`` against its plant; write ``out_dir`` if given.
 
-    Returns the results by controller name. Raises :class:`~tsctl.exceptions.ConfigError`
-    if ``out_dir`` exists and ``force`` is false, or for any invalid scenario value, and
-    :class:`~tsctl.TsctlError` if the folder cannot be written.
+    Returns the results by controller name. The warnings the controllers give when
+    built (a failed assumption (3)) are logged on the ``tsctl`` logger, each once, and
+    kept in ``summary.json``. Raises :class:`~tsctl.exceptions.ConfigError` if
+    ``out_dir`` exists and ``force`` is false, if with ``force`` it is not a results
+    folder of tsctl (:func:`tsctl.scenario_folder.results_folder`), if it appeared
+    during the run, or for any invalid scenario value; :class:`~tsctl.TsctlError` if
+    the folder cannot be written.
     """
     out = Path(out_dir).expanduser() if out_dir is not None else None
-    if out is not None and (out.exists() or out.is_symlink()) and not force:
-        raise ConfigError(f"output folder {out} exists; pass --force (force=True) to "
-                          "replace it, or choose another folder")
+    if out is not None:
+        check_target(out, force)
     if out is not None and figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     robot = load_estimate(scenario)
@@ -129,23 +134,19 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     error = resolved.model_error
     plant = make_plant(robot, error)
     estimate = estimated(robot, error)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_gravity_margin(estimate, reference)
-    notes = [str(w.message) for w in caught]
+    controllers, notes = _build_controllers(resolved, estimate, reference)
     for note in notes:
         log.warning("%s", note)
-    staging = _staging(out) if out is not None else None
+    staging = staging_folder(out) if out is not None else None
     try:
         results: dict[str, Result] = {}
-        for name in resolved.controllers:
+        for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
-            controller = make_controller(name, estimate, reference, resolved)
             results[name] = simulate(controller, plant, duration=resolved.duration,
                                      substeps=resolved.substeps, progress=progress)
         if staging is not None and out is not None:
             _write(staging, resolved, results, reference, notes, figures)
-            _publish(staging, out)
+            publish(staging, out, force)
     except BaseException:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
@@ -153,24 +154,49 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     return results
 
 
-def _staging(out: Path) -> Path:
-    parent = out.absolute().parent
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        return Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
-    except OSError as error:
-        raise TsctlError(f"cannot write output folder {out}: "
-                         f"{error.strerror or error}") from error
+def _build_controllers(scenario: Scenario, estimate: Robot, reference: Reference
+                       ) -> tuple[dict[str, Controller], list[str]]:
+    """Build the scenario's controllers; their warnings become notes, each given once.
+
+    The controllers check assumption (3) when built, so every controller of a run
+    gives the same warnings; the notes keep one copy of each message, in order.
+    Warnings other than :class:`UserWarning` (deprecations) are passed on unchanged.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        controllers = {name: make_controller(name, estimate, reference, scenario)
+                       for name in scenario.controllers}
+    notes: list[str] = []
+    for w in caught:
+        if issubclass(w.category, UserWarning):
+            notes.append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return controllers, list(dict.fromkeys(notes))
 
 
-def _publish(staging: Path, out: Path) -> None:
-    old = None
-    if out.exists() or out.is_symlink():
-        old = staging.with_name(staging.name.replace(".partial-", ".old-"))
-        os.replace(out, old)
-    os.replace(staging, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True) if old.is_dir() else old.unlink()
+def plane_joints(scenario: Scenario) -> tuple[int, int]:
+    """The two joints of ``joint_space.png`` for a resolved scenario, in model order.
+
+    A circle's two joints; on a finite path the two with the largest range of motion
+    (``|goal - start|``, or the span of the waypoints), the first ones on a tie.
+    """
+    names = list(scenario.robot.joints or ())
+    path = scenario.path
+    if path.kind == "circle" and path.joints:
+        i, j = (names.index(joint) for joint in path.joints)
+        return (i, j) if i < j else (j, i)
+    if path.kind == "point-to-point" and path.start and path.goal:
+        span = np.abs(np.subtract(path.goal, path.start))
+    elif path.points:
+        points = np.asarray(path.points, dtype=float)
+        span = points.max(axis=0) - points.min(axis=0)
+    else:
+        return (0, 1)
+    if span.size < 2:
+        return (0, 1)
+    i, j = sorted(int(k) for k in np.argsort(-span, kind="stable")[:2])
+    return (i, j)
 
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
@@ -188,12 +214,9 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
     if figures:
         from .plots import paper_figures
 
-        joints = (0, 1)
-        if scenario.path.kind == "circle" and scenario.path.joints:
-            names = list(next(iter(results.values())).joint_names)
-            joints = tuple(names.index(j) for j in scenario.path.joints)  # type: ignore
         paths = paper_figures(results, folder / "figures", reference=reference,
-                              joints=joints, last=scenario.metrics_window or 3.0)
+                              joints=plane_joints(scenario),
+                              last=scenario.metrics_window or 3.0)
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
     text = json.dumps(jsonable(summary(scenario, results, notes, files)), indent=2)
     (folder / "summary.json").write_text(text + "\n")

@@ -37,7 +37,6 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
 def format_summary(summary: dict[str, Any]) -> str:
     """Format a ``summary.json`` as the terminal table, one row per controller."""
     scn = summary["scenario"]
-    window = summary["metrics_window"]
     run, error = scn["run"], scn["model_error"]
     head = (f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
             f"{scn['timing']['kind']} timing, {run['duration']:g} s at {run['rate']:g} Hz, "
@@ -60,11 +59,33 @@ def format_summary(summary: dict[str, Any]) -> str:
     for row in [cols] + rows:
         lines.append("  ".join(c.ljust(w) if k == 0 else c.rjust(w)
                                for k, (c, w) in enumerate(zip(row, widths, strict=True))))
-    span = f"the last {window:g} s" if window else "the whole run"
-    lines += ["", f"errors over {span}; saturated: the joint most often at its limit",
+    lines += ["", f"errors over {_span(summary)}; saturated: the joint most often at its "
+              "limit",
               f"results: {summary['out']}"]
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines)
+
+
+def _span(summary: dict[str, Any]) -> str:
+    """The time window the errors cover, from the metrics' own windows (``Metrics.window``).
+
+    "the last 3 s (t = 7-10 s)"; "the whole run (t = 0-1 s)" when the run is no longer
+    than the scenario's metrics window, saying so if that window was set longer.
+    """
+    window = summary["metrics_window"]
+    step = 1.0 / summary["scenario"]["run"]["rate"]
+    spans = {(round(a, 9), round(b + step, 9)) for a, b in
+             (m["window"] for m in summary["controllers"].values())}
+    if len(spans) != 1:
+        return (f"each run's last {window:g} s" if window else "each whole run") + \
+            " (the runs differ in length)"
+    start, end = spans.pop()
+    times = f"t = {start:g}-{end:g} s"
+    if start > step / 2:
+        return f"the last {end - start:g} s ({times})"
+    if window and window > end - start + step / 2:
+        return f"the whole run ({times}; shorter than the {window:g} s metrics window)"
+    return f"the whole run ({times})"
 
 
 def _opt(value: float | None, spec: str) -> str:

@@ -66,9 +66,11 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
 
     Raises
     ------
+    ConfigError
+        A requested controller has no result in the folder (the message lists those
+        it has).
     TsctlError
-        No result in the folder, a requested controller is missing, or the results
-        come from different robots.
+        No result in the folder, or the results come from different robots.
     """
     result_dir = Path(result_dir)
     if not result_dir.is_dir():
@@ -86,8 +88,8 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
         names = list(controllers)
         missing = [c for c in names if c not in found]
         if missing:
-            raise TsctlError(f"no result of controller '{missing[0]}' in {result_dir}; "
-                             f"it has: {', '.join(sorted(found))}")
+            raise ConfigError(f"no result of controller '{missing[0]}' in {result_dir}; "
+                              f"it has: {', '.join(sorted(found))}; choose among those")
     results = [found[c] for c in names]
     specs = {(r.info.get("robot_spec") or r.robot, tuple(r.joint_names)) for r in results}
     if len(specs) != 1:
@@ -97,8 +99,18 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
     return results, load_robot(spec, joints=list(joints) or None)
 
 
+def check_html_target(html_path: Path, force: bool = False) -> None:
+    """Raise :class:`ConfigError` if ``html_path`` is a folder, or exists and not ``force``."""
+    html_path = Path(html_path)
+    if html_path.is_dir():
+        raise ConfigError(f"--html {html_path} is a folder; give the name of an HTML file")
+    if (html_path.exists() or html_path.is_symlink()) and not force:
+        raise ConfigError(f"--html file {html_path} exists; pass --force (force=True) to "
+                          "overwrite it, or choose another file")
+
+
 def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
-               fps: float = 30.0, *, ghost: bool = False) -> Path:
+               fps: float = 30.0, *, ghost: bool = False, force: bool = False) -> Path:
     """Write one self-contained HTML file that plays ``results`` of ``robot``.
 
     The file inlines Meshcat's viewer and the scene (see :mod:`tsctl.viewer_html`): it
@@ -116,12 +128,16 @@ def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
         Animation frame rate [1/s]; the size grows linearly with it.
     ghost:
         Overlay the runs, the first solid, instead of side by side.
+    force:
+        Overwrite ``html_path`` if it exists; without it an existing file is a
+        :class:`ConfigError` and is left as it was.
 
     Returns
     -------
     Path
         ``html_path``.
     """
+    check_html_target(html_path, force)
     meshcat = _meshcat()
     results = _check(results, robot, fps, "fps")
     from .viewer_html import HtmlWindow, animation_command, legend_html
@@ -134,7 +150,13 @@ def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
     html_path = Path(html_path)
     html_path.parent.mkdir(parents=True, exist_ok=True)
     title = f"tsctl: {robot.name}, " + " vs ".join(scene.labels)
-    html_path.write_text(window.html(title, legend_html(scene)), encoding="utf-8")
+    page = window.html(title, legend_html(scene))
+    try:  # "x": fail if the file appeared meanwhile, rather than overwrite it
+        with open(html_path, "w" if force else "x", encoding="utf-8") as stream:
+            stream.write(page)
+    except FileExistsError:
+        check_html_target(html_path, force)
+        raise
     return html_path
 
 
@@ -201,8 +223,9 @@ def play_run(result_dir: Path, speed: float = 1.0, ghost: bool = False,
 
 
 def write_run_html(result_dir: Path, html_path: Path, fps: float = 30.0,
-                   controllers: Sequence[str] | None = None, *, ghost: bool = False
-                   ) -> Path:
+                   controllers: Sequence[str] | None = None, *, ghost: bool = False,
+                   force: bool = False) -> Path:
     """Write the self-contained HTML of the runs in ``result_dir`` (see :func:`write_html`)."""
+    check_html_target(html_path, force)
     results, robot = load_run(result_dir, controllers)
-    return write_html(results, robot, html_path, fps=fps, ghost=ghost)
+    return write_html(results, robot, html_path, fps=fps, ghost=ghost, force=force)
