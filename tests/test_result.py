@@ -35,7 +35,8 @@ def test_metrics_by_hand(result):
     err = np.linalg.norm(result.q_ref - result.q, axis=1)[w]
     assert m.rms_error == pytest.approx(np.sqrt(np.mean(err**2)))
     assert m.max_error == pytest.approx(err.max())
-    assert m.saturation_fraction == pytest.approx(tuple((np.abs(result.u) > 2.0).mean(axis=0)))
+    saturated = np.abs(result.u) > 2.0 * (1 + 1e-9)  # the documented 1e-9 relative tolerance
+    assert m.saturation_fraction == pytest.approx(tuple(saturated.mean(axis=0)))
     assert m.c_final == result.c[-1]
     assert m.crossed_steps == int(result.crossed.sum())
     assert m.window[1] - m.window[0] == pytest.approx(1.0 - 1e-3)
