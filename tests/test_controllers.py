@@ -26,9 +26,9 @@ def direct_15(ctl, q, v, t):
     qd, dqd, ddqd = ctl.reference.path.evaluate(sigma)
     q0_ddot = ddqd * sigma_dot**2 + dqd * sigma_ddot + ctl.kv * (dqd * sigma_dot - v) \
         + ctl.kp * (qd - q)  # (16)
-    M = pin.crba(m.model, m.model.createData(), m.pin_q(q))
-    h = pin.nonLinearEffects(m.model, m.model.createData(), m.pin_q(q), v)
-    tau = M @ q0_ddot + h + m.robot.friction.torque(v)  # (15), (33)
+    M = m.mass_matrix(q).copy()  # the controller's model interface: CRBA
+    h = m.inverse_dynamics(q, v, np.zeros_like(v)).copy()  # RNEA at q̈ = 0: Ĉq̇ + ĝ
+    tau = M @ q0_ddot + h + m.friction_torque(v)  # (15), (33)
     return tau / m.robot.command_gain
 
 

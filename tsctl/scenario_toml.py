@@ -176,23 +176,9 @@ def dumps(data: Mapping[str, Any], header: Sequence[str] = ()) -> str:
     for name, table in tables.items():
         lines += ["", f"[{name}]"]
         for key, value in table.items():
-            if isinstance(value, _Comment):
-                lines.append(f"# {key} = {value.text}")
-            elif value is not None:
+            if value is not None:
                 lines.append(f"{key} = {_value(value)}")
     return "\n".join(lines) + "\n"
-
-
-class _Comment:
-    """A value written as a comment line (a default the file leaves implicit)."""
-
-    def __init__(self, text: str) -> None:
-        self.text = text
-
-
-def comment(text: str) -> _Comment:
-    """Mark a table entry to be written as ``# key = text``."""
-    return _Comment(text)
 
 
 def _value(value: Any) -> str:
