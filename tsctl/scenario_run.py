@@ -38,7 +38,7 @@ import numpy as np
 from . import __version__
 from .control import CONTROLLERS, Controller, ScalingGains, TrackingGains
 from .exceptions import ConfigError, MissingExtra
-from .model_error import estimated, make_plant
+from .model_error import estimate_and_plant
 from .reference import Reference
 from .result import Result
 from .robot import Robot, load_robot
@@ -132,8 +132,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     resolved = resolve(scenario, robot)
     reference = build_reference(resolved, robot)
     error = resolved.model_error
-    plant = make_plant(robot, error)
-    estimate = estimated(robot, error)
+    estimate, plant = estimate_and_plant(robot, error)
     controllers, notes = _build_controllers(resolved, estimate, reference)
     for note in notes:
         log.warning("%s", note)
