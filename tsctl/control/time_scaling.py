@@ -58,6 +58,7 @@ class TimeScalingController(Controller):
         self.scaling = scaling or ScalingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
         super().__init__(robot, reference, rate)
+        self._s_end = reference.s_end  # s_f, read once (a property chain)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
@@ -68,7 +69,7 @@ class TimeScalingController(Controller):
         c, c_dot, r = self.c, self.c_dot, self.r
         d.c, d.r = c, r
         sigma = c * s  # (11)
-        s_end = self._s_end if reference is self._s_end_of else self._cache_s_end(reference)
+        s_end = self._s_end
         if sigma >= s_end:  # finite path done: hold q_d(s_f)
             qd, dqd, ddqd = path.evaluate(s_end)
             self.c_dot = 0.0
@@ -117,10 +118,3 @@ class TimeScalingController(Controller):
         d.q_ref, d.v_ref, d.sigma, d.sigma_dot, d.c_dot = qd, v_ref, sigma, sigma_dot, c_dot
         d.c_ddot, d.c_ddot_min, d.c_ddot_max, d.crossed = c_ddot, c_min, c_max, crossed
         return u
-
-    _s_end_of: Reference | None = None  # the reference _s_end was read from
-
-    def _cache_s_end(self, reference: Reference) -> float:
-        """:math:`s_f` of ``reference``, kept for the next steps (a property chain)."""
-        self._s_end, self._s_end_of = reference.s_end, reference
-        return self._s_end
