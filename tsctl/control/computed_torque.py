@@ -46,4 +46,4 @@ class ComputedTorque(Controller):
         d = self.diagnostics
         d.q_ref, d.v_ref = qd, v_ref
         d.sigma, d.sigma_dot = s, s_dot
-        return tau * m.inv_gain  # u = K⁻¹ τ  (27)-(28)
+        return tau if m.unit_gain else tau * m.inv_gain  # u = K⁻¹ τ  (27)-(28)

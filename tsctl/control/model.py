@@ -37,7 +37,10 @@ class EstimatedModel:
         self.model = robot.model
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
+        # K = 1 on every joint: K^-1 x = x exactly, so the steps skip the product.
+        self.unit_gain = bool(np.all(robot.command_gain == 1.0))
         self.command_limit = robot.command_limit
+        self.neg_command_limit = -robot.command_limit  # -u_max, for the scaling bounds
         self.friction = robot.friction
         self.pin_q = robot.pin_q
 

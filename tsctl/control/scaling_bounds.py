@@ -34,12 +34,21 @@ def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     1 kHz loop: since :math:`u^{max} > 0`, the two candidate bounds of a joint are
     ordered by the sign of :math:`\\beta_{1i}`, so min/max of the pair select them.
     """
+    return limited_scaling_bounds(beta1, beta2, u_max, -u_max)
+
+
+def limited_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray,
+                           neg_u_max: np.ndarray) -> tuple[float, float]:
+    """:func:`scaling_bounds` with ``neg_u_max`` :math:`= -u^{max}` given, cached by the caller.
+
+    Saves one negation per step; same result, bit for bit.
+    """
     if 0.0 in beta1.tolist():  # a joint with beta1 = 0 does not bound c̈
         c_min, c_max = joint_scaling_bounds(beta1, beta2, u_max)
         return float(c_min.max()), float(c_max.min())
     a = u_max - beta2
     a /= beta1  # candidate (u_max - beta2) / beta1
-    b = -u_max - beta2
+    b = neg_u_max - beta2
     b /= beta1  # candidate (-u_max - beta2) / beta1
     # Reductions of a few floats are cheaper on Python lists than through numpy's.
     return max(np.minimum(a, b).tolist()), min(np.maximum(a, b).tolist())  # (21), (20)

@@ -12,7 +12,7 @@ from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller
 from .gains import ScalingGains, TrackingGains
-from .scaling_bounds import scaling_bounds, select_scaling_acceleration
+from .scaling_bounds import limited_scaling_bounds, select_scaling_acceleration
 
 
 class TimeScalingController(Controller):
@@ -79,7 +79,7 @@ class TimeScalingController(Controller):
             d.q_ref, d.v_ref = qd, 0.0 * dqd
             tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)
             tau += m.friction.torque(v)
-            return tau * m.inv_gain
+            return tau if m.unit_gain else tau * m.inv_gain
         sigma_dot = c_dot * s + c * s_dot  # below (11)
         gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
         qd, dqd, ddqd = path.evaluate(sigma)
@@ -92,10 +92,14 @@ class TimeScalingController(Controller):
         model, data, inv_gain = m.model, m.data, m.inv_gain
         beta2 = pin.rnea(model, data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
         beta2 += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
-        beta2 *= inv_gain  # command space (28)
         beta1 = pin.crba(model, data, pq).dot(dqd)  # M̂ q_d'  (18)
-        beta1 *= s * inv_gain  # · s, command space
-        c_min, c_max = scaling_bounds(beta1, beta2, m.command_limit)  # (20)-(21)
+        if m.unit_gain:  # K = 1: command space is torque space
+            beta1 *= s  # · s
+        else:
+            beta2 *= inv_gain  # command space (28)
+            beta1 *= s * inv_gain  # · s, command space
+        c_min, c_max = limited_scaling_bounds(beta1, beta2, m.command_limit,  # (20)-(21)
+                                              m.neg_command_limit)
         kr = cast(float, g.kr)  # ScalingGains.__post_init__ sets kr and kvc
         if t >= timing.t_end:  # finite path, timing law ended: home r to r* > 1
             r_dot = kr * (g.homing_target - r)

@@ -20,6 +20,7 @@ class Actuator:
         self.gain = np.asarray(command_gain, dtype=float)
         self.limit = np.asarray(command_limit, dtype=float)
         self._lower = -self.limit
+        self.unit_gain = bool(np.all(self.gain == 1.0))  # K = 1: K u = u exactly
 
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The command the amplifier can deliver, :math:`\\mathrm{sat}(u)`."""

@@ -74,6 +74,7 @@ class Simulator:
         self._viscous = np.array(fr.viscous)
         self._f_pos, self._f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
         self._coulomb = fr.has_coulomb
+        self._has_viscous = bool(np.any(self._viscous != 0.0))  # else F_v q̇ = 0 is skipped
         if velocity_bound is None:
             limit = plant.velocity_limit
             limit = np.where(np.isfinite(limit) & (limit > 0), 10.0 * limit, 0.0)
@@ -104,12 +105,12 @@ class Simulator:
         """
         actuator = self.actuator
         self.u_applied = u_applied = actuator.saturate(u)
-        tau = actuator.torque(u_applied)
+        tau = u_applied if actuator.unit_gain else actuator.torque(u_applied)  # K = 1: τ = u
         q, v, h = self.q, self.v, self.h
         model, data, pin_q, viscous = self.model, self.data, self.plant.pin_q, self._viscous
         for _ in range(self.substeps):
             pq = pin_q(q)
-            tau_net = tau - viscous * v
+            tau_net = tau - viscous * v if self._has_viscous else tau
             if self._coulomb:
                 v = self._coulomb_step(pq, v, tau_net)
             else:
