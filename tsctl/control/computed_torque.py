@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from ..reference import Reference
 from ..robot import Robot
@@ -40,10 +39,7 @@ class ComputedTorque(Controller):
         a = ddqd * (s_dot * s_dot) + dqd * s_ddot  # d²q_d(s)/dt², below (10)
         a += self.kv * (v_ref - v)  # K_v ė_p
         a += self.kp * (qd - q)  # K_p e_p  (10)
-        m = self.estimate
-        tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)  # (9) without friction
-        tau += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (9), (33)
         d = self.diagnostics
         d.q_ref, d.v_ref = qd, v_ref
         d.sigma, d.sigma_dot = s, s_dot
-        return tau if m.unit_gain else tau * m.inv_gain  # u = K⁻¹ τ  (27)-(28)
+        return self.estimate.command(q, v, a)  # u = K⁻¹ τ of (9), (27)-(28)

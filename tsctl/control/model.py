@@ -52,6 +52,19 @@ class EstimatedModel:
         """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""
         return pin.crba(self.model, self.data, self.pin_q(q))
 
+    def command(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The computed-torque command for the acceleration ``a`` [command unit].
+
+        :math:`K^{-1}[\\hat M a + \\hat C\\dot q + \\hat g + \\hat F_v\\dot q
+        + \\hat f_c(\\dot q)]`: the command of (9) and (15), and
+        :math:`\\beta_2` of (19): one RNEA call plus friction, in command space (28).
+        """
+        tau = pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+        tau += self.friction.torque(v)  # (33)
+        if not self.unit_gain:  # K = 1: command space is torque space
+            tau *= self.inv_gain
+        return tau
+
     def friction_torque(self, v: np.ndarray) -> np.ndarray:
         """:math:`\\hat F_v \\dot q + \\hat f_c(\\dot q)` (32)-(33) [N·m]."""
         return self.friction.torque(v)

@@ -57,12 +57,15 @@ class TimeScalingController(Controller):
         self.gains = gains or TrackingGains()
         self.scaling = scaling or ScalingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
+        g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
+        self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
-        d, m, g = self.diagnostics, self.estimate, self.scaling
+        d, m = self.diagnostics, self.estimate
+        kpc, kvc, kr = self._kpc, self._kvc, self._kr
         reference = self.reference
         timing, path = reference.timing, reference.path
         s, s_dot, s_ddot = timing.evaluate(t)
@@ -75,42 +78,31 @@ class TimeScalingController(Controller):
             self.c_dot = 0.0
             d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
             d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
-            a = self.kv * (-v) + self.kp * (qd - q)
             d.q_ref, d.v_ref = qd, 0.0 * dqd
-            tau = pin.rnea(m.model, m.data, m.pin_q(q), v, a)
-            tau += m.friction.torque(v)
-            return tau if m.unit_gain else tau * m.inv_gain
+            return m.command(q, v, self.kv * (-v) + self.kp * (qd - q))
         sigma_dot = c_dot * s + c * s_dot  # below (11)
         gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
         qd, dqd, ddqd = path.evaluate(sigma)
         v_ref = dqd * sigma_dot
-        pq = m.pin_q(q)
         a = dqd * gamma
         a += ddqd * (sigma_dot * sigma_dot)  # (13) without c̈ s
         a += self.kv * (v_ref - v)  # K_v ė  (16)
         a += self.kp * (qd - q)  # K_p e  (16)
-        model, data, inv_gain = m.model, m.data, m.inv_gain
-        beta2 = pin.rnea(model, data, pq, v, a)  # M̂ a + Ĉq̇ + ĝ, one RNEA (19)
-        beta2 += m.friction.torque(v)  # + F̂v q̇ + f̂c(q̇)  (19), (33)
-        beta1 = pin.crba(model, data, pq).dot(dqd)  # M̂ q_d'  (18)
-        if m.unit_gain:  # K = 1: command space is torque space
-            beta1 *= s  # · s
-        else:
-            beta2 *= inv_gain  # command space (28)
-            beta1 *= s * inv_gain  # · s, command space
+        beta2 = m.command(q, v, a)  # K⁻¹[M̂ a + Ĉq̇ + ĝ + F̂v q̇ + f̂c(q̇)], one RNEA (19)
+        beta1 = pin.crba(m.model, m.data, m.pin_q(q)).dot(dqd)  # M̂ q_d'  (18)
+        beta1 *= s if m.unit_gain else s * m.inv_gain  # · s, command space (28)
         c_min, c_max = limited_scaling_bounds(beta1, beta2, m.command_limit,  # (20)-(21)
                                               m.neg_command_limit)
-        kr = cast(float, g.kr)  # ScalingGains.__post_init__ sets kr and kvc
         if t >= timing.t_end:  # finite path, timing law ended: home r to r* > 1
-            r_dot = kr * (g.homing_target - r)
+            r_dot = kr * (self.scaling.homing_target - r)
             r_ddot = -kr * r_dot
         else:
             r_dot = -kr * (r - c)  # (25)
             r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
-        v_law = r_ddot + cast(float, g.kvc) * (r_dot - c_dot) + g.kpc * (r - c)  # (24)
+        v_law = r_ddot + kvc * (r_dot - c_dot) + kpc * (r - c)  # (24)
         c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
         if s_end < math.inf and t < timing.t_end:  # finite task, timed: c <= 1 (ceiling)
-            ceiling = g.kpc * (1.0 - c) - cast(float, g.kvc) * c_dot
+            ceiling = kpc * (1.0 - c) - kvc * c_dot
             if c_ddot > ceiling:
                 c_ddot, crossed = ceiling, crossed or ceiling < c_min
         u = beta1 * c_ddot  # (17)

@@ -27,5 +27,5 @@ class Actuator:
         return np.minimum(np.maximum(u, self._lower), self.limit)
 
     def torque(self, u_applied: np.ndarray) -> np.ndarray:
-        """Joint torque :math:`K u` [N·m] of an applied command."""
-        return self.gain * u_applied
+        """Joint torque :math:`K u` [N·m] of an applied command (``u_applied`` when K = 1)."""
+        return u_applied if self.unit_gain else self.gain * u_applied

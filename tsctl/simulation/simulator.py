@@ -70,9 +70,8 @@ class Simulator:
         self.dt = 1.0 / rate
         self.substeps = substeps
         self.h = self.dt / substeps
-        fr = plant.friction
-        self._viscous = np.array(fr.viscous)
-        self._f_pos, self._f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
+        self.friction = fr = plant.friction
+        self._viscous = fr.viscous
         self._coulomb = fr.has_coulomb
         self._has_viscous = bool(np.any(self._viscous != 0.0))  # else F_v q̇ = 0 is skipped
         if velocity_bound is None:
@@ -105,7 +104,7 @@ class Simulator:
         """
         actuator = self.actuator
         self.u_applied = u_applied = actuator.saturate(u)
-        tau = u_applied if actuator.unit_gain else actuator.torque(u_applied)  # K = 1: τ = u
+        tau = actuator.torque(u_applied)
         q, v, h = self.q, self.v, self.h
         model, data, pin_q, viscous = self.model, self.data, self.plant.pin_q, self._viscous
         for _ in range(self.substeps):
@@ -139,12 +138,13 @@ class Simulator:
 
     def _coulomb_step(self, pq: np.ndarray, v: np.ndarray, tau_net: np.ndarray) -> np.ndarray:
         """End-of-step velocity with Coulomb friction implicit in it."""
-        f_c = np.where(v >= 0.0, self._f_pos, -self._f_neg)
+        f_c = self.friction.coulomb(v)  # (33) at the start-of-step velocity
         v_try = v + self.h * pin.aba(self.model, self.data, pq, v, tau_net - f_c)
         if np.all(v_try * v > 0.0):  # no joint reaches rest: explicit = implicit
             return v_try
         W = self.h * pin.computeMinverse(self.model, self.data, pq)
         v_free = v_try + W @ f_c
-        self._f_warm, v_plus = solve_coulomb(W, v_free, self._f_pos, self._f_neg,
+        self._f_warm, v_plus = solve_coulomb(W, v_free, self.friction.coulomb_positive,
+                                             self.friction.coulomb_negative,
                                              self._f_warm)
         return v_plus
