@@ -20,6 +20,7 @@ from .robot import Robot
 from .timing import TimingLaw
 
 _GRID = 2001  # samples used to check a path or timing law
+_HORIZON = 20.0  # [s] span checked of a timing law that never ends
 
 
 class Reference:
@@ -74,7 +75,7 @@ class Reference:
         return self.timing.t_end
 
     def _check_timing(self) -> None:
-        t_end = self.timing.t_end if math.isfinite(self.timing.t_end) else 20.0
+        t_end = self.timing.t_end if math.isfinite(self.timing.t_end) else _HORIZON
         t = np.linspace(0.0, t_end, _GRID)
         table = self.timing.sample(t)
         if not np.all(np.isfinite(table)):
@@ -89,7 +90,7 @@ class Reference:
             raise PathError("the timing law does not advance: s(t_end) = s(0)")
 
     def _check_path(self) -> None:
-        s_last = self.path.s_end if self.finite else self.timing.evaluate(20.0)[0]
+        s_last = self.path.s_end if self.finite else self.timing.evaluate(_HORIZON)[0]
         s = np.linspace(self.timing.s_start, s_last, _GRID)
         q, dq, ddq = self.path.derivatives(s)
         if q.ndim != 2 or q.shape[1] != self.path.dim:
@@ -137,7 +138,7 @@ def check_gravity_margin(robot: Robot, reference: Reference, samples: int = 201)
     the path parameter where the margin is smallest.
     """
     reference.check_robot(robot)
-    s_last = reference.s_end if reference.finite else reference.timing.evaluate(20.0)[0]
+    s_last = reference.s_end if reference.finite else reference.timing.evaluate(_HORIZON)[0]
     s = np.linspace(reference.timing.s_start, s_last, samples)
     q = reference.path.positions(s)
     data = robot.model.createData()

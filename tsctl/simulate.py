@@ -91,7 +91,7 @@ def simulate(
     Q, V, QR, VR, U, UA = (rows[k] for k in ("q", "v", "q_ref", "v_ref", "u", "u_applied"))
     SG, SGD, C, CD, CDD, CMIN, CMAX, R = (scalars[k] for k in (
         "sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r"))
-    d = controller.diagnostics
+    d = controller.diagnostics  # after reset(): the object every step overwrites
     vel_tol, settle_time = settle
     if not (vel_tol > 0 and settle_time >= 0):
         raise ConfigError(f"settle tolerances must be > 0, got {settle}")
@@ -105,7 +105,6 @@ def simulate(
     for k in range(steps):
         t = k * dt
         u = control(t, q, v)
-        d = controller.diagnostics
         Q[k], V[k], U[k] = q, v, u
         QR[k], VR[k] = d.q_ref, d.v_ref
         SG[k], SGD[k], C[k], CD[k], CDD[k] = d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot
