@@ -159,25 +159,66 @@ def test_time_scaling_reduces_to_classical_when_admissible():
     np.testing.assert_allclose(a.u, b.u, rtol=1e-9, atol=1e-12)
 
 
+def smooth(r: tsctl.Robot) -> tsctl.Robot:
+    """``r`` with loose limits and without Coulomb friction (viscous friction kept)."""
+    n = r.dof
+    return loose(r).replace(friction=tsctl.Friction(r.friction.viscous, np.zeros(n),
+                                                    np.zeros(n)))
+
+
 @pytest.mark.parametrize("controller", [tsctl.ComputedTorque, tsctl.TimeScalingController])
 def test_exact_model_tracks_the_paper_circle(controller):
-    """With the exact model and loose limits the tracking error stays below 1e-3 rad.
+    """With the exact model, loose limits and no Coulomb friction the error stays < 1e-3 rad.
 
     The only error left is the zero-order hold's, about jerk·Δt/(2 Kp): 3.3e-3 rad at
     1 kHz on this circle (jerk r0·v0³ = 422 rad/s³), so the claim is checked at 5 kHz,
-    and the next test checks that the error is the hold's (proportional to Δt).
+    and the next test checks that the error is the hold's (proportional to Δt). Coulomb
+    friction is left out because (33) compensates +f_c⁺ at q̇ = 0: see
+    test_coulomb_compensation_at_rest_follows_33.
     """
-    r = loose(robot("citedi_2dof"))
+    r = smooth(robot("citedi_2dof"))
     res = tsctl.simulate(controller(r, paper_reference(), rate=5000.0), duration=10.0)
     assert res.error_norm.max() < 1e-3, res.error_norm.max()
 
 
 def test_exact_model_error_is_the_zero_order_hold():
     """The exact-model tracking error halves when the control period halves (ZOH, O(Δt))."""
-    r = loose(robot("citedi_2dof"))
+    r = smooth(robot("citedi_2dof"))
     errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=rate),
                              duration=5.0).error_norm.max() for rate in (1000.0, 2000.0)]
     assert 1.8 < errors[0] / errors[1] < 2.2, errors
+
+
+def test_coulomb_compensation_at_rest_follows_33():
+    """At q̇ = 0 the estimate compensates f̂_c(0) = +θ9 (33): a joint can stick at the start.
+
+    From rest towards q̇ < 0, the joint sticks until the PD term overcomes f_c⁺ + f_c⁻
+    (exact model). The paper's circle starts joint 1 at rest with q̈_d < 0. The plant
+    holds it exactly at rest (set-valued Coulomb friction) while the commanded net
+    torque stays inside the friction box, and the PD term then drags it off: the error
+    peaks early, far above the zero-order hold's, and the joint tracks again once it
+    slides.
+    """
+    r = loose(robot("citedi_2dof"))
+    ctl = tsctl.ComputedTorque(r, paper_reference(), rate=1000.0)
+    res = tsctl.simulate(ctl, duration=2.0)
+    stuck = res.v[:, 0] == 0.0
+    assert stuck[:50].all()  # at rest for the first 50 ms, compensated by +θ9
+    assert not stuck[300:].any()  # sliding from 0.3 s on
+    assert (res.v_ref[1:50, 0] < 0).all()  # while its reference moves backwards
+    early, late = res.error_norm[:400].max(), res.error_norm[1000:].max()
+    assert early > 3 * late, (early, late)
+    # while stuck, the plant's friction balances the commanded torque inside its box
+    m = r.model
+    data = m.createData()
+    fr = r.friction
+    for k in range(1, 50, 7):
+        q, v = res.q[k], res.v[k]
+        tau = r.command_gain * res.u_applied[k] - fr.viscous * v
+        a = pin.aba(m, data, q, v, tau)  # acceleration without Coulomb friction
+        # the Coulomb torque f on joint 1 alone that makes q̈1 = a1 - (M⁻¹)11 f vanish
+        f_needed = a[0] / np.linalg.inv(pin.crba(m, data, q))[0, 0]
+        assert -fr.coulomb_negative[0] <= f_needed <= fr.coulomb_positive[0]
 
 
 @pytest.mark.parametrize("value", [np.int64(70), np.float32(70.0), 70])

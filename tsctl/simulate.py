@@ -85,13 +85,10 @@ def simulate(
     n = plant.dof
     rows = {name: np.empty((steps, n)) for name in ("q", "v", "q_ref", "v_ref", "u",
                                                      "u_applied")}
-    scalars = {name: np.empty(steps) for name in ("sigma", "sigma_dot", "c", "c_dot",
-                                                  "c_ddot", "c_ddot_min", "c_ddot_max", "r")}
-    crossed = np.zeros(steps, dtype=bool)
     Q, V, QR, VR, U, UA = (rows[k] for k in ("q", "v", "q_ref", "v_ref", "u", "u_applied"))
-    SG, SGD, C, CD, CDD, CMIN, CMAX, R = (scalars[k] for k in (
-        "sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r"))
     d = controller.diagnostics  # after reset(): the object every step overwrites
+    S = np.empty((steps, d.values.size))  # the scalar diagnostics, one row per step
+    row = d.values
     vel_tol, settle_time = settle
     if not (vel_tol > 0 and settle_time >= 0):
         raise ConfigError(f"settle tolerances must be > 0, got {settle}")
@@ -106,14 +103,12 @@ def simulate(
         t = k * dt
         u = control(t, q, v)
         Q[k], V[k], U[k] = q, v, u
-        QR[k], VR[k] = d.q_ref, d.v_ref
-        SG[k], SGD[k], C[k], CD[k], CDD[k] = d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot
-        CMIN[k], CMAX[k], R[k], crossed[k] = d.c_ddot_min, d.c_ddot_max, d.r, d.crossed
+        QR[k], VR[k], S[k] = d.q_ref, d.v_ref, row
         q, v = advance(u)
         UA[k] = sim.u_applied
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))
-        if finite and d.sigma >= reference.s_end and t >= reference.nominal_duration:
+        if finite and row[0] >= reference.s_end and t >= reference.nominal_duration:
             at_rest = at_rest + 1 if np.max(np.abs(v)) < vel_tol else 0
             if at_rest > settle_steps:
                 finished = True
@@ -123,12 +118,15 @@ def simulate(
     m = k + 1
     limit = plant.command_limit  # saturated: the plant's actuator clipped the command
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
+    names = d.SCALARS
+    scalars = {name: S[:m, i].copy() for i, name in enumerate(names) if name != "crossed"}
+    crossed = S[:m, names.index("crossed")] != 0.0
     return Result(
         t=np.arange(m) * dt,
         **{name: array[:m] for name, array in rows.items()},
         saturated=saturated,
         **{name: array[:m] for name, array in scalars.items()},
-        crossed=crossed[:m],
+        crossed=crossed,
         controller=controller.name,
         robot=estimate.name,
         joint_names=estimate.joint_names,

@@ -8,6 +8,7 @@ from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller
 from .gains import TrackingGains
+from .kernels import tracking_command
 
 
 class ComputedTorque(Controller):
@@ -19,8 +20,9 @@ class ComputedTorque(Controller):
             + \\hat F_v\\dot q + \\hat f_c(\\dot q)\\right],\\qquad
         \\ddot q_0 = q_d''\\dot s^2 + q_d'\\ddot s + K_v\\dot e_p + K_p e_p
 
-    One RNEA call of the estimated model gives the bracket. The command is not
-    limited here: the actuator saturates in the plant, as on a real arm.
+    Pinocchio gives :math:`\\hat M` and :math:`\\hat C\\dot q + \\hat g` of the estimated
+    model; the bracket is :math:`\\hat M\\ddot q_0` plus those, as RNEA would give it. The
+    command is not limited here: the actuator saturates in the plant, as on a real arm.
     """
 
     name = "classical"
@@ -29,17 +31,25 @@ class ComputedTorque(Controller):
                  rate: float = 1000.0) -> None:
         self.gains = gains or TrackingGains()
         self.kp, self.kv = self.gains.arrays(robot.dof)
+        self._gains = np.vstack([self.kp, self.kv])  # rows K_p, K_v (tsctl.control.kernels)
+        self._work = np.empty(robot.dof)  # scratch of the compiled step
         super().__init__(robot, reference, rate)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` of (9)-(10) [command unit]."""
+        """Command :math:`u` of (9)-(10) [command unit].
+
+        Python evaluates the timing law and the path, Pinocchio
+        :math:`\\hat C\\dot q + \\hat g` and :math:`\\hat M`; one compiled call,
+        :func:`tsctl.control.kernels.tracking_command`, does the rest.
+        """
         s, s_dot, s_ddot = self.reference.timing.evaluate(t)
         qd, dqd, ddqd = self.reference.path.evaluate(s)
-        v_ref = dqd * s_dot
-        a = ddqd * (s_dot * s_dot) + dqd * s_ddot  # d²q_d(s)/dt², below (10)
-        a += self.kv * (v_ref - v)  # K_v ė_p
-        a += self.kp * (qd - q)  # K_p e_p  (10)
-        d = self.diagnostics
-        d.q_ref, d.v_ref = qd, v_ref
+        m, d = self.estimate, self.diagnostics
+        nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
+        u = np.empty(q.shape[0])
+        # q̈_0 = q_d'' ṡ² + q_d' s̈ + K_v ė_p + K_p e_p (10); u = K⁻¹ τ of (9), (27)-(28)
+        tracking_command(q, v, qd, dqd, ddqd, s_dot, s_ddot, nle, M, self._gains,
+                         m.kernel_model, u, d.v_ref, self._work)
+        d.q_ref = qd
         d.sigma, d.sigma_dot = s, s_dot
-        return self.estimate.command(q, v, a)  # u = K⁻¹ τ of (9), (27)-(28)
+        return u

@@ -12,25 +12,60 @@ from ..robot import Robot
 from .model import EstimatedModel
 
 
+class _Scalar:
+    """A float attribute of :class:`Diagnostics` stored at ``values[index]``."""
+
+    def __init__(self, index: int, doc: str) -> None:
+        self.index, self.__doc__ = index, doc
+
+    def __get__(self, obj: Diagnostics, owner: type | None = None) -> float:
+        return float(obj.values[self.index])
+
+    def __set__(self, obj: Diagnostics, value: float) -> None:
+        obj.values[self.index] = value
+
+
+class _Flag(_Scalar):
+    """A bool attribute of :class:`Diagnostics`, stored as 0.0 or 1.0."""
+
+    def __get__(self, obj: Diagnostics, owner: type | None = None) -> bool:  # type: ignore[override]
+        return bool(obj.values[self.index])
+
+    def __set__(self, obj: Diagnostics, value: bool) -> None:  # type: ignore[override]
+        obj.values[self.index] = 1.0 if value else 0.0
+
+
 class Diagnostics:
     """What a controller computed at its last step (overwritten every step).
 
     Attributes mirror the recorded signals of :class:`tsctl.Result`: ``q_ref``,
     ``v_ref`` (arrays), ``sigma``, ``sigma_dot``, ``c``, ``c_dot``, ``c_ddot``,
     ``c_ddot_min``, ``c_ddot_max``, ``r`` (floats) and ``crossed`` (bool), each the
-    value used to compute the last command.
+    value used to compute the last command. The scalars live in one float array,
+    :attr:`values`, in the order of :attr:`SCALARS`, which the compiled step writes in
+    place (:mod:`tsctl.control.kernels`) and :func:`tsctl.simulate` records as one row.
     """
 
-    __slots__ = ("q_ref", "v_ref", "sigma", "sigma_dot", "c", "c_dot", "c_ddot",
-                 "c_ddot_min", "c_ddot_max", "r", "crossed")
+    SCALARS = ("sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r",
+               "crossed")
+    """Names of the entries of :attr:`values`, in order."""
+
+    __slots__ = ("q_ref", "v_ref", "values")
+
+    sigma = _Scalar(0, "σ = c s (11)")
+    sigma_dot = _Scalar(1, "σ̇")
+    c = _Scalar(2, "c (22)")
+    c_dot = _Scalar(3, "ċ (23)")
+    c_ddot = _Scalar(4, "c̈ (26)")
+    c_ddot_min = _Scalar(5, "c̈min (21)")
+    c_ddot_max = _Scalar(6, "c̈max (20)")
+    r = _Scalar(7, "r (25)")
+    crossed = _Flag(8, "Whether the bounds crossed, or the ceiling c <= 1 cut c̈")
 
     def __init__(self, n: int) -> None:
         self.q_ref = np.zeros(n)
         self.v_ref = np.zeros(n)
-        self.sigma = self.sigma_dot = self.c_ddot = self.c_dot = 0.0
-        self.c = self.r = 1.0
-        self.c_ddot_min, self.c_ddot_max = -np.inf, np.inf
-        self.crossed = False
+        self.values = np.array([0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 1.0, 0.0])
 
 
 class Controller(ABC):
@@ -61,8 +96,35 @@ class Controller(ABC):
 
     def reset(self) -> None:
         """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25)."""
-        self.c, self.c_dot, self.r = 1.0, 0.0, 1.0
+        self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
         self.diagnostics = Diagnostics(self.estimate.robot.dof)
+
+    @property
+    def c(self) -> float:
+        """Time-scaling factor :math:`c` (22), 1 for a controller without time-scaling."""
+        return float(self.state[0])
+
+    @c.setter
+    def c(self, value: float) -> None:
+        self.state[0] = value
+
+    @property
+    def c_dot(self) -> float:
+        """:math:`\\dot c` (23)."""
+        return float(self.state[1])
+
+    @c_dot.setter
+    def c_dot(self, value: float) -> None:
+        self.state[1] = value
+
+    @property
+    def r(self) -> float:
+        """Estimator state :math:`r` (25)."""
+        return float(self.state[2])
+
+    @r.setter
+    def r(self, value: float) -> None:
+        self.state[2] = value
 
     @property
     def finished(self) -> bool:

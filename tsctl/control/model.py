@@ -37,16 +37,28 @@ class EstimatedModel:
         self.model = robot.model
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
-        # K = 1 on every joint: K^-1 x = x exactly, so the steps skip the product.
-        self.unit_gain = bool(np.all(robot.command_gain == 1.0))
         self.command_limit = robot.command_limit
-        self.neg_command_limit = -robot.command_limit  # -u_max, for the scaling bounds
-        self.friction = robot.friction
+        self.friction = fr = robot.friction
         self.pin_q = robot.pin_q
+        # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
+        # compiled steps (tsctl.control.kernels).
+        self.kernel_model = np.ascontiguousarray(np.vstack([
+            fr.viscous, fr.coulomb_positive, fr.coulomb_negative, self.inv_gain,
+            robot.command_limit]), dtype=float)
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""
         return pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+
+    def dynamics_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs of a step: :math:`\\hat C(q,\\dot q)\\dot q + \\hat g(q)` and :math:`\\hat M(q)`.
+
+        Pinocchio's ``nonLinearEffects`` and ``crba``; both arrays are views of the
+        model's data, overwritten by the next call.
+        """
+        pq = self.pin_q(q)
+        return (pin.nonLinearEffects(self.model, self.data, pq, v),
+                pin.crba(self.model, self.data, pq))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""
@@ -61,8 +73,7 @@ class EstimatedModel:
         """
         tau = pin.rnea(self.model, self.data, self.pin_q(q), v, a)
         tau += self.friction.torque(v)  # (33)
-        if not self.unit_gain:  # K = 1: command space is torque space
-            tau *= self.inv_gain
+        tau *= self.inv_gain  # command space (28)
         return tau
 
     def friction_torque(self, v: np.ndarray) -> np.ndarray:

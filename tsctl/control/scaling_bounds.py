@@ -1,8 +1,18 @@
-"""Admissible time-scaling acceleration, (20)-(21), and the switching logic (26)."""
+"""Admissible time-scaling acceleration, (20)-(21), and the switching logic (26).
+
+:func:`scaling_bounds` and :func:`select_scaling_acceleration` are compiled with numba:
+the time-scaling step calls them from its compiled kernel
+(:mod:`tsctl.control.kernels`), and Python code calls the same functions.
+:func:`joint_scaling_bounds` is the per-joint form in numpy, the reference the tests
+check the compiled reduction against.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 
 def joint_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
@@ -24,36 +34,32 @@ def joint_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     return c_min, c_max
 
 
+@njit(cache=True, error_model="numpy")
 def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
                    ) -> tuple[float, float]:
     """Admissible interval of :math:`\\ddot c`, reduced over joints, (20)-(21).
 
     :math:`\\ddot c^{min} = \\max_i \\ddot c_i^{min}` (21),
-    :math:`\\ddot c^{max} = \\min_i \\ddot c_i^{max}` (20).
-    Same result as :func:`joint_scaling_bounds` reduced over joints, written for the
-    1 kHz loop: since :math:`u^{max} > 0`, the two candidate bounds of a joint are
-    ordered by the sign of :math:`\\beta_{1i}`, so min/max of the pair select them.
+    :math:`\\ddot c^{max} = \\min_i \\ddot c_i^{max}` (20), over the joints with
+    :math:`\\beta_{1i} \\ne 0` (a joint with :math:`\\beta_{1i} = 0` does not bound
+    :math:`\\ddot c`); same result as :func:`joint_scaling_bounds` reduced over joints.
+    Since :math:`u^{max} > 0`, the two candidate bounds of a joint are ordered by the sign
+    of :math:`\\beta_{1i}`, so min/max of the pair select them. Compiled (numba).
     """
-    return limited_scaling_bounds(beta1, beta2, u_max, -u_max)
+    c_min, c_max = -math.inf, math.inf
+    for i in range(beta1.shape[0]):
+        b1 = beta1[i]
+        if b1 != 0.0:
+            upper = (u_max[i] - beta2[i]) / b1  # overflows to ±inf for a tiny b1, rightly
+            lower = (-u_max[i] - beta2[i]) / b1
+            if upper < lower:  # beta1_i < 0: the candidates swap
+                upper, lower = lower, upper
+            c_min = max(c_min, lower)  # (21)
+            c_max = min(c_max, upper)  # (20)
+    return c_min, c_max
 
 
-def limited_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray,
-                           neg_u_max: np.ndarray) -> tuple[float, float]:
-    """:func:`scaling_bounds` with ``neg_u_max`` :math:`= -u^{max}` given, cached by the caller.
-
-    Saves one negation per step; same result, bit for bit.
-    """
-    if 0.0 in beta1.tolist():  # a joint with beta1 = 0 does not bound c̈
-        c_min, c_max = joint_scaling_bounds(beta1, beta2, u_max)
-        return float(c_min.max()), float(c_max.min())
-    a = u_max - beta2
-    a /= beta1  # candidate (u_max - beta2) / beta1
-    b = neg_u_max - beta2
-    b /= beta1  # candidate (-u_max - beta2) / beta1
-    # Reductions of a few floats are cheaper on Python lists than through numpy's.
-    return max(np.minimum(a, b).tolist()), min(np.maximum(a, b).tolist())  # (21), (20)
-
-
+@njit(cache=True)
 def select_scaling_acceleration(v: float, c_min: float, c_max: float) -> tuple[float, bool]:
     """Switching logic (26): :math:`\\ddot c` from the law's ``v`` and the bounds.
 
@@ -62,6 +68,7 @@ def select_scaling_acceleration(v: float, c_min: float, c_max: float) -> tuple[f
     :math:`\\min(v, \\ddot c^{min})`: :math:`\\ddot c` never exceeds the law's ``v``
     (it may still be positive), and the actuators saturate. Otherwise
     :math:`\\ddot c = \\mathrm{sat}(v; \\ddot c^{min}, \\ddot c^{max})` (23).
+    Compiled (numba).
     """
     if c_max < c_min:
         return (c_min if c_min < v else v), True

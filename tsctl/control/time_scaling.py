@@ -6,13 +6,12 @@ import math
 from typing import cast
 
 import numpy as np
-import pinocchio as pin
 
 from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller
 from .gains import ScalingGains, TrackingGains
-from .scaling_bounds import limited_scaling_bounds, select_scaling_acceleration
+from .kernels import time_scaling_command, tracking_command
 
 
 class TimeScalingController(Controller):
@@ -59,58 +58,50 @@ class TimeScalingController(Controller):
         self.kp, self.kv = self.gains.arrays(robot.dof)
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
+        self._gains = np.vstack([self.kp, self.kv])  # rows K_p, K_v (tsctl.control.kernels)
+        self._work = np.empty((2, robot.dof))  # scratch of the compiled step
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
+        # [k_pc, k_vc, k_r, Δt, r*] for the compiled step (tsctl.control.kernels)
+        self._scaling = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target])
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`."""
+        """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`.
+
+        Python evaluates the timing law and the path at :math:`\\sigma = c s` (11) and
+        Pinocchio :math:`\\hat C\\dot q + \\hat g` and :math:`\\hat M`; the rest of
+        (11)-(26) is one compiled call, :func:`tsctl.control.kernels.time_scaling_command`.
+        """
         d, m = self.diagnostics, self.estimate
-        kpc, kvc, kr = self._kpc, self._kvc, self._kr
-        reference = self.reference
-        timing, path = reference.timing, reference.path
+        timing = self.reference.timing
         s, s_dot, s_ddot = timing.evaluate(t)
-        c, c_dot, r = self.c, self.c_dot, self.r
-        d.c, d.r = c, r
-        sigma = c * s  # (11)
+        sigma = self.state[0] * s  # (11)
         s_end = self._s_end
         if sigma >= s_end:  # finite path done: hold q_d(s_f)
-            qd, dqd, ddqd = path.evaluate(s_end)
-            self.c_dot = 0.0
-            d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
-            d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
-            d.q_ref, d.v_ref = qd, 0.0 * dqd
-            return m.command(q, v, self.kv * (-v) + self.kp * (qd - q))
-        sigma_dot = c_dot * s + c * s_dot  # below (11)
-        gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
-        qd, dqd, ddqd = path.evaluate(sigma)
-        v_ref = dqd * sigma_dot
-        a = dqd * gamma
-        a += ddqd * (sigma_dot * sigma_dot)  # (13) without c̈ s
-        a += self.kv * (v_ref - v)  # K_v ė  (16)
-        a += self.kp * (qd - q)  # K_p e  (16)
-        beta2 = m.command(q, v, a)  # K⁻¹[M̂ a + Ĉq̇ + ĝ + F̂v q̇ + f̂c(q̇)], one RNEA (19)
-        beta1 = pin.crba(m.model, m.data, m.pin_q(q)).dot(dqd)  # M̂ q_d'  (18)
-        beta1 *= s if m.unit_gain else s * m.inv_gain  # · s, command space (28)
-        c_min, c_max = limited_scaling_bounds(beta1, beta2, m.command_limit,  # (20)-(21)
-                                              m.neg_command_limit)
-        if t >= timing.t_end:  # finite path, timing law ended: home r to r* > 1
-            r_dot = kr * (self.scaling.homing_target - r)
-            r_ddot = -kr * r_dot
-        else:
-            r_dot = -kr * (r - c)  # (25)
-            r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
-        v_law = r_ddot + kvc * (r_dot - c_dot) + kpc * (r - c)  # (24)
-        c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
-        if s_end < math.inf and t < timing.t_end:  # finite task, timed: c <= 1 (ceiling)
-            ceiling = kpc * (1.0 - c) - kvc * c_dot
-            if c_ddot > ceiling:
-                c_ddot, crossed = ceiling, crossed or ceiling < c_min
-        u = beta1 * c_ddot  # (17)
-        u += beta2
-        dt = self.dt
-        self.c = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period
-        self.c_dot = c_dot + dt * c_ddot  # (23)
-        self.r = r + dt * r_dot  # (25)
-        d.q_ref, d.v_ref, d.sigma, d.sigma_dot, d.c_dot = qd, v_ref, sigma, sigma_dot, c_dot
-        d.c_ddot, d.c_ddot_min, d.c_ddot_max, d.crossed = c_ddot, c_min, c_max, crossed
+            return self._hold(q, v)
+        qd, dqd, ddqd = self.reference.path.evaluate(sigma)
+        nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
+        u = np.empty(q.shape[0])
+        t_end = timing.t_end
+        time_scaling_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, t >= t_end,
+                             s_end < math.inf and t < t_end, nle, M, self._gains,
+                             m.kernel_model, self._scaling, self.state, u, d.v_ref, d.values,
+                             self._work)
+        d.q_ref = qd
+        return u
+
+    def _hold(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """At the end :math:`s_f` of a finite path: computed torque on :math:`q_d(s_f)` at rest."""
+        d, m = self.diagnostics, self.estimate
+        s_end = self._s_end
+        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
+        self.c_dot = 0.0
+        d.c, d.r = self.c, self.r
+        d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
+        d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
+        d.q_ref = qd
+        nle, M = m.dynamics_terms(q, v)
+        u = np.empty(q.shape[0])
+        tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, self._gains, m.kernel_model, u,
+                         d.v_ref, self._work[0])
         return u

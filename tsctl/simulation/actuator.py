@@ -1,4 +1,9 @@
-"""Actuator: saturation in command space and the command gain, (2), (27), (34)."""
+"""Actuator: saturation in command space and the command gain, (2), (27), (34).
+
+:class:`Actuator` holds :math:`K` and :math:`u^{max}` and evaluates them on request;
+the simulator's step applies them in its compiled kernel,
+:func:`tsctl.simulation.kernels.actuate`, which the tests check against these methods.
+"""
 
 from __future__ import annotations
 
@@ -17,15 +22,14 @@ class Actuator:
     """
 
     def __init__(self, command_gain: np.ndarray, command_limit: np.ndarray) -> None:
-        self.gain = np.asarray(command_gain, dtype=float)
-        self.limit = np.asarray(command_limit, dtype=float)
+        self.gain = np.ascontiguousarray(command_gain, dtype=float)
+        self.limit = np.ascontiguousarray(command_limit, dtype=float)
         self._lower = -self.limit
-        self.unit_gain = bool(np.all(self.gain == 1.0))  # K = 1: K u = u exactly
 
     def saturate(self, u: np.ndarray) -> np.ndarray:
         """The command the amplifier can deliver, :math:`\\mathrm{sat}(u)`."""
         return np.minimum(np.maximum(u, self._lower), self.limit)
 
     def torque(self, u_applied: np.ndarray) -> np.ndarray:
-        """Joint torque :math:`K u` [N·m] of an applied command (``u_applied`` when K = 1)."""
-        return u_applied if self.unit_gain else self.gain * u_applied
+        """Joint torque :math:`K u` [N·m] of an applied command."""
+        return self.gain * u_applied

@@ -49,14 +49,23 @@ def solve_coulomb(W: np.ndarray, v_free: np.ndarray, f_pos: np.ndarray, f_neg: n
         Warm start: forces of the previous step.
     """
     lo, hi = -np.asarray(f_neg, dtype=float), np.asarray(f_pos, dtype=float)
-    fixed = hi - lo <= 0.0  # frictionless joints: f = 0 whatever they do
     tol_f = _RTOL * (1.0 + float(np.max(hi - lo)))
-    tol_v = _RTOL * (1.0 + float(np.max(np.abs(v_free))))
     # status: +1 sliding forward (f = f+), -1 sliding backward (f = -f-), 0 sticking.
     if f_guess is not None:
         status = np.where(f_guess >= hi - tol_f, 1, np.where(f_guess <= lo + tol_f, -1, 0))
     else:
         status = np.sign(v_free).astype(int)
+    solution = _pivot(W, v_free, lo, hi, status)
+    return solution if solution is not None else _gauss_seidel(W, v_free, lo, hi)
+
+
+def _pivot(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           status: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Block principal pivoting from the guess ``status``; None if it does not settle."""
+    fixed = hi - lo <= 0.0  # frictionless joints: f = 0 whatever they do
+    tol_f = _RTOL * (1.0 + float(np.max(hi - lo)))
+    tol_v = _RTOL * (1.0 + float(np.max(np.abs(v_free))))
+    status = status.copy()
     status[fixed] = 1  # with hi = 0 this pins f = 0
     best, backups = v_free.size + 1, 3
     for _ in range(_PIVOTS):
@@ -80,7 +89,7 @@ def solve_coulomb(W: np.ndarray, v_free: np.ndarray, f_pos: np.ndarray, f_neg: n
             bad[last] = True
         status = np.where(bad & bad_high, 1, np.where(bad & bad_low, -1,
                                                       np.where(bad & bad_slide, 0, status)))
-    return _gauss_seidel(W, v_free, lo, hi)
+    return None
 
 
 def _solve_guess(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
@@ -98,7 +107,12 @@ def _solve_guess(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarr
 
 def _gauss_seidel(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Projected Gauss-Seidel on the box QP (slow, always converges for SPD W)."""
+    """Projected Gauss-Seidel on the box QP (slow, always converges for SPD W).
+
+    Gauss-Seidel converges linearly, slowly for an ill-conditioned :math:`W`; from the
+    stick/slide pattern of its last iterate, pivoting finds the exact solution, which is
+    returned when pivoting settles.
+    """
     f = np.zeros(v_free.size)
     diag = np.diag(W)
     for _ in range(_SWEEPS):
@@ -109,4 +123,7 @@ def _gauss_seidel(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndar
             f[i] = new
         if change < _RTOL * (1.0 + float(np.max(hi - lo))):
             break
-    return f, v_free - W @ f
+    width = hi - lo
+    status = np.where(f >= hi - 1e-6 * width, 1, np.where(f <= lo + 1e-6 * width, -1, 0))
+    exact = _pivot(W, v_free, lo, hi, status)
+    return exact if exact is not None else (f, v_free - W @ f)

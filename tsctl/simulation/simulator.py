@@ -34,6 +34,7 @@ from ..exceptions import ConfigError, SimulationDiverged
 from ..robot import Robot
 from .actuator import Actuator
 from .friction_solver import solve_coulomb
+from .kernels import actuate, advance
 
 DEFAULT_VELOCITY_BOUND = 50.0  # [rad/s] floor of the divergence bound
 
@@ -73,7 +74,7 @@ class Simulator:
         self.friction = fr = plant.friction
         self._viscous = fr.viscous
         self._coulomb = fr.has_coulomb
-        self._has_viscous = bool(np.any(self._viscous != 0.0))  # else F_v q̇ = 0 is skipped
+        self._tau, self._tau_net = np.empty(plant.dof), np.empty(plant.dof)  # step buffers
         if velocity_bound is None:
             limit = plant.velocity_limit
             limit = np.where(np.isfinite(limit) & (limit > 0), 10.0 * limit, 0.0)
@@ -100,40 +101,40 @@ class Simulator:
         """Apply command ``u`` for one control period (ZOH); return the new ``q, v``.
 
         The applied command :math:`\\mathrm{sat}(u)` is available as
-        :attr:`u_applied` afterwards.
+        :attr:`u_applied` afterwards. Each call returns new arrays.
         """
+        n = self.plant.dof
+        u_applied, tau, tau_net = np.empty(n), self._tau, self._tau_net
+        q, v, h, viscous, bound = self.q, self.v, self.h, self._viscous, self.velocity_bound
         actuator = self.actuator
-        self.u_applied = u_applied = actuator.saturate(u)
-        tau = actuator.torque(u_applied)
-        q, v, h = self.q, self.v, self.h
-        model, data, pin_q, viscous = self.model, self.data, self.plant.pin_q, self._viscous
+        actuate(u, v, actuator.limit, actuator.gain, viscous, u_applied, tau, tau_net)
+        self.u_applied = u_applied
+        model, data, pin_q = self.model, self.data, self.plant.pin_q
         for _ in range(self.substeps):
-            pq = pin_q(q)
-            tau_net = tau - viscous * v if self._has_viscous else tau
-            if self._coulomb:
-                v = self._coulomb_step(pq, v, tau_net)
+            if self._coulomb:  # v⁺ with Coulomb friction implicit, then q⁺ = q + h v⁺
+                v = self._coulomb_step(pin_q(q), v, tau_net)
+                q = q + h * v
+                np.subtract(tau, viscous * v, out=tau_net)
+                ok = bool(np.all(np.abs(v) <= bound)) and math.isfinite(float(np.sum(q)))
             else:
-                dv = pin.aba(model, data, pq, v, tau_net)
-                dv *= h
-                v = v + dv
-            q = q + h * v
+                dv = pin.aba(model, data, pin_q(q), v, tau_net)
+                q_next, v_next = np.empty(n), np.empty(n)
+                ok = advance(q, v, dv, h, tau, viscous, bound, q_next, v_next, tau_net)
+                q, v = q_next, v_next
+            if not ok:
+                self._check_state(q, v, self.t + self.dt)
         self.t += self.dt
-        # Cheap screen: False for a NaN speed or one beyond the bound; the sum of q is not
-        # finite if an entry is not. Only a failed screen runs the full checks.
-        if False in (np.abs(v) <= self.velocity_bound).tolist() \
-                or not math.isfinite(sum(q.tolist())):
-            self._check_state(q, v)
         self.q, self.v = q, v
         return q, v
 
-    def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Raise :class:`~tsctl.SimulationDiverged` if the state is not finite or too fast."""
+    def _check_state(self, q: np.ndarray, v: np.ndarray, t: float) -> None:
+        """Raise :class:`~tsctl.SimulationDiverged` if the state at ``t`` is not finite or fast."""
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
-            raise SimulationDiverged(self.t, "the plant state is NaN or inf")
+            raise SimulationDiverged(t, "the plant state is NaN or inf")
         if np.any(np.abs(v) > self.velocity_bound):
             i = int(np.argmax(np.abs(v) / self.velocity_bound))
             raise SimulationDiverged(
-                self.t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
+                t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
                 f"the bound {self.velocity_bound[i]:.3g}")
 
     def _coulomb_step(self, pq: np.ndarray, v: np.ndarray, tau_net: np.ndarray) -> np.ndarray:

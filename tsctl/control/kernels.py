@@ -1,0 +1,135 @@
+"""Compiled arithmetic of the control steps (numba), one call per step.
+
+A control step calls Pinocchio twice, ``nonLinearEffects`` (:math:`\\hat C\\dot q +
+\\hat g`) and ``crba`` (:math:`\\hat M`), and then one of the kernels below, which does
+every remaining vector operation of the step in a single compiled call: the reference
+velocity and acceleration, the computed-torque product :math:`\\hat M a + \\hat h`,
+friction and :math:`K^{-1}`, and for time-scaling :math:`\\beta_1`, the bounds
+(20)-(21), the law (24)-(25), the logic (26) and the state update (22)-(23). From
+Python, each of these would be a numpy call costing more in dispatch than in
+arithmetic on vectors of a few joints (``docs/performance.md``).
+
+Array layouts (all float64, C-contiguous):
+
+``model``
+    ``(5, n)``, rows :data:`VISCOUS`, :data:`COULOMB_POSITIVE`,
+    :data:`COULOMB_NEGATIVE`, :data:`INV_GAIN`, :data:`LIMIT`: :math:`\\hat F_v`,
+    :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
+    estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
+``gains``
+    ``(2, n)``, rows :math:`K_p, K_v` of (10), (16).
+``state``
+    ``[c, ċ, r]``, advanced in place by :func:`time_scaling_command`.
+``scaling``
+    ``[k_pc, k_vc, k_r, Δt, r*]``, see :class:`tsctl.control.ScalingGains`.
+``diag``
+    The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
+    place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .scaling_bounds import scaling_bounds, select_scaling_acceleration
+
+VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
+KP, KV = range(2)
+C, C_DOT, R = range(3)
+KPC, KVC, KR, DT, HOMING_TARGET = range(5)
+(SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
+ CROSSED) = range(9)
+
+
+@njit(cache=True)
+def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
+                     ddqd: np.ndarray, sigma_dot: float, gamma: float, nle: np.ndarray,
+                     M: np.ndarray, gains: np.ndarray, model: np.ndarray, u: np.ndarray,
+                     v_ref: np.ndarray, a: np.ndarray) -> None:
+    """Computed-torque command on :math:`q_d(\\sigma)`, written to ``u`` [command unit].
+
+    .. math::
+
+        u = K^{-1}\\left[\\hat M a + \\hat h + \\hat F_v\\dot q + \\hat f_c(\\dot q)\\right],
+        \\qquad a = q_d'\\gamma + q_d''\\dot\\sigma^2 + K_v(q_d'\\dot\\sigma - \\dot q)
+        + K_p(q_d - q)
+
+    with :math:`\\hat h = \\hat C\\dot q + \\hat g` (``nle``) and :math:`\\hat M`
+    (``M``) of the estimate at :math:`q`; ``v_ref`` receives :math:`q_d'\\dot\\sigma`
+    and the scratch ``a`` the acceleration :math:`a`.
+    With :math:`\\sigma = s, \\dot\\sigma = \\dot s, \\gamma = \\ddot s` this is the
+    classical (9)-(10); with :math:`\\gamma` of (14) it is :math:`\\beta_2` of (19);
+    with :math:`\\dot\\sigma = \\gamma = 0` the hold at the end of a finite path.
+    :math:`\\hat M a + \\hat h` is RNEA(:math:`q, \\dot q, a`) by linearity of the
+    dynamics in :math:`\\ddot q`; :math:`\\hat f_c(\\dot q) = \\hat f_c^+` for
+    :math:`\\dot q \\ge 0`, :math:`-\\hat f_c^-` below (32)-(33), as
+    :meth:`tsctl.Friction.torque`.
+    """
+    n = q.shape[0]
+    sigma_dot2 = sigma_dot * sigma_dot
+    for j in range(n):
+        v_ref[j] = dqd[j] * sigma_dot
+        a[j] = (dqd[j] * gamma + ddqd[j] * sigma_dot2  # (13) without c̈ s
+                + gains[KV, j] * (v_ref[j] - v[j]) + gains[KP, j] * (qd[j] - q[j]))  # (16)
+    for i in range(n):
+        tau = nle[i]
+        for j in range(n):
+            tau += M[i, j] * a[j]
+        vi = v[i]
+        tau += model[VISCOUS, i] * vi  # (32)
+        tau += model[COULOMB_POSITIVE, i] if vi >= 0.0 else -model[COULOMB_NEGATIVE, i]  # (33)
+        u[i] = tau * model[INV_GAIN, i]  # command space (28)
+
+
+@njit(cache=True)
+def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
+                         ddqd: np.ndarray, s: float, s_dot: float, s_ddot: float,
+                         homing: bool, ceiling: bool, nle: np.ndarray, M: np.ndarray,
+                         gains: np.ndarray, model: np.ndarray, scaling: np.ndarray,
+                         state: np.ndarray, u: np.ndarray, v_ref: np.ndarray,
+                         diag: np.ndarray, work: np.ndarray) -> None:
+    """One step of (11)-(26): ``u`` of (17), ``state`` advanced, ``diag`` written.
+
+    ``qd, dqd, ddqd`` are :math:`q_d, q_d', q_d''` at :math:`\\sigma = c s` (11);
+    ``s, s_dot, s_ddot`` the timing law at :math:`t`. ``homing``: a finite timing law
+    has ended, :math:`r` relaxes to :math:`r^*` instead of following (25). ``ceiling``:
+    a finite timing law is running, :math:`c \\le 1`. See
+    :class:`tsctl.control.TimeScalingController` for both. ``work`` is a ``(2, n)``
+    scratch array.
+    """
+    n = q.shape[0]
+    c, c_dot, r = state[C], state[C_DOT], state[R]
+    kpc, kvc, kr, dt = scaling[KPC], scaling[KVC], scaling[KR], scaling[DT]
+    sigma_dot = c_dot * s + c * s_dot  # below (11)
+    gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
+    tracking_command(q, v, qd, dqd, ddqd, sigma_dot, gamma, nle, M, gains, model, u, v_ref,
+                     work[0])
+    beta2 = u  # (19), in command space; u = beta1 c̈ + beta2 is completed below
+    beta1 = work[1]
+    for i in range(n):
+        m_dqd = 0.0
+        for j in range(n):
+            m_dqd += M[i, j] * dqd[j]
+        beta1[i] = m_dqd * s * model[INV_GAIN, i]  # K⁻¹ M̂ q_d' s (18), (28)
+    c_min, c_max = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
+    if homing:  # finite path, timing law ended: home r to r* > 1
+        r_dot = kr * (scaling[HOMING_TARGET] - r)
+        r_ddot = -kr * r_dot
+    else:
+        r_dot = -kr * (r - c)  # (25)
+        r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
+    v_law = r_ddot + kvc * (r_dot - c_dot) + kpc * (r - c)  # (24)
+    c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
+    if ceiling:  # finite task, timed: c <= 1
+        top = kpc * (1.0 - c) - kvc * c_dot
+        if c_ddot > top:
+            c_ddot, crossed = top, crossed or top < c_min
+    for i in range(n):
+        u[i] += beta1[i] * c_ddot  # (17)
+    state[C] = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period
+    state[C_DOT] = c_dot + dt * c_ddot  # (23)
+    state[R] = r + dt * r_dot  # (25)
+    diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = c * s, sigma_dot, c, c_dot
+    diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = c_ddot, c_min, c_max
+    diag[DIAG_R], diag[CROSSED] = r, 1.0 if crossed else 0.0
