@@ -112,15 +112,18 @@ class Row:
 
 
 def _timed(controller: tsctl.control.Controller) -> list[float]:
-    """Wrap ``controller.step`` to accumulate its wall-clock time; returns [total, calls]."""
-    acc = [0.0, 0.0]
+    """Wrap ``controller.step`` to record the wall-clock time of each call [s].
+
+    The median is reported: the first call of a process also loads (or compiles) the
+    step's numba kernel, which is no part of a step's cost.
+    """
+    acc: list[float] = []
     inner = controller.step
 
     def step(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         start = time.perf_counter()
         u = inner(t, q, v)
-        acc[0] += time.perf_counter() - start
-        acc[1] += 1
+        acc.append(time.perf_counter() - start)
         return u
 
     controller.step = step  # type: ignore[method-assign]
@@ -166,7 +169,7 @@ def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
             controller=name, rms=whole.rms_error, max=whole.max_error,
             saturated=float(res.saturated.any(axis=1).mean()),
             max_u=float(np.max(np.abs(res.u).max(axis=0) / limit)),
-            time=traversal, arrival=arrival, ratio=ratio, step_us=1e6 * acc[0] / max(acc[1], 1.0),
+            time=traversal, arrival=arrival, ratio=ratio, step_us=1e6 * float(np.median(acc)),
             planning_ms=1e3 * ctl.planning_time if isinstance(ctl, ToppraTracking) else None))
         results[name] = res
     optimum["planning_ms"] = 1e3 * best.planning_time

@@ -145,3 +145,50 @@ def test_bad_simulator_settings():
         Simulator(robot("citedi_2dof"), rate=0.0)
     with pytest.raises(ConfigError):
         Simulator(robot("citedi_2dof"), substeps=0)
+
+
+def test_compiled_actuation_matches_the_actuator():
+    """The step's compiled sat(u), K·sat(u) equal Actuator's; a NaN command stays NaN."""
+    from tsctl.simulation import Actuator
+    from tsctl.simulation.kernels import actuate
+
+    rng = np.random.default_rng(7)
+    gain, limit = rng.uniform(0.5, 3.0, 5), rng.uniform(0.5, 2.0, 5)
+    viscous, v = rng.uniform(0, 1, 5), rng.normal(size=5)
+    act = Actuator(gain, limit)
+    for _ in range(50):
+        u = rng.normal(0, 2.0, 5)
+        u[0] = np.nan
+        out = np.empty((3, 5))
+        actuate(u, v, act.limit, act.gain, viscous, out[0], out[1], out[2])
+        sat = act.saturate(u)
+        np.testing.assert_array_equal(out[0], sat)  # NaN compares equal to NaN here
+        np.testing.assert_array_equal(out[1], act.torque(sat))
+        np.testing.assert_allclose(out[2], act.torque(sat) - viscous * v, rtol=1e-15)
+        assert np.isnan(out[0, 0]) and np.all(np.abs(out[0, 1:]) <= limit[1:])
+
+
+def test_substeps_are_repeated_semi_implicit_euler():
+    """With substeps = k, F_v q̇ is re-evaluated at every substep of the held command."""
+    r = robot("ur5").replace(friction=Friction(np.full(6, 0.5), np.zeros(6), np.zeros(6)))
+    sim = Simulator(r, rate=500.0, substeps=4)
+    q, v = r.q_initial.copy(), np.full(6, 0.2)
+    sim.reset(q, v)
+    u = np.array([1.0, -3.0, 2.0, 1.0, 0.5, 0.0])
+    q1, v1 = sim.step(u)
+    data, h = r.model.createData(), 1.0 / 2000.0
+    tau = np.clip(u, -r.command_limit, r.command_limit) * r.command_gain
+    for _ in range(4):
+        v = v + h * pin.aba(r.model, data, q, v, tau - 0.5 * v)
+        q = q + h * v
+    np.testing.assert_allclose(v1, v, rtol=1e-13)
+    np.testing.assert_allclose(q1, q, rtol=1e-13)
+
+
+def test_nan_command_stops_the_run():
+    """A NaN command reaches the plant as NaN and raises SimulationDiverged."""
+    r = frictionless("citedi_2dof")
+    sim = Simulator(r)
+    sim.reset(np.zeros(2), np.zeros(2))
+    with pytest.raises(SimulationDiverged, match="NaN"):
+        sim.step(np.array([np.nan, 0.0]))

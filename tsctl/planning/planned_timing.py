@@ -14,6 +14,7 @@ one the planner checked. For a periodic path it can end in a cycle repeated fore
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -44,6 +45,9 @@ class _Profile:
         self.s, self.sd = s, sd
         self.sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)  # s̈_k [1/s²]
         self.t = np.concatenate(([0.0], np.cumsum(2.0 * ds / mean)))  # t_k [s]
+        # The same grid as Python lists: evaluate() runs once per control step, and a
+        # bisection on a list costs a fraction of numpy's searchsorted on a scalar.
+        self._lists = (self.t.tolist(), s.tolist(), sd.tolist(), self.sdd.tolist())
 
     @property
     def duration(self) -> float:
@@ -52,11 +56,11 @@ class _Profile:
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
         r""":math:`(s, \dot s, \ddot s)` at ``t`` in ``[0, duration]``."""
-        k = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, self.sdd.size - 1))
-        tau = t - self.t[k]
-        u = self.sdd[k]
-        return (float(self.s[k] + self.sd[k] * tau + 0.5 * u * tau * tau),
-                float(self.sd[k] + u * tau), float(u))
+        times, s, sd, sdd = self._lists
+        k = min(max(bisect.bisect_right(times, t) - 1, 0), len(sdd) - 1)
+        tau = t - times[k]
+        u = sdd[k]
+        return s[k] + sd[k] * tau + 0.5 * u * tau * tau, sd[k] + u * tau, u
 
 
 class PlannedTiming(TimingLaw):
