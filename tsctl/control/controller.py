@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
 
@@ -13,26 +14,30 @@ from .model import EstimatedModel
 
 
 class _Scalar:
-    """A float attribute of :class:`Diagnostics` stored at ``values[index]``."""
+    """A float attribute stored at ``index`` of the object's array attribute ``array``.
 
-    def __init__(self, index: int, doc: str) -> None:
-        self.index, self.__doc__ = index, doc
+    The compiled steps read and write such arrays in place; the attribute is the
+    readable name of one entry.
+    """
 
-    def __get__(self, obj: Diagnostics, owner: type | None = None) -> float:
-        return float(obj.values[self.index])
+    def __init__(self, index: int, doc: str, array: str = "values") -> None:
+        self.index, self.array, self.__doc__ = index, array, doc
 
-    def __set__(self, obj: Diagnostics, value: float) -> None:
-        obj.values[self.index] = value
+    def __get__(self, obj: Any, owner: type | None = None) -> float:
+        return float(getattr(obj, self.array)[self.index])
+
+    def __set__(self, obj: Any, value: float) -> None:
+        getattr(obj, self.array)[self.index] = value
 
 
 class _Flag(_Scalar):
-    """A bool attribute of :class:`Diagnostics`, stored as 0.0 or 1.0."""
+    """A bool attribute stored as 0.0 or 1.0 (see :class:`_Scalar`)."""
 
-    def __get__(self, obj: Diagnostics, owner: type | None = None) -> bool:  # type: ignore[override]
-        return bool(obj.values[self.index])
+    def __get__(self, obj: Any, owner: type | None = None) -> bool:  # type: ignore[override]
+        return bool(getattr(obj, self.array)[self.index])
 
-    def __set__(self, obj: Diagnostics, value: bool) -> None:  # type: ignore[override]
-        obj.values[self.index] = 1.0 if value else 0.0
+    def __set__(self, obj: Any, value: bool) -> None:  # type: ignore[override]
+        getattr(obj, self.array)[self.index] = 1.0 if value else 0.0
 
 
 class Diagnostics:
@@ -83,6 +88,11 @@ class Controller(ABC):
 
     name: str = "controller"
 
+    c = _Scalar(0, "Time-scaling factor c (22); 1 for a controller without time-scaling.",
+                "state")
+    c_dot = _Scalar(1, "ċ (23).", "state")
+    r = _Scalar(2, "Estimator state r (25).", "state")
+
     def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0) -> None:
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"control rate must be a finite number > 0 Hz, got {rate}")
@@ -98,33 +108,6 @@ class Controller(ABC):
         """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25)."""
         self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
         self.diagnostics = Diagnostics(self.estimate.robot.dof)
-
-    @property
-    def c(self) -> float:
-        """Time-scaling factor :math:`c` (22), 1 for a controller without time-scaling."""
-        return float(self.state[0])
-
-    @c.setter
-    def c(self, value: float) -> None:
-        self.state[0] = value
-
-    @property
-    def c_dot(self) -> float:
-        """:math:`\\dot c` (23)."""
-        return float(self.state[1])
-
-    @c_dot.setter
-    def c_dot(self, value: float) -> None:
-        self.state[1] = value
-
-    @property
-    def r(self) -> float:
-        """Estimator state :math:`r` (25)."""
-        return float(self.state[2])
-
-    @r.setter
-    def r(self, value: float) -> None:
-        self.state[2] = value
 
     @property
     def finished(self) -> bool:
