@@ -251,3 +251,38 @@ def test_estimated_model_can_change_during_a_run():
     expected = fresh.step(0.3, q, v)
     np.testing.assert_allclose(swapped.step(0.3, q, v), expected, rtol=1e-12)
     assert not np.allclose(before, expected)
+
+
+@pytest.mark.parametrize("controller", [tsctl.ComputedTorque, tsctl.TimeScalingController])
+def test_step_inputs_and_outputs_do_not_alias(controller):
+    """Each step returns new u, q_ref, v_ref; feeding v_ref back as v gives the same u."""
+    r = robot("citedi_2dof")
+    ctl = controller(r, paper_reference())
+    q, v = np.array([0.9, 0.1]), np.array([0.3, -0.2])
+    ctl.step(0.5, q, v)
+    d = ctl.diagnostics
+    held = d.v_ref
+    q2, v2 = d.q_ref.copy(), d.v_ref.copy()
+    state = ctl.state.copy()
+    u_alias = ctl.step(0.6, q2, held)  # v is the array the last step returned as v_ref
+    np.testing.assert_array_equal(held, v2)  # not overwritten by the step
+    assert d.v_ref is not held
+    ctl.state[:] = state
+    np.testing.assert_array_equal(ctl.step(0.6, q2, v2), u_alias)
+
+
+@pytest.mark.parametrize("controller", [tsctl.ComputedTorque, tsctl.TimeScalingController])
+def test_gains_can_be_changed_after_construction(controller):
+    """Assigning or editing kp, kv changes the next command; bad gains are refused."""
+    r = robot("citedi_2dof")
+    q, v = np.array([0.9, 0.1]), np.array([0.3, -0.2])
+    ref = paper_reference()
+    reference = controller(r, ref, gains=tsctl.TrackingGains(kp=140.0, kv=(3.5, 7.0)))
+    ctl = controller(r, ref)
+    ctl.kp = 140.0
+    ctl.kv[1] = 7.0
+    np.testing.assert_array_equal(ctl.step(0.5, q, v), reference.step(0.5, q, v))
+    with pytest.raises(ConfigError, match="kp"):
+        ctl.kp = (1.0, -1.0)
+    with pytest.raises(ConfigError, match="q and v"):
+        ctl.step(0.5, q.reshape(2, 1), v)

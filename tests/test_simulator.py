@@ -192,3 +192,17 @@ def test_nan_command_stops_the_run():
     sim.reset(np.zeros(2), np.zeros(2))
     with pytest.raises(SimulationDiverged, match="NaN"):
         sim.step(np.array([np.nan, 0.0]))
+
+
+def test_command_of_the_wrong_length_is_refused():
+    """A command with too few or too many entries is a ConfigError; a scalar is broadcast."""
+    r = frictionless("citedi_2dof")
+    sim = Simulator(r)
+    for bad in (np.ones(1), np.ones(3), np.ones((2, 1)), "x"):
+        with pytest.raises(ConfigError, match="command"):
+            sim.step(bad)
+    sim.reset(np.zeros(2), np.zeros(2))
+    sim.step(0.5)
+    np.testing.assert_array_equal(sim.u_applied, [0.5, 0.5])
+    sim.step([0.5, -0.5])  # a list is a command too
+    np.testing.assert_array_equal(sim.u_applied, [0.5, -0.5])

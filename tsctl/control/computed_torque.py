@@ -6,8 +6,8 @@ import numpy as np
 
 from ..reference import Reference
 from ..robot import Robot
-from .controller import Controller
-from .gains import TrackingGains
+from .controller import Controller, check_measurement
+from .gains import GainRow, TrackingGains
 from .kernels import tracking_command
 
 
@@ -26,12 +26,15 @@ class ComputedTorque(Controller):
     """
 
     name = "classical"
+    kp = GainRow(0, "kp")
+    """:math:`K_p` [1/s²], one per joint (a view: editable in place)."""
+    kv = GainRow(1, "kv")
+    """:math:`K_v` [1/s], one per joint."""
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0) -> None:
         self.gains = gains or TrackingGains()
-        self.kp, self.kv = self.gains.arrays(robot.dof)
-        self._gains = np.vstack([self.kp, self.kv])  # rows K_p, K_v (tsctl.control.kernels)
+        self._gains = np.vstack(self.gains.arrays(robot.dof))  # rows K_p, K_v (kernels)
         self._work = np.empty(robot.dof)  # scratch of the compiled step
         super().__init__(robot, reference, rate)
 
@@ -45,11 +48,13 @@ class ComputedTorque(Controller):
         s, s_dot, s_ddot = self.reference.timing.evaluate(t)
         qd, dqd, ddqd = self.reference.path.evaluate(s)
         m, d = self.estimate, self.diagnostics
+        check_measurement(q, v)
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        u = np.empty(q.shape[0])
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
         # q̈_0 = q_d'' ṡ² + q_d' s̈ + K_v ė_p + K_p e_p (10); u = K⁻¹ τ of (9), (27)-(28)
         tracking_command(q, v, qd, dqd, ddqd, s_dot, s_ddot, nle, M, self._gains,
-                         m.kernel_model, u, d.v_ref, self._work)
-        d.q_ref = qd
+                         m.kernel_model, u, v_ref, self._work)
+        d.q_ref, d.v_ref = qd, v_ref
         d.sigma, d.sigma_dot = s, s_dot
         return u

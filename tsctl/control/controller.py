@@ -46,9 +46,11 @@ class Diagnostics:
     Attributes mirror the recorded signals of :class:`tsctl.Result`: ``q_ref``,
     ``v_ref`` (arrays), ``sigma``, ``sigma_dot``, ``c``, ``c_dot``, ``c_ddot``,
     ``c_ddot_min``, ``c_ddot_max``, ``r`` (floats) and ``crossed`` (bool), each the
-    value used to compute the last command. The scalars live in one float array,
-    :attr:`values`, in the order of :attr:`SCALARS`, which the compiled step writes in
-    place (:mod:`tsctl.control.kernels`) and :func:`tsctl.simulate` records as one row.
+    value used to compute the last command. ``q_ref`` and ``v_ref`` are new arrays each
+    step. The scalars live in one float array, :attr:`values`, in the order of
+    :attr:`SCALARS`, which the compiled step overwrites in place
+    (:mod:`tsctl.control.kernels`) and :func:`tsctl.simulate` records as one row: copy
+    it (``values.copy()``) to keep a step's scalars.
     """
 
     SCALARS = ("sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r",
@@ -71,6 +73,18 @@ class Diagnostics:
         self.q_ref = np.zeros(n)
         self.v_ref = np.zeros(n)
         self.values = np.array([0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 1.0, 0.0])
+
+
+def check_measurement(q: np.ndarray, v: np.ndarray) -> None:
+    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are 1-D arrays of one length.
+
+    A cheap guard in front of the compiled steps, which would otherwise fail with a numba
+    typing error.
+    """
+    if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)
+            and q.ndim == 1 and q.shape == v.shape):
+        raise ConfigError(f"q and v must be 1-D numpy arrays of the robot's joint count, got "
+                          f"{np.shape(q)} and {np.shape(v)}")
 
 
 class Controller(ABC):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +57,32 @@ class TrackingGains:
                 raise ConfigError(f"{name} has {value.size} values for {n} joints")
             out.append(value.copy())
         return out[0], out[1]
+
+
+class GainRow:
+    """:math:`K_p` or :math:`K_v` of a controller: one row of its ``_gains`` array.
+
+    Reading gives a writable view (editing it in place changes the next step);
+    assigning a number or one value per joint, each finite and > 0, replaces the row.
+    The compiled steps read ``_gains`` (:mod:`tsctl.control.kernels`).
+    """
+
+    def __init__(self, row: int, name: str) -> None:
+        self.row, self.name = row, name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> np.ndarray:
+        return obj._gains[self.row]  # type: ignore[no-any-return]
+
+    def __set__(self, obj: Any, value: object) -> None:
+        n = obj._gains.shape[1]
+        try:
+            row = np.broadcast_to(np.asarray(value, dtype=float), (n,))
+        except (TypeError, ValueError):
+            raise ConfigError(f"{self.name} must be a number or {n} numbers, got "
+                              f"{value!r}") from None
+        if not np.all(np.isfinite(row) & (row > 0)):
+            raise ConfigError(f"{self.name} must be finite and > 0, got {row.tolist()}")
+        obj._gains[self.row] = row
 
 
 @dataclass(frozen=True)

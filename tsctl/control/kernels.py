@@ -69,9 +69,9 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     n = q.shape[0]
     sigma_dot2 = sigma_dot * sigma_dot
     for j in range(n):
-        v_ref[j] = dqd[j] * sigma_dot
         a[j] = (dqd[j] * gamma + ddqd[j] * sigma_dot2  # (13) without c̈ s
-                + gains[KV, j] * (v_ref[j] - v[j]) + gains[KP, j] * (qd[j] - q[j]))  # (16)
+                + gains[KV, j] * (dqd[j] * sigma_dot - v[j])  # K_v ė  (16)
+                + gains[KP, j] * (qd[j] - q[j]))  # K_p e  (16)
     for i in range(n):
         tau = nle[i]
         for j in range(n):
@@ -80,6 +80,8 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
         tau += model[VISCOUS, i] * vi  # (32)
         tau += model[COULOMB_POSITIVE, i] if vi >= 0.0 else -model[COULOMB_NEGATIVE, i]  # (33)
         u[i] = tau * model[INV_GAIN, i]  # command space (28)
+    for j in range(n):  # last: v_ref may be the caller's array, even v itself
+        v_ref[j] = dqd[j] * sigma_dot
 
 
 @njit(cache=True)

@@ -42,7 +42,9 @@ def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     :math:`\\ddot c^{min} = \\max_i \\ddot c_i^{min}` (21),
     :math:`\\ddot c^{max} = \\min_i \\ddot c_i^{max}` (20), over the joints with
     :math:`\\beta_{1i} \\ne 0` (a joint with :math:`\\beta_{1i} = 0` does not bound
-    :math:`\\ddot c`); same result as :func:`joint_scaling_bounds` reduced over joints.
+    :math:`\\ddot c`); same result as :func:`joint_scaling_bounds` reduced over joints
+    for finite inputs (a joint whose bounds are NaN is skipped, where the reduction of
+    :func:`joint_scaling_bounds` would give NaN).
     Since :math:`u^{max} > 0`, the two candidate bounds of a joint are ordered by the sign
     of :math:`\\beta_{1i}`, so min/max of the pair select them. Compiled (numba).
     """

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..reference import Reference
 from ..robot import Robot
-from .controller import Controller
-from .gains import ScalingGains, TrackingGains
+from .controller import Controller, check_measurement
+from .gains import GainRow, ScalingGains, TrackingGains
 from .kernels import time_scaling_command, tracking_command
 
 
@@ -50,15 +50,18 @@ class TimeScalingController(Controller):
     """
 
     name = "time-scaling"
+    kp = GainRow(0, "kp")
+    """:math:`K_p` [1/s²], one per joint (a view: editable in place)."""
+    kv = GainRow(1, "kv")
+    """:math:`K_v` [1/s], one per joint."""
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  scaling: ScalingGains | None = None, rate: float = 1000.0) -> None:
         self.gains = gains or TrackingGains()
         self.scaling = scaling or ScalingGains()
-        self.kp, self.kv = self.gains.arrays(robot.dof)
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
-        self._gains = np.vstack([self.kp, self.kv])  # rows K_p, K_v (tsctl.control.kernels)
+        self._gains = np.vstack(self.gains.arrays(robot.dof))  # rows K_p, K_v (kernels)
         self._work = np.empty((2, robot.dof))  # scratch of the compiled step
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
@@ -79,15 +82,17 @@ class TimeScalingController(Controller):
         s_end = self._s_end
         if sigma >= s_end:  # finite path done: hold q_d(s_f)
             return self._hold(q, v)
+        check_measurement(q, v)
         qd, dqd, ddqd = self.reference.path.evaluate(sigma)
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        u = np.empty(q.shape[0])
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
         t_end = timing.t_end
         time_scaling_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, t >= t_end,
                              s_end < math.inf and t < t_end, nle, M, self._gains,
-                             m.kernel_model, self._scaling, self.state, u, d.v_ref, d.values,
+                             m.kernel_model, self._scaling, self.state, u, v_ref, d.values,
                              self._work)
-        d.q_ref = qd
+        d.q_ref, d.v_ref = qd, v_ref
         return u
 
     def _hold(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -99,9 +104,11 @@ class TimeScalingController(Controller):
         d.c, d.r = self.c, self.r
         d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
         d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
-        d.q_ref = qd
+        check_measurement(q, v)
         nle, M = m.dynamics_terms(q, v)
-        u = np.empty(q.shape[0])
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
         tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, self._gains, m.kernel_model, u,
-                         d.v_ref, self._work[0])
+                         v_ref, self._work[0])
+        d.q_ref, d.v_ref = qd, v_ref
         return u

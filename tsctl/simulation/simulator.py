@@ -104,6 +104,8 @@ class Simulator:
         :attr:`u_applied` afterwards. Each call returns new arrays.
         """
         n = self.plant.dof
+        if not (type(u) is np.ndarray and u.shape == (n,)):
+            u = self._as_command(u)
         u_applied, tau, tau_net = np.empty(n), self._tau, self._tau_net
         q, v, h, viscous, bound = self.q, self.v, self.h, self._viscous, self.velocity_bound
         actuator = self.actuator
@@ -121,11 +123,25 @@ class Simulator:
                 q_next, v_next = np.empty(n), np.empty(n)
                 ok = advance(q, v, dv, h, tau, viscous, bound, q_next, v_next, tau_net)
                 q, v = q_next, v_next
-            if not ok:
-                self._check_state(q, v, self.t + self.dt)
         self.t += self.dt
+        if not ok:  # the state at the end of the period
+            self._check_state(q, v, self.t)
         self.q, self.v = q, v
         return q, v
+
+    def _as_command(self, u: object) -> np.ndarray:
+        """``u`` as a float array of one command per joint; a scalar applies to every joint."""
+        n = self.plant.dof
+        try:
+            array = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(f"the command must be {n} numbers, got {u!r}") from None
+        if array.ndim == 0:
+            return np.full(n, float(array))
+        if array.shape != (n,):
+            raise ConfigError(f"the command must have one entry per joint ({n}), got shape "
+                              f"{array.shape}")
+        return array
 
     def _check_state(self, q: np.ndarray, v: np.ndarray, t: float) -> None:
         """Raise :class:`~tsctl.SimulationDiverged` if the state at ``t`` is not finite or fast."""
