@@ -10,6 +10,7 @@ import numpy as np
 from ..exceptions import ConfigError
 from ..reference import Reference, check_gravity_margin
 from ..robot import Robot
+from . import kernels as K
 from .model import EstimatedModel
 
 
@@ -59,15 +60,15 @@ class Diagnostics:
 
     __slots__ = ("q_ref", "v_ref", "values")
 
-    sigma = _Scalar(0, "σ = c s (11)")
-    sigma_dot = _Scalar(1, "σ̇")
-    c = _Scalar(2, "c (22)")
-    c_dot = _Scalar(3, "ċ (23)")
-    c_ddot = _Scalar(4, "c̈ (26)")
-    c_ddot_min = _Scalar(5, "c̈min (21)")
-    c_ddot_max = _Scalar(6, "c̈max (20)")
-    r = _Scalar(7, "r (25)")
-    crossed = _Flag(8, "Whether the bounds crossed, or the ceiling c <= 1 cut c̈")
+    sigma = _Scalar(K.SIGMA, "σ = c s (11)")
+    sigma_dot = _Scalar(K.SIGMA_DOT, "σ̇")
+    c = _Scalar(K.DIAG_C, "c (22)")
+    c_dot = _Scalar(K.DIAG_C_DOT, "ċ (23)")
+    c_ddot = _Scalar(K.C_DDOT, "c̈ (26)")
+    c_ddot_min = _Scalar(K.C_DDOT_MIN, "c̈min (21)")
+    c_ddot_max = _Scalar(K.C_DDOT_MAX, "c̈max (20)")
+    r = _Scalar(K.DIAG_R, "r (25)")
+    crossed = _Flag(K.CROSSED, "Whether the bounds crossed, or the ceiling c <= 1 cut c̈")
 
     def __init__(self, n: int) -> None:
         self.q_ref = np.zeros(n)
@@ -102,10 +103,10 @@ class Controller(ABC):
 
     name: str = "controller"
 
-    c = _Scalar(0, "Time-scaling factor c (22); 1 for a controller without time-scaling.",
+    c = _Scalar(K.C, "Time-scaling factor c (22); 1 for a controller without time-scaling.",
                 "state")
-    c_dot = _Scalar(1, "ċ (23).", "state")
-    r = _Scalar(2, "Estimator state r (25).", "state")
+    c_dot = _Scalar(K.C_DOT, "ċ (23).", "state")
+    r = _Scalar(K.R, "Estimator state r (25).", "state")
 
     def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0) -> None:
         if not (np.isfinite(rate) and rate > 0):

@@ -37,7 +37,6 @@ class EstimatedModel:
         self.model = robot.model
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
-        self.command_limit = robot.command_limit
         self.friction = fr = robot.friction
         self.pin_q = robot.pin_q
         # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
@@ -63,18 +62,6 @@ class EstimatedModel:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""
         return pin.crba(self.model, self.data, self.pin_q(q))
-
-    def command(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """The computed-torque command for the acceleration ``a`` [command unit].
-
-        :math:`K^{-1}[\\hat M a + \\hat C\\dot q + \\hat g + \\hat F_v\\dot q
-        + \\hat f_c(\\dot q)]`: the command of (9) and (15), and
-        :math:`\\beta_2` of (19): one RNEA call plus friction, in command space (28).
-        """
-        tau = pin.rnea(self.model, self.data, self.pin_q(q), v, a)
-        tau += self.friction.torque(v)  # (33)
-        tau *= self.inv_gain  # command space (28)
-        return tau
 
     def friction_torque(self, v: np.ndarray) -> np.ndarray:
         """:math:`\\hat F_v \\dot q + \\hat f_c(\\dot q)` (32)-(33) [N·m]."""
