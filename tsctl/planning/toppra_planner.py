@@ -11,7 +11,8 @@ torque of the model (1) is affine in :math:`(u_s, x)` up to friction:
     \qquad |\tau| \le \mu K u^{max}
 
 (:math:`\mu` = ``margin``). :math:`a, b, c` come from Pinocchio RNEA of the given
-model. Friction is handled so that the plan is feasible for the model as written:
+model. Friction is handled so that the plan is feasible for the model as written
+(:mod:`tsctl.planning.torque_model`, shared with the viable set):
 
 * Coulomb :math:`f_c`: along a forward traversal the sign of :math:`\dot q_i` is the
   sign of :math:`q_{d,i}'(s)`. Where that sign changes, or is zero, within one grid
@@ -41,8 +42,7 @@ from ..exceptions import ConfigError, MissingExtra, PlanningError
 from ..paths import Circle, Path
 from ..robot import Robot
 from .planned_timing import PlannedTiming
-
-_TINY_X = 1e-12  # [1/s²] floor of x̂ in the tangent bound
+from .torque_model import TINY_X, coulomb_directions, coulomb_terms, viscous_tangent
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,23 +109,16 @@ def torque_rows(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
                   for x, d in zip(q, dq, strict=True)]) - grav
     b = np.array([pin.rnea(model, data, robot.pin_q(x), d, dd)
                   for x, d, dd in zip(q, dq, ddq, strict=True)]) - grav
-    sign = np.sign(dq)
-    lo_sign, hi_sign = sign.copy(), sign.copy()  # sign range within one grid step
-    for shifted in (np.vstack((sign[:1], sign[:-1])), np.vstack((sign[1:], sign[-1:]))):
-        lo_sign, hi_sign = np.minimum(lo_sign, shifted), np.maximum(hi_sign, shifted)
-    both = (lo_sign != hi_sign) | (sign == 0)
-    fc_up = np.where(both | (sign > 0), fr.coulomb_positive, -fr.coulomb_negative)
-    fc_lo = np.where(both | (sign < 0), -fr.coulomb_negative, fr.coulomb_positive)
+    up_positive, lo_negative = coulomb_directions(dq)  # shared with tsctl.planning.viable
+    fc_up, fc_lo = coulomb_terms(up_positive, lo_negative, fr.coulomb_positive,
+                                 fr.coulomb_negative)
     b_up, b_lo = b.copy(), b.copy()
     c_up, c_lo = grav + fc_up, grav + fc_lo
     if x_hat is not None:  # tangent bound of the viscous term F_v q_d' sqrt(x)
         w = fr.viscous * dq
-        root = np.sqrt(np.maximum(x_hat, _TINY_X))[:, None]
-        push_up, push_lo = w > 0, w < 0
-        b_up += np.where(push_up, w / (2 * root), 0.0)
-        c_up += np.where(push_up, w * root / 2, 0.0)
-        b_lo += np.where(push_lo, w / (2 * root), 0.0)
-        c_lo += np.where(push_lo, w * root / 2, 0.0)
+        root = np.sqrt(np.maximum(x_hat, TINY_X))
+        for k in range(len(grid)):
+            viscous_tangent(w[k], float(root[k]), b_up[k], c_up[k], b_lo[k], c_lo[k])
     g = np.concatenate((limit, limit))
     return np.hstack((a, a)), np.hstack((b_up, b_lo)), np.hstack((c_up, c_lo)), g
 
