@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-import tsctl.scenario_robots as scenario_robots
+import tsctl.scenario.robots as scenario_robots
 from tsctl.cli import main
 from tsctl.presets import PRESETS
 

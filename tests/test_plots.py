@@ -12,9 +12,7 @@ from scenarios import robot
 
 import tsctl.plots as plots
 from tsctl.exceptions import ConfigError, MissingExtra
-from tsctl.scenario import Scenario, run_scenario
-from tsctl.scenario_build import build_reference
-from tsctl.scenario_defaults import resolve
+from tsctl.scenario import Scenario, build_reference, resolve, run_scenario
 
 
 @pytest.fixture(scope="module")

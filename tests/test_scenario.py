@@ -13,12 +13,28 @@ import pytest
 from scenarios import robot
 
 import tsctl
-import tsctl.scenario_run as scenario_run
+import tsctl.scenario.run as scenario_run
 from tsctl.control import CONTROLLERS, ComputedTorque
 from tsctl.exceptions import ConfigError, JointError, TsctlError
-from tsctl.scenario import PathSpec, Scenario, TimingSpec, load_scenario, run_scenario
-from tsctl.scenario_build import build_reference, read_waypoints
-from tsctl.scenario_defaults import (
+from tsctl.scenario import (
+    OPTIONS,
+    PathSpec,
+    Scenario,
+    TimingSpec,
+    apply_overrides,
+    build_reference,
+    controller_names,
+    expand_controllers,
+    from_dict,
+    load_scenario,
+    make_controller,
+    plane_joints,
+    read_waypoints,
+    resolve,
+    results_folder,
+    run_scenario,
+)
+from tsctl.scenario.defaults import (
     TORQUE_DEMAND,
     VELOCITY_MARGIN,
     default_center,
@@ -26,15 +42,6 @@ from tsctl.scenario_defaults import (
     default_radius,
     demanding_speed,
     floor_two_digits,
-    resolve,
-)
-from tsctl.scenario_folder import results_folder
-from tsctl.scenario_options import OPTIONS, apply_overrides
-from tsctl.scenario_run import (
-    controller_names,
-    expand_controllers,
-    make_controller,
-    plane_joints,
 )
 
 
@@ -479,7 +486,7 @@ def test_example_scenarios_load_and_resolve(file: Path) -> None:
     """Every scenario in docs/scenarios reads, resolves for its robot and round-trips."""
     scenario = load_scenario(file)
     resolved = resolve(scenario, robot(scenario.robot.spec))
-    assert Scenario.from_dict(resolved.to_dict()) == resolved, file.name
+    assert from_dict(resolved.to_dict()) == resolved, file.name
 
 
 def test_docs_paper_scenario_is_the_main_job() -> None:

@@ -24,8 +24,8 @@ import meshcat  # noqa: E402
 import umsgpack  # noqa: E402
 
 from tsctl import viewer  # noqa: E402
-from tsctl.viewer_geometry import MissingMeshWarning, missing_mesh_files, robot_parts  # noqa: E402
-from tsctl.viewer_html import HtmlWindow  # noqa: E402
+from tsctl.viewer.geometry import MissingMeshWarning, missing_mesh_files, robot_parts  # noqa: E402
+from tsctl.viewer.html import HtmlWindow  # noqa: E402
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 
@@ -129,7 +129,7 @@ def test_side_by_side_and_ghost_layouts(run_dir: Path) -> None:
     for ghost in (False, True):
         window = HtmlWindow()
         vis = meshcat.Visualizer(window=window)
-        from tsctl.viewer_scene import build_scene
+        from tsctl.viewer.scene import build_scene
 
         scene = build_scene(vis, results, robot, ghost=ghost, share=window.share)
         assert scene.labels == ("time-scaling", "classical")
@@ -171,7 +171,7 @@ def test_missing_meshes_warn_with_every_file_and_still_render(tmp_path: Path) ->
 
 def test_stick_figure_joins_the_joints() -> None:
     """Each link cylinder of the fallback runs from its joint to the next joint or tool."""
-    from tsctl.viewer_geometry import stick_parts
+    from tsctl.viewer.geometry import stick_parts
 
     robot = tsctl.load_robot("citedi_2dof")
     model, data = robot.model, robot.model.createData()

@@ -35,8 +35,21 @@ from .exceptions import (
     RobotNotFound,
     TsctlError,
 )
-from .scenario_options import OPTIONS, apply_overrides, parse_value
-from .scenario_summary import format_summary
+from .scenario import (
+    ALIASES,
+    OPTIONS,
+    Scenario,
+    apply_overrides,
+    controller_names,
+    describe_robot,
+    format_description,
+    format_robots,
+    format_summary,
+    list_robots,
+    load_scenario,
+    parse_value,
+    run_scenario,
+)
 
 USAGE_ERRORS = (ConfigError, PathError, JointError, RobotNotFound, FrameNotFound)
 """Errors that mean the command line or scenario is wrong: exit code 2."""
@@ -70,8 +83,6 @@ def _common() -> _Parser:
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``tsctl`` parser: subcommands ``run``, ``robots``, ``inspect``, ``play``."""
-    from .scenario_run import ALIASES, controller_names
-
     common = _common()
     parser = _Parser(prog="tsctl", parents=[common], description="Motion control of "
                      "torque-constrained arms by online time-scaling of reference trajectories.")
@@ -198,9 +209,6 @@ def _configure_logging(verbose: int, quiet: bool) -> logging.Handler:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``tsctl run``: :func:`tsctl.scenario.run_scenario` on the scenario and options."""
-    from .scenario import Scenario, load_scenario
-    from .scenario_run import run_scenario
-
     base = load_scenario(args.scenario) if args.scenario else Scenario.paper()
     overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in OPTIONS
                  if hasattr(args, o.key)}
@@ -257,22 +265,16 @@ def _viewer() -> Any:
 
 def cmd_robots(args: argparse.Namespace) -> int:
     """``tsctl robots``: the presets (loaded for DOF and limits), then the other names."""
-    from .scenario_robots import list_robots
-
     rows = list_robots()
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
-    from .scenario_robots import format_robots
-
     print(format_robots(rows))
     return 0
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``tsctl inspect ROBOT``: :func:`tsctl.load_robot`, then its table and (3) at q = 0."""
-    from .scenario_robots import describe_robot, format_description
-
     joints = [j.strip() for j in args.joints.split(",")] if args.joints else None
     info = describe_robot(args.robot, joints=joints)
     print(json.dumps(info, indent=2) if args.json else format_description(info))

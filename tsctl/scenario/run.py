@@ -1,12 +1,6 @@
-"""Running a scenario: controllers by name, the output folder, and its summary.
+"""Running a scenario: its controllers against its plant, the output folder, its summary.
 
-Controllers by name. :func:`controller_names` lists :data:`tsctl.control.CONTROLLERS`,
-so a controller added to that registry is runnable from scenarios and ``tsctl run
---controller NAME`` at once. :func:`make_controller` builds one: a factory registered
-with :func:`register_controller` if there is one, else the registry's class called as
-``cls(robot, reference, gains=TrackingGains, scaling=ScalingGains, rate=Hz)``, passing
-only the keywords its constructor accepts. A controller kind whose constructor needs
-more registers a factory ``f(robot, reference, scenario) -> Controller``.
+The controllers are built by name through :mod:`tsctl.scenario.controllers`.
 
 The output folder (:func:`run_scenario` with ``out_dir``)::
 
@@ -17,89 +11,39 @@ The output folder (:func:`run_scenario` with ``out_dir``)::
     OUT/figures/*.png              the figures of tsctl.plots.paper_figures
 
 It is written into a hidden sibling folder and renamed at the end
-(:mod:`tsctl.scenario_folder`), so a failed run leaves no folder that looks complete;
+(:mod:`tsctl.scenario.folder`), so a failed run leaves no folder that looks complete;
 an existing OUT is replaced only with ``force``, and only if tsctl wrote it.
 """
 
 from __future__ import annotations
 
 import importlib.util
-import inspect
 import json
 import logging
 import shutil
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .control import CONTROLLERS, Controller, ScalingGains, TrackingGains
-from .exceptions import ConfigError, MissingExtra
-from .model_error import estimate_and_plant
-from .reference import Reference
-from .result import Result
-from .robot import Robot, load_robot
-from .scenario import Scenario
-from .scenario_build import build_reference
-from .scenario_defaults import resolve
-from .scenario_folder import check_target, publish, staging_folder
-from .scenario_summary import summary
-from .scenario_toml import per_joint_arg
-from .simulate import simulate
+from .. import __version__
+from ..control import Controller
+from ..exceptions import MissingExtra
+from ..model_error import estimate_and_plant
+from ..reference import Reference
+from ..result import Result, jsonable
+from ..robot import Robot, load_robot
+from ..simulate import simulate
+from .build import build_reference
+from .controllers import make_controller
+from .defaults import resolve
+from .folder import check_target, publish, staging_folder
+from .spec import Scenario
+from .summary import summary
+from .toml import per_joint_arg
 
 log = logging.getLogger(__name__)
-
-ControllerFactory = Callable[[Robot, Reference, Scenario], Controller]
-FACTORIES: dict[str, ControllerFactory] = {}
-ALIASES: dict[str, tuple[str, ...]] = {"both": ("classical", "time-scaling")}
-"""Names that stand for several controllers (``"all"`` is every registered one)."""
-
-
-def register_controller(name: str, factory: ControllerFactory) -> None:
-    """Build controller ``name`` (a key of :data:`tsctl.control.CONTROLLERS`) with ``factory``."""
-    FACTORIES[name] = factory
-
-
-def controller_names() -> list[str]:
-    """Runnable controller names, sorted: the registry :data:`tsctl.control.CONTROLLERS`."""
-    return sorted(CONTROLLERS)
-
-
-def expand_controllers(names: Sequence[str], key: str = "controllers") -> tuple[str, ...]:
-    """Replace aliases (``both``, ``all``) and check every name; keep order, drop repeats."""
-    valid = controller_names()
-    out: list[str] = []
-    for name in names:
-        group = valid if name == "all" else ALIASES.get(name, (name,))
-        for item in group:
-            if item not in valid:
-                raise ConfigError(f"{key}: unknown controller '{item}'; valid: "
-                                  f"{', '.join(valid + sorted(ALIASES) + ['all'])}")
-            if item not in out:
-                out.append(item)
-    if not out:
-        raise ConfigError(f"{key} must name at least one controller")
-    return tuple(out)
-
-
-def make_controller(name: str, robot: Robot, reference: Reference,
-                    scenario: Scenario) -> Controller:
-    """Build controller ``name`` on the estimated ``robot``, with the scenario's gains and rate."""
-    if name in FACTORIES:
-        return FACTORIES[name](robot, reference, scenario)
-    cls = CONTROLLERS[name]
-    g = scenario.gains
-    offered: dict[str, Any] = {
-        "gains": TrackingGains(g.kp, g.kv),
-        "scaling": ScalingGains(g.kpc, g.kvc, g.kr),
-        "rate": scenario.rate,
-        "margin": g.margin,
-    }
-    accepted = inspect.signature(cls).parameters
-    return cls(robot, reference, **{k: v for k, v in offered.items() if k in accepted})
 
 
 def load_estimate(scenario: Scenario) -> Robot:
@@ -119,7 +63,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     built (a failed assumption (3)) are logged on the ``tsctl`` logger, each once, and
     kept in ``summary.json``. Raises :class:`~tsctl.exceptions.ConfigError` if
     ``out_dir`` exists and ``force`` is false, if with ``force`` it is not a results
-    folder of tsctl (:func:`tsctl.scenario_folder.results_folder`), if it appeared
+    folder of tsctl (:func:`tsctl.scenario.folder.results_folder`), if it appeared
     during the run, or for any invalid scenario value; :class:`~tsctl.TsctlError` if
     the folder cannot be written.
     """
@@ -200,8 +144,6 @@ def plane_joints(scenario: Scenario) -> tuple[int, int]:
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            reference: Reference, notes: Sequence[str], figures: bool) -> None:
-    from .result import jsonable
-
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
@@ -211,7 +153,7 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         npz, js = result.save(folder / f"{name}.npz", metrics_window=scenario.metrics_window)
         files["results"] += [npz.name, js.name]
     if figures:
-        from .plots import paper_figures
+        from ..plots import paper_figures
 
         paths = paper_figures(results, folder / "figures", reference=reference,
                               joints=plane_joints(scenario),

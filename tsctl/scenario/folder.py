@@ -17,7 +17,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .exceptions import ConfigError, TsctlError
+from ..exceptions import ConfigError, TsctlError
 
 
 def results_folder(path: Path) -> bool:

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .exceptions import ConfigError
-from .scenario import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
+from ..exceptions import ConfigError
+from .parse import from_dict
+from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 
 
 @dataclass(frozen=True)
@@ -204,4 +205,4 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
     for key, value in new.items():
         section, _, name = key.rpartition(".")
         (data.setdefault(section, {}) if section else data)[name or key] = value
-    return Scenario.from_dict(data, base_dir=scenario.base_dir, labels=LABELS)
+    return from_dict(data, base_dir=scenario.base_dir, labels=LABELS)

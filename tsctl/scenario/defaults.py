@@ -33,13 +33,13 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigError, JointError
-from .robot import Robot
-from .scenario import check_timing_keys, default_timing
-from .scenario_build import order_columns, read_waypoints
+from ..exceptions import ConfigError, JointError
+from ..robot import Robot
+from .build import order_columns, read_waypoints
+from .spec import check_timing_keys, default_timing
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .spec import Scenario
 
 TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
 RADIUS_FRACTION = 0.25  # [-] of the smaller half-range

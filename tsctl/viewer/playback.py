@@ -2,7 +2,7 @@ r"""Meshcat playback of runs: live at real time, or as one self-contained HTML f
 
 Needs the ``viewer`` extra (``pip install 'tsctl[viewer]'``). Each run's robot is drawn
 with its visual meshes (or simple shapes when they do not resolve, with a
-:class:`~tsctl.viewer_geometry.MissingMeshWarning`), with the tool frame's desired
+:class:`~tsctl.exceptions.MissingMeshWarning`), with the tool frame's desired
 trace, from :math:`q_d(\sigma)`, beside its actual trace. Runs are placed side by
 side, or overlaid with all but the first as translucent ghosts.
 
@@ -22,9 +22,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import ConfigError, MissingExtra, TsctlError
-from .result import Result
-from .robot import Robot, load_robot
+from ..exceptions import ConfigError, MissingExtra, TsctlError
+from ..result import Result
+from ..robot import Robot, load_robot
 
 #: Default order of known controllers in a run folder (the others follow, sorted).
 CONTROLLER_ORDER = ("time-scaling", "classical")
@@ -113,7 +113,7 @@ def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
                fps: float = 30.0, *, ghost: bool = False, force: bool = False) -> Path:
     """Write one self-contained HTML file that plays ``results`` of ``robot``.
 
-    The file inlines Meshcat's viewer and the scene (see :mod:`tsctl.viewer_html`): it
+    The file inlines Meshcat's viewer and the scene (see :mod:`tsctl.viewer.html`): it
     plays offline, with Meshcat's play, pause and time controls.
 
     Parameters
@@ -140,8 +140,8 @@ def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
     check_html_target(html_path, force)
     meshcat = _meshcat()
     results = _check(results, robot, fps, "fps")
-    from .viewer_html import HtmlWindow, animation_command, legend_html
-    from .viewer_scene import build_scene
+    from .html import HtmlWindow, animation_command, legend_html
+    from .scene import build_scene
 
     window = HtmlWindow()
     vis = meshcat.Visualizer(window=window)
@@ -186,7 +186,7 @@ def play(results: Sequence[Result], robot: Robot, *, speed: float = 1.0,
     meshcat = _meshcat()
     results = _check(results, robot, speed, "speed")
     _check(results, robot, fps, "fps")
-    from .viewer_scene import build_scene
+    from .scene import build_scene
 
     vis = viewer if viewer is not None else meshcat.Visualizer()
     scene = build_scene(vis, results, robot, ghost=ghost, fps=fps)

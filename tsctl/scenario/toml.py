@@ -21,7 +21,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
 
 PerJoint = float | tuple[tuple[str, float], ...] | None
 """A value for every joint, one per named joint, or unset."""

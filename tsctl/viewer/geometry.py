@@ -19,8 +19,8 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import MissingMeshWarning
-from .robot import Robot
+from ..exceptions import MissingMeshWarning
+from ..robot import Robot
 
 GREY = (0.75, 0.76, 0.78, 1.0)
 JOINT_COLOR = (0.20, 0.20, 0.22, 1.0)

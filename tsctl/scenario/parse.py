@@ -1,8 +1,9 @@
 """Reading a scenario: every value of the TOML layout checked, with the key named.
 
-:func:`parse_scenario` is :meth:`tsctl.scenario.Scenario.from_dict`. A missing key takes
-its default (the main job's, or ``None`` where :func:`tsctl.scenario_defaults.resolve`
-chooses it for the robot); a bad one is a :class:`~tsctl.exceptions.ConfigError`.
+:func:`from_toml` reads a file, :func:`from_dict` a nested mapping (the TOML layout).
+A missing key takes its default (the main job's, or ``None`` where
+:func:`tsctl.scenario.defaults.resolve` chooses it for the robot); a bad one is a
+:class:`~tsctl.exceptions.ConfigError`.
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, cast
 
-from .exceptions import ConfigError
-from .model_error import ModelError
-from .scenario import (
+from ..exceptions import ConfigError
+from ..model_error import ModelError
+from .controllers import expand_controllers
+from .spec import (
     ERROR_KEYS,
     GAIN_KEYS,
     PATH_KINDS,
@@ -30,7 +32,7 @@ from .scenario import (
     default_timing,
     timing_keys,
 )
-from .scenario_toml import (
+from .toml import (
     check_keys,
     choice,
     existing_file,
@@ -39,14 +41,36 @@ from .scenario_toml import (
     names,
     number,
     per_joint,
+    read_toml,
     text,
     vector,
 )
 
 
+def from_dict(data: Mapping[str, Any], *, base_dir: Path | None = None,
+              labels: Mapping[str, str] | None = None) -> Scenario:
+    """Validate a nested mapping (the TOML layout); missing keys take defaults.
+
+    ``base_dir`` is the folder relative file names start from; ``labels`` maps a key
+    such as ``"gains.kp"`` to the name errors should use (``"--kp"`` for a
+    command-line value).
+    """
+    return parse_scenario(data, base_dir, labels or {})
+
+
+def from_toml(path: str | Path) -> Scenario:
+    """Read a scenario file; relative file names in it start at its folder."""
+    path = Path(path).expanduser()
+    return from_dict(read_toml(path), base_dir=path.resolve().parent)
+
+
+load_scenario = from_toml
+"""Read the scenario file at a path (the name ``tsctl.scenario`` exports)."""
+
+
 def parse_scenario(data: Mapping[str, Any], base: Path | None,
                    labels: Mapping[str, str]) -> Scenario:
-    """Validate the TOML layout ``data`` into a :class:`Scenario` (:meth:`~Scenario.from_dict`)."""
+    """Validate the TOML layout ``data`` into a :class:`Scenario` (:func:`from_dict`)."""
     def lab(key: str) -> str:
         return labels.get(key, key)
 
@@ -137,8 +161,6 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
 
     raw = dict(data.get("run", {}))
     check_keys(raw, RUN_KEYS, "run")
-    from .scenario_run import expand_controllers
-
     controllers = expand_controllers(
         names(lab("run.controllers"), raw.get("controllers", default.controllers)),
         lab("run.controllers"))

@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import TsctlError
-from .presets import PRESETS
-from .robot import Robot, load_robot
-from .scenario_defaults import (
+from ..exceptions import TsctlError
+from ..presets import PRESETS
+from ..robot import Robot, load_robot
+from .defaults import (
     default_center,
     default_circle_joints,
     default_radius,

@@ -1,4 +1,4 @@
-"""Meshcat objects for the viewer's shapes (:class:`~tsctl.viewer_geometry.Part`).
+"""Meshcat objects for the viewer's shapes (:class:`~tsctl.viewer.geometry.Part`).
 
 Needs the ``viewer`` extra (meshcat); :mod:`tsctl.viewer` imports this module lazily.
 A part is drawn solid in its own colours (a ``.dae`` file keeps its materials), or as
@@ -13,7 +13,7 @@ from typing import Any
 import meshcat.geometry as mg
 import numpy as np
 
-from .viewer_geometry import Part
+from .geometry import Part
 
 # meshcat cylinders run along y, URDF cylinders along z: rotate +90 deg about x.
 _Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0],

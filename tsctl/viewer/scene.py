@@ -5,7 +5,7 @@ all but the first as translucent ghosts), the tool frame's desired trace (forwar
 kinematics of :math:`q_d(\sigma)`, ``q_ref``) beside its actual trace (of ``q``), and
 a marker on the desired tool point; it returns the :class:`Track` of every moving node
 for live streaming (:mod:`tsctl.viewer`) or a Meshcat animation
-(:mod:`tsctl.viewer_html`).
+(:mod:`tsctl.viewer.html`).
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .result import Result
-from .robot import Robot
-from .viewer_geometry import Part, robot_parts
-from .viewer_objects import line, part_object, sphere
+from ..result import Result
+from ..robot import Robot
+from .geometry import Part, robot_parts
+from .objects import line, part_object, sphere
 
 DESIRED = (0.20, 0.85, 0.25)  # desired trace and marker colour
 ACTUAL = {"time-scaling": (1.0, 0.55, 0.05), "classical": (0.90, 0.15, 0.15)}

@@ -10,9 +10,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from . import __version__
-from .result import Result
-from .scenario import Scenario
+from .. import __version__
+from ..result import Result
+from .spec import Scenario
 
 
 def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str] = (),

@@ -18,15 +18,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar, cast
 
-from .exceptions import ConfigError
-from .paths import Circle, PointToPoint, Spline
-from .paths import Path as JointPath
-from .reference import Reference
-from .robot import Robot
-from .timing import ConstantSpeed, PaperTiming, RestToRest, TimingLaw
+from ..exceptions import ConfigError
+from ..paths import Circle, PointToPoint, Spline
+from ..paths import Path as JointPath
+from ..reference import Reference
+from ..robot import Robot
+from ..timing import ConstantSpeed, PaperTiming, RestToRest, TimingLaw
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from .spec import Scenario
 
 _T = TypeVar("_T")
 

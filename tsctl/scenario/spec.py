@@ -1,33 +1,28 @@
-"""Scenarios: one run described reproducibly, as a frozen record and a TOML file.
+"""The scenario records: one run described reproducibly, and the key tables of its TOML.
 
 A :class:`Scenario` names the robot (and its limit overrides), the path, the timing
 law, the controllers, their gains, the model error and the run's length and rate. It
-is read from TOML (:meth:`Scenario.from_toml`), written back (:meth:`Scenario.to_toml`)
-and run by :func:`run_scenario`, the one call behind ``tsctl run``. A key left out takes
-the value of the main job, :meth:`Scenario.paper`, except the path and timing values
-that depend on the robot: :func:`tsctl.scenario_defaults.resolve` chooses those for the
-loaded robot, and every run writes them into its resolved scenario. The file format
-is documented in ``docs/cli.md``; :mod:`tsctl.scenario_parse` checks it.
+is read from TOML by :func:`tsctl.scenario.parse.from_toml`, written back by
+:meth:`Scenario.to_toml` and run by :func:`tsctl.scenario.run.run_scenario`, the one
+call behind ``tsctl run``. A key left out takes the value of the main job,
+:meth:`Scenario.paper`, except the path and timing values that depend on the robot:
+:func:`tsctl.scenario.defaults.resolve` chooses those for the loaded robot, and every
+run writes them into its resolved scenario. The file format is documented in
+``docs/cli.md``; :mod:`tsctl.scenario.parse` checks it. This module imports nothing
+of the layers that read, resolve or run a scenario.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from .exceptions import ConfigError
-from .model_error import ModelError
-from .scenario_toml import (
-    PerJoint,
-    dumps,
-    read_toml,
-)
-
-if TYPE_CHECKING:
-    from .result import Result
+from ..exceptions import ConfigError
+from ..model_error import ModelError
+from .toml import PerJoint, dumps
 
 PATH_KINDS: dict[str, tuple[str, ...]] = {
     "circle": ("joints", "center", "radius", "speed"),
@@ -171,24 +166,6 @@ class Scenario:
             timing=TimingSpec("paper", s_start=1.0, ramp_time=1.0, speed=1.0),
         )
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any], *, base_dir: Path | None = None,
-                  labels: Mapping[str, str] | None = None) -> Scenario:
-        """Validate a nested mapping (the TOML layout); missing keys take defaults.
-
-        ``labels`` maps a key such as ``"gains.kp"`` to the name errors should use
-        (``"--kp"`` for a command-line value).
-        """
-        from .scenario_parse import parse_scenario
-
-        return parse_scenario(data, base_dir, labels or {})
-
-    @classmethod
-    def from_toml(cls, path: str | Path) -> Scenario:
-        """Read a scenario file; relative file names in it start at its folder."""
-        path = Path(path).expanduser()
-        return cls.from_dict(read_toml(path), base_dir=path.resolve().parent)
-
     def to_dict(self) -> dict[str, Any]:
         """Return the TOML layout of this scenario (unset values left out)."""
         def table(record: Any, keys: tuple[str, ...]) -> dict[str, Any]:
@@ -217,29 +194,12 @@ class Scenario:
         }
 
     def to_toml(self, header: tuple[str, ...] = ()) -> str:
-        """TOML text that :meth:`from_toml` reads back to this scenario."""
+        """TOML text that :func:`tsctl.scenario.parse.from_toml` reads back to this scenario."""
         return dumps(self.to_dict(), header)
 
     def replace(self, **changes: Any) -> Scenario:
         """Return a copy with some fields replaced (:func:`dataclasses.replace`)."""
         return dataclasses.replace(self, **changes)
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    """Read the scenario file at ``path`` (see :meth:`Scenario.from_toml`)."""
-    return Scenario.from_toml(path)
-
-
-def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,
-                 progress: bool = False, figures: bool = True) -> dict[str, Result]:
-    """Run every controller of ``scenario``, writing ``out_dir`` if given.
-
-    The results by controller name; see :func:`tsctl.scenario_run.run_scenario` for the
-    output folder. ``figures=False`` skips the PNG figures.
-    """
-    from .scenario_run import run_scenario as run
-
-    return run(scenario, out_dir=out_dir, force=force, progress=progress, figures=figures)
 
 
 def default_timing(path_kind: str) -> str:

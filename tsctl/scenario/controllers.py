@@ -1,0 +1,74 @@
+"""Controllers by name: the name → factory registry that scenarios and ``tsctl run`` use.
+
+:func:`controller_names` lists :data:`tsctl.control.CONTROLLERS`, so a controller added
+to that registry is runnable from scenarios and ``tsctl run --controller NAME`` at once.
+:func:`make_controller` builds one: a factory registered with
+:func:`register_controller` if there is one, else the registry's class called as
+``cls(robot, reference, gains=TrackingGains, scaling=ScalingGains, rate=Hz)``, passing
+only the keywords its constructor accepts. A controller kind whose constructor needs
+more registers a factory ``f(robot, reference, scenario) -> Controller``.
+
+This module sits below both the parser (:mod:`tsctl.scenario.parse` checks names with
+:func:`expand_controllers`) and the runner (:mod:`tsctl.scenario.run` builds them).
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ..control import CONTROLLERS, Controller, ScalingGains, TrackingGains
+from ..exceptions import ConfigError
+from ..reference import Reference
+from ..robot import Robot
+from .spec import Scenario
+
+ControllerFactory = Callable[[Robot, Reference, Scenario], Controller]
+FACTORIES: dict[str, ControllerFactory] = {}
+ALIASES: dict[str, tuple[str, ...]] = {"both": ("classical", "time-scaling")}
+"""Names that stand for several controllers (``"all"`` is every registered one)."""
+
+
+def register_controller(name: str, factory: ControllerFactory) -> None:
+    """Build controller ``name`` (a key of :data:`tsctl.control.CONTROLLERS`) with ``factory``."""
+    FACTORIES[name] = factory
+
+
+def controller_names() -> list[str]:
+    """Runnable controller names, sorted: the registry :data:`tsctl.control.CONTROLLERS`."""
+    return sorted(CONTROLLERS)
+
+
+def expand_controllers(names: Sequence[str], key: str = "controllers") -> tuple[str, ...]:
+    """Replace aliases (``both``, ``all``) and check every name; keep order, drop repeats."""
+    valid = controller_names()
+    out: list[str] = []
+    for name in names:
+        group = valid if name == "all" else ALIASES.get(name, (name,))
+        for item in group:
+            if item not in valid:
+                raise ConfigError(f"{key}: unknown controller '{item}'; valid: "
+                                  f"{', '.join(valid + sorted(ALIASES) + ['all'])}")
+            if item not in out:
+                out.append(item)
+    if not out:
+        raise ConfigError(f"{key} must name at least one controller")
+    return tuple(out)
+
+
+def make_controller(name: str, robot: Robot, reference: Reference,
+                    scenario: Scenario) -> Controller:
+    """Build controller ``name`` on the estimated ``robot``, with the scenario's gains and rate."""
+    if name in FACTORIES:
+        return FACTORIES[name](robot, reference, scenario)
+    cls = CONTROLLERS[name]
+    g = scenario.gains
+    offered: dict[str, Any] = {
+        "gains": TrackingGains(g.kp, g.kv),
+        "scaling": ScalingGains(g.kpc, g.kvc, g.kr),
+        "rate": scenario.rate,
+        "margin": g.margin,
+    }
+    accepted = inspect.signature(cls).parameters
+    return cls(robot, reference, **{k: v for k, v in offered.items() if k in accepted})
