@@ -1,7 +1,7 @@
 """tsctl: motion control of torque-constrained arms by online time-scaling of references."""
 
-__version__ = "0.1.0"
-
+from . import numba_cache  # noqa: F401  (first: sets NUMBA_CACHE_DIR before numba compiles)
+from ._version import __version__
 from .control import ComputedTorque, ScalingGains, TimeScalingController, TrackingGains
 from .exceptions import TsctlError
 from .friction import Friction
