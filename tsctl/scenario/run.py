@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..control import Controller
 from ..exceptions import MissingExtra
 from ..model_error import estimate_and_plant
