@@ -108,6 +108,9 @@ class Controller(ABC):
     c_dot = _Scalar(K.C_DOT, "ċ (23).", "state")
     r = _Scalar(K.R, "Estimator state r (25).", "state")
 
+    adaptation: Any = None
+    """The :class:`tsctl.identification.Adaptation` updating :attr:`estimate`, if any."""
+
     def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0) -> None:
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"control rate must be a finite number > 0 Hz, got {rate}")
@@ -123,6 +126,27 @@ class Controller(ABC):
         """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25)."""
         self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
         self.diagnostics = Diagnostics(self.estimate.robot.dof)
+        if self.adaptation is not None:
+            self.adaptation.reset()
+
+    def adapt(self, options: Any = None) -> None:
+        """Identify the plant online and update :attr:`estimate` from it (``--adapt``).
+
+        ``options``: a :class:`tsctl.identification.AdaptationOptions`. From now on
+        :meth:`read_back` feeds the identifier; :func:`tsctl.simulate` calls it.
+        """
+        from ..identification import Adaptation
+
+        self.adaptation = Adaptation(self.estimate, self.dt, options)
+
+    def read_back(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
+        """Give an adaptive controller the command applied after the step at ``t``.
+
+        ``u_applied`` [command unit] is what the actuator delivered over the period (read
+        back from the D/A), ``q``, ``v`` the measurement that step used.
+        """
+        if self.adaptation is not None:
+            self.adaptation.observe(t, q, v, u_applied)
 
     @property
     def finished(self) -> bool:

@@ -2,8 +2,8 @@
 
 The controllers reach the model only through :class:`EstimatedModel`: RNEA, CRBA and
 friction of the estimate :math:`\\hat M, \\hat C\\dot q, \\hat g, \\hat F_v, \\hat f_c`.
-Replacing its :attr:`robot` (e.g. by an adaptive law updating the inertias) changes
-the model the next step uses.
+Replacing its :attr:`robot`, or :meth:`EstimatedModel.set_parameters` (the adaptive
+law of :mod:`tsctl.identification`), changes the model the next step uses.
 """
 
 from __future__ import annotations
@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..friction import Friction
 from ..robot import Robot
+from .kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
 
 
 class EstimatedModel:
@@ -44,6 +46,31 @@ class EstimatedModel:
         self.kernel_model = np.ascontiguousarray(np.vstack([
             fr.viscous, fr.coulomb_positive, fr.coulomb_negative, self.inv_gain,
             robot.command_limit]), dtype=float)
+
+    def own_model(self) -> None:
+        """Give the estimate its own copy of the Pinocchio model.
+
+        Then :meth:`set_parameters` never changes a model shared with the plant or the
+        caller.
+        """
+        self.robot = self._robot.replace(model=self._robot.model.copy())
+
+    def set_parameters(self, theta: np.ndarray, friction: Friction | None = None) -> None:
+        """Set every body's inertia from θ in place, and the friction if given.
+
+        θ holds 10 dynamic parameters per body in Pinocchio's order (m, m·c, inertia
+        about the joint frame; ``pin.Inertia.FromDynamicParameters``). Call
+        :meth:`own_model` first. Takes effect at the next call of every method.
+        """
+        model = self.model
+        for i in range(1, model.njoints):
+            model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
+        if friction is not None:
+            self.friction = friction
+            self._robot = self._robot.replace(friction=friction)
+            self.kernel_model[VISCOUS] = friction.viscous
+            self.kernel_model[COULOMB_POSITIVE] = friction.coulomb_positive
+            self.kernel_model[COULOMB_NEGATIVE] = friction.coulomb_negative
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""

@@ -1,0 +1,174 @@
+"""The identifier's parts: regressors, filter, estimator, consistency, stick exclusion."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scenarios import robot
+
+from tsctl.identification import (
+    IdentificationOptions,
+    Identifier,
+    MomentumFilter,
+    ParameterEstimator,
+    dynamic_parameters,
+    friction_parameters,
+    friction_regressor,
+    is_consistent,
+    prior_scale,
+    project,
+    pseudo_inertia,
+    torque_regressor,
+)
+from tsctl.identification.regressor import MomentumRegressor
+
+ROBOTS = ("citedi_2dof", "panda")
+
+
+def _states(r, count, seed=0):
+    rng = np.random.default_rng(seed)
+    n = r.dof
+    return [(rng.uniform(-1.5, 1.5, n), rng.normal(size=n), rng.normal(size=n))
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_regressor_reproduces_rnea(name):
+    """Y(q, q̇, q̈)·θ equals RNEA of the model at random states (1e-10 relative)."""
+    r = robot(name)
+    theta, data = dynamic_parameters(r.model), r.model.createData()
+    for q, v, a in _states(r, 5):
+        tau = pin.rnea(r.model, data, q, v, a)
+        Y = torque_regressor(r.model, data, q, v, a)
+        np.testing.assert_allclose(Y @ theta, tau, rtol=1e-10, atol=1e-10 * np.abs(tau).max(),
+                                   err_msg=name)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_momentum_regressors(name):
+    """Y_p·θ = M(q)q̇ and Y_h·θ = g(q) − C(q, q̇)ᵀq̇ (Pinocchio's C and g), 1e-7 relative."""
+    r = robot(name)
+    theta, data = dynamic_parameters(r.model), r.model.createData()
+    reg = MomentumRegressor(r.model, r.pin_q)
+    for q, v, _ in _states(r, 5, seed=1):
+        y_p, y_h = reg.terms(q, v)
+        M = pin.crba(r.model, data, q)
+        np.testing.assert_allclose(y_p @ theta, M @ v, rtol=1e-10, atol=1e-12)
+        C = pin.computeCoriolisMatrix(r.model, data, q, v)
+        g = pin.computeGeneralizedGravity(r.model, data, q)
+        want = g - C.T @ v
+        np.testing.assert_allclose(y_h @ theta, want, atol=1e-7 * max(1.0, np.abs(want).max()),
+                                   err_msg=name)
+
+
+def test_friction_regressor_matches_friction():
+    """Y_f(q̇)·θ_f equals Friction.torque(q̇), both directions and at q̇ = 0."""
+    f = robot("citedi_2dof").friction
+    for v in (np.array([0.3, -0.2]), np.array([-1.0, 0.0]), np.array([0.0, 2.0])):
+        np.testing.assert_allclose(friction_regressor(v) @ friction_parameters(f), f.torque(v))
+
+
+def test_filter_keeps_the_equation():
+    """Filtered rows satisfy F[y] = F[Φ]x exactly when every raw row does."""
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=4)
+    filt = MomentumFilter(2, 4, 0.005, 20.0)
+    P_prev = rng.normal(size=(2, 4))
+    filt.sample(P_prev, np.zeros((2, 4)), np.zeros(2), np.ones(2, bool))
+    for _ in range(20):
+        P, G = rng.normal(size=(2, 4)), rng.normal(size=(2, 4))
+        phi = (P - P_prev) / 0.005 + 0.5 * (filt._last[1] + G)
+        rows = filt.sample(P, G, phi @ x, np.array([True, rng.random() > 0.3]))
+        P_prev = P
+        np.testing.assert_allclose(filt.phi[rows] @ x, filt.y[rows], rtol=1e-12, atol=1e-12)
+
+
+def test_estimator_recovers_theta_on_exciting_data():
+    """RLS on persistently exciting rows recovers θ where the data can see it.
+
+    On noise-free Panda rows the estimate predicts the torque of fresh states to 1e-6,
+    and moves nowhere in the directions the data does not see (they keep the prior).
+    """
+    r = robot("panda")
+    model, data = r.model, r.model.createData()
+    truth = dynamic_parameters(model)
+    rng = np.random.default_rng(3)
+    x0 = truth * (1 + 0.3 * rng.uniform(-1, 1, truth.size))
+    scale = prior_scale(model, r.torque_limit, 1.0, friction=False)
+    est = ParameterEstimator(x0, scale, np.full(r.dof, 1e-3))
+    rows = []
+    for q, v, a in _states(r, 200, seed=4):
+        Y = torque_regressor(model, data, q, v, a)
+        est.add(Y, Y @ truth, np.ones(r.dof, bool))
+        rows.append(Y)
+    x = est.solve()
+    for q, v, a in _states(r, 10, seed=5):
+        Y = torque_regressor(model, data, q, v, a)
+        np.testing.assert_allclose(Y @ x, Y @ truth, atol=1e-6 * np.abs(Y @ truth).max())
+    A = np.vstack(rows) * scale
+    _, sv, Vt = np.linalg.svd(A, full_matrices=True)
+    null = Vt[np.sum(sv > 1e-7 * sv[0]):]  # a clear gap: the spectrum drops below 1e-12
+    assert null.shape[0] > 0
+    # in prior standard deviations: only the solve's rounding (condition ~1e10) leaks there
+    assert np.abs(null @ ((x - x0) / scale)).max() < 1e-5
+
+
+def test_projection_keeps_consistency_on_adversarial_data():
+    """Projected, θ stays physical however adversarial the data.
+
+    Rows made from a body of negative mass drive the raw estimate out of the physical
+    set; the projected θ has positive-definite pseudo-inertias and M(q) stays positive
+    definite.
+    """
+    r = robot("citedi_2dof")
+    model = r.model.copy()
+    truth = dynamic_parameters(model)
+    bad = truth.copy()
+    bad[10] = -0.5  # body 2: negative mass
+    bad[14:20] *= -3.0  # and inertia
+    est = ParameterEstimator(truth, prior_scale(model, r.torque_limit, 1.0, False),
+                             np.full(2, 1e-3))
+    data = model.createData()
+    for q, v, a in _states(r, 100, seed=6):
+        Y = torque_regressor(model, data, q, v, a)
+        est.add(Y, Y @ bad, np.ones(2, bool))
+    x = est.solve()
+    assert not is_consistent(x)
+    eps = np.full(2, 1e-6)
+    theta = project(x, eps)
+    assert is_consistent(theta, 0.5e-6)
+    for i in range(1, model.njoints):
+        model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
+    for q, _, _ in _states(r, 10, seed=7):
+        assert np.linalg.eigvalsh(pin.crba(model, data, q)).min() > 0
+    np.testing.assert_array_equal(project(truth, eps), truth)  # a physical θ is untouched
+
+
+def test_pseudo_inertia_matches_pinocchio():
+    """pseudo_inertia(θ) is Pinocchio's PseudoInertia matrix of the same body."""
+    inertia = robot("panda").model.inertias[3]
+    J = pseudo_inertia(inertia.toDynamicParameters())
+    np.testing.assert_allclose(J, inertia.toPseudoInertia().toMatrix(), atol=1e-12)
+
+
+def test_stuck_joint_rows_are_excluded():
+    """A stuck joint's samples are excluded.
+
+    A joint at rest (a Coulomb stick: its torque is whatever static friction takes) adds
+    no row; the moving joint's rows identify its torque exactly.
+    """
+    r = robot("citedi_2dof")
+    dt = 1e-3
+    ident = Identifier(r, dt, IdentificationOptions(friction=False))
+    model, data = r.model, r.model.createData()
+    rng = np.random.default_rng(8)
+    q, v = np.array([0.2, 0.5]), np.array([0.5, 0.0])
+    for k in range(2000):
+        a = np.array([np.cos(3e-3 * k), 0.0])
+        tau = pin.rnea(model, data, q, v, a) + r.friction.torque(v)
+        tau[1] = rng.uniform(-0.5, 0.5)  # the stick holds joint 2 whatever is applied
+        ident.observe(q, v, tau / r.command_gain)
+        q, v = q + dt * v + 0.5 * dt * dt * a, v + dt * a
+    assert ident.rows_used > 300
+    assert not ident.filter.started[1]  # joint 2 never gave a row
+    assert np.abs(ident.residual[0]) < 1e-4 * r.torque_limit[0]
+    assert ident.residual[1] == 0.0

@@ -1,0 +1,122 @@
+"""Adaptation: the identifier inside a controller, updating its estimated model.
+
+A controller with an :class:`Adaptation` (``controller.adapt()``) owns its identifier:
+after each step it is given the command the actuator applied (as a real controller
+reads back its D/A output) with the measurement of that step, and every
+``update_period`` seconds the controller's :class:`~tsctl.control.EstimatedModel`
+takes the identified parameters, projected to physical consistency
+(:mod:`.consistency`): M̂, Ĉq̇ + ĝ, the friction and so β1, β2 (18)-(19) follow the
+identified model from the next step on. :attr:`margin` is the evidence-driven margin
+(:mod:`.margin`) a look-ahead plan uses; :meth:`record` returns the history.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from .consistency import project
+from .identifier import IdentificationOptions, Identifier
+from .margin import MarginRule
+from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
+
+
+@dataclass(frozen=True)
+class AdaptationOptions:
+    """How a controller adapts its model.
+
+    Attributes
+    ----------
+    update_period:
+        Time between model updates [s].
+    identification:
+        The identifier's settings.
+    margin:
+        The margin rule.
+    """
+
+    update_period: float = 0.05
+    identification: IdentificationOptions = field(default_factory=IdentificationOptions)
+    margin: MarginRule = field(default_factory=MarginRule)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.update_period) and self.update_period > 0):
+            raise ConfigError(f"update_period must be > 0 s, got {self.update_period}")
+
+
+class Adaptation:
+    """The identifier of a controller's estimate and its update schedule.
+
+    Parameters
+    ----------
+    estimate:
+        The controller's :class:`~tsctl.control.EstimatedModel`; it gets its own model
+        copy (:meth:`~tsctl.control.EstimatedModel.own_model`).
+    dt:
+        Control period [s].
+    options:
+        See :class:`AdaptationOptions`.
+    """
+
+    def __init__(self, estimate, dt: float,  # type: ignore[no-untyped-def]
+                 options: AdaptationOptions | None = None) -> None:
+        self.options = o = options or AdaptationOptions()
+        estimate.own_model()
+        self.estimate, self.dt = estimate, dt
+        robot = estimate.robot
+        self.identifier = Identifier(robot, dt, o.identification)
+        self.theta0 = dynamic_parameters(robot.model)
+        self.friction0 = robot.friction
+        self.torque_limit = robot.torque_limit
+        masses = np.maximum(self.theta0[::BODY], 1e-3 * self.theta0[::BODY].max())
+        self.eps = 1e-6 * masses  # smallest pseudo-inertia eigenvalue kept [kg·m²]
+        self.every = max(1, int(round(o.update_period / dt)))
+        self.reset()
+
+    def reset(self) -> None:
+        """The estimate's own parameters again, the identifier at its prior."""
+        self.estimate.set_parameters(self.theta0, self.friction0)
+        self.identifier.reset()
+        self.margin = self.options.margin.low
+        self._k = 0
+        self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
+                                                      "margin")}
+
+    def observe(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
+        """After the step at ``t``: its measurement and the command applied since."""
+        self.identifier.observe(q, v, u_applied)
+        self._k += 1
+        if self._k % self.every == 0:
+            self.update(t + self.dt)
+
+    def update(self, t: float) -> None:
+        """Solve x̂, project it, set the estimated model, and log."""
+        ident = self.identifier
+        x = ident.estimator.solve()
+        theta = project(x[:ident.inertial], self.eps)
+        friction = friction_from(x[ident.inertial:]) if ident.known_friction is None else None
+        self.estimate.set_parameters(theta, friction)
+        std = ident.prediction_std()
+        self.margin = self.options.margin.margin(std, ident.residual_rms, self.torque_limit,
+                                                 ident.rows_used, ident.n)
+        log = self._log
+        full = np.r_[theta, friction_parameters(friction)] if friction is not None else theta
+        log["t"].append(t)
+        log["theta"].append(full)
+        log["residual"].append(ident.residual_rms.copy())
+        log["std"].append(std)
+        log["margin"].append(self.margin)
+
+    def record(self) -> dict[str, np.ndarray]:
+        """History at the update times.
+
+        ``t`` (K,) [s], ``theta`` (K, p) as the model used it (projected), ``residual``
+        and ``std`` (K, n) [N·m], ``margin`` (K,).
+        """
+        n, p = self.identifier.n, self.identifier.estimator.x0.size
+        shapes = {"t": (0,), "theta": (0, p), "residual": (0, n), "std": (0, n),
+                  "margin": (0,)}
+        return {k: np.array(v, dtype=float) if v else np.zeros(shapes[k])
+                for k, v in self._log.items()}

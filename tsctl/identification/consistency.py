@@ -1,0 +1,65 @@
+"""Physical consistency of θ: every body's pseudo-inertia positive definite.
+
+For a body with mass m, first moment h = m c and rotational inertia I about the joint
+frame's origin, the pseudo-inertia (Wensing, Kim & Slotine, RA-L 2017)
+
+.. math::
+
+    J = \\begin{bmatrix} \\Sigma & h \\\\ h^T & m \\end{bmatrix}, \\qquad
+    \\Sigma = \\tfrac12 \\mathrm{tr}(I)\\,\\mathbf 1 - I
+
+is the second moment of the body's mass distribution; :math:`J \\succ 0` holds exactly
+for the parameters of a physical body (positive mass, triangle inequalities of the
+principal moments), and then every M(q) is positive definite. :func:`project` maps a
+body's θ to the nearest (Frobenius, in J) J with eigenvalues at least ε, so the model
+the controllers use stays physical whatever the identifier's raw estimate is; the
+estimator keeps its own raw estimate (projecting it would bias the directions the data
+does determine).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .parameters import BODY
+
+
+def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
+    """J (4×4) of one body's θ (Pinocchio's order: m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)."""
+    m, h = theta[0], theta[1:4]
+    ixx, ixy, iyy, ixz, iyz, izz = theta[4:10]
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    J = np.empty((4, 4))
+    J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    J[:3, 3] = J[3, :3] = h
+    J[3, 3] = m
+    return J
+
+
+def from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
+    """One body's θ from its pseudo-inertia J (inverse of :func:`pseudo_inertia`)."""
+    sigma = J[:3, :3]
+    inertia = np.trace(sigma) * np.eye(3) - sigma
+    return np.r_[J[3, 3], J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1],
+                 inertia[0, 2], inertia[1, 2], inertia[2, 2]]
+
+
+def is_consistent(theta: np.ndarray, eps: float = 0.0) -> bool:
+    """Whether every body's J has eigenvalues > ``eps``."""
+    return all(np.linalg.eigvalsh(pseudo_inertia(theta[i:i + BODY])).min() > eps
+               for i in range(0, theta.size, BODY))
+
+
+def project(theta: np.ndarray, eps: np.ndarray) -> np.ndarray:
+    """θ with each body's J projected onto :math:`\\{J : J \\succeq \\varepsilon_b I\\}`.
+
+    ``eps`` holds one ε_b per body [kg·m²]; a consistent body comes back unchanged.
+    """
+    out = np.array(theta, dtype=float)
+    for b, i in enumerate(range(0, out.size, BODY)):
+        J = pseudo_inertia(out[i:i + BODY])
+        w, V = np.linalg.eigh(J)
+        if w.min() >= eps[b]:
+            continue
+        out[i:i + BODY] = from_pseudo_inertia((V * np.maximum(w, eps[b])) @ V.T)
+    return out

@@ -1,0 +1,79 @@
+"""Regressors of the rigid-body dynamics, linear in the parameters x.
+
+Pinocchio's joint torque regressor gives :math:`\\tau = Y(q, \\dot q, \\ddot q)\\,\\theta`
+for :math:`\\tau = M(q)\\ddot q + C(q,\\dot q)\\dot q + g(q)` (1). The identifier never
+uses :math:`\\ddot q`: it works with the generalised momentum :math:`p = M(q)\\dot q`,
+
+.. math::
+
+    \\dot p = \\tau - f(\\dot q) - \\left(g(q) - C(q,\\dot q)^T\\dot q\\right), \\qquad
+    p = Y_p(q,\\dot q)\\,\\theta, \\quad g - C^T\\dot q = Y_h(q,\\dot q)\\,\\theta,
+
+from :math:`\\dot M = C + C^T`. With :math:`Y(q, 0, w) - Y(q, 0, 0)` the regressor of
+:math:`M(q)w`, :math:`Y_p = Y(q,0,\\dot q) - Y(q,0,0)` and
+:math:`Y_h = Y(q,\\dot q,0) - \\dot Y_p`, where :math:`\\dot Y_p = \\partial_q Y_p\\cdot
+\\dot q` (:math:`\\dot M\\dot q`) is a central difference of the *model* function
+:math:`Y_p(\\cdot, \\dot q)` along :math:`\\dot q` (step ``EPS`` s), not of any measurement.
+
+Friction columns (optional) :math:`Y_f(\\dot q)` with
+:math:`f = Y_f\\theta_f = F_v\\dot q + f_c(\\dot q)` (32)-(33): ``diag(q̇)``, then
+``diag(q̇ ≥ 0)`` for :math:`f_c^+` and ``-diag(q̇ < 0)`` for :math:`f_c^-`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+EPS = 1e-5  # [s] step along q̇ of the central difference giving Ṁq̇
+
+
+def torque_regressor(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray,
+                     a: np.ndarray) -> np.ndarray:
+    """:math:`Y(q,\\dot q,\\ddot q)`, shape (n, 10·nb), a copy (Pinocchio's data owns it)."""
+    return np.array(pin.computeJointTorqueRegressor(model, data, q, v, a))
+
+
+def friction_regressor(v: np.ndarray) -> np.ndarray:
+    """:math:`Y_f(\\dot q)` of :math:`F_v\\dot q + f_c(\\dot q)`, shape (n, 3n)."""
+    n = v.size
+    out = np.zeros((n, 3 * n))
+    idx = np.arange(n)
+    out[idx, idx] = v
+    pos = v >= 0.0
+    out[idx[pos], n + idx[pos]] = 1.0
+    out[idx[~pos], 2 * n + idx[~pos]] = -1.0
+    return out
+
+
+class MomentumRegressor:
+    """:math:`Y_p(q,\\dot q)` and :math:`Y_h(q,\\dot q)` of the momentum form (module doc).
+
+    Parameters
+    ----------
+    model:
+        The Pinocchio model whose parameters are identified (its inertias are not read).
+    pin_q:
+        Joint values to Pinocchio configuration (:meth:`tsctl.Robot.pin_q`).
+    """
+
+    def __init__(self, model: pin.Model, pin_q: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.model, self.data, self.pin_q = model, model.createData(), pin_q
+        self._zero = np.zeros(model.nv)
+
+    def _y(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return torque_regressor(self.model, self.data, self.pin_q(q), v, a)
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:math:`Y_p` with :math:`Y_p\\theta = M(q)\\dot q` [kg·m²/s per parameter unit]."""
+        z = self._zero
+        return self._y(q, z, v) - self._y(q, z, z)
+
+    def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`(Y_p, Y_h)` at the measured state; seven regressor calls."""
+        z = self._zero
+        y_p = self.momentum(q, v)
+        y_dot = (self.momentum(q + EPS * v, v) - self.momentum(q - EPS * v, v)) / (2 * EPS)
+        return y_p, self._y(q, v, z) - y_dot
