@@ -148,24 +148,71 @@ def test_bad_simulator_settings():
 
 
 def test_compiled_actuation_matches_the_actuator():
-    """The step's compiled sat(u), K·sat(u) equal Actuator's; a NaN command stays NaN."""
+    """Compiled sat(u), K·sat(u), τ − F_v q̇ − f_c(q̇) equal Actuator's and Friction's.
+
+    A NaN command stays NaN.
+    """
     from tsctl.simulation import Actuator
     from tsctl.simulation.kernels import actuate
 
     rng = np.random.default_rng(7)
     gain, limit = rng.uniform(0.5, 3.0, 5), rng.uniform(0.5, 2.0, 5)
     viscous, v = rng.uniform(0, 1, 5), rng.normal(size=5)
+    v[1] = 0.0  # f_c(0) = f_c^+
+    fr = Friction(viscous, rng.uniform(0, 1, 5), rng.uniform(0, 1, 5))
+    f_pos, f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
     act = Actuator(gain, limit)
-    for _ in range(50):
+    for coulomb in (False, True):
         u = rng.normal(0, 2.0, 5)
         u[0] = np.nan
         out = np.empty((3, 5))
-        actuate(u, v, act.limit, act.gain, viscous, out[0], out[1], out[2])
+        actuate(u, v, act.limit, act.gain, viscous, f_pos, f_neg, coulomb, out[0], out[1],
+                out[2])
         sat = act.saturate(u)
         np.testing.assert_array_equal(out[0], sat)  # NaN compares equal to NaN here
         np.testing.assert_array_equal(out[1], act.torque(sat))
-        np.testing.assert_allclose(out[2], act.torque(sat) - viscous * v, rtol=1e-15)
+        friction = fr.torque(v) if coulomb else viscous * v
+        np.testing.assert_allclose(out[2], act.torque(sat) - friction, rtol=1e-15)
         assert np.isnan(out[0, 0]) and np.all(np.abs(out[0, 1:]) <= limit[1:])
+
+
+def numpy_coulomb_step(r: tsctl.Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                       h: float, f_warm: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The plant substep as tsctl 0.1.0 wrote it in numpy (the oracle of the kernels)."""
+    from test_friction_solver import numpy_solve_coulomb
+
+    model, data, pq, fr = r.model, r.model.createData(), r.pin_q(q), r.friction
+    f_c = fr.coulomb(v)
+    v_try = v + h * pin.aba(model, data, pq, v, tau - fr.viscous * v - f_c)
+    if np.all(v_try * v > 0.0):
+        return q + h * v_try, v_try, False
+    W = h * pin.computeMinverse(model, data, pq)
+    f_warm[:], v_plus = numpy_solve_coulomb(W, v_try + W @ f_c, fr.coulomb_positive,
+                                      fr.coulomb_negative, f_warm)
+    return q + h * v_plus, v_plus, True
+
+
+def test_compiled_coulomb_step_equals_the_numpy_step():
+    """The compiled plant step repeats the numpy Moreau-Jean step bit for bit.
+
+    On the paper arm, pushed around static friction: starts, stops and reversals.
+    """
+    r = robot("citedi_2dof")
+    sim = Simulator(r, substeps=2)
+    rng = np.random.default_rng(3)
+    q, v, warm = np.array([0.3, -0.2]), np.zeros(2), np.zeros(2)
+    sim.reset(q, v)
+    implicit = 0
+    for k in range(1500):
+        push = np.sin(0.004 * k * np.array([1.0, 1.7])) * 1.5 + rng.normal(0, 0.05, 2)
+        u = push * r.friction.coulomb_positive / r.command_gain  # around static friction
+        tau = r.command_gain * np.clip(u, -r.command_limit, r.command_limit)
+        for _ in range(2):
+            q, v, rest = numpy_coulomb_step(r, q, v, tau, sim.h, warm)
+            implicit += rest
+        sq, sv = sim.step(u)
+        assert np.array_equal(sq, q) and np.array_equal(sv, v), f"step {k}: {sq - q}, {sv - v}"
+    assert implicit > 200  # the test went through the implicit branch
 
 
 def test_substeps_are_repeated_semi_implicit_euler():

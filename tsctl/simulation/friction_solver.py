@@ -1,4 +1,4 @@
-"""Coulomb friction as a set-valued force at rest, solved per time step.
+"""Coulomb friction as a set-valued force at rest, solved per time step (compiled).
 
 The plant's Coulomb term is implicit in the velocity at the end of the step
 (Moreau-Jean time stepping): with :math:`W = h M^{-1}(q)` and the velocity
@@ -22,11 +22,18 @@ move the joints whose force or velocity contradicts the guess, repeat. Warm-star
 the previous step's forces the guess is usually right at once, so a step costs one small
 linear solve. Murty's single-pivot rule after repeated failures guarantees termination;
 projected Gauss-Seidel remains as a last resort.
+
+The solver is compiled with numba (:func:`coulomb_forces`, called by the plant's
+kernel). Its products and its linear solve are numpy's ``np.dot`` and
+``np.linalg.solve``, which numba maps to the same BLAS ``gemv``/``ddot`` and LAPACK
+``gesv`` routines numpy calls, so that it repeats the earlier numpy solver's arithmetic
+(``tests/test_friction_solver.py`` checks the agreement bit for bit).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 _PIVOTS = 60  # block-pivoting iterations before the Gauss-Seidel fallback
 _SWEEPS = 500  # Gauss-Seidel sweeps of the fallback
@@ -48,63 +55,104 @@ def solve_coulomb(W: np.ndarray, v_free: np.ndarray, f_pos: np.ndarray, f_neg: n
     f_guess:
         Warm start: forces of the previous step.
     """
-    lo, hi = -np.asarray(f_neg, dtype=float), np.asarray(f_pos, dtype=float)
-    tol_f = _RTOL * (1.0 + float(np.max(hi - lo)))
-    # status: +1 sliding forward (f = f+), -1 sliding backward (f = -f-), 0 sticking.
-    if f_guess is not None:
-        status = np.where(f_guess >= hi - tol_f, 1, np.where(f_guess <= lo + tol_f, -1, 0))
-    else:
-        status = np.sign(v_free).astype(int)
-    solution = _pivot(W, v_free, lo, hi, status)
-    return solution if solution is not None else _gauss_seidel(W, v_free, lo, hi)
+    W = np.ascontiguousarray(W, dtype=float)
+    v_free = np.ascontiguousarray(v_free, dtype=float)
+    lo = np.ascontiguousarray(-np.asarray(f_neg, dtype=float))
+    hi = np.ascontiguousarray(f_pos, dtype=float)
+    warm = f_guess is not None
+    guess = np.ascontiguousarray(f_guess if warm else v_free, dtype=float)
+    return coulomb_forces(W, v_free, lo, hi, guess, warm)  # type: ignore[no-any-return]
 
 
+@njit(cache=True)
+def coulomb_forces(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   guess: np.ndarray, warm: bool) -> tuple[np.ndarray, np.ndarray]:
+    """``(f, v_plus)`` for the bounds ``lo`` :math:`= -f^-_c`, ``hi`` :math:`= f^+_c`.
+
+    With ``warm`` the first guess is the stick/slide pattern of the forces ``guess``,
+    otherwise the sign of ``v_free`` (``guess`` is then not read).
+    """
+    n = v_free.size
+    tol_f = _RTOL * (1.0 + np.max(hi - lo))
+    status = np.empty(n, np.int64)  # +1 sliding forward (f = f+), -1 backward, 0 sticking
+    for i in range(n):
+        if warm:
+            status[i] = 1 if guess[i] >= hi[i] - tol_f else (-1 if guess[i] <= lo[i] + tol_f
+                                                             else 0)
+        else:
+            status[i] = 1 if v_free[i] > 0.0 else (-1 if v_free[i] < 0.0 else 0)
+    settled, f, v_plus = _pivot(W, v_free, lo, hi, status)
+    if settled:
+        return f, v_plus
+    return _gauss_seidel(W, v_free, lo, hi)
+
+
+@njit(cache=True)
 def _pivot(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-           status: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Block principal pivoting from the guess ``status``; None if it does not settle."""
+           status: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Block principal pivoting from the guess ``status``; False if it does not settle."""
+    n = v_free.size
     fixed = hi - lo <= 0.0  # frictionless joints: f = 0 whatever they do
-    tol_f = _RTOL * (1.0 + float(np.max(hi - lo)))
-    tol_v = _RTOL * (1.0 + float(np.max(np.abs(v_free))))
+    tol_f = _RTOL * (1.0 + np.max(hi - lo))
+    tol_v = _RTOL * (1.0 + np.max(np.abs(v_free)))
     status = status.copy()
     status[fixed] = 1  # with hi = 0 this pins f = 0
-    best, backups = v_free.size + 1, 3
+    best, backups = n + 1, 3
+    bad = np.zeros(n, np.int64)  # 1 force above hi, -1 below lo, 2 velocity against slide
+    f, v_plus = np.zeros(n), v_free.copy()
     for _ in range(_PIVOTS):
-        f, v_plus, stick = _solve_guess(W, v_free, lo, hi, status)
-        bad_high = stick & (f > hi + tol_f)
-        bad_low = stick & (f < lo - tol_f)
-        bad_slide = ~fixed & (((status == 1) & (v_plus < -tol_v))
-                              | ((status == -1) & (v_plus > tol_v)))
-        bad = bad_high | bad_low | bad_slide
-        count = int(np.count_nonzero(bad))
+        f, v_plus = _solve_guess(W, v_free, lo, hi, status)
+        count, last = 0, -1
+        for i in range(n):
+            bad[i] = 0
+            if status[i] == 0 and f[i] > hi[i] + tol_f:
+                bad[i] = 1
+            elif status[i] == 0 and f[i] < lo[i] - tol_f:
+                bad[i] = -1
+            elif not fixed[i] and ((status[i] == 1 and v_plus[i] < -tol_v)
+                                   or (status[i] == -1 and v_plus[i] > tol_v)):
+                bad[i] = 2
+            if bad[i] != 0:
+                count, last = count + 1, i
         if count == 0:
-            v_plus[stick] = 0.0  # removes rounding: a sticking joint is exactly at rest
-            return f, v_plus
+            for i in range(n):
+                if status[i] == 0:
+                    v_plus[i] = 0.0  # removes rounding: a sticking joint is exactly at rest
+            return True, f, v_plus
         if count < best:
             best, backups = count, 3
         elif backups > 0:
             backups -= 1
         else:  # Murty's rule: flip only the last offending joint
-            last = int(np.flatnonzero(bad)[-1])
-            bad[:] = False
-            bad[last] = True
-        status = np.where(bad & bad_high, 1, np.where(bad & bad_low, -1,
-                                                      np.where(bad & bad_slide, 0, status)))
-    return None
+            for i in range(n):
+                if i != last:
+                    bad[i] = 0
+        for i in range(n):
+            if bad[i] != 0:
+                status[i] = 0 if bad[i] == 2 else bad[i]
+    return False, f, v_plus
 
 
+@njit(cache=True)
 def _solve_guess(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 status: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 status: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Forces and velocities if the joints with status 0 stick and the others slide."""
-    f = np.where(status > 0, hi, np.where(status < 0, lo, 0.0))
-    stick = status == 0
-    rows = np.flatnonzero(stick)
+    n = v_free.size
+    f = np.zeros(n)
+    for i in range(n):
+        if status[i] > 0:
+            f[i] = hi[i]
+        elif status[i] < 0:
+            f[i] = lo[i]
+    rows = np.flatnonzero(status == 0)
     if rows.size:
         W_s = W[rows]
-        rhs = v_free[rows] - W_s @ f  # f is 0 on the sticking joints here
-        f[rows] = np.linalg.solve(W_s[:, rows], rhs)
-    return f, v_free - W @ f, stick
+        rhs = v_free[rows] - np.dot(W_s, f)  # f is 0 on the sticking joints here
+        f[rows] = np.linalg.solve(np.ascontiguousarray(W_s[:, rows]), rhs)
+    return f, v_free - np.dot(W, f)
 
 
+@njit(cache=True)
 def _gauss_seidel(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Projected Gauss-Seidel on the box QP (slow, always converges for SPD W).
@@ -113,17 +161,24 @@ def _gauss_seidel(W: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndar
     stick/slide pattern of its last iterate, pivoting finds the exact solution, which is
     returned when pivoting settles.
     """
-    f = np.zeros(v_free.size)
-    diag = np.diag(W)
+    n = v_free.size
+    f = np.zeros(n)
     for _ in range(_SWEEPS):
         change = 0.0
-        for i in range(v_free.size):
-            new = min(max(f[i] + (v_free[i] - W[i] @ f) / diag[i], lo[i]), hi[i])
+        for i in range(n):
+            new = min(max(f[i] + (v_free[i] - np.dot(W[i], f)) / W[i, i], lo[i]), hi[i])
             change = max(change, abs(new - f[i]))
             f[i] = new
-        if change < _RTOL * (1.0 + float(np.max(hi - lo))):
+        if change < _RTOL * (1.0 + np.max(hi - lo)):
             break
     width = hi - lo
-    status = np.where(f >= hi - 1e-6 * width, 1, np.where(f <= lo + 1e-6 * width, -1, 0))
-    exact = _pivot(W, v_free, lo, hi, status)
-    return exact if exact is not None else (f, v_free - W @ f)
+    status = np.zeros(n, np.int64)
+    for i in range(n):
+        if f[i] >= hi[i] - 1e-6 * width[i]:
+            status[i] = 1
+        elif f[i] <= lo[i] + 1e-6 * width[i]:
+            status[i] = -1
+    settled, f_exact, v_exact = _pivot(W, v_free, lo, hi, status)
+    if settled:
+        return f_exact, v_exact
+    return f, v_free - np.dot(W, f)

@@ -1,8 +1,11 @@
 """Compiled arithmetic of the plant step (numba).
 
-A plant step without Coulomb friction is one Pinocchio call, ``aba``, between two
-compiled calls: :func:`actuate` (saturation, :math:`K`, viscous friction) before it and
-:func:`advance` (semi-implicit Euler and the divergence screen) after it.
+A plant step is one Pinocchio call, ``aba``, between two compiled calls:
+:func:`actuate` (saturation, :math:`K`, viscous and Coulomb friction) before it and
+:func:`advance` (semi-implicit Euler and the divergence screen) after it. When a joint
+with Coulomb friction reaches or leaves rest during the step, :func:`advance` says so
+and the step is finished by :func:`implicit_advance`, on :math:`W = hM^{-1}` from
+Pinocchio's ``computeMinverse`` (Moreau-Jean, :mod:`tsctl.simulation.friction_solver`).
 """
 
 from __future__ import annotations
@@ -10,16 +13,29 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .friction_solver import coulomb_forces
+
+STEP_OK = 0  # the state at the end of the substep is finite and below the bound
+STEP_BAD = 1  # not finite, or a speed above the bound: the caller raises with details
+STEP_REST = 2  # a Coulomb joint reaches or leaves rest: finish with implicit_advance
+
+
+@njit(cache=True)
+def coulomb_term(v: float, f_pos: float, f_neg: float) -> float:
+    """Coulomb term (33) :math:`f_c(\\dot q_i)` [N·m], with :math:`f_c(0) = f_c^+`."""
+    return f_pos if v >= 0.0 else -f_neg
+
 
 @njit(cache=True)
 def actuate(u: np.ndarray, v: np.ndarray, limit: np.ndarray, gain: np.ndarray,
-            viscous: np.ndarray, u_applied: np.ndarray, tau: np.ndarray,
-            tau_net: np.ndarray) -> None:
-    """Saturation (34), command gain (27) and viscous friction, in one pass.
+            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
+            u_applied: np.ndarray, tau: np.ndarray, tau_net: np.ndarray) -> None:
+    """Saturation (34), command gain (27) and friction (1), in one pass.
 
     :math:`\\mathrm{sat}(u)`, :math:`\\tau = K\\,\\mathrm{sat}(u)` and
-    :math:`\\tau - F_v\\dot q`, written to ``u_applied``, ``tau`` and ``tau_net``. A NaN
-    command stays NaN, so that the divergence screen sees it.
+    :math:`\\tau - F_v\\dot q - f_c(\\dot q)` (the Coulomb term only if ``coulomb``),
+    written to ``u_applied``, ``tau`` and ``tau_net``. A NaN command stays NaN, so that
+    the divergence screen sees it.
     """
     for i in range(u.shape[0]):
         x = u[i]
@@ -30,24 +46,74 @@ def actuate(u: np.ndarray, v: np.ndarray, limit: np.ndarray, gain: np.ndarray,
         u_applied[i] = x
         tau[i] = gain[i] * x
         tau_net[i] = tau[i] - viscous[i] * v[i]
+        if coulomb:
+            tau_net[i] = tau_net[i] - coulomb_term(v[i], f_pos[i], f_neg[i])
 
 
 @njit(cache=True)
 def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, tau: np.ndarray,
-            viscous: np.ndarray, bound: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
-            tau_net: np.ndarray) -> bool:
+            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
+            bound: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
+            tau_net: np.ndarray) -> int:
     """Semi-implicit Euler: :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+`.
 
-    Writes ``q_next``, ``v_next`` and ``tau_net`` :math:`= \\tau - F_v\\dot q^+` for the
-    next substep. Returns False if a speed exceeds ``bound`` or the state is not finite
-    (the caller then raises with the details).
+    Writes ``q_next``, ``v_next`` and ``tau_net`` :math:`= \\tau - F_v\\dot q^+ -
+    f_c(\\dot q^+)` for the next substep; returns :data:`STEP_OK` or :data:`STEP_BAD`.
+    With ``coulomb``, if a joint's velocity does not keep its sign over the step the
+    explicit Coulomb term is wrong: only ``v_next`` (the trial velocity) is written and
+    the result is :data:`STEP_REST`.
     """
-    ok = True
+    n = q.shape[0]
+    for i in range(n):
+        v_next[i] = v[i] + h * dv[i]
+    if coulomb:
+        finite = True
+        for i in range(n):
+            finite = finite and abs(v_next[i]) < np.inf
+        if finite:
+            for i in range(n):
+                if not v_next[i] * v[i] > 0.0:
+                    return STEP_REST
+    return _finish(q, v_next, h, tau, viscous, f_pos, f_neg, coulomb, bound, q_next, tau_net)
+
+
+@njit(cache=True)
+def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float, tau: np.ndarray,
+                     viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray,
+                     bound: np.ndarray, f_warm: np.ndarray, q_next: np.ndarray,
+                     v_next: np.ndarray, tau_net: np.ndarray) -> int:
+    """Finish a substep with Coulomb friction implicit in :math:`\\dot q^+` (Moreau-Jean).
+
+    On entry ``v_next`` holds the trial velocity :math:`v^{try}` of the explicit
+    Coulomb term :math:`f_c(\\dot q)`; with :math:`v^{free} = v^{try} + W f_c(\\dot q)`,
+    :func:`~tsctl.simulation.friction_solver.coulomb_forces` gives :math:`\\dot q^+`,
+    warm-started from ``f_warm`` (overwritten with the new forces). Then as
+    :func:`advance`.
+    """
+    n = q.shape[0]
+    f_c = np.empty(n)
+    for i in range(n):
+        f_c[i] = coulomb_term(v[i], f_pos[i], f_neg[i])  # (33) at the start-of-step velocity
+    v_free = v_next + np.dot(W, f_c)
+    f, v_plus = coulomb_forces(W, v_free, -f_neg, f_pos, f_warm, True)
+    f_warm[:] = f
+    v_next[:] = v_plus
+    return _finish(q, v_next, h, tau, viscous, f_pos, f_neg, True, bound, q_next, tau_net)
+
+
+@njit(cache=True)
+def _finish(q: np.ndarray, v_next: np.ndarray, h: float, tau: np.ndarray,
+            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
+            bound: np.ndarray, q_next: np.ndarray, tau_net: np.ndarray) -> int:
+    """:math:`q^+ = q + h\\dot q^+`, the next substep's net torque, the divergence screen."""
+    state = STEP_OK
     for i in range(q.shape[0]):
-        vi = v[i] + h * dv[i]
+        vi = v_next[i]
         qi = q[i] + h * vi
-        v_next[i], q_next[i] = vi, qi
+        q_next[i] = qi
         tau_net[i] = tau[i] - viscous[i] * vi
+        if coulomb:
+            tau_net[i] = tau_net[i] - coulomb_term(vi, f_pos[i], f_neg[i])
         if not (abs(vi) <= bound[i] and abs(qi) < np.inf):  # False for NaN too
-            ok = False
-    return ok
+            state = STEP_BAD
+    return state

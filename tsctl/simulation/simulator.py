@@ -33,8 +33,7 @@ import pinocchio as pin
 from ..exceptions import ConfigError, SimulationDiverged
 from ..robot import Robot
 from .actuator import Actuator
-from .friction_solver import solve_coulomb
-from .kernels import actuate, advance
+from .kernels import STEP_OK, STEP_REST, actuate, advance, implicit_advance
 
 DEFAULT_VELOCITY_BOUND = 50.0  # [rad/s] floor of the divergence bound
 
@@ -72,7 +71,8 @@ class Simulator:
         self.substeps = substeps
         self.h = self.dt / substeps
         self.friction = fr = plant.friction
-        self._viscous = fr.viscous
+        self._viscous = np.array(fr.viscous)  # writable copies: one kernel signature
+        self._f_pos, self._f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
         self._coulomb = fr.has_coulomb
         self._tau, self._tau_net = np.empty(plant.dof), np.empty(plant.dof)  # step buffers
         if velocity_bound is None:
@@ -108,23 +108,23 @@ class Simulator:
             u = self._as_command(u)
         u_applied, tau, tau_net = np.empty(n), self._tau, self._tau_net
         q, v, h, viscous, bound = self.q, self.v, self.h, self._viscous, self.velocity_bound
-        actuator = self.actuator
-        actuate(u, v, actuator.limit, actuator.gain, viscous, u_applied, tau, tau_net)
+        f_pos, f_neg, coulomb, actuator = self._f_pos, self._f_neg, self._coulomb, self.actuator
+        actuate(u, v, actuator.limit, actuator.gain, viscous, f_pos, f_neg, coulomb,
+                u_applied, tau, tau_net)
         self.u_applied = u_applied
         model, data, pin_q = self.model, self.data, self.plant.pin_q
         for _ in range(self.substeps):
-            if self._coulomb:  # v⁺ with Coulomb friction implicit, then q⁺ = q + h v⁺
-                v = self._coulomb_step(pin_q(q), v, tau_net)
-                q = q + h * v
-                np.subtract(tau, viscous * v, out=tau_net)
-                ok = bool(np.all(np.abs(v) <= bound)) and math.isfinite(float(np.sum(q)))
-            else:
-                dv = pin.aba(model, data, pin_q(q), v, tau_net)
-                q_next, v_next = np.empty(n), np.empty(n)
-                ok = advance(q, v, dv, h, tau, viscous, bound, q_next, v_next, tau_net)
-                q, v = q_next, v_next
+            dv = pin.aba(model, data, pin_q(q), v, tau_net)
+            q_next, v_next = np.empty(n), np.empty(n)
+            state = advance(q, v, dv, h, tau, viscous, f_pos, f_neg, coulomb, bound,
+                            q_next, v_next, tau_net)
+            if state == STEP_REST:  # a joint reaches or leaves rest: Coulomb implicit
+                W = h * pin.computeMinverse(model, data, pin_q(q))
+                state = implicit_advance(W, q, v, h, tau, viscous, f_pos, f_neg, bound,
+                                         self._f_warm, q_next, v_next, tau_net)
+            q, v = q_next, v_next
         self.t += self.dt
-        if not ok:  # the state at the end of the period
+        if state != STEP_OK:  # the state at the end of the period
             self._check_state(q, v, self.t)
         self.q, self.v = q, v
         return q, v
@@ -152,16 +152,3 @@ class Simulator:
             raise SimulationDiverged(
                 t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
                 f"the bound {self.velocity_bound[i]:.3g}")
-
-    def _coulomb_step(self, pq: np.ndarray, v: np.ndarray, tau_net: np.ndarray) -> np.ndarray:
-        """End-of-step velocity with Coulomb friction implicit in it."""
-        f_c = self.friction.coulomb(v)  # (33) at the start-of-step velocity
-        v_try = v + self.h * pin.aba(self.model, self.data, pq, v, tau_net - f_c)
-        if np.all(v_try * v > 0.0):  # no joint reaches rest: explicit = implicit
-            return v_try
-        W = self.h * pin.computeMinverse(self.model, self.data, pq)
-        v_free = v_try + W @ f_c
-        self._f_warm, v_plus = solve_coulomb(W, v_free, self.friction.coulomb_positive,
-                                             self.friction.coulomb_negative,
-                                             self._f_warm)
-        return v_plus
