@@ -8,9 +8,9 @@ A missing key takes its default (the main job's, or ``None`` where
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 from ..exceptions import ConfigError
 from ..model_error import ModelError
@@ -68,9 +68,19 @@ load_scenario = from_toml
 """Read the scenario file at a path (the name ``tsctl.scenario`` exports)."""
 
 
+Label = Callable[[str], str]
+"""Maps a scenario key (``"gains.kp"``) to the name an error message uses (``"--kp"``)."""
+
+Check = Callable[[str, Any], Any]
+"""Checks one value; called with the value's label and the value."""
+
+
 def parse_scenario(data: Mapping[str, Any], base: Path | None,
                    labels: Mapping[str, str]) -> Scenario:
-    """Validate the TOML layout ``data`` into a :class:`Scenario` (:func:`from_dict`)."""
+    """Validate the TOML layout ``data`` into a :class:`Scenario` (:func:`from_dict`).
+
+    One helper per section, in file order; each takes its table and returns its record.
+    """
     def lab(key: str) -> str:
         return labels.get(key, key)
 
@@ -78,100 +88,132 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
     for section in SECTIONS:
         if not isinstance(data.get(section, {}), Mapping):
             raise ConfigError(f"[{section}] must be a table")
-    default = Scenario.paper()
-    name = text(lab("name"), data.get("name", default.name))
+    table = {section: dict(data.get(section, {})) for section in SECTIONS}
+    name = text(lab("name"), data.get("name", Scenario.name))
+    robot = parse_robot(table["robot"], base, lab)
+    path = parse_path(table["path"], base, lab)
+    return Scenario(
+        name=name,
+        robot=robot,
+        path=path,
+        timing=parse_timing(table["timing"], path.kind, lab),
+        gains=parse_gains(table["gains"], lab),
+        model_error=parse_model_error(table["model_error"], base, lab),
+        base_dir=base,
+        **parse_run(table["run"], lab),
+    )
 
-    raw = dict(data.get("robot", {}))
+
+def optional(raw: Mapping[str, Any], section: str, lab: Label,
+             checks: Mapping[str, Check]) -> dict[str, Any]:
+    """``{key: check(label, value)}`` for each key of ``checks``; ``None`` where it is absent."""
+    return {key: check(lab(f"{section}.{key}"), raw[key]) if key in raw else None
+            for key, check in checks.items()}
+
+
+def parse_robot(raw: dict[str, Any], base: Path | None, lab: Label) -> RobotSpec:
+    """The ``[robot]`` table: a preset, example-robot-data name or URDF file, and limits."""
     check_keys(raw, ROBOT_KEYS, "robot")
-    spec = text(lab("robot.spec"), raw.get("spec", default.robot.spec))
+    spec = text(lab("robot.spec"), raw.get("spec", RobotSpec.spec))
     if spec.endswith(".urdf") or "/" in spec:
         spec = existing_file(lab("robot.spec"), spec, base)
-    robot = RobotSpec(
-        spec=spec,
-        joints=names(lab("robot.joints"), raw["joints"]) if "joints" in raw else None,
-        **{k: per_joint(lab(f"robot.{k}"), raw.get(k))
-           for k in ("torque_limits", "command_gain", "command_limits")},
-    )
+    return RobotSpec(spec=spec, **optional(raw, "robot", lab, {
+        "joints": names,
+        "torque_limits": per_joint,
+        "command_gain": per_joint,
+        "command_limits": per_joint,
+    }))
 
-    raw = dict(data.get("path", {}))
-    kind = choice(lab("path.kind"), raw.pop("kind", "circle"), tuple(PATH_KINDS))
+
+def parse_path(raw: dict[str, Any], base: Path | None, lab: Label) -> PathSpec:
+    """The ``[path]`` table: its kind, then the keys of that kind."""
+    kind = choice(lab("path.kind"), raw.pop("kind", PathSpec.kind), tuple(PATH_KINDS))
     check_keys(raw, PATH_KINDS[kind], "path", f" for kind '{kind}'")
-    path = PathSpec(
-        kind=kind,
-        joints=cast("tuple[str, str]", names(lab("path.joints"), raw["joints"], 2))
-        if "joints" in raw else None,
-        center=vector(lab("path.center"), raw["center"]) if "center" in raw else None,
-        radius=number(lab("path.radius"), raw["radius"]) if "radius" in raw else None,
-        speed=number(lab("path.speed"), raw["speed"]) if "speed" in raw else None,
-        start=vector(lab("path.start"), raw["start"]) if "start" in raw else None,
-        goal=vector(lab("path.goal"), raw["goal"]) if "goal" in raw else None,
-        points=matrix(lab("path.points"), raw["points"]) if "points" in raw else None,
-        file=existing_file(lab("path.file"), raw["file"], base) if "file" in raw else None,
-        s_end=number(lab("path.s_end"), raw["s_end"]) if "s_end" in raw else None,
-    )
+    path = PathSpec(kind=kind, **optional(raw, "path", lab, {
+        "joints": lambda key, value: names(key, value, 2),
+        "center": vector,
+        "radius": number,
+        "speed": number,
+        "start": vector,
+        "goal": vector,
+        "points": matrix,
+        "file": lambda key, value: existing_file(key, value, base),
+        "s_end": number,
+    }))
     if path.points is not None and path.file is not None:
         raise ConfigError(f"give {lab('path.points')} or {lab('path.file')}, not both")
+    return path
 
-    raw = dict(data.get("timing", {}))
-    tkind = raw.pop("kind", None)
-    if tkind is not None:
-        tkind = choice(lab("timing.kind"), tkind, tuple(TIMING_KINDS))
-    law = tkind or default_timing(kind)
-    check_timing_keys([k for k in raw if k in timing_keys(None)], tkind, kind, lab)
+
+def parse_timing(raw: dict[str, Any], path_kind: str, lab: Label) -> TimingSpec:
+    """The ``[timing]`` table: only keys of the chosen law (or the default one of the path)."""
+    kind = raw.pop("kind", None)
+    if kind is not None:
+        kind = choice(lab("timing.kind"), kind, tuple(TIMING_KINDS))
+    law = kind or default_timing(path_kind)
+    check_timing_keys([k for k in raw if k in timing_keys(None)], kind, path_kind, lab)
     check_keys(raw, TIMING_KINDS[law], "timing", f" for the {law} timing law")
-    s0 = raw.get("s_start", 1.0)
+    s0 = raw.get("s_start", TimingSpec.s_start)
     if isinstance(s0, (int, float)) and not isinstance(s0, bool) and s0 <= 0:
         raise ConfigError(f"{lab('timing.s_start')} must be > 0, got {s0!r}: the method needs "
                           "s0 > 0 (6), since beta1 = M q_d'(sigma) s vanishes at s = 0")
-    timing = TimingSpec(
-        kind=tkind,
-        s_start=number(lab("timing.s_start"), s0),
-        **{k: number(lab(f"timing.{k}"), raw[k]) if k in raw else None
-           for k in ("ramp_time", "speed", "move_time")},
-    )
+    return TimingSpec(kind=kind, s_start=number(lab("timing.s_start"), s0),
+                      **optional(raw, "timing", lab, dict.fromkeys(
+                          ("ramp_time", "speed", "move_time"), number)))
 
-    raw = dict(data.get("gains", {}))
+
+def parse_gains(raw: dict[str, Any], lab: Label) -> GainSpec:
+    """The ``[gains]`` table; the defaults are those of :class:`GainSpec`."""
     check_keys(raw, GAIN_KEYS, "gains")
+    default = GainSpec()
     gains = GainSpec(
-        kp=gain(lab("gains.kp"), raw.get("kp", 70.0)),
-        kv=gain(lab("gains.kv"), raw.get("kv", 3.5)),
-        kpc=number(lab("gains.kpc"), raw.get("kpc", 10.0)),
-        kvc=number(lab("gains.kvc"), raw["kvc"]) if "kvc" in raw else None,
-        kr=number(lab("gains.kr"), raw["kr"]) if "kr" in raw else None,
-        margin=number(lab("gains.margin"), raw.get("margin", 0.9)),
+        kp=gain(lab("gains.kp"), raw.get("kp", default.kp)),
+        kv=gain(lab("gains.kv"), raw.get("kv", default.kv)),
+        kpc=number(lab("gains.kpc"), raw.get("kpc", default.kpc)),
+        margin=number(lab("gains.margin"), raw.get("margin", default.margin)),
+        **optional(raw, "gains", lab, {"kvc": number, "kr": number}),
     )
     if gains.margin > 1.0:
         raise ConfigError(f"{lab('gains.margin')} must be in (0, 1], got {gains.margin!r}")
+    return gains
 
-    raw = dict(data.get("model_error", {}))
+
+def parse_model_error(raw: dict[str, Any], base: Path | None, lab: Label) -> ModelError:
+    """The ``[model_error]`` table; the defaults are those of :meth:`Scenario.paper`."""
     check_keys(raw, ERROR_KEYS, "model_error")
-    error = ModelError(
-        mass_scale=number(lab("model_error.mass_scale"), raw.get("mass_scale", 1.2)),
-        payload_mass=number(lab("model_error.payload_mass"), raw.get("payload_mass", 0.0),
-                            strict=False),
-        payload_frame=text(lab("model_error.payload_frame"), raw["payload_frame"])
-        if "payload_frame" in raw else None,
-        payload_offset=cast("tuple[float, float, float]", vector(
-            lab("model_error.payload_offset"), raw.get("payload_offset", (0.0, 0.0, 0.0)), 3)),
-        friction_scale=number(lab("model_error.friction_scale"),
-                              raw.get("friction_scale", 1.0), strict=False),
-        plant_urdf=existing_file(lab("model_error.plant_urdf"), raw["plant_urdf"], base)
-        if "plant_urdf" in raw else None,
+    default = Scenario().model_error
+
+    def get(key: str, check: Check) -> Any:
+        return check(lab(f"model_error.{key}"), raw.get(key, getattr(default, key)))
+
+    def non_negative(key: str, value: Any) -> float:
+        return number(key, value, strict=False)
+
+    return ModelError(
+        mass_scale=get("mass_scale", number),
+        payload_mass=get("payload_mass", non_negative),
+        payload_offset=get("payload_offset", lambda key, value: vector(key, value, 3)),
+        friction_scale=get("friction_scale", non_negative),
+        **optional(raw, "model_error", lab, {
+            "payload_frame": text,
+            "plant_urdf": lambda key, value: existing_file(key, value, base),
+        }),
     )
 
-    raw = dict(data.get("run", {}))
+
+def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
+    """The ``[run]`` table, as the :class:`Scenario` fields it sets."""
     check_keys(raw, RUN_KEYS, "run")
-    controllers = expand_controllers(
-        names(lab("run.controllers"), raw.get("controllers", default.controllers)),
-        lab("run.controllers"))
-    window = number(lab("run.metrics_window"), raw.get("metrics_window", 3.0), strict=False)
-    return Scenario(
-        name=name, robot=robot, path=path, timing=timing, gains=gains, model_error=error,
-        controllers=controllers,
-        duration=number(lab("run.duration"), raw.get("duration", default.duration)),
-        rate=number(lab("run.rate"), raw.get("rate", default.rate)),
-        substeps=int(number(lab("run.substeps"), raw.get("substeps", 1), integer=True)),
-        metrics_window=window or None,
-        base_dir=base,
-    )
-
+    default = Scenario()
+    window = number(lab("run.metrics_window"), raw.get("metrics_window",
+                                                      default.metrics_window), strict=False)
+    return {
+        "controllers": expand_controllers(
+            names(lab("run.controllers"), raw.get("controllers", default.controllers)),
+            lab("run.controllers")),
+        "duration": number(lab("run.duration"), raw.get("duration", default.duration)),
+        "rate": number(lab("run.rate"), raw.get("rate", default.rate)),
+        "substeps": int(number(lab("run.substeps"), raw.get("substeps", default.substeps),
+                               integer=True)),
+        "metrics_window": window or None,
+    }
