@@ -26,6 +26,7 @@ class EstimatedModel:
     """
 
     def __init__(self, robot: Robot) -> None:
+        self._owned = False
         self.robot = robot
 
     @property
@@ -36,7 +37,7 @@ class EstimatedModel:
     @robot.setter
     def robot(self, robot: Robot) -> None:
         self._robot = robot
-        self.model = robot.model
+        self.model = robot.model.copy() if self._owned else robot.model
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
         self.friction = fr = robot.friction
@@ -48,15 +49,16 @@ class EstimatedModel:
             robot.command_limit]), dtype=float)
 
     def own_model(self) -> None:
-        """Give the estimate its own copy of the Pinocchio model.
+        """Give the estimate its own copy of the Pinocchio model, now and on every new robot.
 
-        Then :meth:`set_parameters` never changes a model shared with the plant or the
-        caller.
+        Then :meth:`set_parameters` changes :attr:`model` (and :attr:`friction`) only:
+        :attr:`robot` stays the estimate as given, and so does any plant built from it.
         """
-        self.robot = self._robot.replace(model=self._robot.model.copy())
+        self._owned = True
+        self.robot = self._robot
 
     def set_parameters(self, theta: np.ndarray, friction: Friction | None = None) -> None:
-        """Set every body's inertia from θ in place, and the friction if given.
+        """Set every body's inertia of :attr:`model` from θ in place, and the friction.
 
         θ holds 10 dynamic parameters per body in Pinocchio's order (m, m·c, inertia
         about the joint frame; ``pin.Inertia.FromDynamicParameters``). Call
@@ -67,7 +69,6 @@ class EstimatedModel:
             model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
         if friction is not None:
             self.friction = friction
-            self._robot = self._robot.replace(friction=friction)
             self.kernel_model[VISCOUS] = friction.viscous
             self.kernel_model[COULOMB_POSITIVE] = friction.coulomb_positive
             self.kernel_model[COULOMB_NEGATIVE] = friction.coulomb_negative
