@@ -56,10 +56,9 @@ def project(theta: np.ndarray, eps: np.ndarray) -> np.ndarray:
     ``eps`` holds one ε_b per body [kg·m²]; a consistent body comes back unchanged.
     """
     out = np.array(theta, dtype=float)
-    for b, i in enumerate(range(0, out.size, BODY)):
-        J = pseudo_inertia(out[i:i + BODY])
-        w, V = np.linalg.eigh(J)
-        if w.min() >= eps[b]:
-            continue
-        out[i:i + BODY] = from_pseudo_inertia((V * np.maximum(w, eps[b])) @ V.T)
+    J = np.array([pseudo_inertia(out[i:i + BODY]) for i in range(0, out.size, BODY)])
+    w, V = np.linalg.eigh(J)  # all bodies in one call
+    for b in np.flatnonzero(w.min(axis=1) < eps):
+        out[BODY * b:BODY * b + BODY] = from_pseudo_inertia(
+            (V[b] * np.maximum(w[b], eps[b])) @ V[b].T)
     return out

@@ -61,9 +61,13 @@ class ParameterEstimator:
         """Accumulate the rows ``rows`` (bool mask) of (Φ, y)."""
         if not rows.any():
             return
-        w = 1.0 / self.noise[rows]
-        a = phi[rows] * self.scale * w[:, None]
-        b = (y[rows] - phi[rows] @ self.x0) * w
+        if not rows.all():
+            phi, y, noise = phi[rows], y[rows], self.noise[rows]
+        else:
+            noise = self.noise
+        a = phi * self.scale
+        a /= noise[:, None]
+        b = (y - phi @ self.x0) / noise
         if self.forgetting < 1.0:
             self.info *= self.forgetting
             self.eta *= self.forgetting

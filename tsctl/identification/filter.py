@@ -68,10 +68,16 @@ class MomentumFilter:
             return np.zeros(self.n, dtype=bool)
         phi = (P - last[0]) / self.period + 0.5 * (last[1] + G)
         a = self.a
-        fresh = valid & ~self.started
-        keep = valid & self.started
-        self.phi[fresh], self.y[fresh] = phi[fresh], tau_mean[fresh]
-        self.phi[keep] = a * self.phi[keep] + (1.0 - a) * phi[keep]
-        self.y[keep] = a * self.y[keep] + (1.0 - a) * tau_mean[keep]
+        if valid.all() and self.started.all():  # the usual case, without masks
+            self.phi *= a
+            self.phi += (1.0 - a) * phi
+            self.y *= a
+            self.y += (1.0 - a) * tau_mean
+        else:
+            fresh = valid & ~self.started
+            keep = valid & self.started
+            self.phi[fresh], self.y[fresh] = phi[fresh], tau_mean[fresh]
+            self.phi[keep] = a * self.phi[keep] + (1.0 - a) * phi[keep]
+            self.y[keep] = a * self.y[keep] + (1.0 - a) * tau_mean[keep]
         self.started = valid.copy()
         return valid

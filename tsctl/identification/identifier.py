@@ -121,8 +121,10 @@ class Identifier:
     def _sample(self, q: np.ndarray, v: np.ndarray) -> None:
         y_p, y_h = self.regressor.terms(q, v)
         if self.known_friction is None:
-            P = np.hstack([y_p, np.zeros((self.n, 3 * self.n))])
-            G = np.hstack([y_h, friction_regressor(v)])
+            p, n = self.inertial, self.n
+            P = np.zeros((n, p + 3 * n))
+            G = np.empty((n, p + 3 * n))
+            P[:, :p], G[:, :p], G[:, p:] = y_p, y_h, friction_regressor(v)
             friction = 0.0
         else:
             P, G = y_p, y_h
