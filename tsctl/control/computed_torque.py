@@ -7,11 +7,11 @@ import numpy as np
 from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller, check_measurement
-from .gains import GainRow, TrackingGains
+from .gains import TrackingGainRows, TrackingGains
 from .kernels import tracking_command
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(TrackingGainRows, Controller):
     """Computed torque (9) on the nominal trajectory :math:`q_r(t) = q_d(s(t))` (7).
 
     .. math::
@@ -26,15 +26,10 @@ class ComputedTorque(Controller):
     """
 
     name = "classical"
-    kp = GainRow(0, "kp")
-    """:math:`K_p` [1/s²], one per joint (a view: editable in place)."""
-    kv = GainRow(1, "kv")
-    """:math:`K_v` [1/s], one per joint."""
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0) -> None:
-        self.gains = gains or TrackingGains()
-        self._gains = np.vstack(self.gains.arrays(robot.dof))  # rows K_p, K_v (kernels)
+        self._init_gains(gains, robot.dof)
         self._work = np.empty(robot.dof)  # scratch of the compiled step
         super().__init__(robot, reference, rate)
 

@@ -85,6 +85,27 @@ class GainRow:
         obj._gains[self.row] = row
 
 
+class TrackingGainRows:
+    """:math:`K_p`, :math:`K_v` of a tracking controller (a mixin of the controller class).
+
+    :meth:`_init_gains` keeps the :class:`TrackingGains` as ``gains`` and their arrays
+    as the rows of ``_gains``, which the compiled steps read; ``kp`` and ``kv`` are
+    those rows (:class:`GainRow`).
+    """
+
+    kp = GainRow(0, "kp")
+    """:math:`K_p` [1/s²], one per joint (a view: editable in place)."""
+    kv = GainRow(1, "kv")
+    """:math:`K_v` [1/s], one per joint."""
+    gains: TrackingGains
+    _gains: np.ndarray
+
+    def _init_gains(self, gains: TrackingGains | None, dof: int) -> None:
+        """Keep ``gains`` (default :class:`TrackingGains`) and its rows for ``dof`` joints."""
+        self.gains = gains or TrackingGains()
+        self._gains = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
+
+
 @dataclass(frozen=True)
 class ScalingGains:
     """Gains of the time-scaling loop (24)-(25).
