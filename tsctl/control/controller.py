@@ -137,7 +137,16 @@ class Controller(ABC):
         """
         from ..identification import Adaptation
 
-        self.adaptation = Adaptation(self.estimate, self.dt, options)
+        self.adaptation = Adaptation(self.estimate, self.dt, options, self.model_updated)
+
+    def model_updated(self, theta: np.ndarray, margin: float) -> None:
+        """Called by the adaptation after it changed :attr:`estimate` (no-op here).
+
+        ``theta``: the parameters now in the model (layout of
+        :func:`tsctl.planning.viable.dynamic_parameters`); ``margin``: the
+        evidence-driven μ (:mod:`tsctl.identification.margin`).
+        """
+        return None  # the model is read afresh every step; nothing is cached here
 
     def read_back(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """Give an adaptive controller the command applied after the step at ``t``.

@@ -12,6 +12,7 @@ identified model from the next step on. :attr:`margin` is the evidence-driven ma
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,13 +59,19 @@ class Adaptation:
         Control period [s].
     options:
         See :class:`AdaptationOptions`.
+    on_update:
+        Called as ``on_update(x, margin)`` after each model update, with
+        :math:`x = [\theta; F_v; f_c^+; f_c^-]` the parameters now in the model (the layout
+        of :func:`tsctl.planning.viable.dynamic_parameters`) and the margin μ; a
+        look-ahead controller refreshes its viable set there.
     """
 
     def __init__(self, estimate, dt: float,  # type: ignore[no-untyped-def]
-                 options: AdaptationOptions | None = None) -> None:
+                 options: AdaptationOptions | None = None,
+                 on_update: Callable[[np.ndarray, float], None] | None = None) -> None:
         self.options = o = options or AdaptationOptions()
         estimate.own_model()
-        self.estimate, self.dt = estimate, dt
+        self.estimate, self.dt, self.on_update = estimate, dt, on_update
         robot = estimate.robot
         self.identifier = Identifier(robot, dt, o.identification)
         self.theta0 = dynamic_parameters(robot.model)
@@ -101,8 +108,10 @@ class Adaptation:
         std = ident.prediction_std()
         self.margin = self.options.margin.margin(std, ident.residual_rms, self.torque_limit,
                                                  ident.rows_used, ident.n)
+        full = np.r_[theta, friction_parameters(self.estimate.friction)]
+        if self.on_update is not None:
+            self.on_update(full, self.margin)
         log = self._log
-        full = np.r_[theta, friction_parameters(friction)] if friction is not None else theta
         log["t"].append(t)
         log["theta"].append(full)
         log["residual"].append(ident.residual_rms.copy())
@@ -112,10 +121,10 @@ class Adaptation:
     def record(self) -> dict[str, np.ndarray]:
         """History at the update times.
 
-        ``t`` (K,) [s], ``theta`` (K, p) as the model used it (projected), ``residual``
-        and ``std`` (K, n) [N·m], ``margin`` (K,).
+        ``t`` (K,) [s], ``theta`` (K, 10·nb + 3n): θ as the model used it (projected)
+        and the friction, ``residual`` and ``std`` (K, n) [N·m], ``margin`` (K,).
         """
-        n, p = self.identifier.n, self.identifier.estimator.x0.size
+        n, p = self.identifier.n, self.identifier.inertial + 3 * self.identifier.n
         shapes = {"t": (0,), "theta": (0, p), "residual": (0, n), "std": (0, n),
                   "margin": (0,)}
         return {k: np.array(v, dtype=float) if v else np.zeros(shapes[k])
