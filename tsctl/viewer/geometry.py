@@ -144,7 +144,7 @@ def _visual_parts(robot: Robot) -> list[Part] | None:
             parts.append(Part(kind="cylinder", size=(geom.radius, 2.0 * geom.halfLength),
                               **common))
             for sign in (-1.0, 1.0):
-                end = placement @ _translation(np.array([0.0, 0.0, sign * geom.halfLength]))
+                end = placement @ translation(np.array([0.0, 0.0, sign * geom.halfLength]))
                 parts.append(Part(kind="sphere", size=(geom.radius,), **{
                     **common, "name": f"{obj.name}_cap{int(sign)}", "placement": end}))
         else:
@@ -173,13 +173,12 @@ def stick_parts(robot: Robot) -> list[Part]:
         if length < 1e-6:
             continue
         rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), end / length)
-        placement = _translation(end / 2.0)
+        placement = translation(end / 2.0)
         placement[:3, :3] = rotation.toRotationMatrix()
         parts.append(Part(f"link{k}", int(joint), placement, "cylinder", (radius, length)))
     return parts
 
 
-def _translation(p: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, 3] = p
-    return out
+def translation(p: np.ndarray) -> np.ndarray:
+    """The 4x4 homogeneous transform of a pure translation by ``p`` [m]."""
+    return np.array(pin.SE3(np.eye(3), np.asarray(p, dtype=float)).homogeneous)

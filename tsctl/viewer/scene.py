@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from ..result import Result
 from ..robot import Robot
-from .geometry import Part, robot_parts
+from .geometry import Part, robot_parts, translation
 from .objects import line, part_object, sphere
 
 DESIRED = (0.20, 0.85, 0.25)  # desired trace and marker colour
@@ -150,7 +150,7 @@ def build_scene(vis, results: Sequence[Result], robot: Robot, *, ghost: bool = F
     width = float(np.ptp(pts[:, 1])) + 0.25 * float(np.ptp(pts, axis=0).max()) + 0.05
     shifts = [0.0 if ghost else k * width for k in range(len(results))]
     for label, shift in zip(labels, shifts, strict=True):
-        vis[f"tsctl/{label}"].set_transform(_translation(np.array([0.0, shift, 0.0])))
+        vis[f"tsctl/{label}"].set_transform(translation(np.array([0.0, shift, 0.0])))
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     hi[1] += shifts[-1]
     _place_camera(vis, lo, hi)
@@ -195,15 +195,9 @@ def _place_camera(vis, lo: np.ndarray, hi: np.ndarray) -> None:
     dist = max(float(np.max(corners @ view + np.abs(corners @ right) / (tan_v * 4 / 3))),
                float(np.max(corners @ view + np.abs(corners @ up) / tan_v)))
     eye = view * 1.05 * dist
-    vis["tsctl"].set_transform(_translation(-center))
-    vis["/Axes"].set_transform(_translation(-center))
-    vis["/Grid"].set_transform(_translation(np.array([0.0, 0.0, -center[2]])))
+    vis["tsctl"].set_transform(translation(-center))
+    vis["/Axes"].set_transform(translation(-center))
+    vis["/Grid"].set_transform(translation(np.array([0.0, 0.0, -center[2]])))
     # the camera node is y-up: world (x, y, z) is (x, z, -y) there
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
-
-
-def _translation(p: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, 3] = p
-    return out
