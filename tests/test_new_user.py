@@ -23,7 +23,7 @@ KERNEL_CALL = ("from tsctl.control.scaling_bounds import select_scaling_accelera
 
 @pytest.fixture(scope="module")
 def installed_copy(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """tsctl copied into a fresh ``site`` folder, as ``pip install .`` would place it."""
+    """A copy of tsctl in a fresh ``site`` folder, as ``pip install .`` would place it."""
     site = tmp_path_factory.mktemp("site")
     shutil.copytree(SOURCES, site / "tsctl", ignore=shutil.ignore_patterns("__pycache__"))
     return site
@@ -59,3 +59,79 @@ def test_numba_cache_never_beside_the_installed_sources(installed_copy: Path, tm
     run_kernel(installed_copy, home, **env)
     assert cache_files(installed_copy) == []
     assert cache_files(expected), f"no numba cache under {expected}"
+
+
+def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    from tsctl.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_every_listed_name_loads_its_own_files() -> None:
+    """Item 2: a name never loads another robot's files (``ur3`` gave ``ur5_robot.urdf``).
+
+    Every fixed-base name of ``tsctl robots`` resolves to a loader whose URDF is named
+    after it, or to the only loader registered under it; ``ur3`` loads the UR3.
+    """
+    from tsctl import erd
+    from tsctl.scenario import list_robots
+
+    table = erd.robots()
+    for row in list_robots():
+        name = row["source"]
+        if not row["loadable"] or name not in table:
+            continue
+        cls = erd.loader_class(name)
+        stem = Path(cls.urdf_filename).stem
+        shared = [n for n, c in table.items() if c is cls and n != name]
+        assert stem.startswith(name) or not shared, (name, cls.__name__, shared)
+    ur3, ur5 = tsctl.load_robot("ur3"), tsctl.load_robot("ur5")
+    assert ur3.urdf_path.name == "ur3_robot.urdf"
+    mass = [sum(i.mass for i in r.model.inertias) for r in (ur3, ur5)]
+    assert mass[0] < 0.6 * mass[1], mass  # UR3 ~11 kg of links, UR5 ~18 kg
+
+
+def test_ur3_preset_has_the_ur3_torques() -> None:
+    """Item 2: ur3_robot.urdf carries the UR10's efforts; the preset has the UR3's rated ones."""
+    robot = tsctl.load_robot("ur3")
+    assert robot.torque_limit.tolist() == [56.0, 56.0, 28.0, 12.0, 12.0, 12.0]
+
+
+def test_robots_marks_models_that_need_options(capsys: pytest.CaptureFixture[str]) -> None:
+    """Smaller: models without effort limits are marked; so100/so101 are loadable arms."""
+    code, out, _ = cli(capsys, "robots")
+    assert code == 0
+    sections = out.split("\n\n")
+    fixed = next(s for s in sections if s.startswith("other example-robot-data"))
+    needs = next(s for s in sections if "without an effort limit" in s)
+    floating = next(s for s in sections if s.startswith("floating base"))
+    assert "double_pendulum" in needs and "double_pendulum" not in fixed
+    assert "--torque-limit" in needs
+    for arm in ("so100", "so101"):
+        assert arm in fixed and arm not in floating
+    robot = tsctl.load_robot("so100")
+    assert robot.dof == 6 and robot.model.joints[1].shortname() != "JointModelFreeFlyer"
+
+
+def test_loader_failures_are_one_line_errors() -> None:
+    """A model example-robot-data cannot build here is a TsctlError, not an ImportError."""
+    with pytest.raises(tsctl.TsctlError, match="cassie"):
+        tsctl.load_robot("cassie")
+
+
+def test_inspect_takes_the_robot_options(capsys: pytest.CaptureFixture[str]) -> None:
+    """Item 4: ``inspect`` loads a URDF without effort limits given ``--torque-limit``."""
+    code, _, err = cli(capsys, "inspect", "double_pendulum")
+    assert code == 2 and "--torque-limit" in err
+    code, out, err = cli(capsys, "inspect", "double_pendulum", "--torque-limit", "5",
+                         "--command-gain", "joint2=2")
+    assert code == 0, err
+    rows = {line.split()[0]: line.split() for line in out.splitlines()
+            if line.strip().startswith("joint")}
+    assert rows["joint1"][5] == "5"  # name, lower, .., upper, v max, tau_max, K, u_max
+    assert rows["joint2"][6:8] == ["2", "2.5"]
+    code, out, err = cli(capsys, "inspect", "ur5", "--joints",
+                         "shoulder_lift_joint,elbow_joint")
+    assert code == 0 and out.startswith("ur5: 2 controlled joints"), err

@@ -46,10 +46,14 @@ from .scenario import (
     format_robots,
     format_summary,
     list_robots,
+    load_estimate,
     load_scenario,
     parse_value,
     run_scenario,
 )
+
+ROBOT_OPTIONS = tuple(o for o in OPTIONS if o.group == "robot" and o.flag != "--robot")
+"""The options that change how a robot loads: taken by every command that loads one."""
 
 USAGE_ERRORS = (ConfigError, PathError, JointError, RobotNotFound, FrameNotFound)
 """Errors that mean the command line or scenario is wrong: exit code 2."""
@@ -109,6 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
             kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
         if option.kind == "joints":
             kwargs["action"] = "append"
+        if option.kind == "flag":
+            kwargs["action"] = "store_true"
+            del kwargs["metavar"]
         group.add_argument(option.flag, **kwargs)
     out = run.add_argument_group("results")
     out.add_argument("--out", metavar="DIR", help="results folder (default "
@@ -126,7 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
     insp = sub.add_parser("inspect", parents=[common], help="joints, limits, friction and "
                           "command gain of a robot; assumption (3) at q = 0")
     insp.add_argument("robot", help="preset name, example-robot-data name or FILE.urdf")
-    insp.add_argument("--joints", metavar="J1,J2,...", help="controlled joints")
+    robot_group = insp.add_argument_group("robot")
+    for option in ROBOT_OPTIONS:  # the robot options of tsctl run, but --robot
+        robot_group.add_argument(option.flag, metavar=option.metavar, help=option.help,
+                                 dest=option.key, default=argparse.SUPPRESS,
+                                 action="append" if option.kind == "joints" else "store")
     insp.set_defaults(func=cmd_inspect)
 
     play = sub.add_parser("play", parents=[common], help="replay a results folder in "
@@ -274,9 +285,14 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    """``tsctl inspect ROBOT``: :func:`tsctl.load_robot`, then its table and (3) at q = 0."""
-    joints = [j.strip() for j in args.joints.split(",")] if args.joints else None
-    info = describe_robot(args.robot, joints=joints)
+    """``tsctl inspect ROBOT``: the robot as ``tsctl run --robot ROBOT`` loads it.
+
+    With the same robot options as ``tsctl run``; then its table and (3) at q = 0.
+    """
+    overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in ROBOT_OPTIONS
+                 if hasattr(args, o.key)}
+    scenario = apply_overrides(Scenario.paper(), {"robot.spec": args.robot, **overrides})
+    info = describe_robot(load_estimate(scenario))
     print(json.dumps(info, indent=2) if args.json else format_description(info))
     return 0
 

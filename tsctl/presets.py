@@ -24,12 +24,16 @@ class RobotPreset:
         Joints controlled by default; ``None`` means every movable joint.
     description:
         One line for ``tsctl robots``.
+    sidecar:
+        ``"tsctl:<file>"``, a sidecar in ``robots/`` that corrects the source's URDF
+        (read unless :func:`tsctl.load_robot` is given one), or ``None``.
     """
 
     name: str
     source: str
     controlled_joints: tuple[str, ...] | None
     description: str
+    sidecar: str | None = None
 
 
 _ARM6 = (
@@ -64,7 +68,8 @@ PRESETS: tuple[RobotPreset, ...] = (
         "TALOS left arm 6-DOF, gripper locked",
     ),
     RobotPreset("ur10", "ur10", _ARM6, "Universal Robots UR10 6-DOF"),
-    RobotPreset("ur3", "ur3", _ARM6, "Universal Robots UR3 6-DOF"),
+    RobotPreset("ur3", "ur3", _ARM6, "Universal Robots UR3 6-DOF (rated torques, not the URDF's)",
+                "tsctl:ur3.tsctl.toml"),
     RobotPreset("ur5", "ur5", _ARM6, "Universal Robots UR5 6-DOF"),
     RobotPreset("xarm7", "xarm7", None, "UFACTORY xArm7 7-DOF"),
     RobotPreset(

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from . import erd
 from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from .friction import Friction
 from .presets import PRESET_NAMES, find_preset
@@ -72,6 +73,10 @@ class Robot:
         Why ``visual_model`` is ``None``, if it is.
     spec:
         The specification :func:`load_robot` was given (name or URDF path).
+    encoder_counts:
+        Encoder counts per revolution (quadrature included; per metre for a prismatic
+        joint) per joint, 0 where unknown; ``None`` if none is known. From the sidecar
+        key ``encoder_counts``; read by :func:`tsctl.simulation.sensing.sensing_preset`.
     """
 
     name: str
@@ -88,6 +93,7 @@ class Robot:
     package_dirs: tuple[str, ...] = ()
     visual_error: str | None = None
     spec: str = ""
+    encoder_counts: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         n = self.model.nv
@@ -136,7 +142,11 @@ class Robot:
 
     @property
     def velocity_limit(self) -> np.ndarray:
-        """URDF velocity limits [rad/s or m/s]."""
+        """Velocity limits [rad/s or m/s], 0 where none is given.
+
+        URDF ``<limit velocity>``, or the sidecar's ``velocity_limit``, or
+        ``load_robot(velocity_limits=...)``.
+        """
         return np.array(self.model.velocityLimit, dtype=float)
 
     def pin_q(self, q: np.ndarray) -> np.ndarray:
@@ -291,6 +301,7 @@ def load_robot(
     sidecar: str | os.PathLike[str] | None = None,
     q_initial: Sequence[float] | np.ndarray | None = None,
     command_unit: str | None = None,
+    velocity_limits: Mapping[str, float] | float | None = None,
 ) -> Robot:
     """Load a fixed-base arm from a URDF file or a robot name.
 
@@ -320,6 +331,9 @@ def load_robot(
         Default initial configuration of the controlled joints.
     command_unit:
         Unit of ``u`` for display.
+    velocity_limits:
+        :math:`v^{max}` [rad/s or m/s] per joint (mapping) or for all; overrides the
+        sidecar's ``velocity_limit`` and URDF ``<limit velocity>``.
 
     Raises
     ------
@@ -328,13 +342,7 @@ def load_robot(
     name, urdf, erd_name = _source(spec)
     q_ref: np.ndarray | None = None
     if erd_name is not None:
-        from example_robot_data.robots_loader import ROBOTS
-
-        loader = ROBOTS[erd_name]()
-        if loader.free_flyer:
-            raise URDFError(
-                f"robot '{name}' has a floating base; tsctl controls fixed-base arms only"
-            )
+        loader = erd.load(erd_name)  # the model of that name, fixed base, or URDFError
         full, visual, visual_error = loader.robot.model, loader.robot.visual_model, None
         q_ref = np.array(loader.robot.q0, dtype=float)
         urdf = Path(loader.df_path)
@@ -342,6 +350,9 @@ def load_robot(
     else:
         assert urdf is not None
         full, visual, visual_error, dirs = _build_urdf(urdf)
+    preset_side = getattr(find_preset(os.fspath(spec)), "sidecar", None)
+    if sidecar is None and preset_side:  # a shipped correction of the preset's URDF
+        sidecar = shipped_robot_dir() / preset_side.removeprefix("tsctl:")
     side = read_sidecar(Path(sidecar)) if sidecar else None
     if side is None and urdf is not None and sidecar_path_for(urdf).is_file():
         side = read_sidecar(sidecar_path_for(urdf))
@@ -429,6 +440,7 @@ def load_robot(
         visc[i] = entry.get("viscous", visc[i])
         f_pos[i] = entry.get("coulomb_positive", f_pos[i])
         f_neg[i] = entry.get("coulomb_negative", entry.get("coulomb_positive", f_neg[i]))
+    counts = _joint_speed_and_counts(model, names, side, velocity_limits)
     if q_initial is None:
         idx = [full.joints[full.getJointId(j)] for j in names]
         q_initial = [
@@ -456,4 +468,28 @@ def load_robot(
         package_dirs=dirs,
         visual_error=visual_error,
         spec=os.fspath(spec),
+        encoder_counts=counts,
     )
+
+
+def _joint_speed_and_counts(model: pin.Model, names: Sequence[str], side: Sidecar,
+                            velocity_limits: Mapping[str, float] | float | None
+                            ) -> tuple[float, ...] | None:
+    """Write the velocity-limit overrides into ``model``; return the encoder counts.
+
+    ``velocity_limits`` (per joint, or one for all) wins over the sidecar's
+    ``velocity_limit``, which wins over URDF ``<limit velocity>`` [rad/s or m/s].
+    """
+    v_override = _as_map(velocity_limits, names, "velocity limit")
+    limit = np.array(model.velocityLimit, dtype=float)
+    counts = np.zeros(len(names))
+    for i, jname in enumerate(names):
+        entry = side.joints.get(jname, {})
+        value = v_override.get(jname, entry.get("velocity_limit"))
+        if value is not None:
+            if not value > 0:
+                raise JointError(jname, f"velocity limit of joint '{jname}' must be > 0")
+            limit[model.joints[i + 1].idx_v] = value
+        counts[i] = entry.get("encoder_counts", 0.0)
+    model.velocityLimit = limit
+    return tuple(float(x) for x in counts) if np.any(counts > 0) else None

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import erd
 from ..exceptions import TsctlError
 from ..presets import PRESETS
 from ..robot import Robot, load_robot
@@ -43,18 +44,29 @@ def list_robots() -> list[dict[str, Any]]:
             row.update(loadable=True, dof=robot.dof, command_unit=robot.command_unit,
                        torque_limit=[float(x) for x in robot.torque_limit])
         rows.append(row)
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError:  # pragma: no cover
-        ROBOTS = {}
     sources = {p.source for p in PRESETS} | {p.name for p in PRESETS}
-    for name in sorted(set(ROBOTS) - sources):
-        floating = bool(getattr(ROBOTS[name], "free_flyer", False))
-        rows.append({"name": name, "preset": False, "source": name,
-                     "loadable": not floating,
-                     "description": "floating base: not loadable" if floating
-                     else "fixed base (not a preset: joints and limits as in its URDF)"})
+    for name in sorted(set(erd.robots()) - sources):
+        rows.append(_other_row(name))
     return rows
+
+
+def _other_row(name: str) -> dict[str, Any]:
+    """A row of an example-robot-data model that is not a preset (its URDF read, not loaded).
+
+    ``needs``: the movable joints without a usable ``<limit effort>``, which need
+    ``--torque-limit``.
+    """
+    row: dict[str, Any] = {"name": name, "preset": False, "source": name, "needs": []}
+    if erd.is_floating(name):
+        return {**row, "loadable": False, "description": "floating base: not loadable"}
+    try:
+        needs = erd.joints_without_effort(name)
+    except TsctlError as error:
+        return {**row, "loadable": False, "description": str(error), "error": str(error)}
+    return {**row, "loadable": True, "needs": needs,
+            "description": "fixed base (not a preset: joints and limits as in its URDF)"
+            + (f"; no effort limit on {', '.join(needs)}: pass --torque-limit" if needs
+               else "")}
 
 
 def _limits(values: Sequence[float]) -> str:
@@ -75,11 +87,15 @@ def format_robots(rows: Sequence[dict[str, Any]]) -> str:
         else:
             lines.append(f"  {row['name']:<12} {'-':>3}  {'-':<14} not loadable: "
                          f"{row['error']}")
-    fixed = [r["name"] for r in rows if not r["preset"] and r["loadable"]]
-    floating = [r["name"] for r in rows if not r["preset"] and not r["loadable"]]
+    others = [r for r in rows if not r["preset"]]
+    fixed = [r["name"] for r in others if r["loadable"] and not r["needs"]]
+    needs = [r["name"] for r in others if r["loadable"] and r["needs"]]
+    floating = [r["name"] for r in others if not r["loadable"]]
     lines += ["", f"other example-robot-data models, fixed base ({len(fixed)}): "
               "loadable by name, joints and limits from their URDF",
               *_wrap(fixed),
+              "", f"fixed base, some joints without an effort limit in the URDF ({len(needs)}): "
+              "loadable with --torque-limit [J=]TAU", *_wrap(needs),
               "", f"floating base, not loadable ({len(floating)}):", *_wrap(floating),
               "", "or any FILE.urdf; 'tsctl inspect NAME' shows joints and limits"]
     return "\n".join(lines)
@@ -95,10 +111,13 @@ def _wrap(names: Sequence[str], width: int = 88) -> list[str]:
     return lines + [line.rstrip(",")] if line.strip() else lines
 
 
-def describe_robot(spec: str | os.PathLike[str], joints: Sequence[str] | None = None
+def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] | None = None
                    ) -> dict[str, Any]:
-    """Joints, limits, friction, command gain, assumption (3) and default circle."""
-    robot = load_robot(spec, joints=joints)
+    """Joints, limits, friction, command gain, assumption (3) and default circle.
+
+    ``spec``: a robot, or what :func:`tsctl.load_robot` takes (with ``joints``).
+    """
+    robot = spec if isinstance(spec, Robot) else load_robot(spec, joints=joints)
     lower, upper = robot.position_limits
     fr = robot.friction
     table = [
