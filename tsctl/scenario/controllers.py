@@ -60,6 +60,13 @@ def expand_controllers(names: Sequence[str], key: str = "controllers") -> tuple[
 def make_controller(name: str, robot: Robot, reference: Reference,
                     scenario: Scenario) -> Controller:
     """Build controller ``name`` on the estimated ``robot``, with the scenario's gains and rate."""
+    controller = _build(name, robot, reference, scenario)
+    if scenario.adapt:
+        controller.adapt()  # tsctl.identification, default options
+    return controller
+
+
+def _build(name: str, robot: Robot, reference: Reference, scenario: Scenario) -> Controller:
     if name in FACTORIES:
         return FACTORIES[name](robot, reference, scenario)
     cls = CONTROLLERS[name]

@@ -24,7 +24,8 @@ from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 class Option:
     """A command-line option setting scenario key ``key``; ``kind`` says how to parse it.
 
-    Kinds: ``float``, ``int``, ``str``, ``file`` (a path, made absolute), ``list``
+    Kinds: ``flag`` (no value: sets true), ``float``, ``int``, ``str``, ``file`` (a path,
+    made absolute), ``list``
     (comma-separated numbers), ``names`` (comma-separated names), ``gain`` (a number
     or comma-separated numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``).
     """
@@ -84,6 +85,8 @@ OPTIONS: tuple[Option, ...] = (
            group="run"),
     Option("--substeps", "run.substeps", "int", "plant steps per control period", "N",
            group="run"),
+    Option("--adapt", "run.adapt", "flag", "identify the plant online and update every "
+           "controller's model from it (docs/method.md)", group="run"),
     Option("--metrics-window", "run.metrics_window", "float", "error metrics over the last "
            "S seconds (0: whole run; default 3)", "S", group="run"),
     Option("--kp", "gains.kp", "gain", "Kp [1/s²] (41), one value or one per joint", "KP",
@@ -121,6 +124,8 @@ def parse_value(option: Option, raw: Any) -> Any:
     flag = option.flag
     if option.kind == "joints":
         return _per_joint(flag, raw)
+    if option.kind == "flag":
+        return bool(raw)
     try:
         if option.kind == "float":
             return float(raw)

@@ -216,4 +216,12 @@ def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
         "substeps": int(number(lab("run.substeps"), raw.get("substeps", default.substeps),
                                integer=True)),
         "metrics_window": window or None,
+        "adapt": _flag(lab("run.adapt"), raw.get("adapt", default.adapt)),
     }
+
+
+def _flag(key: str, value: Any) -> bool:
+    """A boolean scenario value (TOML ``true`` / ``false``)."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"{key} must be true or false, got {value!r}")
+    return value

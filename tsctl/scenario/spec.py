@@ -46,7 +46,7 @@ TIMING_ROLES: dict[str, str] = {
 """What each timing key sets, for the error naming a key of another timing law."""
 
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
-RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window")
+RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt")
 GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin")
 ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
               "plant_urdf")
@@ -133,6 +133,9 @@ class Scenario:
         Plant integration steps per control period.
     metrics_window:
         The error metrics cover the last this many seconds; ``None`` the whole run.
+    adapt:
+        Every controller identifies the plant online and updates its estimated model
+        (:meth:`tsctl.control.Controller.adapt`, :mod:`tsctl.identification`).
     base_dir:
         Folder that relative file names in the scenario start from (not written).
     """
@@ -148,6 +151,7 @@ class Scenario:
     rate: float = 1000.0
     substeps: int = 1
     metrics_window: float | None = 3.0
+    adapt: bool = False
     base_dir: Path | None = field(default=None, compare=False)
 
     @classmethod
@@ -183,6 +187,8 @@ class Scenario:
         if error.get("payload_offset") == (0.0, 0.0, 0.0):
             del error["payload_offset"]
         run = table(self, RUN_KEYS)
+        if not self.adapt:
+            del run["adapt"]  # written only when set
         return {
             "name": self.name,
             "robot": table(self.robot, ROBOT_KEYS),

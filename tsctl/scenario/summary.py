@@ -40,7 +40,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     run, error = scn["run"], scn["model_error"]
     head = (f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
             f"{scn['timing']['kind']} timing, {run['duration']:g} s at {run['rate']:g} Hz, "
-            f"plant masses x{error.get('mass_scale', 1.0):g}")
+            f"plant masses x{error.get('mass_scale', 1.0):g}"
+            + (", model identified online (--adapt)" if run.get("adapt") else ""))
     finite = any(m["nominal_time"] is not None for m in summary["controllers"].values())
     cols = ["controller", "RMS e [rad]", "max e [rad]", "saturated [%]", "max|u|/u_max",
             "crossed [%]", "c final"] + (["finish [s]", "time ratio"] if finite else [])
