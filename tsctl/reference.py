@@ -3,7 +3,7 @@
 :class:`Reference` is where the paper's assumptions are checked, once, at the boundary:
 :math:`s_0 > 0` (6), :math:`s(t)` increasing (5), :math:`dq_d/ds \\ne 0` (4), and that
 the timing law stays inside the path's domain. :func:`check_gravity_margin` checks (3)
-for a robot along the path.
+for a robot along the path, with :func:`static_margin`, the one computation of (3).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import AssumptionWarning, ConfigError, PathError
-from .paths import Path
+from .paths import Path, finite_differences
 from .robot import Robot
 from .timing import TimingLaw
 
@@ -107,11 +107,8 @@ class Reference:
     def _check_derivatives(self, s: np.ndarray) -> None:
         """Refuse a path whose derivatives disagree with central differences of it."""
         h = 1e-5 * max(1.0, float(s[-1] - s[0]))
-        q_p, dq_p, _ = self.path.derivatives(s + h)
-        q_m, dq_m, _ = self.path.derivatives(s - h)
-        _, dq, ddq = self.path.derivatives(s)
-        for name, exact, numeric in (("dq_d/ds", dq, (q_p - q_m) / (2 * h)),
-                                     ("d²q_d/ds²", ddq, (dq_p - dq_m) / (2 * h))):
+        first, second = finite_differences(self.path, s, h)
+        for name, (exact, numeric) in (("dq_d/ds", first), ("d²q_d/ds²", second)):
             scale = 1.0 + np.abs(exact).max()
             bad = np.abs(exact - numeric).max(axis=1) > 1e-4 * scale
             if bad.any():
@@ -131,6 +128,25 @@ class Reference:
         return f"Reference({self.path!r}, {self.timing!r})"
 
 
+def gravity_torque(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """:math:`g(q)` of the robot's model [N·m], at ``q`` (n,) or at each row of ``q`` (m, n)."""
+    q = np.asarray(q, dtype=float)
+    data = robot.model.createData()
+    g = np.array([pin.computeGeneralizedGravity(robot.model, data, robot.pin_q(x))
+                  for x in np.atleast_2d(q)])
+    return g if q.ndim == 2 else g[0]
+
+
+def static_demand(robot: Robot, q: np.ndarray) -> np.ndarray:
+    r"""The left side of (3), :math:`|g_i(q)| + f^M_{c,i}` [N·m], at ``q`` or each row of it."""
+    return np.abs(gravity_torque(robot, q)) + robot.friction.static_bound()
+
+
+def static_margin(robot: Robot, q: np.ndarray) -> np.ndarray:
+    r""":math:`\tau^{max}_i - |g_i(q)| - f^M_{c,i}` [N·m]; assumption (3) holds where > 0."""
+    return robot.torque_limit - static_demand(robot, q)
+
+
 def check_gravity_margin(robot: Robot, reference: Reference, samples: int = 201) -> list[str]:
     """Warn where assumption (3), :math:`|g_i(q)| + f^M_{c,i} < \\tau^{max}_i`, fails.
 
@@ -140,10 +156,7 @@ def check_gravity_margin(robot: Robot, reference: Reference, samples: int = 201)
     reference.check_robot(robot)
     s_last = reference.s_end if reference.finite else reference.timing.evaluate(_HORIZON)[0]
     s = np.linspace(reference.timing.s_start, s_last, samples)
-    q = reference.path.positions(s)
-    data = robot.model.createData()
-    g = np.array([pin.computeGeneralizedGravity(robot.model, data, robot.pin_q(x)) for x in q])
-    need = np.abs(g) + robot.friction.static_bound()
+    need = static_demand(robot, reference.path.positions(s))
     messages = []
     for i, joint in enumerate(robot.joint_names):
         k = int(np.argmax(need[:, i]))

@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, JointError
+from ..reference import gravity_torque, static_margin  # noqa: F401  (robots.py reads it here)
 from ..robot import Robot
 from .build import order_columns, read_waypoints
 from .spec import check_timing_keys, default_timing
@@ -48,18 +49,6 @@ SPEED_GRID = np.geomspace(0.25, 20.0, 60)  # [rad] candidate v0
 VELOCITY_MARGIN = 2.0  # [-] joint speeds stay below this times the URDF limit
 MOVE_TIME = 2.0  # [s] default rest-to-rest duration
 _SAMPLES = 120  # configurations per revolution checked for the torque demand
-
-
-def gravity_torque(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """:math:`g(q)` of the robot's model [N·m]."""
-    data = robot.model.createData()
-    return np.array(pin.computeGeneralizedGravity(robot.model, data, robot.pin_q(q)))
-
-
-def static_margin(robot: Robot, q: np.ndarray) -> np.ndarray:
-    r""":math:`\tau^{max}_i - |g_i(q)| - f^M_{c,i}` [N·m]; assumption (3) holds where > 0."""
-    need = np.abs(gravity_torque(robot, q)) + robot.friction.static_bound()
-    return robot.torque_limit - need
 
 
 def default_circle_joints(robot: Robot) -> tuple[int, int]:
