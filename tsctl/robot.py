@@ -32,6 +32,7 @@ from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from .friction import Friction
 from .presets import PRESET_NAMES, find_preset
 from .sidecar import Sidecar, read_sidecar, sidecar_path_for
+from .units import joint_kinds, label
 
 log = logging.getLogger(__name__)
 
@@ -462,7 +463,8 @@ def load_robot(
         friction=friction or Friction(visc, f_pos, f_neg),
         q_initial=np.array(q_initial, dtype=float),
         command_unit=command_unit or side.robot.get(
-            "command_unit", "N·m" if np.all(gain == 1) else "command"),
+            "command_unit",  # K = 1: u is the joint effort, N·m or N (prismatic)
+            label(joint_kinds(model), "effort") if np.all(gain == 1) else "command"),
         tool_frame=side.robot.get("tool_frame", ""),
         urdf_path=urdf,
         package_dirs=dirs,
