@@ -11,6 +11,8 @@ file                   content                                         paper
 ``errors.png``         tracking errors :math:`q_d(\sigma) - q` vs t     Figs. 5, 7
 ``joint_space.png``    :math:`q_j` vs :math:`q_i`, last 3 s               Fig. 8
 ``scaling.png``        :math:`c(t)`, :math:`r(t)` and path speed         Fig. 9
+``identification.png`` identified vs true :math:`M(q_0)`, and the        (none)
+                       margin, over time (runs with ``--adapt``)
 =====================  ==============================================  ============
 
 matplotlib is the ``plots`` extra, imported only when a figure is drawn.
@@ -200,6 +202,58 @@ def plot_scaling(results: Mapping[str, Result], path: str | Path) -> Path:
     fig.suptitle(f"{first.robot}: time-scaling factor c(t) (paper Fig. 9)")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_identification(results: Mapping[str, Result], estimate: Any, plant: Any,
+                        path: str | Path) -> Path:
+    r"""Identified against the plant's :math:`M(q_0)` (diagonal entries) and the margin.
+
+    For every adaptive result, at the model update times: :math:`\hat M_{ii}(q_0)` of
+    the identified θ (solid) against the plant's :math:`M_{ii}(q_0)` (dashed black),
+    :math:`q_0` the run's first configuration; below, the largest relative error
+    :math:`\max|\hat M - M| / \max|M|` at :math:`q_0` and the margin μ in use.
+    ``estimate`` and ``plant`` are the :class:`~tsctl.Robot` of the run.
+    """
+    import pinocchio as pin
+
+    plt = _pyplot()
+    adaptive = {k: r for k, r in results.items() if r.adaptation}
+    first = _check(adaptive)
+    colors = controller_colors(list(results))
+    q0 = plant.pin_q(first.q[0])
+    true_m = pin.crba(plant.model, plant.model.createData(), q0)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    top.plot([], [], "k--", label="plant")
+    for i in range(true_m.shape[0]):
+        top.axhline(true_m[i, i], color="k", ls="--", lw=0.8)
+    twin = bottom.twinx()
+    for name, res in adaptive.items():
+        a = res.adaptation
+        m_hat = np.array([_mass(estimate.model, th, q0) for th in a["theta"]])
+        top.plot(a["t"], m_hat[:, range(true_m.shape[0]), range(true_m.shape[0])],
+                 color=colors[name], lw=1.2)
+        top.plot([], [], color=colors[name], label=name)
+        err = np.abs(m_hat - true_m).max(axis=(1, 2)) / np.abs(true_m).max()
+        bottom.semilogy(a["t"], np.maximum(err, 1e-6), color=colors[name], label=name)
+        twin.plot(a["t"], a["margin"], color=colors[name], ls=":", lw=1.0)
+    top.set_ylabel("M_ii(q0) [kg·m²]")
+    top.legend(fontsize=8)
+    bottom.set_ylabel("max|M̂ − M| / max|M| at q0")
+    twin.set_ylabel("margin μ (dotted)")
+    bottom.set_xlabel("t [s]")
+    fig.suptitle(f"{first.robot}: identified vs true mass matrix")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _mass(model: Any, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:math:`M(q)` of ``model`` with the dynamic parameters θ."""
+    import pinocchio as pin
+
+    from .identification import model_with
+
+    identified = model_with(model, theta)
+    return np.array(pin.crba(identified, identified.createData(), q))
 
 
 def paper_figures(results: Mapping[str, Result], out_dir: str | Path, *,

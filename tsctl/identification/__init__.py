@@ -6,7 +6,7 @@ from .estimator import ParameterEstimator
 from .filter import MomentumFilter
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
-from .parameters import dynamic_parameters, friction_parameters, prior_scale
+from .parameters import dynamic_parameters, friction_parameters, model_with, prior_scale
 from .regressor import MomentumRegressor, friction_regressor, torque_regressor
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "friction_parameters",
     "friction_regressor",
     "is_consistent",
+    "model_with",
     "prior_scale",
     "project",
     "pseudo_inertia",

@@ -72,3 +72,11 @@ def prior_scale(model: pin.Model, torque_limit: np.ndarray, relative: float,
         tau = 0.05 * np.asarray(torque_limit, dtype=float) * relative
         s = np.r_[s, tau, tau, tau]
     return s
+
+
+def model_with(model: pin.Model, theta: np.ndarray) -> pin.Model:
+    """A copy of ``model`` whose bodies have the dynamic parameters θ (10 per body)."""
+    out = model.copy()
+    for i in range(1, out.njoints):
+        out.inertias[i] = pin.Inertia.FromDynamicParameters(theta[BODY * i - BODY:BODY * i])
+    return out

@@ -88,7 +88,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
             results[name] = simulate(controller, plant, duration=resolved.duration,
                                      substeps=resolved.substeps, progress=progress)
         if staging is not None and out is not None:
-            _write(staging, resolved, results, reference, notes, figures)
+            _write(staging, resolved, results, reference, notes, figures, (estimate, plant))
             publish(staging, out, force)
     except BaseException:
         if staging is not None:
@@ -143,7 +143,8 @@ def plane_joints(scenario: Scenario) -> tuple[int, int]:
 
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
-           reference: Reference, notes: Sequence[str], figures: bool) -> None:
+           reference: Reference, notes: Sequence[str], figures: bool,
+           models: tuple[Robot, Robot]) -> None:
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
@@ -158,6 +159,11 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         paths = paper_figures(results, folder / "figures", reference=reference,
                               joints=plane_joints(scenario),
                               last=scenario.metrics_window or 3.0)
+        if scenario.adapt:  # estimate and plant: identified vs true M
+            from ..plots import plot_identification
+
+            paths.append(plot_identification(results, *models,
+                                              folder / "figures" / "identification.png"))
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
     text = json.dumps(jsonable(summary(scenario, results, notes, files)), indent=2)
     (folder / "summary.json").write_text(text + "\n")
