@@ -37,6 +37,7 @@ BEGIN, END = "<!-- BEGIN fit_citedi_arm.py -->", "<!-- END fit_citedi_arm.py -->
 THETA_TABLE = np.array([0.0480, 0.0037, 0.0033, 0.0161, 0.0220, 0.0162,
                         0.0070, 0.0071, 0.0571, 0.0067, 0.0554, 0.0105])
 U_MAX = 2.0  # voltage limit u_max of both joints [V] (40)
+ENCODER_COUNTS = 2000  # [counts/rev]: 500-line encoders read in quadrature (x4), direct drive
 VELOCITY_LIMIT = 20.0  # [rad/s], above the 7.5 rad/s of the circular path (5.2.1)
 POSITION_LIMIT = (np.pi, np.pi)  # |q_i| bound [rad]; the path needs |q_i| <= 1 rad
 
@@ -224,6 +225,8 @@ def render_sidecar(x: np.ndarray) -> str:
                  f"|f_c| for qdot < 0 [N·m] (= k_{n} theta{tn})")]
         text += f"\n[joints.joint{n}]\n" + "".join(
             f"{f'{key} = {float(fmt(value))!r}':<36}# {note}\n" for key, value, note in rows)
+        text += (f"{f'encoder_counts = {ENCODER_COUNTS}':<36}# counts/rev, 500 lines x 4 "
+                 "(quadrature); docs/citedi_arm.md\n")
     return text
 
 

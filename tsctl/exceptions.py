@@ -111,5 +111,9 @@ class AssumptionWarning(UserWarning):
     """A soft assumption of the method (e.g. (3)) does not hold; the run goes on."""
 
 
+class PositionLimitWarning(UserWarning):
+    """A joint of the plant left its URDF position range during a run."""
+
+
 class MissingMeshWarning(UserWarning):
     """Some mesh files of a robot do not resolve; it is drawn with simple shapes."""

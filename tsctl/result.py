@@ -7,10 +7,12 @@ below plus ``meta``, a JSON string of the scalar fields) and a metrics ``.json``
 array              shape     meaning
 =================  ========  ===============================================
 ``t``              (N,)      time of the step [s]
-``q``, ``v``       (N, n)    measured joint positions and velocities
+``q``, ``v``       (N, n)    the plant's (true) joint positions and velocities
+``q_measured``     (N, n)    what the controller saw (only with a measurement chain,
+``v_measured``               :class:`tsctl.simulation.Sensing`; else absent)
 ``q_ref``          (N, n)    reference :math:`q_d(\\sigma)` (classical: :math:`q_d(s)`)
 ``v_ref``          (N, n)    reference velocity :math:`q_d'(\\sigma)\\dot\\sigma`
-``e``              (N, n)    tracking error :math:`q_d(\\sigma) - q`
+``e``              (N, n)    tracking error :math:`q_d(\\sigma) - q`, on the true ``q``
 ``u``              (N, n)    commanded :math:`u` [command unit]
 ``u_applied``      (N, n)    :math:`\\mathrm{sat}(u)` delivered by the actuator
 ``saturated``      (N, n)    :math:`|u_i| > u_i^{max}` (relative tolerance 1e-9)
@@ -21,7 +23,13 @@ array              shape     meaning
 ``c_ddot_min/max`` (N,)      bounds (21), (20)
 ``r``              (N,)      time-scaling reference (25)
 ``crossed``        (N,)      the bounds crossed, :math:`\\ddot c^{max} < \\ddot c^{min}`
+``conflict``       (N,)      look-ahead bound below the torque bound (``lookahead`` only)
 =================  ========  ===============================================
+
+The optimum. :func:`tsctl.simulate` stores the time-optimal traversal of the path for
+the *true* plant (:func:`tsctl.planning.time_optimum`, full limits): its mean
+:math:`\\dot s` on a periodic path, its time from rest at :math:`s_0` to rest at
+:math:`s_f` on a finite one. ``optimum_ratio`` compares the run with it.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ from .exceptions import ConfigError, TsctlError
 
 ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "u", "u_applied", "saturated", "sigma",
           "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r", "crossed")
+MEASURED = ("q_measured", "v_measured")  # arrays present only with a measurement chain
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,11 @@ class Metrics:
     nominal_time: float | None  # time s(t) reaches s_f [s] (finite tasks)
     time_ratio: float | None  # finish_time / nominal_time
     progress: float  # (sigma_final - s0) / (s(t_final) - s0)
+    conflict_steps: int = 0  # steps where the look-ahead bound lay below the torque bound
+    optimum_ratio: float | None = None  # mean sigma_dot / optimum's (periodic); T* / finish_time
+    max_velocity_ratio: float | None = None  # max_i,t |qdot_i| / v_max,i (true qdot)
+    velocity_ratio: tuple[float | None, ...] = ()  # per joint, max |qdot_i| / v_max,i
+    position_excess: tuple[float, ...] = ()  # per joint, max distance outside [lower, upper]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -88,18 +102,34 @@ class Result:
     c_ddot_max: np.ndarray
     r: np.ndarray
     crossed: np.ndarray
+    q_measured: np.ndarray | None = None
+    v_measured: np.ndarray | None = None
+    conflict: np.ndarray | None = None  # (N,) bool, look-ahead controller only
     controller: str = ""
     robot: str = ""
     joint_names: tuple[str, ...] = ()
     command_limit: tuple[float, ...] = ()
     command_unit: str = ""
+    velocity_limit: tuple[float, ...] = ()  # [rad/s or m/s] of the plant's URDF (or override)
+    position_limits: tuple[tuple[float, ...], ...] = ()  # (lower, upper) [rad or m]
     rate: float = 1000.0
     s_start: float = 1.0
     s_end: float = math.inf
     s_nominal_final: float = math.nan  # s(t) at the last step
     nominal_time: float = math.inf
     finished: bool = False
+    optimum_mean_speed: float = math.nan  # [1/s] time-optimal mean s_dot, true plant (periodic)
+    optimum_time: float = math.nan  # [s] time-optimal time from s0 to s_f, true plant (finite)
     info: dict[str, Any] = field(default_factory=dict)
+
+    adaptation: dict[str, np.ndarray] = field(default_factory=dict)
+    """Identification history of an adaptive run (``tsctl.identification``), at the model
+    update times: ``t``, ``theta`` (θ̂ used, projected), ``residual``, ``std`` [N·m] and
+    ``margin``; saved as ``adaptation_<key>`` arrays. Empty otherwise."""
+
+    def __post_init__(self) -> None:
+        if self.conflict is not None:  # the controller's diagnostics record it as 0.0 / 1.0
+            object.__setattr__(self, "conflict", np.asarray(self.conflict) != 0)
 
     @property
     def e(self) -> np.ndarray:
@@ -155,13 +185,64 @@ class Result:
             nominal_time=nominal,
             time_ratio=(finish / nominal) if (finish is not None and nominal) else None,
             progress=float((self.sigma[-1] - self.s_start) / advance) if advance > 0 else 1.0,
+            **self._limit_metrics(),
+            conflict_steps=int(self.conflict.sum()) if self.conflict is not None else 0,
+            optimum_ratio=self._optimum_ratio(mask, finish),
         )
+
+    def _optimum_ratio(self, mask: np.ndarray, finish: float | None) -> float | None:
+        """The run against the optimum (module docstring); ``None`` if either is unknown."""
+        if math.isfinite(self.s_end):
+            if finish is None or not (math.isfinite(self.optimum_time) and finish > 0):
+                return None
+            return float(self.optimum_time / finish)
+        if not (math.isfinite(self.optimum_mean_speed) and self.optimum_mean_speed > 0):
+            return None
+        return float(self.sigma_dot[mask].mean() / self.optimum_mean_speed)
+
+    def _limit_metrics(self) -> dict[str, Any]:
+        """``max_velocity_ratio``, ``velocity_ratio`` and ``position_excess`` (whole run)."""
+        out: dict[str, Any] = {}
+        v_max = np.asarray(self.velocity_limit, dtype=float)
+        if v_max.size == self.v.shape[1]:
+            valid = np.isfinite(v_max) & (v_max > 0)
+            peak = np.abs(self.v).max(axis=0)
+            ratio = [float(p / x) if ok else None
+                     for p, x, ok in zip(peak, v_max, valid, strict=True)]
+            out["velocity_ratio"] = tuple(ratio)
+            known = [x for x in ratio if x is not None]
+            out["max_velocity_ratio"] = max(known) if known else None
+        if len(self.position_limits) == 2:
+            out["position_excess"] = tuple(float(x) for x in self.position_excess())
+        return out
+
+    def position_excess(self) -> np.ndarray:
+        """Per joint, the largest distance of the true :math:`q_i` outside its range [rad or m]."""
+        if len(self.position_limits) != 2:
+            return np.zeros(self.q.shape[1])
+        lower, upper = (np.asarray(x, dtype=float) for x in self.position_limits)
+        below = np.max(lower - self.q, axis=0)
+        above = np.max(self.q - upper, axis=0)
+        return np.maximum(np.maximum(below, above), 0.0)
+
+    def position_limit_messages(self) -> list[str]:
+        """One line per joint that left its position range during the run."""
+        excess = self.position_excess()
+        out = []
+        for i in np.flatnonzero(excess > 0):
+            lower, upper = self.position_limits[0][i], self.position_limits[1][i]
+            out.append(f"joint '{self.joint_names[i]}' left its range [{lower:.4g}, "
+                       f"{upper:.4g}] by up to {excess[i]:.3g}")
+        return out
 
     def meta(self) -> dict[str, Any]:
         """The scalar fields, JSON-ready."""
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAYS}
+        out = {f.name: getattr(self, f.name) for f in fields(self)
+               if f.name not in ARRAYS + MEASURED + ("adaptation", "conflict")}
         out["joint_names"] = list(self.joint_names)
         out["command_limit"] = list(self.command_limit)
+        out["velocity_limit"] = list(self.velocity_limit)
+        out["position_limits"] = [list(x) for x in self.position_limits]
         return out
 
     def save(self, path: str | Path, *, metrics_window: float | None = None,
@@ -176,7 +257,12 @@ class Result:
             if target.exists() and not overwrite:
                 raise TsctlError(f"{target} exists; pass overwrite=True to replace it")
         arrays = {name: getattr(self, name) for name in ARRAYS}
+        arrays.update({name: getattr(self, name) for name in MEASURED
+                       if getattr(self, name) is not None})
+        arrays.update({f"adaptation_{k}": x for k, x in self.adaptation.items()})
         arrays["e"] = self.e
+        if self.conflict is not None:
+            arrays["conflict"] = self.conflict
         np.savez_compressed(npz, meta=np.array(json.dumps(jsonable(self.meta()))), **arrays)
         js.write_text(json.dumps(jsonable(self.metrics(metrics_window).to_dict()), indent=2)
                       + "\n")
@@ -189,14 +275,26 @@ class Result:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in ARRAYS}
+                if "conflict" in data.files:
+                    arrays["conflict"] = data["conflict"]
+                arrays.update({name: data[name] for name in MEASURED if name in data})
+                adaptation = {k.removeprefix("adaptation_"): data[k] for k in data.files
+                              if k.startswith("adaptation_")}
                 meta = json.loads(str(data["meta"]))
         except (OSError, KeyError, ValueError) as error:
             raise TsctlError(f"{path} is not a tsctl result file: {error}") from error
         meta["joint_names"] = tuple(meta["joint_names"])
         meta["command_limit"] = tuple(meta["command_limit"])
+        meta["velocity_limit"] = tuple(math.inf if x is None else x
+                                       for x in meta.get("velocity_limit", ()))
+        meta["position_limits"] = tuple(tuple(math.inf * (1 if k else -1) if x is None else x
+                                              for x in row)
+                                        for k, row in enumerate(meta.get("position_limits", ())))
         for key in ("s_end", "nominal_time", "s_nominal_final", "s_start"):
             meta[key] = float(meta[key]) if meta[key] is not None else math.inf
-        return cls(**arrays, **meta)
+        for key in ("optimum_mean_speed", "optimum_time"):  # NaN when unknown or absent
+            meta[key] = math.nan if meta.get(key) is None else float(meta[key])
+        return cls(**arrays, **meta, adaptation=adaptation)
 
 
 def jsonable(value: Any) -> Any:

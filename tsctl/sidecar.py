@@ -18,6 +18,8 @@ automatically, or passed to :func:`tsctl.load_robot` as ``sidecar=``::
     viscous = 0.002           # F_v [N·m·s/rad]; overrides <dynamics damping>
     coulomb_positive = 0.017  # f_c while qdot >= 0 [N·m]; overrides <dynamics friction>
     coulomb_negative = 0.002  # |f_c| while qdot < 0 [N·m]
+    velocity_limit = 3.0      # v_max [rad/s or m/s]; overrides <limit velocity>
+    encoder_counts = 2000     # counts per revolution, quadrature included (sensing)
 
 Every key is optional.
 """
@@ -45,6 +47,8 @@ JOINT_KEYS = frozenset(
         "viscous",
         "coulomb_positive",
         "coulomb_negative",
+        "velocity_limit",
+        "encoder_counts",
     }
 )
 ROBOT_KEYS = frozenset(

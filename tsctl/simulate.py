@@ -8,16 +8,18 @@ against a fresh :class:`~tsctl.simulation.Simulator` of the plant and returns a
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .control import Controller
-from .exceptions import ConfigError
+from .exceptions import ConfigError, PositionLimitWarning
 from .result import Result
 from .robot import Robot
 from .simulation import Simulator
+from .simulation.sensing import Drive, Measurement, Sensing
 
 DEFAULT_PERIODIC_DURATION = 10.0  # [s], as the paper's experiment
 SETTLE_VELOCITY = 1e-2  # [rad/s] joint speed below which the arm is at rest
@@ -34,6 +36,7 @@ def simulate(
     substeps: int = 1,
     settle: tuple[float, float] = (SETTLE_VELOCITY, SETTLE_TIME),
     progress: bool = False,
+    sensing: Sensing | None = None,
 ) -> Result:
     """Run ``controller`` against ``plant`` and record every control step.
 
@@ -60,6 +63,12 @@ def simulate(
         reached :math:`s_f`.
     progress:
         Show a progress bar.
+    sensing:
+        The measurement chain and command path (:class:`tsctl.simulation.Sensing`);
+        ``None``: the controller reads the plant's exact :math:`q, \\dot q` and the
+        plant receives the command as computed. The result keeps the plant's (true)
+        signals in ``q``, ``v`` and what the controller saw in ``q_measured``,
+        ``v_measured``; errors are computed on the true ones.
     """
     estimate = controller.estimate.robot
     plant = plant or estimate
@@ -67,80 +76,158 @@ def simulate(
         raise ConfigError(f"the plant has {plant.dof} joints, the controller's model "
                           f"{estimate.dof}")
     reference = controller.reference
-    finite = reference.finite
-    if duration is None:
-        duration = (2.0 * reference.nominal_duration + 5.0) if finite \
-            else DEFAULT_PERIODIC_DURATION
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ConfigError(f"duration must be a finite number > 0 s, got {duration!r}")
-    rate, dt = controller.rate, controller.dt
-    steps = int(round(duration * rate))
-    if steps < 1:
-        raise ConfigError(f"duration {duration} s is shorter than one control period")
-    q_start = reference.path.evaluate(reference.timing.s_start)[0] if q0 is None else q0
-    sim = Simulator(plant, rate=rate, substeps=substeps)
-    sim.reset(q_start, np.zeros(plant.dof) if v0 is None else v0)
-    controller.reset()
-
-    n = plant.dof
-    rows = {name: np.empty((steps, n)) for name in ("q", "v", "q_ref", "v_ref", "u",
-                                                     "u_applied")}
-    Q, V, QR, VR, U, UA = (rows[k] for k in ("q", "v", "q_ref", "v_ref", "u", "u_applied"))
-    d = controller.diagnostics  # after reset(): the object every step overwrites
-    S = np.empty((steps, d.values.size))  # the scalar diagnostics, one row per step
-    row = d.values
+    steps = _step_count(controller, duration)
     vel_tol, settle_time = settle
     if not (vel_tol > 0 and settle_time >= 0):
         raise ConfigError(f"settle tolerances must be > 0, got {settle}")
-    settle_steps = int(round(settle_time * rate))
+    q_start = reference.path.evaluate(reference.timing.s_start)[0] if q0 is None else q0
+    sim = Simulator(plant, rate=controller.rate, substeps=substeps)
+    sim.reset(q_start, np.zeros(plant.dof) if v0 is None else v0)
+    controller.reset()
+    chain = _Chain(sensing, plant, controller.rate, steps, sim.q, sim.v)
+    run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures)
+    m, finished = _loop(controller, sim, run, chain, steps,
+                        (vel_tol, int(round(settle_time * controller.rate))), progress)
+    result = _result(controller, plant, run, m, finished, substeps, sensing)
+    _warn_position_limits(result)
+    return result
+
+
+def _step_count(controller: Controller, duration: float | None) -> int:
+    """Control steps of the run; ``duration`` defaults as :func:`simulate` documents."""
+    reference = controller.reference
+    if duration is None:
+        duration = (2.0 * reference.nominal_duration + 5.0) if reference.finite \
+            else DEFAULT_PERIODIC_DURATION
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration must be a finite number > 0 s, got {duration!r}")
+    steps = int(round(duration * controller.rate))
+    if steps < 1:
+        raise ConfigError(f"duration {duration} s is shorter than one control period")
+    return steps
+
+
+class _Chain:
+    """The measurement and command objects of a run, ``None`` where sensing is off."""
+
+    def __init__(self, sensing: Sensing | None, plant: Robot, rate: float, steps: int,
+                 q0: np.ndarray, v0: np.ndarray) -> None:
+        self.measure = self.drive = None
+        if sensing is not None:
+            if sensing.measures:
+                self.measure = Measurement(sensing, plant, rate, steps, q0, v0)
+            if sensing.drives:
+                self.drive = Drive(sensing, plant, rate)
+        self.measures = self.measure is not None
+
+
+class _Run:
+    """The arrays one run records, one row per control step."""
+
+    SIGNALS = ("q", "v", "q_ref", "v_ref", "u", "u_applied")
+
+    def __init__(self, n: int, steps: int, scalars: int, measured: bool) -> None:
+        self.rows = {name: np.empty((steps, n)) for name in self.SIGNALS}
+        self.measured = ({name: np.empty((steps, n)) for name in ("q_measured", "v_measured")}
+                         if measured else {})
+        self.S = np.empty((steps, scalars))  # the scalar diagnostics, one row per step
+
+
+def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, steps: int,
+          settle: tuple[float, int], progress: bool) -> tuple[int, bool]:
+    """Step controller and plant; return the number of steps recorded and ``finished``."""
+    reference = controller.reference
+    finite, s_end, t_nominal = reference.finite, reference.s_end, reference.nominal_duration
+    dt = controller.dt
+    Q, V, QR, VR, U, UA = (run.rows[k] for k in _Run.SIGNALS)
+    none = np.empty((0, 0))  # not indexed: there is no measurement chain
+    QM, VM = run.measured.get("q_measured", none), run.measured.get("v_measured", none)
+    measure, drive = chain.measure, chain.drive
+    d = controller.diagnostics  # after reset(): the object every step overwrites
+    S, row = run.S, d.values
+    vel_tol, settle_steps = settle
     at_rest = 0
     bar = _progress(steps, progress)
     q, v = sim.q, sim.v
     finished = False
     k = 0
     control, advance = controller.step, sim.step  # bound once, called every step
+    # an adaptive controller reads back the applied command (tsctl.identification)
+    read_back = controller.read_back if getattr(controller, "adaptation", None) is not None \
+        else None
     for k in range(steps):
         t = k * dt
-        u = control(t, q, v)
+        if measure is None:
+            u = control(t, q, v)
+        else:  # the controller sees the measured q and the estimated velocity
+            q_m, v_m = measure(q)
+            QM[k], VM[k] = q_m, v_m
+            u = control(t, q_m, v_m)
         Q[k], V[k], U[k] = q, v, u
         QR[k], VR[k], S[k] = d.q_ref, d.v_ref, row
-        q, v = advance(u)
+        q, v = advance(u if drive is None else drive(u))
         UA[k] = sim.u_applied
+        if read_back is not None:  # with the measurement the step used
+            read_back(t, Q[k] if QM is None else QM[k], V[k] if VM is None else VM[k], UA[k])
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))
-        if finite and row[0] >= reference.s_end and t >= reference.nominal_duration:
+        if finite and row[0] >= s_end and t >= t_nominal:
             at_rest = at_rest + 1 if np.max(np.abs(v)) < vel_tol else 0
             if at_rest > settle_steps:
                 finished = True
                 break
     if bar is not None:
         bar.close()
-    m = k + 1
+    return k + 1, finished
+
+
+def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: bool,
+            substeps: int, sensing: Sensing | None) -> Result:
+    """The :class:`Result` of the first ``m`` recorded steps."""
+    estimate, reference, rows = controller.estimate.robot, controller.reference, run.rows
     limit = plant.command_limit  # saturated: the plant's actuator clipped the command
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
-    names = d.SCALARS
+    names = controller.diagnostics.SCALARS
+    S = run.S
     scalars = {name: S[:m, i].copy() for i, name in enumerate(names) if name != "crossed"}
     crossed = S[:m, names.index("crossed")] != 0.0
+    lower, upper = plant.position_limits
+    measured = {name: array[:m] for name, array in run.measured.items()}
+    adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
+    info = {"tsctl": __version__, "substeps": substeps, "plant": plant.name,
+            "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame}
+    if sensing is not None:
+        info["sensing"] = sensing.to_dict()
     return Result(
-        t=np.arange(m) * dt,
+        t=np.arange(m) * controller.dt,
         **{name: array[:m] for name, array in rows.items()},
         saturated=saturated,
         **{name: array[:m] for name, array in scalars.items()},
         crossed=crossed,
+        q_measured=measured.get("q_measured"),
+        v_measured=measured.get("v_measured"),
         controller=controller.name,
         robot=estimate.name,
         joint_names=estimate.joint_names,
         command_limit=tuple(float(x) for x in plant.command_limit),
         command_unit=estimate.command_unit,
-        rate=rate,
+        velocity_limit=tuple(float(x) for x in plant.velocity_limit),
+        position_limits=(tuple(float(x) for x in lower), tuple(float(x) for x in upper)),
+        rate=controller.rate,
         s_start=reference.timing.s_start,
         s_end=reference.s_end,
-        s_nominal_final=reference.timing.evaluate((m - 1) * dt)[0],
+        s_nominal_final=reference.timing.evaluate((m - 1) * controller.dt)[0],
         nominal_time=reference.nominal_duration,
         finished=finished,
-        info={"tsctl": __version__, "substeps": substeps, "plant": plant.name,
-              "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame},
+        info=info,
+        adaptation={} if adaptation is None else adaptation.record(),
     )
+
+
+def _warn_position_limits(result: Result) -> None:
+    """Warn, naming the joint, when a joint of the plant left its URDF range."""
+    for text in result.position_limit_messages():
+        warnings.warn(text, PositionLimitWarning, stacklevel=3)
 
 
 def _progress(total: int, enabled: bool):  # type: ignore[no-untyped-def]

@@ -32,7 +32,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .scaling_bounds import scaling_bounds, select_scaling_acceleration
+from .scaling_bounds import (
+    limit_by_velocity,
+    scaling_bounds,
+    select_scaling_acceleration,
+    velocity_scaling_bounds,
+)
 
 VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
 KP, KV = range(2)
@@ -90,7 +95,8 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
                          homing: bool, ceiling: bool, nle: np.ndarray, M: np.ndarray,
                          gains: np.ndarray, model: np.ndarray, scaling: np.ndarray,
                          state: np.ndarray, u: np.ndarray, v_ref: np.ndarray,
-                         diag: np.ndarray, work: np.ndarray) -> None:
+                         diag: np.ndarray, work: np.ndarray, v_max: np.ndarray,
+                         velocity_limited: bool) -> None:
     """One step of (11)-(26): ``u`` of (17), ``state`` advanced, ``diag`` written.
 
     ``qd, dqd, ddqd`` are :math:`q_d, q_d', q_d''` at :math:`\\sigma = c s` (11);
@@ -98,7 +104,10 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
     has ended, :math:`r` relaxes to :math:`r^*` instead of following (25). ``ceiling``:
     a finite timing law is running, :math:`c \\le 1`. See
     :class:`tsctl.control.TimeScalingController` for both. ``work`` is a ``(2, n)``
-    scratch array.
+    scratch array. ``velocity_limited``: the bounds (20)-(21) are narrowed so that
+    the next step's reference speeds stay within ``v_max`` [rad/s]
+    (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`); otherwise
+    ``v_max`` is not read.
     """
     n = q.shape[0]
     c, c_dot, r = state[C], state[C_DOT], state[R]
@@ -115,6 +124,9 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
             m_dqd += M[i, j] * dqd[j]
         beta1[i] = m_dqd * s * model[INV_GAIN, i]  # K⁻¹ M̂ q_d' s (18), (28)
     c_min, c_max = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
+    if velocity_limited:  # |q_d' σ̇⁺| <= v_max at the next step
+        lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
+        c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
     if homing:  # finite path, timing law ended: home r to r* > 1
         r_dot = kr * (scaling[HOMING_TARGET] - r)
         r_ddot = -kr * r_dot

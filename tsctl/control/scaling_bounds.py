@@ -1,7 +1,8 @@
-"""Admissible time-scaling acceleration, (20)-(21), and the switching logic (26).
+"""Admissible time-scaling acceleration, (20)-(21), velocity limits, and the logic (26).
 
 :func:`scaling_bounds` and :func:`select_scaling_acceleration` are compiled with numba:
-the time-scaling step calls them from its compiled kernel
+the time-scaling step calls them (and :func:`velocity_scaling_bounds`,
+:func:`limit_by_velocity`) from its compiled kernel
 (:mod:`tsctl.control.kernels`), and Python code calls the same functions.
 :func:`joint_scaling_bounds` is the per-joint form in numpy, the reference the tests
 check the compiled reduction against.
@@ -59,6 +60,63 @@ def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
             c_min = max(c_min, lower)  # (21)
             c_max = min(c_max, upper)  # (20)
     return c_min, c_max
+
+
+@njit(cache=True, error_model="numpy")
+def velocity_scaling_bounds(dqd: np.ndarray, v_max: np.ndarray, s: float, s_dot: float,
+                            s_ddot: float, c: float, c_dot: float, dt: float
+                            ) -> tuple[float, float]:
+    """Interval of :math:`\\ddot c` that keeps the next step's joint speeds within ``v_max``.
+
+    The reference's joint velocity is :math:`q_d'(\\sigma)\\dot\\sigma`; the path-speed
+    constraint :math:`|q_{d,i}'\\dot\\sigma| \\le v_i^{max}` is
+    :math:`|\\dot\\sigma| \\le w = \\min_i v_i^{max}/|q_{d,i}'|`. With :math:`\\ddot c`
+    held over the period (22)-(23), :math:`\\dot c^+ = \\dot c + \\Delta t\\ddot c`,
+    :math:`c^+ = c + \\Delta t\\dot c + \\tfrac12\\Delta t^2\\ddot c`, and
+    :math:`s^+ = s + \\Delta t\\dot s + \\tfrac12\\Delta t^2\\ddot s`,
+    :math:`\\dot s^+ = \\dot s + \\Delta t\\ddot s`, the next step's path speed is affine
+    in :math:`\\ddot c`:
+
+    .. math::
+
+        \\dot\\sigma^+ = \\dot c^+ s^+ + c^+\\dot s^+ = A + \\kappa\\ddot c, \\qquad
+        A = \\dot c s^+ + (c + \\Delta t\\dot c)\\dot s^+, \\quad
+        \\kappa = \\Delta t\\,(s^+ + \\tfrac12\\Delta t\\dot s^+)
+
+    so :math:`|\\dot\\sigma^+| \\le w` is
+    :math:`\\ddot c \\in [(-w - A)/\\kappa, (w - A)/\\kappa]` for :math:`\\kappa > 0`
+    (:math:`q_d'` at the current :math:`\\sigma`, an :math:`O(\\Delta t)` approximation).
+    Joints with a non-finite or zero ``v_max``, or :math:`q_{d,i}' = 0`, do not bound it;
+    :math:`\\kappa \\le 0` gives :math:`(-\\infty, \\infty)`. Compiled (numba).
+    """
+    w = math.inf
+    for i in range(dqd.shape[0]):
+        d = abs(dqd[i])
+        if d > 0.0 and v_max[i] > 0.0 and v_max[i] < math.inf:
+            w = min(w, v_max[i] / d)
+    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
+    s_dot_next = s_dot + dt * s_ddot
+    kappa = dt * (s_next + 0.5 * dt * s_dot_next)
+    if not (w < math.inf and kappa > 0.0):
+        return -math.inf, math.inf
+    a = c_dot * s_next + (c + dt * c_dot) * s_dot_next
+    return (-w - a) / kappa, (w - a) / kappa
+
+
+@njit(cache=True)
+def limit_by_velocity(c_min: float, c_max: float, lo: float, hi: float
+                      ) -> tuple[float, float]:
+    """Torque bounds ``[c_min, c_max]`` (20)-(21) narrowed by the velocity bounds ``[lo, hi]``.
+
+    Where the two intervals meet, their intersection. Where they do not, the torque
+    limits win: the bound nearest to the velocity interval, :math:`[\\ddot c^{min},
+    \\ddot c^{min}]` if braking is short of ``hi`` (the hardest braking the torque
+    allows), :math:`[\\ddot c^{max}, \\ddot c^{max}]` if the torque cannot reach ``lo``.
+    Crossed torque bounds stay crossed, with the same :math:`\\ddot c^{min}`, so (26)
+    acts as without velocity limits. An inactive velocity interval leaves the bounds
+    exactly as they were.
+    """
+    return max(c_min, min(lo, c_max)), min(c_max, max(hi, c_min))
 
 
 @njit(cache=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
@@ -10,11 +11,12 @@ import numpy as np
 from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller, check_measurement
-from .gains import GainRow, ScalingGains, TrackingGains
+from .gains import ScalingGains, TrackingGainRows, TrackingGains
 from .kernels import time_scaling_command, tracking_command
+from .velocity_limit import resolve_velocity_limit
 
 
-class TimeScalingController(Controller):
+class TimeScalingController(TrackingGainRows, Controller):
     """Computed torque (15) on :math:`q_d(c(t)s(t))`, with :math:`\\ddot c` limited online.
 
     Each step, with :math:`\\sigma = c s` (11), :math:`\\dot\\sigma = \\dot c s + c \\dot s`,
@@ -47,26 +49,34 @@ class TimeScalingController(Controller):
     (21) would push :math:`c` above 1 and the reference would reach :math:`s_f` early,
     still moving; under the ceiling the actuators saturate instead, and the step is
     recorded as crossed.
+
+    Velocity limits. With ``velocity_limit`` (``True``: the robot's
+    :attr:`~tsctl.Robot.velocity_limit`, from the URDF or its sidecar; or one value or
+    one per joint [rad/s or m/s]), the bounds (20)-(21) are narrowed so that the
+    next step's reference speed :math:`|q_{d,i}'(\\sigma)\\dot\\sigma^+|` stays within
+    :math:`v_i^{max}` (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`);
+    where torque and speed limits conflict, the torque limits win. Default ``None``:
+    not enforced, as in the paper.
     """
 
     name = "time-scaling"
-    kp = GainRow(0, "kp")
-    """:math:`K_p` [1/s²], one per joint (a view: editable in place)."""
-    kv = GainRow(1, "kv")
-    """:math:`K_v` [1/s], one per joint."""
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
-                 scaling: ScalingGains | None = None, rate: float = 1000.0) -> None:
-        self.gains = gains or TrackingGains()
+                 scaling: ScalingGains | None = None, rate: float = 1000.0,
+                 velocity_limit: bool | float | Sequence[float] | np.ndarray | None = None
+                 ) -> None:
+        self._init_gains(gains, robot.dof)
         self.scaling = scaling or ScalingGains()
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
-        self._gains = np.vstack(self.gains.arrays(robot.dof))  # rows K_p, K_v (kernels)
         self._work = np.empty((2, robot.dof))  # scratch of the compiled step
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
         # [k_pc, k_vc, k_r, Δt, r*] for the compiled step (tsctl.control.kernels)
         self._scaling = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target])
+        self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
+        self._v_max = np.inf * np.ones(robot.dof) if self.velocity_limit is None \
+            else self.velocity_limit
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`.
@@ -91,7 +101,7 @@ class TimeScalingController(Controller):
         time_scaling_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, t >= t_end,
                              s_end < math.inf and t < t_end, nle, M, self._gains,
                              m.kernel_model, self._scaling, self.state, u, v_ref, d.values,
-                             self._work)
+                             self._work, self._v_max, self.velocity_limit is not None)
         d.q_ref, d.v_ref = qd, v_ref
         return u
 

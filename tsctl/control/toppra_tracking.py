@@ -8,6 +8,8 @@ at run time: if the plant differs from the model, the actuator saturates.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..exceptions import ConfigError
 from ..planning import Plan, plan_toppra
 from ..reference import Reference
@@ -42,6 +44,9 @@ class ToppraTracking(ComputedTorque):
         :math:`\mu \in (0, 1]`, fraction of the limits the plan may use.
     segments, cycles:
         Planner grid and periodic window, see :func:`tsctl.planning.plan_toppra`.
+    velocity_limit:
+        Joint speed limits the plan keeps (``True``: the robot's; default ``None``:
+        torque limits only), see :func:`tsctl.planning.plan_toppra`.
 
     Attributes
     ----------
@@ -57,14 +62,16 @@ class ToppraTracking(ComputedTorque):
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0, margin: float = 0.9, segments: int = 200,
-                 cycles: int = 4) -> None:
+                 cycles: int = 4, velocity_limit: bool | float | np.ndarray | None = None
+                 ) -> None:
         reference.check_robot(robot)
         path = reference.path
         s_end = None if path.periodic else reference.s_end
         if s_end is not None and not s_end > reference.timing.s_start:
             raise ConfigError("the task does not advance: s_f <= s_0")
         self.plan: Plan = plan_toppra(robot, path, reference.timing.s_start, s_end,
-                                      margin=margin, segments=segments, cycles=cycles)
+                                      margin=margin, segments=segments, cycles=cycles,
+                                      velocity_limit=velocity_limit)
         self.planning_time = self.plan.planning_time
         self.margin = float(margin)
         self.task = reference

@@ -26,6 +26,9 @@ model. Friction is handled so that the plan is feasible for the model as written
 
 The constraints use toppra's interpolation discretisation: the constant
 :math:`\ddot s` of each segment is checked at both of its ends.
+
+Joint speed limits :math:`|q_{d,i}'(s)\dot s| \le v_i^{max}` (``velocity_limit``) are
+toppra's ``JointVelocityConstraint``, a bound on :math:`x` at each grid point.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from ..paths import Circle, Path
 from ..robot import Robot
 from .planned_timing import PlannedTiming
 from .torque_model import TINY_X, coulomb_directions, coulomb_terms, viscous_tangent
+
+NO_LIMIT = 1e9  # [rad/s] stands for an infinite joint speed limit (toppra needs numbers)
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +140,7 @@ def _toppra():  # type: ignore[no-untyped-def]
 
 
 def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
-           x_hat: np.ndarray | None) -> np.ndarray:
+           x_hat: np.ndarray | None, v_max: np.ndarray | None = None) -> np.ndarray:
     r"""One TOPP-RA pass from rest to rest; returns :math:`\dot s_k` on ``grid``."""
     ta = _toppra()
     from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
@@ -163,7 +168,11 @@ def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
         def __call__(self, s, order=0):  # noqa: D102
             return path.derivatives(np.atleast_1d(s))[order].reshape(np.shape(s) + (n,))
 
-    algo = ta.algorithm.TOPPRA([_Torque()], _Exact(), gridpoints=grid,
+    constraints = [_Torque()]
+    if v_max is not None:  # |q_d' s_dot| <= v_max at the grid points
+        constraints.append(ta.constraint.JointVelocityConstraint(
+            np.where(np.isfinite(v_max), v_max, NO_LIMIT)))
+    algo = ta.algorithm.TOPPRA(constraints, _Exact(), gridpoints=grid,
                                solver_wrapper="seidel")
     _, sd, _ = algo.compute_parameterization(0.0, 0.0)
     if sd is None or not np.all(np.isfinite(sd)):
@@ -173,19 +182,20 @@ def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
 
 
 def _passes(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
-            viscous_passes: int) -> np.ndarray:
+            viscous_passes: int, v_max: np.ndarray | None = None) -> np.ndarray:
     """Pass 0 without viscous friction, then ``viscous_passes`` tangent passes."""
-    sd = _solve(robot, path, grid, limit, None)
+    sd = _solve(robot, path, grid, limit, None, v_max)
     if not np.any(robot.friction.viscous > 0):
         return sd
     for _ in range(viscous_passes):
-        sd = _solve(robot, path, grid, limit, sd**2)
+        sd = _solve(robot, path, grid, limit, sd**2, v_max)
     return sd
 
 
 def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = None, *,
                 margin: float = 0.9, segments: int = 200, period: float | None = None,
-                cycles: int = 4, viscous_passes: int = 2) -> Plan:
+                cycles: int = 4, viscous_passes: int = 2,
+                velocity_limit: bool | float | np.ndarray | None = None) -> Plan:
     r"""Time-optimal timing of ``path`` under :math:`|\tau| \le \mu K u^{max}` for ``robot``.
 
     Parameters
@@ -210,6 +220,11 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
         time-optimal periodic motion.
     viscous_passes:
         Tangent passes for the viscous term (module docstring).
+    velocity_limit:
+        Joint speed limits :math:`v^{max}` [rad/s or m/s] the plan keeps: ``True`` for
+        the robot's (URDF or sidecar), a number or one per joint; ``None`` (default):
+        torque limits only, as before. See
+        :func:`tsctl.control.velocity_limit.resolve_velocity_limit`.
 
     Raises
     ------
@@ -222,6 +237,9 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
     if not (isinstance(segments, int) and segments >= 8):
         raise ConfigError(f"segments must be an integer >= 8, got {segments!r}")
     start = time.perf_counter()
+    from ..control.velocity_limit import resolve_velocity_limit  # control imports planning
+
+    v_max = resolve_velocity_limit(robot, velocity_limit)
     limit = margin * robot.torque_limit  # μ K u_max [N·m]
     if not path.periodic:
         s_end = path.s_end if s_end is None else s_end
@@ -229,7 +247,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
             raise ConfigError(f"planning window [{s_start:g}, {s_end:g}] is not inside the "
                               f"path's domain [{path.s_start:g}, {path.s_end:g}]")
         grid = np.linspace(s_start, s_end, segments + 1)
-        sd = _passes(robot, path, grid, limit, viscous_passes)
+        sd = _passes(robot, path, grid, limit, viscous_passes, v_max)
         timing = PlannedTiming(grid, sd)
         mean = (s_end - s_start) / timing.duration
     else:
@@ -237,7 +255,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
             raise ConfigError(f"cycles must be an integer >= 3, got {cycles!r}")
         length = path_period(path) if period is None else float(period)
         grid = s_start + np.linspace(0.0, cycles * length, cycles * segments + 1)
-        sd = _passes(robot, path, grid, limit, viscous_passes)
+        sd = _passes(robot, path, grid, limit, viscous_passes, v_max)
         k = _repeating_cycle(sd, segments, cycles)
         lo, hi = k * segments, (k + 1) * segments
         cycle_sd = sd[lo:hi + 1].copy()

@@ -1,0 +1,145 @@
+"""Joint speed limits in the time-scaling bounds, the TOPP-RA baseline and the metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tsctl
+from tsctl.control.scaling_bounds import limit_by_velocity, velocity_scaling_bounds
+from tsctl.control.velocity_limit import resolve_velocity_limit
+from tsctl.exceptions import ConfigError
+from tsctl.paths import Circle
+from tsctl.timing import PaperTiming
+
+DURATION = 4.0  # [s]
+
+
+@pytest.fixture(scope="module")
+def panda() -> tsctl.Robot:
+    return tsctl.load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def fast_circle(panda: tsctl.Robot) -> tsctl.Reference:
+    """Shoulder and elbow circle whose nominal timing needs 2.7x Panda's 2.175 rad/s."""
+    path = Circle(center=panda.q_initial, radius=0.4, speed=12.0, joints=(1, 3))
+    return tsctl.Reference(path, PaperTiming())
+
+
+@pytest.fixture(scope="module")
+def runs(panda: tsctl.Robot, fast_circle: tsctl.Reference) -> dict[str, tsctl.Result]:
+    return {str(limit): tsctl.simulate(
+        tsctl.TimeScalingController(panda, fast_circle, velocity_limit=limit),
+        duration=DURATION) for limit in (None, True)}
+
+
+def next_path_speed(c_ddot: float, s: float, s_dot: float, s_ddot: float, c: float,
+                    c_dot: float, dt: float) -> float:
+    """σ̇ one period ahead, from (22)-(23) with c̈ held and s of constant s̈."""
+    c_next = c + dt * c_dot + 0.5 * dt * dt * c_ddot
+    c_dot_next = c_dot + dt * c_ddot
+    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
+    return c_dot_next * s_next + c_next * (s_dot + dt * s_ddot)
+
+
+def test_velocity_bounds_put_the_next_speed_on_the_limit() -> None:
+    """At c̈ = hi (lo) the next step's |q_d' σ̇| equals v_max of the tightest joint."""
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        dqd = rng.normal(size=3)
+        v_max = rng.uniform(0.5, 3.0, size=3)
+        s, s_dot, s_ddot = rng.uniform(0.5, 5), rng.uniform(0, 2), rng.normal()
+        c, c_dot, dt = rng.uniform(0.5, 1.2), rng.normal(0, 0.2), 1e-3
+        lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
+        w = np.min(v_max / np.abs(dqd))
+        assert next_path_speed(hi, s, s_dot, s_ddot, c, c_dot, dt) == pytest.approx(w)
+        assert next_path_speed(lo, s, s_dot, s_ddot, c, c_dot, dt) == pytest.approx(-w)
+
+
+def test_unlimited_joints_leave_the_bounds_open() -> None:
+    lo, hi = velocity_scaling_bounds(np.array([1.0, 0.0]), np.array([np.inf, 2.0]),
+                                     1.0, 1.0, 0.0, 1.0, 0.0, 1e-3)
+    assert (lo, hi) == (-np.inf, np.inf)
+
+
+@pytest.mark.parametrize("torque, speed, expected", [
+    ((-5.0, 5.0), (-np.inf, np.inf), (-5.0, 5.0)),  # inactive: unchanged
+    ((-5.0, 5.0), (-2.0, 3.0), (-2.0, 3.0)),  # intersection
+    ((-5.0, 5.0), (-9.0, -7.0), (-5.0, -5.0)),  # braking short of the limit: hardest braking
+    ((-5.0, 5.0), (7.0, 9.0), (5.0, 5.0)),  # torque cannot reach it: the torque bound
+    ((3.0, 1.0), (-np.inf, np.inf), (3.0, 1.0)),  # crossed torque bounds stay crossed
+])
+def test_torque_limits_win_over_speed_limits(torque, speed, expected) -> None:  # type: ignore[no-untyped-def]
+    assert limit_by_velocity(*torque, *speed) == expected
+
+
+def test_limits_that_never_bind_change_nothing() -> None:
+    """On the paper's arm (20 rad/s in its URDF) enforcing the limits is bit-identical."""
+    arm = tsctl.load_robot("citedi_2dof")
+    ref = tsctl.Reference(Circle(), PaperTiming())
+    a = tsctl.simulate(tsctl.TimeScalingController(arm, ref), duration=1.0)
+    b = tsctl.simulate(tsctl.TimeScalingController(arm, ref, velocity_limit=True), duration=1.0)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.c_ddot_max, b.c_ddot_max)
+
+
+def test_time_scaling_keeps_panda_within_its_speed_limits(runs) -> None:  # type: ignore[no-untyped-def]
+    """Unlimited, the circle reaches > 2x the limit; limited, max |q̇_i|/v_max,i <= 1.01."""
+    free, limited = runs["None"].metrics(), runs["True"].metrics()
+    assert free.max_velocity_ratio > 2.0
+    assert limited.max_velocity_ratio <= 1.01
+    assert limited.progress > 0.2  # it still moves along the path
+
+
+@pytest.mark.slow
+def test_toppra_baseline_plans_within_the_speed_limits(panda, fast_circle) -> None:  # type: ignore[no-untyped-def]
+    """The planned timing keeps |q_d'(s) ṡ| <= v_max (1 % between grid points).
+
+    Tracking it adds the tracking error's speed: the closed loop reached 1.016 x the limit
+    when this was written (the plan keeps no speed margin).
+    """
+    from tsctl.control.toppra_tracking import ToppraTracking
+
+    controller = ToppraTracking(panda, fast_circle, velocity_limit=True, segments=100)
+    timing, path = controller.plan.timing, fast_circle.path
+    worst = 0.0
+    for t in np.linspace(0.0, 3.0, 3001):
+        s, s_dot, _ = timing.evaluate(float(t))
+        worst = max(worst, float(np.max(np.abs(path.evaluate(s)[1] * s_dot)
+                                        / panda.velocity_limit)))
+    assert 0.9 < worst <= 1.01
+
+
+def test_metrics_report_speed_and_range(runs, panda) -> None:  # type: ignore[no-untyped-def]
+    """max_velocity_ratio is max |q̇|/v_max; a default path stays in the joint range."""
+    res = runs["True"]
+    expected = np.max(np.abs(res.v).max(axis=0) / panda.velocity_limit)
+    assert res.metrics().max_velocity_ratio == pytest.approx(expected)
+    assert max(res.metrics().position_excess) == 0.0
+    assert res.position_limit_messages() == []
+
+
+def test_leaving_the_range_warns(panda, fast_circle) -> None:  # type: ignore[no-untyped-def]
+    """A joint pushed outside its URDF range gives a PositionLimitWarning naming it."""
+    lower, upper = panda.position_limits
+    narrow = panda.model.copy()
+    narrow.upperPositionLimit[3] = panda.q_initial[3] + 0.1  # the circle goes 0.4 past it
+    robot = panda.replace(model=narrow)
+    with pytest.warns(tsctl.exceptions.PositionLimitWarning, match="panda_joint4"):
+        res = tsctl.simulate(tsctl.ComputedTorque(robot, fast_circle), duration=0.5)
+    assert res.metrics().position_excess[3] > 0.1
+
+
+@pytest.mark.parametrize("spec", [0.0, -1.0, [1.0, 2.0], "fast"])
+def test_bad_velocity_limit_is_a_one_line_error(panda, spec) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ConfigError) as info:
+        resolve_velocity_limit(panda, spec)
+    assert "\n" not in str(info.value)
+
+
+def test_sidecar_and_load_override(panda) -> None:  # type: ignore[no-untyped-def]
+    """load_robot(velocity_limits=...) overrides the URDF; a bad one is a one-line error."""
+    slow = tsctl.load_robot("panda", velocity_limits={"panda_joint2": 1.0})
+    assert slow.velocity_limit[1] == 1.0 and slow.velocity_limit[0] == panda.velocity_limit[0]
+    with pytest.raises(tsctl.exceptions.TsctlError):
+        tsctl.load_robot("panda", velocity_limits=-1.0)
