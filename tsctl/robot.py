@@ -182,14 +182,7 @@ def shipped_robot_dir() -> Path:
 
 def known_robot_names() -> list[str]:
     """Presets plus every example-robot-data model name, sorted."""
-    names = set(PRESET_NAMES)
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-
-        names.update(ROBOTS)
-    except ImportError:  # pragma: no cover
-        pass
-    return sorted(names)
+    return sorted(set(PRESET_NAMES) | set(erd.robots()))
 
 
 def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], what: str
@@ -281,11 +274,7 @@ def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]
     source = preset.source if preset else text
     if source.startswith("tsctl:"):
         return text, shipped_robot_dir() / source.removeprefix("tsctl:"), None
-    try:
-        from example_robot_data.robots_loader import ROBOTS
-    except ImportError:  # pragma: no cover
-        ROBOTS = {}
-    if source in ROBOTS:
+    if source in erd.robots():
         return text, None, source
     raise RobotNotFound(text, known_robot_names())
 
@@ -340,26 +329,82 @@ def load_robot(
     ------
     RobotNotFound, URDFError, JointError, ConfigError
     """
+    src = _load_source(spec)
+    side = _find_sidecar(spec, sidecar, src.urdf)
+    name = side.robot.get("name", src.name)
+    movable = _movable_joints(src.model, src.urdf or name)
+    wanted, posture = _controlled_joints(spec, joints, side, movable, name)
+    lock_names = [j for j in movable if j not in wanted]
+    q_full = _locked_posture(src, {**posture, **_check_locked(locked, lock_names)})
+    model, visual = _reduce(src.model, src.visual, lock_names, q_full)
+    names = tuple(model.names[i] for i in range(1, model.njoints))
+    gain, u_max = _command_limits(model, names, side, torque_limits, command_gain,
+                                  command_limits)
+    counts = _joint_speed_and_counts(model, names, side, velocity_limits)
+    q0 = _initial_configuration(src.model, q_full, names, q_initial)
+    if visual is None and src.visual_error:
+        log.warning("no visual geometry for %s: %s", name, src.visual_error)
+    return Robot(
+        name=name,
+        model=model,
+        visual_model=visual,
+        joint_names=names,
+        command_gain=gain,
+        command_limit=u_max,
+        friction=friction or _friction(model, names, side),
+        q_initial=q0,
+        command_unit=command_unit or side.robot.get(
+            "command_unit",  # K = 1: u is the joint effort, N·m or N (prismatic)
+            label(joint_kinds(model), "effort") if np.all(gain == 1) else "command"),
+        tool_frame=side.robot.get("tool_frame", ""),
+        urdf_path=src.urdf,
+        package_dirs=src.dirs,
+        visual_error=src.visual_error,
+        spec=os.fspath(spec),
+        encoder_counts=counts,
+    )
+
+
+@dataclass(frozen=True)
+class _Source:
+    """The full model of a robot as its source gives it, before joints are locked."""
+
+    name: str
+    urdf: Path | None
+    model: pin.Model
+    visual: pin.GeometryModel | None
+    visual_error: str | None
+    q_ref: np.ndarray | None  # the source's reference posture (example-robot-data's q0)
+    dirs: tuple[str, ...]  # package folders of its meshes
+
+
+def _load_source(spec: str | os.PathLike[str]) -> _Source:
+    """Build the full model of a URDF file, a preset or an example-robot-data name."""
     name, urdf, erd_name = _source(spec)
-    q_ref: np.ndarray | None = None
-    if erd_name is not None:
-        loader = erd.load(erd_name)  # the model of that name, fixed base, or URDFError
-        full, visual, visual_error = loader.robot.model, loader.robot.visual_model, None
-        q_ref = np.array(loader.robot.q0, dtype=float)
-        urdf = Path(loader.df_path)
-        dirs: tuple[str, ...] = (str(Path(loader.model_path).parent.parent),)
-    else:
+    if erd_name is None:
         assert urdf is not None
-        full, visual, visual_error, dirs = _build_urdf(urdf)
+        model, visual, visual_error, dirs = _build_urdf(urdf)
+        return _Source(name, urdf, model, visual, visual_error, None, dirs)
+    loader = erd.load(erd_name)  # the model of that name, fixed base, or URDFError
+    return _Source(name, Path(loader.df_path), loader.robot.model, loader.robot.visual_model,
+                   None, np.array(loader.robot.q0, dtype=float),
+                   (str(Path(loader.model_path).parent.parent),))
+
+
+def _find_sidecar(spec: str | os.PathLike[str], sidecar: str | os.PathLike[str] | None,
+                  urdf: Path | None) -> Sidecar:
+    """The sidecar given, else the preset's shipped one, else ``<stem>.tsctl.toml``, else none."""
     preset_side = getattr(find_preset(os.fspath(spec)), "sidecar", None)
     if sidecar is None and preset_side:  # a shipped correction of the preset's URDF
         sidecar = shipped_robot_dir() / preset_side.removeprefix("tsctl:")
     side = read_sidecar(Path(sidecar)) if sidecar else None
     if side is None and urdf is not None and sidecar_path_for(urdf).is_file():
         side = read_sidecar(sidecar_path_for(urdf))
-    side = side or Sidecar()
-    name = side.robot.get("name", name)
+    return side or Sidecar()
 
+
+def _movable_joints(full: pin.Model, what: object) -> list[str]:
+    """Names of the model's joints, refusing a floating base or an unsupported joint."""
     movable = []
     for i in range(1, full.njoints):
         kind = full.joints[i].shortname().removeprefix("JointModel")
@@ -371,8 +416,14 @@ def load_robot(
             raise JointError(jname, f"joint '{jname}' has unsupported type {kind}")
         movable.append(jname)
     if not movable:
-        raise URDFError(f"{urdf or name} has no movable joint")
+        raise URDFError(f"{what} has no movable joint")
+    return movable
 
+
+def _controlled_joints(spec: str | os.PathLike[str], joints: Sequence[str] | None,
+                       side: Sidecar, movable: list[str], name: str
+                       ) -> tuple[Sequence[str], dict[str, float]]:
+    """The controlled joints (argument, sidecar, preset, else all) and the sidecar posture."""
     unknown = [j for j in side.joints if j not in movable]
     if unknown:
         raise JointError(unknown[0], f"sidecar {side.path}: [joints.{unknown[0]}] is not a "
@@ -382,7 +433,7 @@ def load_robot(
     if side_q is not None and len(side_q) != len(side_joints):
         raise ConfigError(f"sidecar {side.path}: initial_configuration has {len(side_q)} values "
                           f"for {len(side_joints)} joints ({', '.join(side_joints)})")
-    side_q_of = dict(zip(side_joints, side_q, strict=True)) if side_q is not None else {}
+    posture = dict(zip(side_joints, side_q, strict=True)) if side_q is not None else {}
     preset = find_preset(os.fspath(spec))
     wanted = joints or side.robot.get("controlled_joints") or (
         preset.controlled_joints if preset else None) or movable
@@ -391,38 +442,55 @@ def load_robot(
             raise JointError(jname, f"'{jname}' is not a movable joint of {name}.", movable)
     if len(set(wanted)) != len(wanted):
         raise ConfigError(f"controlled joints repeat a name: {list(wanted)}")
-    lock_names = [j for j in movable if j not in wanted]
+    return wanted, posture
+
+
+def _check_locked(locked: Mapping[str, float] | None, lock_names: list[str]
+                  ) -> dict[str, float]:
+    """The values given for locked joints, each checked to name a non-controlled joint."""
     locked = dict(locked or {})
     for jname in locked:
         if jname not in lock_names:
             raise JointError(jname, f"locked joint '{jname}' is not a non-controlled joint.",
                              lock_names)
-    q_full = q_ref if q_ref is not None else pin.neutral(full)
-    q_full = np.array(q_full, dtype=float)
-    for jname, value in {**side_q_of, **locked}.items():  # sidecar posture, then overrides
-        joint = full.joints[full.getJointId(jname)]
+    return locked
+
+
+def _locked_posture(src: _Source, values: Mapping[str, float]) -> np.ndarray:
+    """Configuration of the full model: the source's posture with ``values`` [rad or m] set."""
+    q_full = np.array(src.q_ref if src.q_ref is not None else pin.neutral(src.model),
+                      dtype=float)
+    for jname, value in values.items():  # sidecar posture, then overrides
+        joint = src.model.joints[src.model.getJointId(jname)]
         if joint.nq == 2:
             q_full[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
         else:
             q_full[joint.idx_q] = value
-    lock_ids = [full.getJointId(j) for j in lock_names]
-    if lock_ids:
-        if visual is not None:
-            model, visual = pin.buildReducedModel(full, visual, lock_ids, q_full)
-        else:
-            model = pin.buildReducedModel(full, lock_ids, q_full)
-    else:
-        model = full
-    names = tuple(model.names[i] for i in range(1, model.njoints))
+    return q_full
 
+
+def _reduce(full: pin.Model, visual: pin.GeometryModel | None, lock_names: list[str],
+            q_full: np.ndarray) -> tuple[pin.Model, pin.GeometryModel | None]:
+    """The model (and visual model) with ``lock_names`` locked at ``q_full``."""
+    lock_ids = [full.getJointId(j) for j in lock_names]
+    if not lock_ids:
+        return full, visual
+    if visual is not None:
+        return pin.buildReducedModel(full, visual, lock_ids, q_full)
+    return pin.buildReducedModel(full, lock_ids, q_full), None
+
+
+def _command_limits(model: pin.Model, names: Sequence[str], side: Sidecar,
+                    torque_limits: Mapping[str, float] | float | None,
+                    command_gain: Mapping[str, float] | float | None,
+                    command_limits: Mapping[str, float] | float | None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:math:`K` (27) and :math:`u^{max}` (40): argument, else sidecar, else URDF."""
     tau_override = _as_map(torque_limits, names, "torque limit")
     k_override = _as_map(command_gain, names, "command gain")
     u_override = _as_map(command_limits, names, "command limit")
     gain = np.ones(len(names))
     u_max = np.empty(len(names))
-    visc = np.array(model.damping, dtype=float)
-    f_pos = np.array(model.friction, dtype=float)
-    f_neg = f_pos.copy()
     for i, jname in enumerate(names):
         entry = side.joints.get(jname, {})
         gain[i] = k_override.get(jname, entry.get("command_gain", 1.0))
@@ -438,10 +506,25 @@ def load_robot(
                 )
             u = tau / gain[i]
         u_max[i] = u
+    return gain, u_max
+
+
+def _friction(model: pin.Model, names: Sequence[str], side: Sidecar) -> Friction:
+    """Viscous and Coulomb friction: the sidecar's, else URDF ``<dynamics>``."""
+    visc = np.array(model.damping, dtype=float)
+    f_pos = np.array(model.friction, dtype=float)
+    f_neg = f_pos.copy()
+    for i, jname in enumerate(names):
+        entry = side.joints.get(jname, {})
         visc[i] = entry.get("viscous", visc[i])
         f_pos[i] = entry.get("coulomb_positive", f_pos[i])
         f_neg[i] = entry.get("coulomb_negative", entry.get("coulomb_positive", f_neg[i]))
-    counts = _joint_speed_and_counts(model, names, side, velocity_limits)
+    return Friction(visc, f_pos, f_neg)
+
+
+def _initial_configuration(full: pin.Model, q_full: np.ndarray, names: Sequence[str],
+                           q_initial: Sequence[float] | np.ndarray | None) -> np.ndarray:
+    """``q_initial``, else the controlled joints' values in ``q_full`` (continuous: angles)."""
     if q_initial is None:
         idx = [full.joints[full.getJointId(j)] for j in names]
         q_initial = [
@@ -451,27 +534,7 @@ def load_robot(
     if len(q_initial) != len(names):
         raise ConfigError(f"initial configuration needs {len(names)} values, got "
                           f"{len(q_initial)}")
-    if visual is None and visual_error:
-        log.warning("no visual geometry for %s: %s", name, visual_error)
-    return Robot(
-        name=name,
-        model=model,
-        visual_model=visual,
-        joint_names=names,
-        command_gain=gain,
-        command_limit=u_max,
-        friction=friction or Friction(visc, f_pos, f_neg),
-        q_initial=np.array(q_initial, dtype=float),
-        command_unit=command_unit or side.robot.get(
-            "command_unit",  # K = 1: u is the joint effort, N·m or N (prismatic)
-            label(joint_kinds(model), "effort") if np.all(gain == 1) else "command"),
-        tool_frame=side.robot.get("tool_frame", ""),
-        urdf_path=urdf,
-        package_dirs=dirs,
-        visual_error=visual_error,
-        spec=os.fspath(spec),
-        encoder_counts=counts,
-    )
+    return np.array(q_initial, dtype=float)
 
 
 def _joint_speed_and_counts(model: pin.Model, names: Sequence[str], side: Sidecar,
