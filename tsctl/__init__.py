@@ -2,7 +2,8 @@
 
 from . import numba_cache  # noqa: F401  (first: sets NUMBA_CACHE_DIR before numba compiles)
 from ._version import __version__
-from .control import ComputedTorque, ScalingGains, TimeScalingController, TrackingGains
+from .control import (ComputedTorque, LookaheadController, ScalingGains, TimeScalingController,
+                      TrackingGains)
 from .exceptions import TsctlError
 from .friction import Friction
 from .model_error import ModelError, estimate_and_plant, make_plant
@@ -14,6 +15,7 @@ from .simulate import simulate
 __all__ = [
     "ComputedTorque",
     "Friction",
+    "LookaheadController",
     "Metrics",
     "ModelError",
     "Reference",

@@ -1,0 +1,164 @@
+"""The look-ahead controller: never crosses the bounds, at near-optimal speed."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scenarios import circle_for, paper_reference, robot
+
+import tsctl
+from tsctl.control import CONTROLLERS, LookaheadController, TrackingGains
+from tsctl.control.lookahead_kernels import lookahead_bound, select_path_acceleration
+from tsctl.paths import PointToPoint
+from tsctl.planning.viable_kernels import interpolate
+from tsctl.timing import RestToRest
+
+PAPER_PLANT_ERROR = tsctl.ModelError(mass_scale=1.2)
+
+
+def saturating_point_to_point() -> tsctl.Reference:
+    """The paper's arm, a move whose nominal 0.4 s timing saturates the classical controller."""
+    return tsctl.Reference(PointToPoint([1.0, 0.0], [-1.0, 1.5]), RestToRest(1.0, 2.0, 0.4))
+
+
+def tight_circle(name: str) -> tuple[tsctl.Robot, tsctl.Reference]:
+    """A circle in two loaded joints whose limits are cut to 60 % of the nominal peak.
+
+    The construction of ``tests/test_other_robots.py``: the nominal timing is torque-limited.
+    """
+    r = robot(name)
+    ref = circle_for(r, {"panda": (1, 3), "ur5": (1, 2)}[name], radius=0.4, speed=6.0)
+    nominal = tsctl.simulate(tsctl.ComputedTorque(r, ref), duration=4.0)
+    peak = np.abs(nominal.u).max(axis=0)
+    floor = np.maximum(1.2 * np.abs(nominal.u[0]), 0.3 * r.command_limit)
+    limit = np.minimum(r.command_limit, np.maximum(0.6 * peak, floor))
+    return r.replace(command_limit=limit), ref
+
+
+@pytest.fixture(scope="module")
+def paper_exact():
+    r = robot("citedi_2dof")
+    return tsctl.simulate(LookaheadController(r, paper_reference()), duration=10.0)
+
+
+@pytest.fixture(scope="module")
+def paper_plus_20():
+    r = robot("citedi_2dof")
+    plant = tsctl.make_plant(r, PAPER_PLANT_ERROR)
+    return {cls.name: tsctl.simulate(cls(r, paper_reference()), plant, duration=10.0)
+            for cls in (LookaheadController, tsctl.TimeScalingController)}
+
+
+def test_registered_and_exported():
+    """`lookahead` is a controller name of the registry and of the public API."""
+    assert CONTROLLERS["lookahead"] is LookaheadController
+    assert tsctl.LookaheadController is LookaheadController
+
+
+def test_selection_keeps_torque_bounds_first():
+    """Inside [min, min(max, look-ahead)] when possible; the torque bound wins a conflict."""
+    assert select_path_acceleration(5.0, -1.0, 2.0, 3.0) == (2.0, False, False)
+    assert select_path_acceleration(5.0, -1.0, 4.0, 3.0) == (3.0, False, False)
+    assert select_path_acceleration(-5.0, -1.0, 4.0, 3.0) == (-1.0, False, False)
+    assert select_path_acceleration(5.0, -1.0, 4.0, -2.0) == (-1.0, False, True)
+    a, crossed, conflict = select_path_acceleration(5.0, 1.0, -1.0, -50.0)  # bounds crossed
+    assert crossed and conflict and a == -1.0  # as (26) but not below the crossed max
+
+
+@pytest.mark.parametrize("sigma_dot", [0.0, 0.3, 2.0])
+def test_lookahead_bound_puts_the_next_state_on_the_boundary(sigma_dot):
+    """With the bound held one period, the next state lies in the set; a bit more leaves it."""
+    X = np.array([4.0, 3.5, 3.0, 2.0, 1.0, 0.0])
+    grid = np.array([1.0, 0.01, 0.0])  # sigma_0, Delta, finite
+    dt, sigma = 1e-3, 1.022
+    x_now = min(sigma_dot**2, interpolate(X, 1.0, 0.01, False, sigma)[0])
+    sd = math.sqrt(x_now)
+    bound = lookahead_bound(sigma, sd, dt, X, grid, 1.0)
+    for a, inside in ((bound, True), (bound + 1e-3 * max(1.0, abs(bound)), False)):
+        nxt = sigma + sd * dt + 0.5 * a * dt * dt
+        gap = (sd + a * dt) ** 2 - interpolate(X, 1.0, 0.01, False, nxt)[0]
+        assert (gap <= 1e-12) == inside, (a, gap)
+
+
+def test_command_is_computed_torque_with_the_chosen_path_acceleration():
+    """u = K^-1 [RNEA(q, q_dot, q_d' sigma_ddot + q_d'' sigma_dot^2 + Kv e_dot + Kp e) + f]."""
+    r = robot("citedi_2dof")
+    ctl = LookaheadController(r, paper_reference())
+    q, v = np.array([0.9, 0.2]), np.array([0.3, -0.4])
+    ctl.state[3:5] = 1.3, 0.8  # sigma, sigma_dot
+    u = ctl.step(1.5, q, v)
+    d = ctl.diagnostics
+    s, s_dot, s_ddot = ctl.reference.timing.evaluate(1.5)
+    c, c_dot = d.sigma / s, (d.sigma_dot - d.sigma / s * s_dot) / s
+    sigma_ddot = d.c_ddot * s + 2 * c_dot * s_dot + c * s_ddot  # (13)
+    qd, dqd, ddqd = ctl.reference.path.evaluate(1.3)
+    a = (dqd * sigma_ddot + ddqd * 0.8**2 + 3.5 * (dqd * 0.8 - v) + 70.0 * (qd - q))
+    tau = pin.rnea(r.model, r.model.createData(), q, v, a) + r.friction.torque(v)
+    np.testing.assert_allclose(u, tau / r.command_gain, rtol=1e-10)
+    assert d.c == pytest.approx(1.3 / s) and d.sigma == 1.3 and d.sigma_dot == 0.8
+    assert d.c_ddot_min <= d.c_ddot <= d.c_ddot_max
+    assert np.all(np.abs(u) <= r.command_limit * (1 + 1e-12))
+
+
+def test_model_update_refreshes_the_viable_set():
+    """The adaptation hook recomputes the set for the new parameters and margin."""
+    r = robot("citedi_2dof")
+    ctl = LookaheadController(r, paper_reference())
+    before = ctl.viable.x_max.copy()
+    heavy = tsctl.make_plant(r, PAPER_PLANT_ERROR)
+    ctl.model_updated(tsctl.planning.dynamic_parameters(heavy), 0.8)
+    assert ctl.margin == 0.8 and np.all(ctl.viable.x_max < before)
+
+
+@pytest.mark.slow
+def test_paper_circle_exact_model(paper_exact):
+    """Paper's circle, exact model: no crossing, no saturation, on the path, >= 0.95 optimum."""
+    m = paper_exact.metrics(last=3.0)
+    assert m.crossed_steps == 0 and not paper_exact.saturated.any()
+    assert m.conflict_steps == 0
+    assert m.rms_error <= 0.005, m.rms_error
+    assert m.optimum_ratio >= 0.95, m.optimum_ratio
+    assert np.allclose(paper_exact.c * np.array([
+        tsctl.timing.PaperTiming().evaluate(t)[0] for t in paper_exact.t]), paper_exact.sigma)
+
+
+@pytest.mark.slow
+def test_paper_circle_plant_plus_20_guard(paper_plus_20):
+    """Plant +20 %, no identification: completes, error and saturation <= 1.25x time-scaling's."""
+    la, ts = paper_plus_20["lookahead"], paper_plus_20["time-scaling"]
+    ml, mt = la.metrics(), ts.metrics()
+    assert la.t.size == ts.t.size == 10000
+    assert ml.rms_error <= 1.25 * mt.rms_error, (ml.rms_error, mt.rms_error)
+    sat_l, sat_t = la.saturated.any(axis=1).mean(), ts.saturated.any(axis=1).mean()
+    assert sat_l <= 1.25 * sat_t, (sat_l, sat_t)
+    assert la.r.min() < 1.0  # the robustness loop shrank the set
+
+
+@pytest.mark.slow
+def test_saturating_point_to_point_finishes_at_rest():
+    """Exact model: sigma ends at s_f, the arm within 1e-3 rad of the goal, unsaturated, fast.
+
+    Gains 200 / 20: with the paper's 70 / 3.5 static friction holds the arm 2e-3 rad off.
+    """
+    r = robot("citedi_2dof")
+    ref = saturating_point_to_point()
+    assert tsctl.simulate(tsctl.ComputedTorque(r, ref), duration=1.0).saturated.any()
+    res = tsctl.simulate(LookaheadController(r, ref, gains=TrackingGains(200.0, 20.0)))
+    m = res.metrics()
+    assert res.finished and res.sigma[-1] == ref.s_end
+    assert np.abs(res.q[-1] - np.array([-1.0, 1.5])).max() <= 1e-3
+    assert not res.saturated.any() and m.crossed_steps == 0
+    assert m.optimum_ratio >= 0.9, m.optimum_ratio
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:joint .* left its range")  # the classical check run
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_torque_limited_circles_of_other_arms(name):
+    """Panda and UR5 circles that the nominal timing makes torque-limited: unsaturated, on path."""
+    tight, ref = tight_circle(name)
+    assert tsctl.simulate(tsctl.ComputedTorque(tight, ref), duration=2.0).saturated.any()
+    res = tsctl.simulate(LookaheadController(tight, ref), duration=4.0)
+    assert not res.saturated.any()
+    assert res.metrics().rms_error <= 0.005, res.metrics().rms_error

@@ -1,0 +1,174 @@
+"""The viable set: its boundary is controllable, it is maximal, and its optimum is toppra's."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scenarios import paper_reference, robot
+
+import tsctl
+from tsctl.exceptions import ConfigError
+from tsctl.paths import Circle, PointToPoint
+from tsctl.planning import ViableSet, dynamic_parameters, time_optimum
+
+
+def u_interval(r: tsctl.Robot, path, sigma: float, x: float, mu: float) -> tuple[float, float]:
+    """Admissible sigma_ddot at (sigma, sigma_dot = sqrt x) from RNEA and Friction.torque."""
+    model, data = r.model, r.model.createData()
+    q, dq, ddq = path.evaluate(sigma)
+    pq, v, zero = r.pin_q(q), dq * math.sqrt(x), np.zeros(r.dof)
+    tau0 = pin.rnea(model, data, pq, v, ddq * x) + r.friction.torque(v)  # at sigma_ddot = 0
+    m_dq = pin.rnea(model, data, pq, zero, dq) - pin.rnea(model, data, pq, zero, zero)
+    lo, hi = -math.inf, math.inf
+    limit = mu * r.torque_limit
+    for i in range(r.dof):
+        if abs(m_dq[i]) < 1e-12:
+            assert abs(tau0[i]) <= limit[i] * (1 + 1e-9)
+            continue
+        a, b = (limit[i] - tau0[i]) / m_dq[i], (-limit[i] - tau0[i]) / m_dq[i]
+        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
+    return lo, hi
+
+
+def boundary_gaps(r, path, vs: ViableSet) -> np.ndarray:
+    """Per grid point (but the last), how far the boundary state misses an admissible step."""
+    X, delta = vs.x_max, vs.delta
+    gaps = []
+    for k in range(len(vs.grid) - 1):
+        lo, hi = u_interval(r, path, vs.grid[k], X[k], vs.margin)
+        hi = min(hi, (X[k + 1] - X[k]) / (2 * delta))  # x_{k+1} <= X_{k+1}
+        lo = max(lo, -X[k] / (2 * delta))  # x_{k+1} >= 0
+        gaps.append((lo - hi) / max(1.0, abs(lo), abs(hi)))
+    return np.array(gaps)
+
+
+def random_path(draw, r: tsctl.Robot):
+    """A circle or a point-to-point move in two joints of ``r``, near its initial pose."""
+    joints = tuple(sorted(draw(st.sampled_from([(0, 1), (1, 3), (0, 2)] if r.dof > 3
+                                                else [(0, 1)]))))
+    if draw(st.booleans()):
+        center = np.array(r.q_initial, dtype=float)
+        return Circle(center=center, radius=draw(st.floats(0.1, 1.0)),
+                      speed=draw(st.floats(1.0, 8.0)), joints=joints)
+    start = np.array(r.q_initial, dtype=float)
+    goal = start.copy()
+    goal[list(joints)] += [draw(st.floats(-1.5, 1.5)), draw(st.floats(-1.5, 1.5))]
+    assume(np.linalg.norm(goal - start) > 0.1)
+    return PointToPoint(start, goal)
+
+
+@st.composite
+def cases(draw):
+    r = robot(draw(st.sampled_from(["citedi_2dof", "panda"])))
+    model = tsctl.make_plant(r, tsctl.ModelError(mass_scale=draw(st.floats(0.8, 1.3))))
+    return model, random_path(draw, r), draw(st.floats(0.5, 1.0))
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cases())
+def test_boundary_states_have_an_admissible_step_inside(case):
+    """From every boundary state of a fine grid, some admissible sigma_ddot stays inside.
+
+    Checked against Pinocchio's RNEA and the friction model directly (exact viscous and
+    Coulomb term), not the regressor rows the set was computed from.
+    """
+    model, path, mu = case
+    vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
+                   points=200)
+    assume(vs.feasible)
+    gaps = boundary_gaps(model, path, vs)
+    assert gaps.max() <= 1e-9, (path, mu, gaps.max(), int(gaps.argmax()))
+
+
+def test_boundary_is_maximal_without_friction():
+    """Without friction the bound is exact: just above the boundary no step stays inside."""
+    r = robot("citedi_2dof").replace(friction=tsctl.Friction.zero(2))
+    path = paper_reference().path
+    vs = ViableSet(r, path, 1.0, margin=0.9, points=120)
+    X, delta = vs.x_max, vs.delta
+    for k in range(len(vs.grid) - 1):
+        x = X[k] * (1 + 1e-6) + 1e-12
+        lo, hi = u_interval(r, path, vs.grid[k], x, 0.9)
+        assert max(lo, -x / (2 * delta)) > min(hi, (X[k + 1] - x) / (2 * delta)), k
+
+
+def test_finite_set_ends_at_rest_and_periodic_set_closes():
+    """A finite path's set is 0 at s_f; a periodic one's repeats after one period."""
+    r = robot("citedi_2dof")
+    finite = ViableSet(r, PointToPoint([1.0, 0.0], [-1.0, 1.5]), 1.0, 2.0, points=100)
+    assert finite.x_max[-1] == 0.0 and finite.x_max[:-1].min() > 0.0
+    periodic = ViableSet(r, paper_reference().path, 1.0, points=100)
+    assert periodic.x_max[0] == periodic.x_max[-1]
+    assert np.all(periodic.x_max <= periodic.x_mvc * (1 + 1e-12))
+    assert periodic.x_max.min() < 0.9 * periodic.x_mvc.max()  # the pass did something
+
+
+def test_refresh_equals_a_new_set_and_calls_no_dynamics(monkeypatch):
+    """refresh(theta) of a heavier plant equals the set built from that plant, without RNEA."""
+    r = robot("panda")
+    path = Circle(center=r.q_initial, radius=0.3, speed=3.0, joints=(1, 3))
+    heavy = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
+    heavy = heavy.replace(friction=heavy.friction.scaled(3.0))
+    expected = ViableSet(heavy, path, 1.0, margin=0.8, points=150).x_max
+    vs = ViableSet(r, path, 1.0, margin=0.95, points=150)
+    theta = dynamic_parameters(heavy)
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("refresh called Pinocchio")
+
+    for name in ("rnea", "computeJointTorqueRegressor", "crba", "nonLinearEffects"):
+        monkeypatch.setattr(pin, name, forbidden)
+    assert vs.refresh(theta, 0.8)
+    np.testing.assert_allclose(vs.x_max, expected, rtol=1e-9)
+
+
+def test_velocity_limit_caps_the_set():
+    """With joint speed limits, |q_d'| sigma_dot <= v_max on the whole set; without, unchanged."""
+    r = robot("citedi_2dof")
+    path = paper_reference().path
+    free = ViableSet(r, path, 1.0, points=100)
+    v_max = np.array([3.0, 4.0])
+    capped = ViableSet(r, path, 1.0, points=100, velocity_limit=v_max)
+    dq = path.derivatives(capped.grid)[1]
+    assert np.all(np.abs(dq) * np.sqrt(capped.x_max)[:, None] <= v_max * (1 + 1e-9))
+    assert np.all(capped.x_max <= free.x_max)
+    assert capped.x_max.max() < free.x_max.max()
+    none = ViableSet(r, path, 1.0, points=100, velocity_limit=None)
+    np.testing.assert_array_equal(none.x_max, free.x_max)
+
+
+def test_bad_inputs_are_config_errors():
+    """Margin, grid and parameter vector are checked with one-line errors."""
+    r = robot("citedi_2dof")
+    path = paper_reference().path
+    with pytest.raises(ConfigError, match="margin"):
+        ViableSet(r, path, 1.0, margin=1.5)
+    with pytest.raises(ConfigError, match="points"):
+        ViableSet(r, path, 1.0, points=3)
+    vs = ViableSet(r, path, 1.0, points=50)
+    with pytest.raises(ConfigError, match="theta"):
+        vs.refresh(np.zeros(3))
+    with pytest.raises(ConfigError, match="velocity_limit"):
+        ViableSet(r, path, 1.0, points=50, velocity_limit=[1.0])
+
+
+@pytest.mark.parametrize("task", ["circle", "point-to-point"])
+def test_optimum_matches_toppra_within_one_percent(task):
+    """The optimum of the set (mu = 1) is toppra's time-optimal timing within 1 %."""
+    pytest.importorskip("toppra")
+    from tsctl.planning import plan_toppra
+
+    r = robot("citedi_2dof")
+    if task == "circle":
+        path = paper_reference().path
+        speed, _ = time_optimum(r, path, 1.0)
+        plan = plan_toppra(r, path, 1.0, margin=1.0, segments=400)
+        assert speed == pytest.approx(plan.mean_speed, rel=0.01), (speed, plan.mean_speed)
+    else:
+        path = PointToPoint([1.0, 0.0], [-1.0, 1.5])
+        _, duration = time_optimum(r, path, 1.0, 2.0)
+        plan = plan_toppra(r, path, 1.0, 2.0, margin=1.0, segments=400)
+        assert duration == pytest.approx(plan.duration, rel=0.01), (duration, plan.duration)

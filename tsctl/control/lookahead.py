@@ -1,0 +1,180 @@
+r"""Look-ahead time scaling: the paper's bounds (17)-(21) plus a bound from the viable set.
+
+The controller keeps the paper's structure: computed torque on :math:`q_d(\sigma)`, the
+instantaneous torque bounds at the measured state with the full limits, and the timing
+law :math:`s(t)` as the speed the user asks for. It adds one bound: the reference state
+:math:`(\sigma, \dot\sigma)` of the next step must stay inside the viable set of the path
+(:class:`tsctl.planning.ViableSet`), computed with a margin :math:`\mu < 1` on the
+limits so that the feedback terms keep the rest (``docs/method.md``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..planning.viable import ViableSet
+from ..reference import Reference
+from ..robot import Robot
+from . import lookahead_kernels as LK
+from .controller import Controller, Diagnostics, _Flag, check_measurement
+from .gains import TrackingGainRows, TrackingGains, _positive
+from .kernels import tracking_command
+
+END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
+
+
+class LookaheadDiagnostics(Diagnostics):
+    """:class:`~tsctl.control.Diagnostics` plus ``conflict``: the look-ahead bound lay below
+    the torque lower bound, and the torque bound won.
+    """
+
+    SCALARS = Diagnostics.SCALARS + ("conflict",)
+    __slots__ = ()
+    conflict = _Flag(LK.CONFLICT, "Whether the look-ahead bound was below the torque bound")
+
+    def __init__(self, n: int) -> None:
+        super().__init__(n)
+        self.values = np.append(self.values, 0.0)
+
+
+class LookaheadController(TrackingGainRows, Controller):
+    r"""Computed torque on :math:`q_d(\sigma)` with :math:`\ddot\sigma` inside the torque
+    bounds and the viable set.
+
+    :math:`\sigma` and :math:`\dot\sigma` are the controller's states, integrated with
+    :math:`\ddot\sigma` held over the period; :math:`c = \sigma/s` is reported. The law
+    steers the path speed to the timing law's:
+
+    .. math::
+
+        \ddot\sigma^* = \ddot s + k_{v\sigma}(\dot s - \dot\sigma)
+        \;[+\, k_{p\sigma}(s - \sigma) \text{ on a finite path}]
+
+    then :math:`\ddot\sigma = \mathrm{sat}(\ddot\sigma^*; \ddot\sigma^{min},
+    \min(\ddot\sigma^{max}, \ddot\sigma^{la}))`, with the torque bounds of (17)-(21) at
+    the measured state (full limits) and :math:`\ddot\sigma^{la}` the largest
+    :math:`\ddot\sigma` whose next state is in the viable set
+    (:func:`tsctl.control.lookahead_kernels.lookahead_bound`). When
+    :math:`\ddot\sigma^{la} < \ddot\sigma^{min}` the torque bound wins and the step is
+    counted as a conflict (``conflict``). A finite path ends at rest at :math:`s_f` (the viable set is
+    0 there): once the timing law has ended, the law asks for :math:`+\infty` and the
+    look-ahead bound alone brings :math:`\sigma` along the set's boundary to rest at
+    :math:`s_f`; from then on the reference holds :math:`q_d(s_f)`.
+
+    Parameters
+    ----------
+    robot, reference, gains, rate:
+        As :class:`~tsctl.TimeScalingController`.
+    margin:
+        :math:`\mu`, fraction of the limits the viable set may use (default 0.95): the
+        rest is kept for the feedback terms.
+    points:
+        Grid points of the viable set, over one period or :math:`[s_0, s_f]`.
+    kp_sigma, kv_sigma:
+        :math:`k_{p\sigma}` [1/s²], :math:`k_{v\sigma}` [1/s] of the law.
+    k_down, k_up:
+        Rates [1/s] of the robustness loop: the look-ahead bound uses
+        :math:`\rho X(\sigma)`, and :math:`\dot\rho = -k_\downarrow\rho` on every step
+        whose bounds crossed or conflicted, :math:`\dot\rho = k_\uparrow(1 - \rho)` on
+        the others (:math:`\rho` starts at 1, reported as ``r``). With a model that
+        holds, no step crosses and :math:`\rho = 1`; with an optimistic one, the set
+        shrinks to where the limits suffice.
+    velocity_limit:
+        Optional joint speed limits [rad/s] of the viable set.
+
+    Attributes
+    ----------
+    viable:
+        The :class:`~tsctl.planning.ViableSet` of the estimate; ``viable.refresh(theta)``
+        updates it for new parameters (the next step uses it).
+    """
+
+    name = "lookahead"
+
+    def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
+                 rate: float = 1000.0, margin: float = 0.95, points: int = 400,
+                 kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
+                 k_up: float = 0.1, velocity_limit: np.ndarray | None = None) -> None:
+        self._init_gains(gains, robot.dof)
+        self._work = np.empty((2, robot.dof))
+        super().__init__(robot, reference, rate)
+        self._s_end = reference.s_end
+        self._finite = reference.finite
+        self._t_end = reference.timing.t_end
+        if self._finite and not self._s_end > reference.timing.s_start:
+            raise ConfigError("the task does not advance: s_f <= s_0")
+        s0 = reference.timing.s_start
+        self.viable = ViableSet(robot, reference.path, s0,
+                                self._s_end if self._finite else None, margin=margin,
+                                points=points, velocity_limit=velocity_limit)
+        if not self.viable.feasible:
+            raise ConfigError(f"the path is not viable for {robot.name} within {margin:g} of "
+                              "the limits: no speed, not even rest, keeps it admissible")
+        self.margin = float(margin)
+        self._law = np.array([_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma),
+                              self.dt, _positive("k_down", k_down), _positive("k_up", k_up)])
+        self._grid = np.array([self.viable.s_start, self.viable.delta,
+                               1.0 if self.viable.periodic else 0.0])
+
+    def model_updated(self, theta: np.ndarray, margin: float) -> None:
+        """Refresh the viable set for the new parameters ``theta`` and margin μ (adaptation)."""
+        self.viable.refresh(theta, margin)
+        self.margin = float(margin)
+
+    def reset(self) -> None:
+        r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`."""
+        super().reset()
+        s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
+        self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0])
+        self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
+
+    @property
+    def finished(self) -> bool:
+        """Whether :math:`\\sigma` has reached the end :math:`s_f` of a finite path."""
+        return self.state[LK.SIGMA_STATE] >= self._s_end
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Command :math:`u` [command unit]; advances :math:`\\sigma, \\dot\\sigma`.
+
+        Python evaluates the timing law and the path, Pinocchio :math:`\\hat C\\dot q +
+        \\hat g` and :math:`\\hat M`; the rest is one compiled call,
+        :func:`tsctl.control.lookahead_kernels.lookahead_command`.
+        """
+        s, s_dot, s_ddot = self.reference.timing.evaluate(t)
+        state, s_end = self.state, self._s_end
+        if state[LK.SIGMA_STATE] >= s_end - END_TOLERANCE * max(1.0, abs(s_end)):
+            return self._hold(q, v, s)
+        check_measurement(q, v)
+        d, m = self.diagnostics, self.estimate
+        qd, dqd, ddqd = self.reference.path.evaluate(state[LK.SIGMA_STATE])
+        nle, M = m.dynamics_terms(q, v)
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
+        LK.lookahead_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, self._finite,
+                             self._finite and t >= self._t_end, nle, M,
+                             self._gains, m.kernel_model, self._law, self._grid,
+                             self.viable.x_max, state, u, v_ref, d.values, self._work)
+        d.q_ref, d.v_ref = qd, v_ref
+        return u
+
+    def _hold(self, q: np.ndarray, v: np.ndarray, s: float) -> np.ndarray:
+        """At :math:`s_f`: computed torque on :math:`q_d(s_f)` at rest."""
+        d, m, s_end = self.diagnostics, self.estimate, self._s_end
+        self.state[LK.SIGMA_STATE], self.state[LK.SIGMA_DOT_STATE] = s_end, 0.0
+        c = s_end / s
+        rho = self.state[LK.RHO_STATE]
+        self.state[:3] = c, 0.0, rho
+        d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot, d.r = s_end, 0.0, c, 0.0, 0.0, rho
+        d.c_ddot_min, d.c_ddot_max, d.crossed, d.conflict = -math.inf, math.inf, False, False
+        check_measurement(q, v)
+        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
+        nle, M = m.dynamics_terms(q, v)
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
+        tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, self._gains, m.kernel_model, u,
+                         v_ref, self._work[0])
+        d.q_ref, d.v_ref = qd, v_ref
+        return u

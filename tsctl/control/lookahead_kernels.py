@@ -1,0 +1,164 @@
+r"""Compiled arithmetic of the look-ahead step (numba), one call per step.
+
+Layouts as in :mod:`tsctl.control.kernels`, plus:
+
+``state``
+    ``[c, ċ, r, σ, σ̇, ρ]``: the first three as every controller reports them
+    (:math:`r = \rho`), then the integrated path position and speed and the scale
+    :math:`\rho` of the viable set (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`,
+    :data:`RHO_STATE`).
+``law``
+    ``[k_pσ, k_vσ, Δt, k_↓, k_↑]`` (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`,
+    :data:`K_DOWN`, :data:`K_UP`).
+``viable``
+    ``[σ_0, Δ, periodic]`` of the viable set's grid; ``X`` its :math:`X_k`.
+``diag``
+    The scalar row of :class:`tsctl.control.lookahead.LookaheadDiagnostics`: the row of
+    :mod:`tsctl.control.kernels` followed by :data:`CONFLICT`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..planning.viable_kernels import interpolate
+from .kernels import (
+    C_DDOT,
+    C_DDOT_MAX,
+    C_DDOT_MIN,
+    CROSSED,
+    DIAG_C,
+    DIAG_C_DOT,
+    DIAG_R,
+    INV_GAIN,
+    LIMIT,
+    SIGMA,
+    SIGMA_DOT,
+    tracking_command,
+)
+from .scaling_bounds import scaling_bounds
+
+SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE = 3, 4, 5
+KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP = range(5)
+GRID_START, GRID_STEP, GRID_PERIODIC = range(3)
+CONFLICT = 9
+
+
+@njit(cache=True)
+def lookahead_bound(sigma: float, sigma_dot: float, dt: float, X: np.ndarray,
+                    viable: np.ndarray, rho: float) -> float:
+    r"""Largest :math:`\ddot\sigma`, held for ``dt``, whose next state is in the viable set.
+
+    The set is scaled by ``rho`` :math:`= \rho \in (0, 1]`: :math:`\dot\sigma^2 \le
+    \rho X(\sigma)`.
+
+    With :math:`\sigma' = \sigma + \dot\sigma\Delta t + \ddot\sigma\Delta t^2/2`,
+    :math:`\dot\sigma' = \dot\sigma + \ddot\sigma\Delta t` and :math:`X` linear around
+    :math:`\sigma_p = \sigma + \dot\sigma\Delta t` (value :math:`X_p`, slope :math:`X'`),
+    :math:`\dot\sigma'^2 \le X(\sigma')` reads
+
+    .. math::
+
+        \Delta t^2\ddot\sigma^2 + (2\dot\sigma\Delta t - X'\Delta t^2/2)\ddot\sigma
+        + \dot\sigma^2 - X_p \le 0,
+
+    whose larger root is returned. Without a real root (the state is already outside) it
+    returns the minimiser, the strongest braking the quadratic asks for.
+    """
+    x_p, slope = interpolate(X, viable[GRID_START], viable[GRID_STEP],
+                             viable[GRID_PERIODIC] != 0.0, sigma + sigma_dot * dt)
+    x_p, slope = rho * max(x_p, 0.0), rho * slope
+    qa = dt * dt
+    qb = 2.0 * sigma_dot * dt - 0.5 * slope * qa
+    qc = sigma_dot * sigma_dot - x_p
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return -qb / (2.0 * qa)
+    return (-qb + math.sqrt(disc)) / (2.0 * qa)
+
+
+@njit(cache=True)
+def select_path_acceleration(target: float, lo: float, hi: float,
+                             lookahead: float) -> tuple[float, bool, bool]:
+    r"""The :math:`\ddot\sigma` used, and whether the bounds crossed / conflicted.
+
+    Torque bounds :math:`[\ddot\sigma^{min}, \ddot\sigma^{max}]` non-empty: the law's
+    ``target`` clipped to :math:`[\ddot\sigma^{min}, \min(\ddot\sigma^{max},
+    \ddot\sigma^{la})]`; if the look-ahead bound is below :math:`\ddot\sigma^{min}`
+    (conflict) the torque bound wins: :math:`\ddot\sigma^{min}`, the hardest braking
+    within the limits. Bounds crossed: as (26), :math:`\min(v, \ddot\sigma^{min})` with
+    :math:`v = \min(\text{target}, \ddot\sigma^{la})`, but not below
+    :math:`\ddot\sigma^{max}` (the look-ahead bound can ask for far more braking than
+    the actuators give; between the crossed bounds each joint violates at most one).
+    """
+    conflict = lookahead < lo
+    if hi < lo:  # as (26), kept within [hi, lo]: no joint is pushed past both bounds
+        v = min(target, lookahead)
+        return max(lo if lo < v else v, hi), True, conflict
+    if conflict:
+        return lo, False, True
+    return max(lo, min(target, hi, lookahead)), False, False
+
+
+@njit(cache=True)
+def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
+                      ddqd: np.ndarray, s: float, s_dot: float, s_ddot: float, finite: bool,
+                      arrive: bool,
+                      nle: np.ndarray, M: np.ndarray, gains: np.ndarray, model: np.ndarray,
+                      law: np.ndarray, viable: np.ndarray, X: np.ndarray, state: np.ndarray,
+                      u: np.ndarray, v_ref: np.ndarray, diag: np.ndarray,
+                      work: np.ndarray) -> None:
+    r"""One look-ahead step: ``u`` of (17) in :math:`\ddot\sigma`, ``state`` advanced, ``diag``.
+
+    :math:`u = \beta_{1\sigma}\ddot\sigma + \beta_{2\sigma}` with
+    :math:`\beta_{1\sigma} = K^{-1}\hat M q_d'` and :math:`\beta_{2\sigma}` of (19) at
+    :math:`\gamma = 0` (:func:`tsctl.control.kernels.tracking_command`); the torque bounds
+    on :math:`\ddot\sigma` by :func:`tsctl.control.scaling_bounds` (the form of
+    (20)-(21)); the law :math:`\ddot\sigma^* = \ddot s + k_{v\sigma}(\dot s - \dot\sigma)
+    [+ k_{p\sigma}(s - \sigma)` on a finite path]; ``arrive`` (a finite timing law has
+    ended): :math:`\ddot\sigma^* = +\infty`, the look-ahead bound alone brings
+    :math:`\sigma` to rest at :math:`s_f`; :func:`lookahead_bound`,
+    :func:`select_path_acceleration`; :math:`\dot\sigma \ge 0`. Reported in the
+    paper's coordinates: :math:`c = \sigma/s`, :math:`\dot c = (\dot\sigma - c\dot s)/s`,
+    :math:`\ddot c = (\ddot\sigma - \gamma)/s` with :math:`\gamma` of (14), (13).
+    """
+    n = q.shape[0]
+    sigma, sigma_dot, dt = state[SIGMA_STATE], state[SIGMA_DOT_STATE], law[LAW_DT]
+    tracking_command(q, v, qd, dqd, ddqd, sigma_dot, 0.0, nle, M, gains, model, u, v_ref,
+                     work[0])  # u = beta2 (19) with gamma = 0
+    beta1 = work[1]
+    for i in range(n):
+        m_dqd = 0.0
+        for j in range(n):
+            m_dqd += M[i, j] * dqd[j]
+        beta1[i] = m_dqd * model[INV_GAIN, i]  # K⁻¹ M̂ q_d'
+    lo, hi = scaling_bounds(beta1, u, model[LIMIT])
+    rho = state[RHO_STATE]
+    bound = lookahead_bound(sigma, sigma_dot, dt, X, viable, rho)
+    target = s_ddot + law[KV_SIGMA] * (s_dot - sigma_dot)
+    if arrive:
+        target = math.inf
+    elif finite:
+        target += law[KP_SIGMA] * (s - sigma)
+    a, crossed, conflict = select_path_acceleration(target, lo, hi, bound)
+    a = max(a, -sigma_dot / dt)  # never backwards along the path
+    for i in range(n):
+        u[i] += beta1[i] * a
+    state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a
+    state[SIGMA_DOT_STATE] = sigma_dot + dt * a
+    if crossed or conflict:  # robustness loop: the limits were reached, shrink the set
+        state[RHO_STATE] = rho - dt * law[K_DOWN] * rho
+    else:  # recover towards the whole set
+        state[RHO_STATE] = rho + dt * law[K_UP] * (1.0 - rho)
+    c = sigma / s
+    c_dot = (sigma_dot - c * s_dot) / s
+    gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
+    state[0], state[1], state[2] = c, c_dot, rho  # as reported at this step
+    diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = sigma, sigma_dot, c, c_dot
+    diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = (a - gamma) / s, (lo - gamma) / s, \
+        (hi - gamma) / s
+    diag[DIAG_R], diag[CROSSED] = rho, 1.0 if crossed else 0.0
+    diag[CONFLICT] = 1.0 if conflict else 0.0

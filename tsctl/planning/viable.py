@@ -1,0 +1,269 @@
+r"""The viable set of a path: the path speeds from which the rest can still be followed.
+
+For a path :math:`q_d(\sigma)`, a model and command limits scaled by :math:`\mu`
+(``margin``), the viable set is :math:`\{(\sigma, \dot\sigma) : 0 \le \dot\sigma^2 \le
+X(\sigma)\}`, where :math:`X` is the largest :math:`x = \dot\sigma^2` from which some
+admissible :math:`\ddot\sigma` keeps every later state admissible:
+TOPP-RA's controllable sets (Pham & Pham, IEEE T-RO 34(3), 2018). :math:`X` is
+computed on a uniform grid of ``points`` by one backward pass
+(:mod:`tsctl.planning.viable_kernels`): from :math:`X = 0` at :math:`s_f` on a finite
+path (at rest at the end), around the loop to its fixed point on a periodic one.
+
+The torque model is the planner's (:mod:`tsctl.planning.torque_model`): the rows
+:math:`a = M q_d'`, :math:`b = M q_d'' + C(q_d, q_d')q_d'`, gravity :math:`g`,
+asymmetric Coulomb by the sign of :math:`q_d'`, viscous bounded conservatively, all in
+command space (:math:`K^{-1}`). They come from stored slices of Pinocchio's joint-torque
+regressor :math:`Y(q, \dot q, \ddot q)`, :math:`\tau = Y\theta` (linear in the dynamic
+parameters :math:`\theta`):
+
+.. math::
+
+    a = (Y(q_d, 0, q_d') - Y(q_d, 0, 0))\theta, \quad
+    b = (Y(q_d, q_d', q_d'') - Y(q_d, 0, 0))\theta, \quad g = Y(q_d, 0, 0)\theta
+
+so :meth:`ViableSet.refresh` with new parameters is one matrix-vector product and one
+compiled pass, without RNEA calls (an adaptive law can refresh the set during a run).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigError, PlanningError
+from ..paths import Path
+from ..robot import Robot
+from . import viable_kernels as vk
+from .toppra_planner import path_period
+from .torque_model import coulomb_directions
+
+INERTIAL_PARAMETERS = 10  # per body: m, m c (3), I about the joint frame (6), Pinocchio order
+
+
+def dynamic_parameters(robot: Robot) -> np.ndarray:
+    r"""The parameter vector :math:`\theta` of ``robot`` as :meth:`ViableSet.refresh` takes it.
+
+    :math:`\theta = [\pi_1, \dots, \pi_{n_b}, F_v, f_c^+, f_c^-]`: per body the 10 values of
+    ``model.inertias[b].toDynamicParameters()`` (:math:`m, mc, I`), then the viscous
+    [N·m·s/rad] and Coulomb [N·m] coefficients of every joint. Length
+    :math:`10 n_b + 3n`.
+    """
+    model, fr = robot.model, robot.friction
+    inertial = [model.inertias[b].toDynamicParameters() for b in range(1, model.njoints)]
+    return np.concatenate(inertial + [fr.viscous, fr.coulomb_positive, fr.coulomb_negative])
+
+
+@dataclass(frozen=True, eq=False)
+class _Regressor:
+    """Regressor slices on the grid, reshaped for one product: ``Y`` is (3 N n, p)."""
+
+    Y: np.ndarray  # rows [a; b; g] of every grid point, inertial columns in use only
+    columns: np.ndarray  # indices of those columns in θ
+    dq: np.ndarray  # q_d' on the grid (N, n)
+    up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
+    lo_negative: np.ndarray
+
+
+def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
+    """Slices of ``pin.computeJointTorqueRegressor`` along ``path`` (module docstring)."""
+    model, data = robot.model, robot.model.createData()
+    q, dq, ddq = path.derivatives(grid)
+    zero = np.zeros(robot.dof)
+    Y = np.empty((3, len(grid), robot.dof, INERTIAL_PARAMETERS * (model.njoints - 1)))
+    for k in range(len(grid)):
+        pq = robot.pin_q(q[k])
+        Yg = pin.computeJointTorqueRegressor(model, data, pq, zero, zero).copy()
+        Y[0, k] = pin.computeJointTorqueRegressor(model, data, pq, zero, dq[k]) - Yg
+        Y[1, k] = pin.computeJointTorqueRegressor(model, data, pq, dq[k], ddq[k]) - Yg
+        Y[2, k] = Yg
+    flat = Y.reshape(-1, Y.shape[-1])
+    columns = np.flatnonzero(np.any(flat != 0.0, axis=0))
+    up_positive, lo_negative = coulomb_directions(dq)
+    return _Regressor(np.ascontiguousarray(flat[:, columns]), columns, dq, up_positive,
+                      lo_negative)
+
+
+class ViableSet:
+    r"""The viable set :math:`0 \le \dot\sigma^2 \le X(\sigma)` of a path (module docstring).
+
+    Parameters
+    ----------
+    robot:
+        The model (its parameters are the initial :math:`\theta`; its :math:`K` and
+        :math:`u^{max}` stay).
+    path:
+        The path :math:`q_d(\sigma)`.
+    s_start, s_end:
+        Grid window :math:`[s_0, s_f]` of a finite path (``s_end`` default the path's
+        end); on a periodic path one period from ``s_start`` (``s_end`` ignored).
+    margin:
+        :math:`\mu \in (0, 1]`: the set keeps :math:`|u| \le \mu u^{max}`.
+    points:
+        Grid points (segments + 1), at least 9.
+    velocity_limit:
+        Optional joint speed limits :math:`v^{max}` (n,) [rad/s]: caps
+        :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none.
+    period:
+        Path length of one period (periodic path); default
+        :func:`tsctl.planning.path_period`.
+
+    Attributes
+    ----------
+    grid:
+        :math:`\sigma_k` (N,). On a periodic path the last point is the first plus one period.
+    x_max:
+        :math:`X_k` [1/s²] (N,); :data:`~tsctl.planning.viable_kernels.INFEASIBLE` (-1) where
+        no admissible motion exists.
+    x_mvc:
+        Maximum velocity curve: the largest :math:`x` with some admissible
+        :math:`\ddot\sigma` at each point, before the backward pass (N,); computed
+        when first read after a refresh.
+    feasible:
+        Whether the whole path is viable (rest admissible everywhere).
+    """
+
+    def __init__(self, robot: Robot, path: Path, s_start: float, s_end: float | None = None,
+                 *, margin: float = 0.95, points: int = 400,
+                 velocity_limit: np.ndarray | None = None, period: float | None = None) -> None:
+        if not (isinstance(points, int) and points >= 9):
+            raise ConfigError(f"viable-set points must be an integer >= 9, got {points!r}")
+        self.periodic = path.periodic
+        if self.periodic:
+            length = path_period(path) if period is None else float(period)
+            s_end = s_start + length
+        else:
+            s_end = path.s_end if s_end is None else float(s_end)
+            if not (s_end > s_start >= path.s_start and s_end <= path.s_end):
+                raise ConfigError(f"viable-set window [{s_start:g}, {s_end:g}] is not inside "
+                                  f"the path's domain [{path.s_start:g}, {path.s_end:g}]")
+        self.grid = np.linspace(float(s_start), float(s_end), points)
+        self.delta = float(self.grid[1] - self.grid[0])
+        self.s_start = float(s_start)
+        self._inv_gain = 1.0 / robot.command_gain
+        self._u_max = np.asarray(robot.command_limit, dtype=float)
+        self._regressor = _regressor(robot, path, self.grid)
+        self.cap = _velocity_cap(self._regressor.dq, velocity_limit)
+        self.x_max = np.empty(points)
+        self._x_mvc = np.empty(points)
+        self._work = np.zeros((8, robot.dof + 1))
+        theta = dynamic_parameters(robot)
+        self.parameter_count = theta.size
+        self.refresh(theta, margin)
+
+    def rows(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+        r"""Command-space rows ``A, B, CU, CL, W`` (N, n) for parameters :math:`\theta`.
+
+        ``A`` = :math:`K^{-1}a`, ``B`` = :math:`K^{-1}b`, ``CU``/``CL`` =
+        :math:`K^{-1}(g + f_c)` of the upper/lower rows, ``W`` = :math:`K^{-1}F_v q_d'`.
+        """
+        R, n = self._regressor, self._u_max.size
+        N = self.grid.size
+        inertial = theta.size - 3 * n
+        abg = (R.Y @ theta[R.columns]).reshape(3, N, n) * self._inv_gain
+        fv, fp, fm = (theta[inertial + k * n:inertial + (k + 1) * n] * self._inv_gain
+                      for k in range(3))
+        CU = abg[2] + np.where(R.up_positive, fp, -fm)
+        CL = abg[2] + np.where(R.lo_negative, -fm, fp)
+        return abg[0], abg[1], CU, CL, R.dq * fv
+
+    def refresh(self, theta: np.ndarray, margin: float | None = None) -> bool:
+        r"""Recompute :attr:`x_max` for parameters :math:`\theta`, in place.
+
+        ``theta`` as :func:`dynamic_parameters` returns it; ``margin`` :math:`\mu`
+        (default: the last one). One product with the stored regressor slices and one
+        compiled pass; returns :attr:`feasible`.
+        """
+        if margin is not None:
+            if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
+                raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
+            self.margin = float(margin)
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (self.parameter_count,):
+            raise ConfigError(f"theta must be a 1-D parameter vector as dynamic_parameters() "
+                              f"returns, got shape {theta.shape}")
+        rows = self.rows(theta)
+        self._rows = rows
+        limit = self.margin * self._u_max
+        has_viscous = np.any(rows[4] != 0.0, axis=1)
+        self._pass_args = (self.delta, self.cap, *rows, limit, has_viscous)
+        self._mvc_valid = False
+        if self.periodic:
+            self.feasible = vk.periodic_pass(*self._pass_args, self.x_max, self._work)
+        else:
+            self.feasible = vk.backward_pass(0.0, *self._pass_args, self.x_max, self._work)
+        return bool(self.feasible)
+
+    @property
+    def x_mvc(self) -> np.ndarray:
+        """Maximum velocity curve (N,) [1/s²] of the current parameters, computed on demand."""
+        if not self._mvc_valid:
+            vk.max_velocity_curve(*self._pass_args, self._x_mvc, self._work)
+            self._mvc_valid = True
+        return self._x_mvc
+
+    def sigma_dot_max(self, sigma: float) -> float:
+        r"""Largest viable :math:`\dot\sigma` at ``sigma`` [1/s] (linear in :math:`x`)."""
+        x, _ = vk.interpolate(self.x_max, self.s_start, self.delta, self.periodic, sigma)
+        return math.sqrt(max(x, 0.0))
+
+    def optimum(self) -> tuple[np.ndarray, float]:
+        r"""The time-optimal :math:`x_k` inside the set and its traversal time [s].
+
+        Finite path: from rest at :math:`s_0` to rest at :math:`s_f`. Periodic: the
+        periodic optimum (forward passes around the loop until :math:`x_0` repeats), and
+        the time of one period.
+        """
+        if not self.feasible:
+            raise PlanningError("the path is not viable under these limits: no optimum")
+        delta, rows, limit = self.delta, self._rows, self._pass_args[-2]
+        x = np.empty_like(self.x_max)
+        start = self.x_max[0] if self.periodic else 0.0
+        for _ in range(100 if self.periodic else 1):
+            time = vk.forward_pass(start, delta, self.x_max, *rows, limit, x, self._work)
+            if abs(x[-1] - start) <= 1e-9 * max(1.0, start):
+                break
+            start = x[-1]
+        return x, float(time)
+
+
+def _velocity_cap(dq: np.ndarray, velocity_limit: np.ndarray | None) -> np.ndarray:
+    r""":math:`\min_i (v^{max}_i/|q_{d,i}'|)^2` per grid point (inf without a limit)."""
+    if velocity_limit is None:
+        return np.full(dq.shape[0], np.inf)
+    v_max = np.asarray(velocity_limit, dtype=float).reshape(-1)
+    if v_max.size != dq.shape[1] or not np.all(v_max > 0):
+        raise ConfigError(f"velocity_limit needs {dq.shape[1]} entries > 0, got {v_max}")
+    with np.errstate(divide="ignore"):
+        ratio = np.where(np.abs(dq) > 0, v_max / np.abs(dq), np.inf)
+    return np.min(ratio, axis=1) ** 2
+
+
+def viable_set(robot: Robot, path: Path, s_start: float, s_end: float | None = None, *,
+               margin: float = 0.95, points: int = 400,
+               velocity_limit: np.ndarray | None = None) -> ViableSet:
+    """The :class:`ViableSet` of ``path`` for ``robot`` (the constructor's arguments)."""
+    return ViableSet(robot, path, s_start, s_end, margin=margin, points=points,
+                     velocity_limit=velocity_limit)
+
+
+def time_optimum(robot: Robot, path: Path, s_start: float, s_end: float = math.inf, *,
+                 points: int = 400) -> tuple[float, float]:
+    r"""The time-optimal traversal of ``path`` for ``robot`` at the full limits (:math:`\mu = 1`).
+
+    Returns ``(mean_speed [1/s], time [s])``: on a periodic path (``s_end`` infinite)
+    the periodic optimum's mean :math:`\dot s` and period time; on a finite path from
+    rest at ``s_start`` to rest at ``s_end``. ``(nan, nan)`` if the path is not viable
+    (e.g. gravity alone exceeds a limit) or a periodic path has no known period.
+    """
+    try:
+        vs = ViableSet(robot, path, s_start, None if path.periodic else s_end, margin=1.0,
+                       points=points)
+        if not vs.feasible:
+            return math.nan, math.nan
+        _, time = vs.optimum()
+    except (ConfigError, PlanningError):
+        return math.nan, math.nan
+    return float((vs.grid[-1] - vs.grid[0]) / time), float(time)

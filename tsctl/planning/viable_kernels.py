@@ -1,0 +1,266 @@
+r"""Compiled passes of the viable set (numba): the small LP of a grid point, backward, forward.
+
+On a uniform grid :math:`\sigma_k = \sigma_0 + k\Delta`, with :math:`x = \dot\sigma^2` and
+:math:`u_\sigma = \ddot\sigma`, the command of the model on the path is, per joint
+:math:`j` and row (upper / lower limit),
+
+.. math::
+
+    a_j u_\sigma + b_j x + c_j + w_j\sqrt{x} \in [-\mu u_j^{max}, \mu u_j^{max}]
+
+with :math:`a, b, c, w` in command space (:math:`K^{-1}` times the torque rows of
+:mod:`tsctl.planning.torque_model`; :math:`c` differs between the two rows by the
+Coulomb value). Array layout: ``A, B, CU, CL, W`` of shape (N, n), one row per grid point;
+``CU`` and ``CL`` are :math:`c` of the upper and lower rows; ``limit`` is
+:math:`\mu u^{max}` (n,).
+
+The LP of a grid point (collocation, as TOPP-RA's controllable sets, Pham & Pham 2018):
+
+.. math::
+
+    X_k = \max\{x \ge 0 : \exists u_\sigma,\ \text{rows at } \sigma_k,\
+          0 \le x + 2\Delta u_\sigma \le X_{k+1},\ x \le x^{cap}_k\}
+
+solved in closed form: every row bounds :math:`u_\sigma` above or below by an affine
+function of :math:`x` (by the sign of :math:`a_j`), and :math:`x` is feasible iff every
+lower bound is below every upper bound; each pair gives one linear inequality in
+:math:`x`. The viscous term is bounded by its tangent at :math:`\hat x`
+(:func:`tsctl.planning.torque_model.viscous_tangent`), first at the solution without
+it, then at the solution with it: conservative for the exact rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .torque_model import TINY_X, viscous_tangent
+
+INFEASIBLE = -1.0  # X_k of a grid point from which no admissible motion exists
+VISCOUS_REFINEMENTS = 2  # tangent refinements of the viscous bound per grid point
+_ZERO_A = 1e-12  # |a_j| below this fraction of max |a| does not bound u_sigma
+
+
+@njit(cache=True)
+def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float) -> float:
+    """Largest x of the LP (module docstring) for the rows in ``work`` (see :func:`_rows`).
+
+    Rows 0-3 of ``work`` hold ``bu, hu, bl, hl``: ``a u + bu x <= hu``,
+    ``a u + bl x >= hl``; rows 4-7 are scratch (n+1 columns). ``x_next = inf`` leaves out
+    the step to the next point (the maximum velocity curve). Returns
+    :data:`INFEASIBLE` if no x >= 0 is feasible.
+    """
+    n = a.shape[0]
+    x_lo, x_hi = 0.0, cap
+    n_up, n_lo = 0, 0  # u <= al + be x  (rows 4, 5);  u >= ga + de x  (rows 6, 7)
+    a_scale = 0.0
+    for j in range(n):
+        a_scale = max(a_scale, abs(a[j]))
+    for j in range(n):
+        aj, bu, hu, bl, hl = a[j], work[0, j], work[1, j], work[2, j], work[3, j]
+        if abs(aj) <= _ZERO_A * a_scale:  # rows bound x only: bu x <= hu, bl x >= hl
+            if bu > 0.0:
+                x_hi = min(x_hi, hu / bu)
+            elif bu < 0.0:
+                x_lo = max(x_lo, hu / bu)
+            elif hu < 0.0:
+                return INFEASIBLE
+            if bl > 0.0:
+                x_lo = max(x_lo, hl / bl)
+            elif bl < 0.0:
+                x_hi = min(x_hi, hl / bl)
+            elif hl > 0.0:
+                return INFEASIBLE
+            continue
+        inv = 1.0 / aj
+        if aj > 0.0:
+            work[4, n_up], work[5, n_up] = hu * inv, -bu * inv
+            work[6, n_lo], work[7, n_lo] = hl * inv, -bl * inv
+        else:
+            work[6, n_lo], work[7, n_lo] = hu * inv, -bu * inv
+            work[4, n_up], work[5, n_up] = hl * inv, -bl * inv
+        n_up += 1
+        n_lo += 1
+    if x_next < math.inf:  # 0 <= x + 2Δu <= X_{k+1}
+        work[4, n_up], work[5, n_up] = x_next / (2 * delta), -1.0 / (2 * delta)
+        work[6, n_lo], work[7, n_lo] = 0.0, -1.0 / (2 * delta)
+        n_up += 1
+        n_lo += 1
+    for k in range(n_up):
+        al, be = work[4, k], work[5, k]
+        for m in range(n_lo):
+            coef, rhs = work[7, m] - be, al - work[6, m]  # coef x <= rhs
+            if coef > 0.0:
+                if rhs < x_hi * coef:
+                    x_hi = rhs / coef
+            elif coef < 0.0:
+                if rhs < x_lo * coef:  # x >= rhs / coef > x_lo
+                    x_lo = rhs / coef
+            elif rhs < 0.0:
+                return INFEASIBLE
+    return x_hi if x_hi >= x_lo else INFEASIBLE
+
+
+@njit(cache=True)
+def _rows(k: int, root: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
+          W: np.ndarray, limit: np.ndarray, work: np.ndarray) -> None:
+    """Rows ``bu, hu, bl, hl`` of grid point ``k`` into ``work[0:4]``, tangent at ``root``.
+
+    ``root <= 0`` leaves the viscous term out; otherwise
+    :func:`tsctl.planning.torque_model.viscous_tangent` bounds it.
+    """
+    n = A.shape[1]
+    for j in range(n):
+        work[0, j], work[2, j] = B[k, j], B[k, j]
+        work[1, j], work[3, j] = CU[k, j], CL[k, j]  # c for now, limits below
+    if root > 0.0:
+        viscous_tangent(W[k], root, work[0], work[1], work[2], work[3])
+    for j in range(n):
+        work[1, j] = limit[j] - work[1, j]
+        work[3, j] = -limit[j] - work[3, j]
+
+
+@njit(cache=True)
+def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
+                B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray,
+                limit: np.ndarray, viscous: bool, work: np.ndarray) -> float:
+    """:math:`X_k` of grid point ``k`` given :math:`X_{k+1}` = ``x_next`` (module docstring).
+
+    ``viscous``: the point has a viscous term, bounded by its tangent at the solution
+    without it, then at the solution with it (:data:`VISCOUS_REFINEMENTS`).
+    ``work`` is an (8, n+1) scratch.
+    """
+    _rows(k, 0.0, A, B, CU, CL, W, limit, work)
+    x = _lp(A[k], work, x_next, delta, cap)
+    if not viscous or x < 0.0:
+        return x
+    for _ in range(VISCOUS_REFINEMENTS):  # each result is conservative
+        _rows(k, math.sqrt(max(x, TINY_X)), A, B, CU, CL, W, limit, work)
+        x = _lp(A[k], work, x_next, delta, cap)
+        if x < 0.0:
+            return x
+    return x
+
+
+@njit(cache=True)
+def max_velocity_curve(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
+                       CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
+                       has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
+    r"""Largest :math:`x` at each grid point with some admissible :math:`u_\sigma` (the MVC)."""
+    for k in range(A.shape[0]):
+        out[k] = point_max_x(k, math.inf, delta, cap[k], A, B, CU, CL, W, limit,
+                             has_viscous[k], work)
+
+
+@njit(cache=True)
+def backward_pass(x_end: float, delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
+                  CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
+                  has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray) -> bool:
+    r"""Controllable sets :math:`[0, X_k]` backwards from :math:`X_{N-1}` = ``x_end``.
+
+    Returns ``False`` (and :data:`INFEASIBLE` from the failing point down) if some point
+    has no admissible motion.
+    """
+    N = A.shape[0]
+    out[N - 1] = min(x_end, cap[N - 1])
+    for k in range(N - 2, -1, -1):
+        out[k] = point_max_x(k, out[k + 1], delta, cap[k], A, B, CU, CL, W, limit,
+                             has_viscous[k], work)
+        if out[k] < 0.0:
+            out[:k] = INFEASIBLE
+            return False
+    return True
+
+
+@njit(cache=True)
+def periodic_pass(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
+                  CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
+                  has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray,
+                  tol: float = 1e-12, laps: int = 100) -> bool:
+    r"""Periodic controllable sets: the grid is one period, point N-1 is point 0.
+
+    A backward pass from :math:`X_{N-1} = X^{mvc}_0`, then laps around the loop, each
+    starting from the last lap's :math:`X_0`, until :math:`X_0` repeats: the fixed
+    point. A lap stops early at the first point whose value equals the last lap's (relative
+    ``tol``): below it nothing changes. The :math:`X_0` of successive laps do not
+    increase, so the laps converge.
+    """
+    N = A.shape[0]
+    x_end = point_max_x(0, math.inf, delta, cap[0], A, B, CU, CL, W, limit, has_viscous[0],
+                        work)
+    if x_end < 0.0 or not backward_pass(x_end, delta, cap, A, B, CU, CL, W, limit,
+                                        has_viscous, out, work):
+        out[:] = INFEASIBLE
+        return False
+    for _ in range(laps):
+        if abs(out[0] - out[N - 1]) <= tol * max(1.0, out[N - 1]):
+            break
+        out[N - 1] = out[0]
+        for k in range(N - 2, -1, -1):
+            x = point_max_x(k, out[k + 1], delta, cap[k], A, B, CU, CL, W, limit,
+                            has_viscous[k], work)
+            same = abs(x - out[k]) <= tol * max(1.0, out[k])
+            out[k] = x
+            if same:
+                break
+    out[N - 1] = out[0]
+    return True
+
+
+@njit(cache=True)
+def max_acceleration(k: int, x: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray,
+                     CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
+                     work: np.ndarray) -> float:
+    r"""Largest admissible :math:`u_\sigma` at grid point ``k`` and :math:`x` (exact viscous)."""
+    _rows(k, math.sqrt(max(x, TINY_X)), A, B, CU, CL, W, limit, work)  # tangent exact at x
+    best = math.inf
+    for j in range(A.shape[1]):
+        aj = A[k, j]
+        if aj > 0.0:
+            best = min(best, (work[1, j] - work[0, j] * x) / aj)
+        elif aj < 0.0:
+            best = min(best, (work[3, j] - work[2, j] * x) / aj)
+    return best
+
+
+@njit(cache=True)
+def forward_pass(x_start: float, delta: float, X: np.ndarray, A: np.ndarray, B: np.ndarray,
+                 CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
+                 out: np.ndarray, work: np.ndarray) -> float:
+    r"""Time-optimal :math:`x_k` inside the sets ``X`` from ``x_start``; returns the time [s].
+
+    Greedy (TOPP-RA's forward pass): the largest admissible :math:`u_\sigma` at each
+    point, cut so that :math:`x_{k+1} \le X_{k+1}`. Time :math:`\sum_k 2\Delta /
+    (\sqrt{x_k} + \sqrt{x_{k+1}})`.
+    """
+    N = X.shape[0]
+    out[0] = min(x_start, X[0])
+    time = 0.0
+    for k in range(N - 1):
+        u = max_acceleration(k, out[k], A, B, CU, CL, W, limit, work)
+        out[k + 1] = max(0.0, min(X[k + 1], out[k] + 2.0 * delta * u))
+        time += 2.0 * delta / (math.sqrt(out[k]) + math.sqrt(out[k + 1]))
+    return time
+
+
+@njit(cache=True)
+def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
+                sigma: float) -> tuple[float, float]:
+    r"""Piecewise-linear :math:`X(\sigma)` and its slope :math:`dX/d\sigma` on the grid.
+
+    Periodic: :math:`\sigma` modulo the period ``(N-1)Δ``. Finite: 0 beyond the end,
+    :math:`X_0` before the start.
+    """
+    segments = X.shape[0] - 1
+    xi = (sigma - s0) / delta
+    if periodic:
+        xi = xi % segments
+    elif xi >= segments:
+        return 0.0, 0.0
+    elif xi < 0.0:
+        xi = 0.0
+    k = min(int(xi), segments - 1)
+    slope = (X[k + 1] - X[k]) / delta
+    return X[k] + slope * (xi - k) * delta, slope
