@@ -27,16 +27,11 @@ Every key is optional.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
+from ._tomllib import tomllib
 from .exceptions import ConfigError
 
 JOINT_KEYS = frozenset(

@@ -2,25 +2,21 @@
 
 The checks here turn any bad scenario value into a :class:`~tsctl.exceptions.ConfigError`
 whose one-line message names the key (``path.radius``) or, for a value given on the
-command line, the option (``--radius``). :func:`dumps` writes the small TOML subset
-scenarios use (tables of scalars, arrays and inline tables), so that a written
-scenario reads back to the same values.
+command line, the option (``--radius``). :func:`dumps` writes a scenario back with
+``tomli-w``, so that a written scenario reads back to the same values.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+import tomli_w
 
+from .._tomllib import tomllib
 from ..exceptions import ConfigError
 
 PerJoint = float | tuple[tuple[str, float], ...] | None
@@ -168,40 +164,14 @@ def existing_file(key: str, value: Any, base: Path | None) -> str:
 
 
 def dumps(data: Mapping[str, Any], header: Sequence[str] = ()) -> str:
-    """TOML text of ``data``: top-level scalars, then one ``[table]`` per mapping."""
-    lines = [f"# {line}" if line else "#" for line in header]
-    scalars = {k: v for k, v in data.items() if not isinstance(v, Mapping)}
-    tables = {k: v for k, v in data.items() if isinstance(v, Mapping)}
-    lines += [f"{k} = {_value(v)}" for k, v in scalars.items() if v is not None]
-    for name, table in tables.items():
-        lines += ["", f"[{name}]"]
-        for key, value in table.items():
-            if value is not None:
-                lines.append(f"{key} = {_value(value)}")
-    return "\n".join(lines) + "\n"
+    """TOML text of ``data`` (by ``tomli-w``), after ``header`` as comment lines.
+
+    ``None`` values are left out (TOML has no null); tables follow the top-level values.
+    """
+    comments = "".join(f"# {line}\n" if line else "#\n" for line in header)
+    return comments + tomli_w.dumps(_without_none(data))
 
 
-def _value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(float(value))
-    if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{escaped}"'
-    if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
-    if isinstance(value, Sequence):
-        return "[" + ", ".join(_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
-
-
-def _key(key: str) -> str:
-    bare = key.replace("_", "").replace("-", "").isalnum()
-    return key if bare else _value(key)
+def _without_none(table: Mapping[str, Any]) -> dict[str, Any]:
+    return {key: _without_none(value) if isinstance(value, Mapping) else value
+            for key, value in table.items() if value is not None}
