@@ -135,3 +135,90 @@ def test_inspect_takes_the_robot_options(capsys: pytest.CaptureFixture[str]) -> 
     code, out, err = cli(capsys, "inspect", "ur5", "--joints",
                          "shoulder_lift_joint,elbow_joint")
     assert code == 0 and out.startswith("ur5: 2 controlled joints"), err
+
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def slider_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """A short run of the slider arm (prismatic 'lift', revolute 'swing'): folder, table."""
+    from tsctl.scenario import Scenario, apply_overrides, format_summary, run_scenario
+
+    out = tmp_path_factory.mktemp("slider") / "run"
+    scenario = apply_overrides(Scenario.paper(), {"robot.spec": str(DATA / "slider_arm.urdf"),
+                                                  "run.duration": 0.3})
+    run_scenario(scenario, out_dir=out, figures=False)
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    summary["out"] = str(out)
+    return out, format_summary(summary)
+
+
+def test_prismatic_units_in_inspect(capsys: pytest.CaptureFixture[str]) -> None:
+    """Item 7: a prismatic joint's position, speed and force are in m, m/s and N."""
+    code, out, err = cli(capsys, "inspect", str(DATA / "slider_arm.urdf"))
+    assert code == 0, err
+    lift = next(line for line in out.splitlines() if line.strip().startswith("lift"))
+    swing = next(line for line in out.splitlines() if line.strip().startswith("swing"))
+    assert "prismatic: m, m/s, N," in lift and "N·m" not in lift
+    assert "revolute: rad, rad/s, N·m" in swing
+    assert "u in N|N·m" in out
+
+
+def test_prismatic_units_in_table_and_figures(slider_run: tuple[Path, str]) -> None:
+    """Item 7: the summary table and the figures label a prismatic joint in m and N."""
+    pytest.importorskip("matplotlib")
+    from tsctl import plots
+    from tsctl.result import Result
+
+    folder, table = slider_run
+    assert "RMS e [m|rad]" in table
+    res = Result.load(folder / "time-scaling.npz")
+    assert res.info["joint_kinds"] == ["prismatic", "revolute"]
+    assert [plots.position_unit(res, i) for i in (0, 1)] == ["m", "rad"]
+    assert [plots.command_unit(res, i) for i in (0, 1)] == ["N", "N·m"]
+    path = plots.plot_errors({"time-scaling": res}, folder / "e.png")
+    assert path.is_file()
+
+
+def test_run_header_of_a_finite_task_with_a_payload(tmp_path: Path) -> None:
+    """Smaller: the header gives the time a finite task ran, and names the payload."""
+    from tsctl.scenario import Scenario, apply_overrides, format_summary, run_scenario
+
+    scenario = apply_overrides(Scenario.paper(), {
+        "path.kind": "point-to-point", "run.duration": 10.0,
+        "run.controllers": ["time-scaling"]})
+    run_scenario(scenario, out_dir=tmp_path / "p2p", figures=False)
+    import json
+
+    summary = json.loads((tmp_path / "p2p" / "summary.json").read_text())
+    summary["out"] = str(tmp_path / "p2p")
+    head = format_summary(summary).splitlines()[0]
+    assert "2.1 s of at most 10 s (finite task)" in head and "10 s at" not in head, head
+    summary["scenario"]["model_error"].update(payload_mass=0.2, payload_frame="tool")
+    head = format_summary(summary).splitlines()[0]
+    assert "payload 0.2 kg at tool" in head, head
+
+
+def test_a_run_that_needed_overrides_replays(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """Item 3: the results folder holds the robot options the run needed.
+
+    double_pendulum has no effort limits; its run with ``--torque-limit`` replays and
+    exports with ``play`` and ``run --html``, with the run's limits.
+    """
+    pytest.importorskip("meshcat")
+    from tsctl.viewer import load_run
+
+    out = tmp_path / "D"
+    code, _, err = cli(capsys, "run", "--robot", "double_pendulum", "--torque-limit", "5",
+                       "--duration", "0.2", "--no-figures", "--out", str(out),
+                       "--html", str(tmp_path / "run.html"))
+    assert code == 0, err
+    assert (tmp_path / "run.html").stat().st_size > 10_000
+    code, out_text, err = cli(capsys, "play", str(out), "--html", str(tmp_path / "x.html"))
+    assert code == 0, err
+    _, robot = load_run(out)
+    assert robot.torque_limit.tolist() == [5.0, 5.0]

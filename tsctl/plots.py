@@ -29,6 +29,7 @@ import numpy as np
 from .exceptions import ConfigError, MissingExtra
 from .reference import Reference
 from .result import Result
+from .units import REVOLUTE, label, units
 
 COLORS = {"classical": "tab:red", "time-scaling": "tab:blue"}
 _SPARE = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
@@ -50,6 +51,26 @@ def controller_colors(names: Sequence[str]) -> dict[str, str]:
     """Pick a colour per controller: fixed for the paper's two, then a spare palette in order."""
     spare = iter(_SPARE)
     return {n: COLORS[n] if n in COLORS else next(spare, "tab:gray") for n in names}
+
+
+def joint_kinds(result: Result) -> list[str]:
+    """Kinds of the result's joints (``tsctl.units``), revolute where not recorded."""
+    kinds = list(result.info.get("joint_kinds") or [])
+    return kinds if len(kinds) == len(result.joint_names) else [REVOLUTE] * len(
+        result.joint_names)
+
+
+def position_unit(result: Result, i: int) -> str:
+    """Unit of joint ``i``'s position and error: rad, or m for a prismatic joint."""
+    return units(joint_kinds(result)[i]).position
+
+
+def command_unit(result: Result, i: int) -> str:
+    """Unit of joint ``i``'s command: the result's unit, or N·m / N where u is the effort."""
+    kinds = joint_kinds(result)
+    if result.command_unit == label(kinds, "effort"):
+        return units(kinds[i]).effort
+    return result.command_unit
 
 
 def _check(results: Mapping[str, Result]) -> Result:
@@ -74,7 +95,7 @@ def plot_commands(results: Mapping[str, Result], path: str | Path) -> Path:
     """
     plt = _pyplot()
     first = _check(results)
-    n, unit, limit = len(first.joint_names), first.command_unit, np.array(first.command_limit)
+    n, limit = len(first.joint_names), np.array(first.command_limit)
     colors = controller_colors(list(results))
     fig, axes = plt.subplots(n, len(results), sharex=True, sharey="row", squeeze=False,
                              figsize=(5.2 * len(results) + 0.8, 1.9 * n + 1.2))
@@ -93,7 +114,8 @@ def plot_commands(results: Mapping[str, Result], path: str | Path) -> Path:
             ax.set_ylim(-span[i], span[i])
             ax.grid(alpha=0.3)
             if col == 0:
-                ax.set_ylabel(f"$u_{{{i + 1}}}$ [{unit}]\n{first.joint_names[i]}")
+                ax.set_ylabel(f"$u_{{{i + 1}}}$ [{command_unit(first, i)}]\n"
+                              f"{first.joint_names[i]}")
         axes[0, col].set_title(name)
         axes[-1, col].set_xlabel("time t [s]")
     axes[0, -1].legend(loc="upper right", fontsize=8, framealpha=0.9)
@@ -103,7 +125,7 @@ def plot_commands(results: Mapping[str, Result], path: str | Path) -> Path:
 
 
 def plot_errors(results: Mapping[str, Result], path: str | Path) -> Path:
-    r"""Tracking errors :math:`e_i = q_{d,i}(\sigma) - q_i` [rad] against time (Figs. 5, 7)."""
+    r"""Tracking errors :math:`e_i = q_{d,i}(\sigma) - q_i` [rad, m] against time (Figs. 5, 7)."""
     plt = _pyplot()
     first = _check(results)
     n = len(first.joint_names)
@@ -114,7 +136,8 @@ def plot_errors(results: Mapping[str, Result], path: str | Path) -> Path:
         for name, res in results.items():
             ax.plot(res.t, res.e[:, i], color=colors[name], lw=1.0, label=name)
         ax.axhline(0.0, color="black", lw=0.6)
-        ax.set_ylabel(f"$e_{{{i + 1}}}$ [rad]\n{first.joint_names[i]}")
+        ax.set_ylabel(f"$e_{{{i + 1}}}$ [{position_unit(first, i)}]\n"
+                      f"{first.joint_names[i]}")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time t [s]")
@@ -160,8 +183,8 @@ def plot_joint_space(results: Mapping[str, Result], path: str | Path, last: floa
         ax.plot(res.q[mask, i], res.q[mask, j], color=colors[name], lw=1.1,
                 ls="--" if name == "classical" else "-", label=name)
     names = first.joint_names
-    ax.set_xlabel(f"$q_{{{i + 1}}}$ ({names[i]}) [rad]")
-    ax.set_ylabel(f"$q_{{{j + 1}}}$ ({names[j]}) [rad]")
+    ax.set_xlabel(f"$q_{{{i + 1}}}$ ({names[i]}) [{position_unit(first, i)}]")
+    ax.set_ylabel(f"$q_{{{j + 1}}}$ ({names[j]}) [{position_unit(first, j)}]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)

@@ -21,6 +21,8 @@ from .. import erd
 from ..exceptions import TsctlError
 from ..presets import PRESETS
 from ..robot import Robot, load_robot
+from ..units import REVOLUTE, joint_kinds, units
+from ..units import label as unit_label
 from .defaults import (
     default_center,
     default_circle_joints,
@@ -120,6 +122,7 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
     robot = spec if isinstance(spec, Robot) else load_robot(spec, joints=joints)
     lower, upper = robot.position_limits
     fr = robot.friction
+    kinds = joint_kinds(robot.model)
     table = [
         {"name": name, "lower": _num(lower[i]), "upper": _num(upper[i]),
          "velocity_limit": float(robot.velocity_limit[i]),
@@ -127,7 +130,7 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
          "command_gain": float(robot.command_gain[i]),
          "command_limit": float(robot.command_limit[i]),
          "viscous": float(fr.viscous[i]), "coulomb_positive": float(fr.coulomb_positive[i]),
-         "coulomb_negative": float(fr.coulomb_negative[i])}
+         "coulomb_negative": float(fr.coulomb_negative[i]), "kind": kinds[i]}
         for i, name in enumerate(robot.joint_names)
     ]
     checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
@@ -139,6 +142,14 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
             "joints": table, "assumption_3_margin": margins,
             "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
             "default_circle": _circle(robot)}
+
+
+def _row_units(kind: str, unit: str) -> str:
+    """The units of one row of a mixed arm: ``prismatic: m, m/s, N, N/N, N, N·s/m``."""
+    u = units(kind)
+    u_unit = u.effort if unit == "N|N·m" or unit == "N·m|N" else unit
+    return (f"{kind}: {u.position}, {u.velocity}, {u.effort}, {u.effort}/{u_unit}, {u_unit}, "
+            f"{u.damping}")
 
 
 def _num(value: float) -> float | None:
@@ -158,28 +169,39 @@ def _circle(robot: Robot) -> dict[str, Any] | None:
 def format_description(info: dict[str, Any]) -> str:
     """Format the text report of :func:`describe_robot`."""
     unit = info["command_unit"]
+    kinds = [j.get("kind", REVOLUTE) for j in info["joints"]]
+    mixed = len(set(kinds)) > 1
+    q_unit, v_unit, effort, damping = (unit_label(kinds, k) for k in
+                                       ("position", "velocity", "effort", "damping"))
     lines = [f"{info['name']}: {info['dof']} controlled joints, u in {unit}, tool frame "
              f"'{info['tool_frame']}'", f"  model: {info['urdf'] or info['spec']}", "",
-             f"  {'joint':<22} {'q range [rad]':>17} {'v max':>6} {'tau_max':>8} "
-             f"{'K':>7} {'u_max':>7} {'F_v':>8} {'f_c+':>7} {'f_c-':>7}",
-             f"  {'':<22} {'':>17} {'rad/s':>6} {'N·m':>8} {'N·m/' + unit:>7} "
-             f"{unit:>7} {'N·m·s':>8} {'N·m':>7} {'N·m':>7}"]
+             f"  {'joint':<22} {'q range' if mixed else f'q range [{q_unit}]':>17} "
+             f"{'v max':>6} {'tau_max':>8} {'K':>7} {'u_max':>7} {'F_v':>8} {'f_c+':>7} "
+             f"{'f_c-':>7}" + ("  units" if mixed else ""),
+             f"  {'':<22} {'':>17} {v_unit:>6} {effort:>8} {effort + '/' + unit:>7} "
+             f"{unit:>7} {damping:>8} {effort:>7} {effort:>7}"]
+    if mixed:  # revolute and prismatic joints: each row names its units
+        lines.pop()
     for j in info["joints"]:
         rng = ("continuous" if j["lower"] is None else f"{j['lower']:.2f} .. {j['upper']:.2f}")
         lines.append(f"  {j['name']:<22} {rng:>17} {j['velocity_limit']:>6.3g} "
                      f"{j['torque_limit']:>8.4g} {j['command_gain']:>7.4g} "
                      f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
-                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}")
+                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
+                     + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
     lines.append("")
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
         worst = int(np.argmin(margin))
         verdict = "holds" if info["assumption_3_holds"][label] else "FAILS"
         lines.append(f"  assumption (3) |g(q)| + f_c < tau_max at {label}: {verdict} "
-                     f"(smallest margin {margin[worst]:.3g} N·m, joint {names[worst]})")
+                     f"(smallest margin {margin[worst]:.3g} {units(kinds[worst]).effort}, "
+                     f"joint {names[worst]})")
     circle = info["default_circle"]
     if circle:
         center = ", ".join(f"{c:.3g}" for c in circle["center"])
+        radius_unit = unit_label([kinds[names.index(j)] for j in circle["joints"]], "position")
         lines.append(f"  default circle: joints {', '.join(circle['joints'])}, radius "
-                     f"{circle['radius']:.3g} rad, v0 {circle['speed']:g}, centre [{center}]")
+                     f"{circle['radius']:.3g} {radius_unit}, v0 {circle['speed']:g}, "
+                     f"centre [{center}]")
     return "\n".join(lines)

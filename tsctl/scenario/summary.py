@@ -12,6 +12,8 @@ from typing import Any
 
 from .._version import __version__
 from ..result import Result
+from ..units import REVOLUTE
+from ..units import label as unit_label
 from .spec import Scenario
 
 
@@ -25,6 +27,7 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
         "scenario": scenario.to_dict(),
         "robot": first.robot,
         "joint_names": list(first.joint_names),
+        "joint_kinds": list(first.info.get("joint_kinds") or []),
         "command_unit": first.command_unit,
         "command_limit": list(first.command_limit),
         "metrics_window": window,
@@ -36,14 +39,11 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
 
 def format_summary(summary: dict[str, Any]) -> str:
     """Format a ``summary.json`` as the terminal table, one row per controller."""
-    scn = summary["scenario"]
-    run, error = scn["run"], scn["model_error"]
-    head = (f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
-            f"{scn['timing']['kind']} timing, {run['duration']:g} s at {run['rate']:g} Hz, "
-            f"plant masses x{error.get('mass_scale', 1.0):g}"
-            + (", model identified online (--adapt)" if run.get("adapt") else ""))
     finite = any(m["nominal_time"] is not None for m in summary["controllers"].values())
-    cols = ["controller", "RMS e [rad]", "max e [rad]", "saturated [%]", "max|u|/u_max",
+    head = _head(summary, finite)
+    e_unit = unit_label(summary.get("joint_kinds") or [REVOLUTE], "position")
+    cols = ["controller", f"RMS e [{e_unit}]", f"max e [{e_unit}]", "saturated [%]",
+            "max|u|/u_max",
             "crossed [%]", "c final"] + (["finish [s]", "time ratio"] if finite else [])
     limit = summary["command_limit"]
     rows = []
@@ -65,6 +65,40 @@ def format_summary(summary: dict[str, Any]) -> str:
               f"results: {summary['out']}"]
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     return "\n".join(lines)
+
+
+def _head(summary: dict[str, Any], finite: bool) -> str:
+    """The run's first line: robot, path, timing, the time simulated, the model error.
+
+    A finite task stops once done: the line gives the time it ran, and the
+    scenario's duration as the cap it was.
+    """
+    scn = summary["scenario"]
+    run, error = scn["run"], scn["model_error"]
+    step = 1.0 / run["rate"]
+    ends = [m["window"][1] + step for m in summary["controllers"].values()]
+    span = f"{run['duration']:g} s"
+    if finite and ends and max(ends) < run["duration"] - step / 2:
+        span = f"{max(ends):.3g} s of at most {run['duration']:g} s (finite task)"
+    parts = [f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
+             f"{scn['timing']['kind']} timing, {span} at {run['rate']:g} Hz, "
+             f"plant masses x{error.get('mass_scale', 1.0):g}"]
+    if error.get("payload_mass"):
+        offset = error.get("payload_offset")
+        parts.append(f"payload {error['payload_mass']:g} kg at "
+                     f"{error.get('payload_frame') or 'the tool frame'}"
+                     + (f" + {list(offset)} m" if offset else ""))
+    if error.get("friction_scale", 1.0) != 1.0:
+        parts.append(f"plant friction x{error['friction_scale']:g}")
+    if error.get("plant_urdf"):
+        parts.append(f"plant from {error['plant_urdf']}")
+    if run.get("adapt"):
+        parts.append("model identified online (--adapt)")
+    if scn.get("sensing"):
+        parts.append(f"sensing {scn['sensing'].get('preset', 'custom')}")
+    if run.get("velocity_limits"):
+        parts.append("velocity limits enforced")
+    return ", ".join(parts)
 
 
 def _span(summary: dict[str, Any]) -> str:

@@ -96,7 +96,22 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
         raise TsctlError(f"the results in {result_dir} come from different robots: "
                          f"{sorted(s for s, _ in specs)}; choose some with controllers=")
     spec, joints = specs.pop()
-    return results, load_robot(spec, joints=list(joints) or None)
+    return results, _run_robot(result_dir, spec, joints)
+
+
+def _run_robot(result_dir: Path, spec: str, joints: Sequence[str]) -> Robot:
+    """The robot of a results folder, as the run loaded it.
+
+    From the folder's ``scenario.toml``, which holds the run's joints and limit
+    overrides (``--torque-limit`` on a URDF without effort limits); a folder without
+    one (results saved by the API) loads ``spec`` with ``joints``.
+    """
+    toml = result_dir / "scenario.toml"
+    if toml.is_file():
+        from ..scenario import from_toml, load_estimate
+
+        return load_estimate(from_toml(toml))
+    return load_robot(spec, joints=list(joints) or None)
 
 
 def check_html_target(html_path: Path, force: bool = False) -> None:
