@@ -16,6 +16,8 @@ import numpy as np
 from ._version import __version__
 from .control import Controller
 from .exceptions import ConfigError, PositionLimitWarning
+from .planning.viable import time_optimum
+from .reference import Reference
 from .result import Result
 from .robot import Robot
 from .simulation import Simulator
@@ -169,7 +171,8 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
         q, v = advance(u if drive is None else drive(u))
         UA[k] = sim.u_applied
         if read_back is not None:  # with the measurement the step used
-            read_back(t, Q[k] if QM is None else QM[k], V[k] if VM is None else VM[k], UA[k])
+            read_back(t, Q[k] if measure is None else QM[k],
+                      V[k] if measure is None else VM[k], UA[k])
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))
         if finite and row[0] >= s_end and t >= t_nominal:
@@ -221,9 +224,17 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
         s_nominal_final=reference.timing.evaluate((m - 1) * controller.dt)[0],
         nominal_time=reference.nominal_duration,
         finished=finished,
+        **_optimum(plant, reference),
         info=info,
         adaptation={} if adaptation is None else adaptation.record(),
     )
+
+
+def _optimum(plant: Robot, reference: Reference) -> dict[str, float]:
+    """The true plant's time-optimal traversal, for the metric ``optimum_ratio``."""
+    speed, time = time_optimum(plant, reference.path, reference.timing.s_start,
+                               reference.s_end)
+    return {"optimum_mean_speed": speed, "optimum_time": time}
 
 
 def _warn_position_limits(result: Result) -> None:
