@@ -2,7 +2,8 @@
 
 Each preset names a source (a URDF shipped in ``robots/`` or an example-robot-data
 model) and the joints tsctl controls by default; the others are locked. The table is
-sorted and kept honest by ``tests/test_presets.py``, which loads every entry.
+sorted and kept honest by ``tests/test_robot.py::test_presets_are_sorted_and_all_load``,
+which loads every entry.
 """
 
 from __future__ import annotations
