@@ -2,8 +2,16 @@
 
 from . import numba_cache  # noqa: F401  (first: sets NUMBA_CACHE_DIR before numba compiles)
 from ._version import __version__
-from .control import (ComputedTorque, LookaheadController, ScalingGains, TimeScalingController,
-                      TrackingGains)
+from .control import (
+    CONTROLLERS,
+    ComputedTorque,
+    Controller,
+    LookaheadController,
+    ScalingGains,
+    TimeScalingController,
+    ToppraTracking,
+    TrackingGains,
+)
 from .exceptions import TsctlError
 from .friction import Friction
 from .model_error import ModelError, estimate_and_plant, make_plant
@@ -13,7 +21,9 @@ from .robot import Robot, load_robot
 from .simulate import simulate
 
 __all__ = [
+    "CONTROLLERS",
     "ComputedTorque",
+    "Controller",
     "Friction",
     "LookaheadController",
     "Metrics",
@@ -23,6 +33,7 @@ __all__ = [
     "Robot",
     "ScalingGains",
     "TimeScalingController",
+    "ToppraTracking",
     "TrackingGains",
     "TsctlError",
     "__version__",
