@@ -2,9 +2,11 @@
 
 A reference followed by a quoted excerpt moves to the line holding that excerpt (the
 nearest one if several do); a bare reference in an equation's row moves to the nearest
-line citing that equation's tag, e.g. ``# (19)``. References that cannot be re-pointed
-are listed and the script exits 1: fix those rows by hand. ``tests/test_reproduction.py``
-checks the result.
+line citing that equation's tag, e.g. ``# (19)``. A file that no longer exists (a module
+moved into a subpackage) is replaced by the one file of ``tsctl/`` that holds the
+excerpt, for ``file:N`` references, or defines the name, for ``file::name`` references.
+References that cannot be re-pointed are listed and the script exits 1: fix those rows
+by hand. ``tests/test_reproduction.py`` checks the result.
 
 Usage: ``python scripts/update_paper_refs.py [--check]``
 """
@@ -19,6 +21,32 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "paper.md"
 LINE_REF = re.compile(r"`((?:tsctl|scripts)/[\w/]+\.py):(\d+)`(?: `([^`]+)`)?")
+NAME_REF = re.compile(r"`((?:tsctl|scripts)/[\w/]+\.py)::([\w.]+)`")
+
+
+def moved(path: str, holds: str, problems: list[str]) -> str:
+    """``path`` if it exists, else the one module of ``tsctl/`` whose source holds ``holds``."""
+    if (ROOT / path).is_file():
+        return path
+    found = [f.relative_to(ROOT).as_posix() for f in sorted((ROOT / "tsctl").rglob("*.py"))
+             if holds in f.read_text(encoding="utf-8")]
+    if len(found) != 1:
+        problems.append(f"{path} does not exist and {len(found)} modules hold {holds!r}")
+        return path
+    return found[0]
+
+
+def repoint_names(row: str, problems: list[str]) -> str:
+    """``row`` with each ``file::name`` of a moved file pointing at the file defining it."""
+    def fix(match: re.Match[str]) -> str:
+        path, name = match.group(1), match.group(2)
+        top = name.split(".")[0]
+        new = moved(path, f"def {top}(", [])
+        if new == path:
+            new = moved(path, f"class {top}", problems)
+        return match.group(0).replace(path, new, 1)
+
+    return NAME_REF.sub(fix, row)
 
 
 def tags(line: str) -> set[int]:
@@ -35,6 +63,12 @@ def repoint(row: str, problems: list[str]) -> str:
 
     def fix(match: re.Match[str]) -> str:
         path, old, excerpt = match.group(1), int(match.group(2)), match.group(3)
+        if excerpt:
+            path = moved(path, excerpt.strip(), problems)
+        if not (ROOT / path).is_file():
+            if not excerpt:
+                problems.append(f"{path}:{old} does not exist")
+            return match.group(0)
         lines = (ROOT / path).read_text(encoding="utf-8").splitlines()
         if excerpt:
             hits = [k + 1 for k, line in enumerate(lines) if excerpt.strip() in line]
@@ -46,9 +80,9 @@ def repoint(row: str, problems: list[str]) -> str:
             problems.append(f"{path}:{old} ({excerpt or 'tag ' + eq.group(1)}) not found")
             return match.group(0)
         new = min(hits, key=lambda k: abs(k - old))
-        return match.group(0).replace(f"{path}:{old}`", f"{path}:{new}`", 1)
+        return f"`{path}:{new}`" + match.group(0)[match.group(0).index("`", 1) + 1:]
 
-    return LINE_REF.sub(fix, row)
+    return repoint_names(LINE_REF.sub(fix, row), problems)
 
 
 def main(argv: list[str] | None = None) -> int:
