@@ -1,14 +1,15 @@
-"""The ``tsctl`` command line: ``run``, ``robots``, ``inspect`` and ``play``.
+"""The ``tsctl`` command line: ``run``, ``robots``, ``inspect``, ``play`` and ``sweep``.
 
 Each subcommand is a thin layer over one API call: ``run`` over
 :func:`tsctl.scenario.run_scenario`, ``robots`` over :func:`tsctl.load_robot` on
 :data:`tsctl.presets.PRESETS`, ``inspect`` over :func:`tsctl.load_robot`, ``play`` over
-:mod:`tsctl.viewer`. Exit codes: 0 success, 2 usage error (bad option or scenario
-value, unknown robot or joint, missing input file, existing output folder or HTML file
-without ``--force``, ``--force`` on a folder that tsctl did not write), 1 runtime
-error (unreadable URDF, output not writable, diverged simulation, missing extra).
-Errors are one line on stderr, with a traceback only under ``--debug``. See
-``docs/cli.md``.
+:mod:`tsctl.viewer`, ``sweep`` over :func:`tsctl.sweep.run_sweep`. Exit codes: 0
+success, 2 usage error (bad option, scenario or sweep value, unknown robot or joint,
+missing input file, existing output folder or HTML file without ``--force``,
+``--force`` on a folder that tsctl did not write), 1 runtime error (unreadable URDF,
+output not writable, diverged simulation, missing extra), 130 interrupted (a sweep
+keeps its finished rows). Errors are one line on stderr, with a traceback only under
+``--debug``. See ``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def _common() -> _Parser:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Build the ``tsctl`` parser: subcommands ``run``, ``robots``, ``inspect``, ``play``."""
+    """Build the ``tsctl`` parser: ``run``, ``robots``, ``inspect``, ``play``, ``sweep``."""
     common = _common()
     parser = _Parser(prog="tsctl", parents=[common], description="Motion control of "
                      "torque-constrained arms by online time-scaling of reference trajectories.")
@@ -151,7 +152,30 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--controller", action="append", metavar="NAME",
                       help="only this controller (repeatable)")
     play.set_defaults(func=cmd_play)
+    _add_sweep(sub, common)
     return parser
+
+
+def _add_sweep(sub: Any, common: _Parser) -> None:
+    """The ``sweep`` subcommand (a thin layer over :func:`tsctl.sweep.run_sweep`)."""
+    sweep = sub.add_parser("sweep", parents=[common], help="run many scenarios over axes "
+                           "of scenario keys on Dask; write their table, summary, figures",
+                           description="Run a sweep file's runs on a Dask cluster and "
+                           "write OUT/: runs.csv, summary.json, figures/*.png "
+                           "(docs/sweeps.md).")
+    sweep.add_argument("sweep", metavar="SWEEP.toml", help="sweep file")
+    sweep.add_argument("--out", metavar="DIR", help="output folder (default runs/<name>-sweep)")
+    sweep.add_argument("--dry-run", action="store_true", help="list the runs and stop")
+    sweep.add_argument("--resume", action="store_true", help="complete the table in --out, "
+                       "skipping the runs it holds")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler "
+                       "(tcp://host:8786); default: a local cluster")
+    sweep.add_argument("--workers", type=int, metavar="N", help="local worker processes "
+                       "(default: one per core)")
+    sweep.add_argument("--save-runs", action="store_true", help="also write each run's "
+                       ".npz into OUT/runs/")
+    sweep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    sweep.set_defaults(func=cmd_sweep)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -316,4 +340,33 @@ def cmd_play(args: argparse.Namespace) -> int:
     else:
         viewer.play_run(folder, speed=args.speed, ghost=args.ghost,
                         controllers=args.controller)
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``tsctl sweep SWEEP.toml``: :func:`tsctl.sweep.run_sweep` (``--dry-run``: its plan)."""
+    from . import sweep
+    from .exceptions import SweepInterrupted
+
+    spec = sweep.load_sweep(args.sweep)
+    if args.dry_run:
+        print(sweep.format_plan(sweep.plan(spec)))
+        return 0
+    if args.workers is not None and (args.workers < 1 or args.scheduler):
+        raise ConfigError("--workers must be >= 1, and applies to the local cluster only")
+    out = Path(args.out) if args.out else Path("runs") / f"{spec.name}-sweep"
+    try:
+        summary = sweep.run_sweep(args.sweep, out, scheduler=args.scheduler,
+                                  workers=args.workers, resume=args.resume,
+                                  save_runs=args.save_runs,
+                                  progress=sys.stderr.isatty() and not args.quiet,
+                                  figures=not args.no_figures)
+    except SweepInterrupted as stopped:
+        print(f"tsctl: {stopped}", file=sys.stderr)
+        return 130
+    summary["out"] = str(out)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    elif not args.quiet:
+        print(sweep.format_summary(summary) + f"\n  table {out / sweep.TABLE_NAME}")
     return 0

@@ -107,6 +107,18 @@ class MissingExtra(TsctlError, ImportError):
         )
 
 
+class SweepInterrupted(TsctlError):
+    """A sweep stopped by Ctrl-C or SIGTERM; its finished rows are on disk.
+
+    ``done`` rows of ``total`` are in ``table``; ``--resume`` completes the sweep.
+    """
+
+    def __init__(self, done: int, total: int, table: str) -> None:
+        self.done, self.total, self.table = done, total, table
+        super().__init__(f"sweep interrupted: {done} of {total} runs in {table}; finish it "
+                         "with --resume")
+
+
 class AssumptionWarning(UserWarning):
     """A soft assumption of the method (e.g. (3)) does not hold; the run goes on."""
 

@@ -1,0 +1,268 @@
+"""Sweeps: the file format, the expansion, the table, and real Dask clusters.
+
+The cluster tests run one small sweep three ways: on the default local cluster, through
+``--scheduler`` on a real ``dask scheduler`` and ``dask worker`` started here, and
+killed mid-way then resumed; the three tables must be identical (but for wall times).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsctl.cli import main
+from tsctl.exceptions import ConfigError, MissingExtra
+from tsctl.sweep import expand, load_sweep, parse_sweep, read_rows, run_sweep
+from tsctl.sweep.table import Table, cell, columns
+
+SMALL = """
+name = "small"
+seed = 11
+[set]
+"run.duration" = 1.5
+"run.metrics_window" = 0.0
+[axes]
+"model_error.mass_scale" = [0.0, 0.8, 1.6, 2.0]
+[random]
+n = 2
+"model_error.payload_mass" = { uniform = [0.0, 0.4] }
+"""
+"""16 runs of the paper arm: 4 masses (0 is invalid) x 2 samples x 2 controllers."""
+
+BIN = Path(sys.executable).parent
+BOUND = 120.0  # [s] bound on each subprocess of the cluster tests
+
+
+def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def comparable(path: Path) -> list[dict[str, str]]:
+    """The rows of a table without their wall times (the only column that may differ)."""
+    return [{k: v for k, v in row.items() if k != "wall_s"} for row in read_rows(path)]
+
+
+def differences(a: Path, b: Path) -> list[str]:
+    """Run and column of every cell where two tables differ (wall times aside)."""
+    rows_a, rows_b = comparable(a), comparable(b)
+    if len(rows_a) != len(rows_b):
+        return [f"{len(rows_a)} rows against {len(rows_b)}"]
+    return [f"run {x['run']} {k}: {x[k]} != {y.get(k)}" for x, y in zip(rows_a, rows_b)
+            for k in x if x[k] != y.get(k)]
+
+
+BAD = [
+    ('[axes]\n"model_error.mas_scale" = [1.0]', "model_error.mas_scale"),
+    ('[axes]\n"plant.mass" = [1.0]', "plant.mass"),
+    ('[axes]\n"gains.kp" = []', '"gains.kp": the axis is empty'),
+    ('[zip]\n"gains.kp" = [1.0, 2.0]\n"gains.kv" = [1.0]', '"gains.kv" has 1 values'),
+    ('[random]\nn = 3\n"gains.kp" = { uniform = [2.0, 1.0] }', '"gains.kp": uniform'),
+    ('[random]\nn = 3\n"gains.kp" = { normal = [70.0, 0.0] }', '"gains.kp": normal'),
+    ('[random]\nn = 3\n"gains.kp" = { log_uniform = [0.0, 1.0] }', '"gains.kp": log_uniform'),
+    ('[random]\nn = 3\n"gains.kp" = { gauss = [1.0, 2.0] }', "unknown distribution 'gauss'"),
+    ('[random]\n"gains.kp" = { uniform = [1.0, 2.0] }', "[random] needs n"),
+    ('speed = 3', "unknown key 'speed'"),
+    ('[axes]\ncontroller = ["clasical"]', "unknown controller 'clasical'"),
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 0.0, step = 0.5 }', '"gains.kp": step'),
+    ('[set]\n"gains.kp" = 1.0\n[axes]\n"gains.kp" = [1.0]', '"gains.kp" is also in [set]'),
+]
+
+
+@pytest.mark.parametrize("text, key", BAD, ids=[k for _, k in BAD])
+def test_bad_sweep_files_give_one_line_errors_naming_the_key(tmp_path, capsys, text, key):
+    """Each bad sweep file is a usage error (exit 2) in one line that names the key."""
+    code = main(["sweep", str(write(tmp_path, text)), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and key in err and len(err.splitlines()) == 1, err
+
+
+def test_product_zip_and_random_expansion():
+    """Grid axes cross as a product (last fastest), zip rows together, samples are seeded."""
+    data = {"seed": 5, "axes": {"gains.kp": [50.0, 70.0], "controller": ["classical"]},
+            "zip": {"gains.kpc": [5.0, 10.0], "gains.kr": [2.5, 5.0]},
+            "random": {"n": 3, "model_error.payload_mass": {"log_uniform": [0.01, 1.0]},
+                       "model_error.friction_scale": {"normal": [1.0, 0.1]}}}
+    runs = expand(parse_sweep(data))
+    assert len(runs) == 2 * 2 * 3 and len({r.run_id for r in runs}) == len(runs)
+    assert [r.index for r in runs] == list(range(len(runs)))
+    assert [dict(r.values)["gains.kp"] for r in runs[::6]] == [50.0, 70.0]
+    assert [(dict(r.values)["gains.kpc"], dict(r.values)["gains.kr"]) for r in runs[:6:3]] \
+        == [(5.0, 2.5), (10.0, 5.0)]
+    payload = [dict(r.values)["model_error.payload_mass"] for r in runs[:3]]
+    assert all(0.01 <= p <= 1.0 for p in payload) and len(set(payload)) == 3
+    again = expand(parse_sweep(data))
+    assert [r.run_id for r in again] == [r.run_id for r in runs]  # a pure function
+    other = expand(parse_sweep({**data, "seed": 6}))
+    assert dict(other[0].values) != dict(runs[0].values)
+    assert runs[0].scenario["gains"]["kp"] == 50.0 and runs[0].scenario["run"][
+        "controllers"] == ["classical"]
+
+
+def test_controller_axis_takes_the_registry_and_aliases():
+    """A controller axis accepts every registered name; 'all' expands to the registry."""
+    from tsctl.scenario import controller_names
+
+    runs = expand(parse_sweep({"axes": {"controller": ["all"]}}))
+    assert [r.controller for r in runs] == controller_names()
+    base = expand(parse_sweep({}))  # no axis: the base scenario's controllers
+    assert [r.controller for r in base] == ["classical", "time-scaling"]
+
+
+def test_ranges_include_both_ends():
+    """{start, stop, num} is a linspace; {start, stop, step} stops at stop."""
+    spec = parse_sweep({"axes": {"model_error.mass_scale": {"start": 0.5, "stop": 2.0,
+                                                            "num": 7},
+                                 "gains.kp": {"start": 10, "stop": 30, "step": 10}}})
+    axes = dict(spec.axes)
+    assert axes["model_error.mass_scale"] == (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
+    assert axes["gains.kp"] == (10.0, 20.0, 30.0)
+
+
+def test_table_keeps_complete_rows_only(tmp_path):
+    """A partial last line (a writer killed mid-write) is dropped; cells round-trip."""
+    path = tmp_path / "runs.csv"
+    names = columns(["gains.kp"], ["rms_error", "window"])
+    table = Table(path, names)
+    table.append({"run": 0, "run_id": "a", "gains.kp": 0.1, "rms_error": 1 / 3,
+                  "window": [0.0, 1.0], "success": True})
+    with open(path, "a") as stream:
+        stream.write("1,b,0")
+    Table(path, names)
+    rows = read_rows(path)
+    assert len(rows) == 1 and float(rows[0]["rms_error"]) == 1 / 3
+    assert rows[0]["window"] == "[0.0, 1.0]" and rows[0]["success"] == "true"
+    assert cell(None) == "" and cell(np.float64(0.1)) == "0.1"
+
+
+def test_missing_dask_names_the_extra(tmp_path, monkeypatch):
+    """Without dask.distributed a sweep stops with a one-line error naming the extra."""
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    spec = parse_sweep({"set": {"run.duration": 0.01}})
+    with pytest.raises(MissingExtra, match=r"tsctl\[sweep\]"):
+        run_sweep(spec, tmp_path / "out", figures=False)
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    """The small sweep on the default local cluster (one worker process per core)."""
+    folder = tmp_path_factory.mktemp("local")
+    sweep = write(folder, SMALL)
+    summary = run_sweep(sweep, folder / "out", figures=True)
+    return folder / "out", summary
+
+
+@pytest.mark.slow
+def test_local_cluster_sweep_writes_table_summary_and_figures(local):
+    """Every run is a row; the invalid mass is a row with its reason; views are written."""
+    out, summary = local
+    rows = read_rows(out / "runs.csv")
+    assert [int(r["run"]) for r in rows] == list(range(16))
+    invalid = [r for r in rows if r["model_error.mass_scale"] == "0.0"]
+    assert {r["status"] for r in invalid} == {"invalid"}
+    assert all("mass_scale" in r["reason"] for r in invalid)
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert len(ok) == 12 and all(float(r["rms_error"]) > 0 for r in ok)
+    assert summary["status"] == {"invalid": 4, "ok": 12} and summary["ran"] == 16
+    assert summary["workers"] == os.cpu_count() or summary["workers"] >= 1
+    assert {"metrics_vs_model_error_mass_scale.png", "success_map.png",
+            "random_model_error_payload_mass.png"} <= {p.name for p in
+                                                       (out / "figures").iterdir()}
+    assert (out / "summary.json").is_file()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """A real `dask scheduler` and one `dask worker` on 127.0.0.1; killed at the end."""
+    file = tmp_path / "scheduler.json"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file",
+                                  str(file)], **quiet)
+    worker = None
+    try:
+        deadline = time.monotonic() + BOUND
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert file.exists(), "the scheduler did not start"
+        worker = subprocess.Popen([str(BIN / "dask"), "worker", "--scheduler-file",
+                                   str(file), "--nworkers", "1", "--nthreads", "1",
+                                   "--no-dashboard"], **quiet)
+        import json
+
+        from dask.distributed import Client
+
+        address = json.loads(file.read_text())["address"]
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=BOUND)
+        yield address
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                try:
+                    process.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+
+
+@pytest.mark.slow
+def test_sweep_through_scheduler_equals_the_local_cluster(local, cluster, tmp_path, capsys):
+    """`tsctl sweep --scheduler` on a real dask scheduler + worker gives the same table."""
+    sweep = write(tmp_path, SMALL)
+    code = main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--scheduler", cluster,
+                 "--no-figures"])
+    assert code == 0, capsys.readouterr().err
+    assert not differences(tmp_path / "out" / "runs.csv", local[0] / "runs.csv")
+
+
+@pytest.mark.slow
+def test_resume_after_kill_completes_without_repeats(local, tmp_path):
+    """A sweep killed mid-way keeps its rows; --resume runs only the rest, loses none."""
+    sweep, out = write(tmp_path, SMALL), tmp_path / "out"
+    command = [sys.executable, "-m", "tsctl", "sweep", str(sweep), "--out", str(out),
+               "--workers", "1", "--no-figures", "--quiet"]
+    process = subprocess.Popen(command, start_new_session=True, stderr=subprocess.PIPE,
+                               text=True)
+    table, deadline = out / "runs.csv", time.monotonic() + BOUND
+    try:
+        while time.monotonic() < deadline and process.poll() is None:
+            if table.exists() and len(read_rows(table)) >= 3:
+                break
+            time.sleep(0.02)
+        process.send_signal(signal.SIGTERM)
+        code = process.wait(timeout=BOUND)
+        message = process.stderr.read() if process.stderr else ""
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    before = {r["run_id"]: r for r in read_rows(table)}
+    assert code == 130 and "--resume" in message, message
+    assert 3 <= len(before) < 16, f"killed after {len(before)} of 16 runs"
+    summary = run_sweep(sweep, out, resume=True, workers=1, figures=False)
+    after = read_rows(table)
+    assert summary["skipped"] == len(before) and summary["ran"] == 16 - len(before)
+    assert len(after) == 16 and len({r["run_id"] for r in after}) == 16
+    for row in after:  # rows written before the kill are kept as they were
+        if row["run_id"] in before:
+            assert row == before[row["run_id"]]
+    assert not differences(table, local[0] / "runs.csv")
+
+
+def test_resume_refuses_a_table_of_another_sweep(tmp_path):
+    """--resume on a table whose runs this sweep does not define is a one-line error."""
+    out = tmp_path / "out"
+    out.mkdir()
+    names = columns([], [])
+    Table(out / "runs.csv", names).append({"run": 0, "run_id": "ffff"})
+    spec = load_sweep(write(tmp_path, '[set]\n"run.duration" = 0.01'))
+    with pytest.raises(ConfigError, match="does not define"):
+        run_sweep(spec, out, resume=True, figures=False)

@@ -1,0 +1,196 @@
+"""Running a sweep on Dask: every run a task, every finished run a row on disk at once.
+
+By default the runs go to an in-process :class:`dask.distributed.LocalCluster` with
+one single-threaded worker process per core; ``scheduler`` sends them to an existing
+cluster instead (``dask scheduler`` and ``dask worker``, see ``docs/sweeps.md``). The
+client appends each row to the table as its run completes, in completion order, and
+sorts the table by run index at the end. With ``resume`` the runs already in the table
+are skipped. Ctrl-C or SIGTERM cancels the runs not yet done and raises
+:class:`~tsctl.exceptions.SweepInterrupted`; the finished rows stay on disk.
+
+Before the cluster starts, the client performs each controller's first run for a few
+milliseconds, so that numba compiles the kernels once and writes its on-disk cache; the
+workers then load the compiled code from that cache rather than each compiling it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import os
+import signal
+import threading
+import time
+import uuid
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, MissingExtra, SweepInterrupted, TsctlError
+from ..result import Metrics
+from .expand import base_scenario, expand
+from .spec import Run, SweepSpec
+from .table import TABLE_NAME, Table, columns, finished_ids
+from .task import Task, one_line, run_one
+
+WARM_UP_DURATION = 0.005  # [s] of each controller's first run, to compile the kernels
+CONNECT_TIMEOUT = "10s"  # to reach an existing scheduler
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """What :func:`execute` did: runs skipped (already in the table) and run, wall time."""
+
+    total: int
+    skipped: int
+    ran: int
+    wall_s: float
+    workers: int
+    scheduler: str
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def metric_names() -> tuple[str, ...]:
+    """The metrics of ``metrics.json``, one table column each."""
+    return tuple(f.name for f in dataclasses.fields(Metrics))
+
+
+def execute(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
+            workers: int | None = None, resume: bool = False, save_runs: bool = False,
+            progress: bool = False) -> Outcome:
+    """Run the sweep's runs missing from ``out/runs.csv``; the table ends sorted."""
+    base = base_scenario(spec)
+    runs = expand(spec, base)
+    path = out / TABLE_NAME
+    if path.exists() and not resume:
+        raise ConfigError(f"{out} already holds a sweep table; pass --resume to complete "
+                          "it, or choose another --out")
+    done = finished_ids(path)
+    known = {run.run_id for run in runs}
+    stray = [run_id for run_id in done if run_id not in known]
+    if stray:
+        raise ConfigError(f"{path} holds {len(stray)} runs that this sweep does not define "
+                          "(another sweep file wrote it); choose another --out")
+    table = Table(path, columns(spec.axis_keys, metric_names()))
+    todo = [run for run in runs if run.run_id not in done]
+    npz = out / "runs" if save_runs else None
+    if npz is not None:
+        npz.mkdir(parents=True, exist_ok=True)
+    task = Task(str(base.base_dir) if base.base_dir else None, spec.success,
+                str(npz.resolve()) if npz is not None else None)
+    start = time.perf_counter()
+    count = workers or default_workers()
+    if todo:
+        count = _run_all(todo, task, table, scheduler, count, progress, len(runs), len(done))
+    table.sort()
+    return Outcome(len(runs), len(done), len(todo), time.perf_counter() - start,
+                   count, scheduler or "local")
+
+
+def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | None,
+             workers: int, progress: bool, total: int, done: int) -> int:
+    """Submit every run, append rows as they complete; the number of workers used."""
+    distributed = _distributed()
+    warm_up(todo, task)
+    with _client(distributed, scheduler, workers) as client, _sigterm_as_interrupt():
+        token = uuid.uuid4().hex[:8]
+        futures = {client.submit(run_one, run, task, key=f"tsctl-{run.run_id}-{token}",
+                                 pure=False): run for run in todo}
+        bar = _bar(total, done, progress)
+        try:
+            for future in distributed.as_completed(futures):
+                table.append(_row(future, futures[future]))
+                done += 1
+                if bar is not None:
+                    bar.update()
+        except KeyboardInterrupt:
+            client.cancel(list(futures))
+            raise SweepInterrupted(done, total, str(table.path)) from None
+        finally:
+            if bar is not None:
+                bar.close()
+        return len(client.scheduler_info().get("workers", {})) or workers
+
+
+def _row(future: Any, run: Run) -> dict[str, Any]:
+    """The row a task returned, or an error row if the task itself failed (lost worker)."""
+    try:
+        row: dict[str, Any] = future.result()
+        return row
+    except Exception as error:  # noqa: BLE001 - the worker died; the run is an error row
+        return {"run": run.index, "run_id": run.run_id, "point": run.point,
+                "sample": run.sample, "controller": run.controller, "seed": run.seed,
+                **dict(run.values), "status": "error", "success": False,
+                "reason": f"{type(error).__name__}: {one_line(error)}"}
+
+
+def warm_up(runs: Sequence[Run], task: Task) -> None:
+    """Run each controller's first run for a few milliseconds here, compiling its kernels."""
+    first: dict[str, Run] = {}
+    for run in runs:
+        first.setdefault(run.controller, run)
+    for run in first.values():
+        scenario = {**run.scenario, "run": {**run.scenario.get("run", {}),
+                                            "duration": WARM_UP_DURATION}}
+        run_one(dataclasses.replace(run, scenario=scenario), dataclasses.replace(
+            task, npz_dir=None))
+
+
+def _distributed() -> Any:
+    try:
+        import dask.distributed as distributed
+    except ImportError:
+        raise MissingExtra("dask.distributed", "sweep") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A client of the scheduler at ``scheduler``, or of a new local cluster."""
+    if scheduler is not None:
+        try:
+            client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as error:
+            raise TsctlError(f"cannot reach the Dask scheduler at {scheduler}: "
+                             f"{one_line(error)}") from None
+        with client:
+            yield client
+        return
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       silence_logs=logging.ERROR)
+    with cluster, distributed.Client(cluster) as client:
+        yield client
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into KeyboardInterrupt while the sweep runs (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _bar(total: int, done: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=done, unit="run", desc="sweep", leave=False)

@@ -1,0 +1,261 @@
+"""Reading a sweep file: every key and value checked, errors in one line naming the key.
+
+The layout (``docs/sweeps.md``)::
+
+    name = "mass"                      # optional; default: the file's stem
+    scenario = "paper.toml"            # optional; default: the paper's experiment
+    seed = 7                           # seeds the random samples and every run
+    seed_key = "sensing.seed"          # optional: the scenario key given each run's seed
+    [set]                              # scenario keys, the same for every run
+    "run.duration" = 2.0
+    [axes]                             # a grid: one run per combination (product)
+    "model_error.mass_scale" = { start = 0.5, stop = 2.0, num = 7 }
+    controller = ["classical", "time-scaling"]
+    [zip]                              # lists of one length, varied together
+    "gains.kp" = [50.0, 70.0]
+    "gains.kv" = [3.0, 3.5]
+    [random]                           # n seeded samples, crossed with the grid
+    n = 20
+    "model_error.payload_mass" = { uniform = [0.0, 0.5] }
+    [success]                          # for the views
+    startup = 1.0                      # [s] saturation before this is allowed
+    rms = 0.05                         # [rad] RMS error below this
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..scenario import (
+    ERROR_KEYS,
+    GAIN_KEYS,
+    PATH_KINDS,
+    ROBOT_KEYS,
+    RUN_KEYS,
+    SECTIONS,
+    expand_controllers,
+    timing_keys,
+)
+from ..scenario.toml import check_keys, read_toml
+from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
+
+TOP_KEYS = ("name", "scenario", "seed", "seed_key", "set", "axes", "zip", "random", "success")
+SECTION_KEYS: dict[str, tuple[str, ...]] = {
+    "robot": ROBOT_KEYS,
+    "path": ("kind",) + tuple(dict.fromkeys(k for keys in PATH_KINDS.values() for k in keys)),
+    "timing": ("kind",) + timing_keys(None),
+    "gains": GAIN_KEYS,
+    "model_error": ERROR_KEYS,
+    "run": tuple(k for k in RUN_KEYS if k != "controllers"),
+}
+"""Keys a sweep may set or vary, by scenario section (a section missing here accepts any
+key: the scenario parser checks it when the runs are built)."""
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and check the sweep file at ``path``."""
+    path = Path(path).expanduser()
+    if not path.is_file():
+        raise ConfigError(f"sweep file {path} does not exist")
+    try:
+        data = read_toml(path)
+    except ConfigError as error:
+        raise ConfigError(str(error).replace("scenario file", "sweep file", 1)) from None
+    return parse_sweep(data, base_dir=path.resolve().parent, default_name=path.stem)
+
+
+def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
+                default_name: str = "sweep") -> SweepSpec:
+    """Check the nested mapping of a sweep file (see the module docstring)."""
+    check_keys(data, TOP_KEYS, "")
+    for table in ("set", "axes", "zip", "random", "success"):
+        if not isinstance(data.get(table, {}), Mapping):
+            raise ConfigError(f"[{table}] must be a table")
+    fixed = tuple((_key("set", k), v) for k, v in data.get("set", {}).items())
+    axes = tuple((_key("axes", k), _values("axes", k, v)) for k, v in data.get("axes", {}).items())
+    zipped = tuple((_key("zip", k), _values("zip", k, v)) for k, v in data.get("zip", {}).items())
+    _check_zip(zipped)
+    samples, random = _random(data.get("random", {}))
+    spec = SweepSpec(
+        name=_text("name", data.get("name", default_name)),
+        scenario=_scenario(data.get("scenario"), base_dir),
+        seed=_integer("seed", data.get("seed", 0)),
+        fixed=fixed, axes=axes, zipped=zipped, samples=samples, random=random,
+        success=_success(data.get("success", {})),
+        seed_key=_key("seed_key", data["seed_key"]) if "seed_key" in data else None,
+        base_dir=base_dir,
+    )
+    _check_repeats(spec)
+    return spec
+
+
+def _key(table: str, key: Any) -> str:
+    """Check a scenario key ``section.key`` (or ``controller``) of table ``table``."""
+    where = table if table == "seed_key" else f"[{table}] \"{key}\""
+    if not isinstance(key, str):
+        raise ConfigError(f"{where} must name a scenario key, got {key!r}")
+    if key == CONTROLLER_KEY and table in ("set", "axes", "zip"):
+        return key
+    section, _, name = key.partition(".")
+    if key == "run.controllers":
+        raise ConfigError(f"{where}: vary or set 'controller' (one per run), not "
+                          "'run.controllers'")
+    if not name or section not in SECTIONS:
+        raise ConfigError(f"{where}: unknown key '{key}'; keys are 'section.key' with a "
+                          f"section among {', '.join(SECTIONS)}, or '{CONTROLLER_KEY}'")
+    valid = SECTION_KEYS.get(section)
+    if valid is not None and name not in valid:
+        try:
+            check_keys({name: None}, valid, section)
+        except ConfigError as error:
+            raise ConfigError(f"{where}: {error}") from None
+    return key
+
+
+def _values(table: str, key: str, value: Any) -> tuple[Any, ...]:
+    """An axis's values: a non-empty list, or a range ``{start, stop, num | step}``."""
+    where = f"[{table}] \"{key}\""
+    values: tuple[Any, ...]
+    if isinstance(value, Mapping):
+        values = _range(where, value)
+    elif isinstance(value, list):
+        values = tuple(value)
+    else:
+        raise ConfigError(f"{where} must be a list of values or a range "
+                          f"{{ start, stop, num }}, got {value!r}")
+    if not values:
+        raise ConfigError(f"{where}: the axis is empty")
+    if key == CONTROLLER_KEY:
+        if not all(isinstance(v, str) for v in values):
+            raise ConfigError(f"{where} must list controller names")
+        values = expand_controllers([str(v) for v in values], key=where)
+    return values
+
+
+def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
+    """``{start, stop, num}`` (``num`` values, ends included) or ``{start, stop, step}``."""
+    check_keys(table, ("start", "stop", "num", "step"), where.strip("[]"))
+    if "start" not in table or "stop" not in table or ("num" in table) == ("step" in table):
+        raise ConfigError(f"{where}: a range needs start, stop and one of num or step")
+    start, stop = _finite(f"{where} start", table["start"]), _finite(f"{where} stop",
+                                                                    table["stop"])
+    if "num" in table:
+        num = _integer(f"{where} num", table["num"], minimum=1)
+        grid: np.ndarray = np.linspace(start, stop, num)
+    else:
+        step = _finite(f"{where} step", table["step"])
+        count = (stop - start) / step if step != 0 else -1.0
+        if not (step != 0 and count >= 0):
+            raise ConfigError(f"{where}: step {step:g} does not lead from {start:g} to "
+                              f"{stop:g}")
+        grid = start + step * np.arange(int(math.floor(count + 1e-9)) + 1)
+    return tuple(float(f"{x:.12g}") for x in grid)
+
+
+def _check_zip(zipped: tuple[tuple[str, tuple[Any, ...]], ...]) -> None:
+    """Zipped axes must have one length."""
+    lengths = {key: len(values) for key, values in zipped}
+    if len(set(lengths.values())) > 1:
+        first = next(iter(lengths))
+        for key, n in lengths.items():
+            if n != lengths[first]:
+                raise ConfigError(f"[zip] \"{key}\" has {n} values but \"{first}\" has "
+                                  f"{lengths[first]}: zipped axes need one length")
+
+
+def _random(table: Mapping[str, Any]) -> tuple[int, tuple[Distribution, ...]]:
+    """``[random]``: the sample count ``n`` and the distributions."""
+    axes = {k: v for k, v in table.items() if k != "n"}
+    if not axes:
+        if "n" in table:
+            raise ConfigError("[random] n is given but no random axis")
+        return 0, ()
+    if "n" not in table:
+        raise ConfigError("[random] needs n, the number of samples")
+    n = _integer("[random] n", table["n"], minimum=1)
+    return n, tuple(_distribution(_key("random", k), v) for k, v in axes.items())
+
+
+def _distribution(key: str, value: Any) -> Distribution:
+    """One random axis: ``{ uniform = [a, b] }``, ``{ normal = [m, s] }``, ``{ log_uniform }``."""
+    where = f"[random] \"{key}\""
+    if not (isinstance(value, Mapping) and len(value) == 1):
+        raise ConfigError(f"{where} must be one distribution, e.g. {{ uniform = [0.0, 1.0] }}; "
+                          f"distributions: {', '.join(DISTRIBUTIONS)}")
+    (kind, params), = value.items()
+    if kind not in DISTRIBUTIONS:
+        raise ConfigError(f"{where}: unknown distribution '{kind}'; valid: "
+                          f"{', '.join(DISTRIBUTIONS)}")
+    if not (isinstance(params, list) and len(params) == 2):
+        raise ConfigError(f"{where}: {kind} takes two numbers, got {params!r}")
+    a, b = (_finite(f"{where} {kind}", p) for p in params)
+    if kind == "normal" and not b > 0:
+        raise ConfigError(f"{where}: normal = [mean, std] needs std > 0, got {b:g}")
+    if kind == "uniform" and not a < b:
+        raise ConfigError(f"{where}: uniform = [low, high] needs low < high, got [{a:g}, {b:g}]")
+    if kind == "log_uniform" and not 0 < a < b:
+        raise ConfigError(f"{where}: log_uniform = [low, high] needs 0 < low < high, got "
+                          f"[{a:g}, {b:g}]")
+    return Distribution(key, kind, a, b)
+
+
+def _success(table: Mapping[str, Any]) -> Success:
+    check_keys(table, ("startup", "rms"), "success")
+    default = Success()
+    startup = table.get("startup", default.startup)
+    rms = table.get("rms", default.rms)
+    if not (_finite("success.startup", startup) >= 0):
+        raise ConfigError(f"success.startup must be >= 0 s, got {startup!r}")
+    if not (_finite("success.rms", rms) > 0):
+        raise ConfigError(f"success.rms must be > 0 rad, got {rms!r}")
+    return Success(float(startup), float(rms))
+
+
+def _scenario(value: Any, base_dir: Path | None) -> Path | None:
+    if value is None:
+        return None
+    path = Path(_text("scenario", value)).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.is_file():
+        raise ConfigError(f"scenario: file {path} does not exist")
+    return path
+
+
+def _check_repeats(spec: SweepSpec) -> None:
+    """A key may appear in only one of [set], [axes], [zip], [random]."""
+    seen: dict[str, str] = {}
+    tables = [("set", [k for k, _ in spec.fixed]), ("axes", [k for k, _ in spec.axes]),
+              ("zip", [k for k, _ in spec.zipped]), ("random", [d.key for d in spec.random])]
+    for table, keys in tables:
+        for key in keys:
+            if key in seen:
+                raise ConfigError(f"[{table}] \"{key}\" is also in [{seen[key]}]: give each "
+                                  "key in one table")
+            seen[key] = table
+    if spec.seed_key is not None and spec.seed_key in seen:
+        raise ConfigError(f"seed_key \"{spec.seed_key}\" is also in [{seen[spec.seed_key]}]")
+
+
+def _finite(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _integer(key: str, value: Any, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{key} must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _text(key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{key} must be a non-empty string, got {value!r}")
+    return value

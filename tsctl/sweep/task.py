@@ -1,0 +1,88 @@
+"""One run of a sweep, as a Dask worker performs it: scenario in, table row out.
+
+:func:`run_one` is a pure function of the :class:`~tsctl.sweep.spec.Run` (its scenario
+and seed): it builds the scenario with :func:`tsctl.scenario.from_dict`, runs its one
+controller with :func:`tsctl.scenario.run_scenario` (the call behind ``tsctl run``, so
+every scenario key works in a sweep) and returns the row. A run that fails becomes a
+row too, with its status and a one-line reason:
+
+- ``ok``: the run finished;
+- ``diverged``: the plant or controller diverged (:class:`~tsctl.SimulationDiverged`);
+- ``invalid``: the combination of values is not a valid scenario (a tsctl error);
+- ``error``: anything else (the exception's type and message).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import SimulationDiverged, TsctlError
+from ..result import Result, jsonable
+from ..scenario import from_dict, run_scenario
+from .spec import Run, Success
+
+REASON_LENGTH = 300  # characters of a failure's reason kept in the table
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a worker needs besides the run: where relative files start, what success is.
+
+    ``npz_dir`` is the folder of the per-run ``.npz`` files (``None``: not saved); with
+    ``--scheduler`` it must be a path the workers can write.
+    """
+
+    base_dir: str | None
+    success: Success
+    npz_dir: str | None = None
+
+
+def run_one(run: Run, task: Task) -> dict[str, Any]:
+    """Run ``run``; return its table row (axis values, status, metrics, wall time)."""
+    start = time.perf_counter()
+    row: dict[str, Any] = {"run": run.index, "run_id": run.run_id, "point": run.point,
+                           "sample": run.sample, "controller": run.controller,
+                           "seed": run.seed, **dict(run.values)}
+    try:
+        base = Path(task.base_dir) if task.base_dir is not None else None
+        scenario = from_dict(run.scenario, base_dir=base)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # assumption (3) warnings: the same each run
+            result = run_scenario(scenario, figures=False)[run.controller]
+        row.update(outcome(result, scenario.metrics_window, task.success))
+        if task.npz_dir is not None:
+            npz, _ = result.save(Path(task.npz_dir) / f"{run.run_id}.npz",
+                                 metrics_window=scenario.metrics_window)
+            row["npz"] = npz.name
+    except SimulationDiverged as error:
+        row.update(status="diverged", reason=one_line(error), success=False)
+    except TsctlError as error:
+        row.update(status="invalid", reason=one_line(error), success=False)
+    except Exception as error:  # noqa: BLE001 - a failed run is a row, never the sweep's end
+        row.update(status="error", reason=f"{type(error).__name__}: {one_line(error)}",
+                   success=False)
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def outcome(result: Result, window: float | None, success: Success) -> dict[str, Any]:
+    """Status, metrics, saturated steps after the start-up and success of a finished run."""
+    metrics = jsonable(result.metrics(window).to_dict())
+    late = result.t >= success.startup
+    saturated = int(np.count_nonzero(np.any(result.saturated[late], axis=1)))
+    rms = metrics["rms_error"]
+    ok = saturated == 0 and rms is not None and rms < success.rms
+    return {**metrics, "status": "ok", "reason": "", "saturated_steps": saturated,
+            "success": bool(ok)}
+
+
+def one_line(error: BaseException) -> str:
+    """An exception's message on one line, at most :data:`REASON_LENGTH` characters."""
+    text = " ".join(str(error).split()) or type(error).__name__
+    return text if len(text) <= REASON_LENGTH else text[:REASON_LENGTH - 3] + "..."
