@@ -47,6 +47,7 @@ from .exceptions import ConfigError, TsctlError
 ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "u", "u_applied", "saturated", "sigma",
           "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r", "crossed")
 MEASURED = ("q_measured", "v_measured")  # arrays present only with a measurement chain
+BACKWARD_TOL = 1e-12  # [1/s] path speeds above -BACKWARD_TOL are rounding of a stopped reference
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ class Metrics:
     c_final: float  # c at the end
     sigma_final: float  # sigma at the end
     mean_sigma_dot: float  # mean path speed over the window [1/s]
-    backward_fraction: float  # fraction of steps with sigma_dot < 0 (moving back along the path)
+    backward_fraction: float  # fraction of steps with sigma_dot < -BACKWARD_TOL (moving back)
     finished: bool  # a finite task reached s_f and settled
     finish_time: float | None  # time sigma reached s_f [s] (finite tasks)
     nominal_time: float | None  # time s(t) reaches s_f [s] (finite tasks)
@@ -179,7 +180,7 @@ class Result:
             c_final=float(self.c[-1]),
             sigma_final=float(self.sigma[-1]),
             mean_sigma_dot=float(self.sigma_dot[mask].mean()),
-            backward_fraction=float((self.sigma_dot < 0).mean()),
+            backward_fraction=float((self.sigma_dot < -BACKWARD_TOL).mean()),
             finished=bool(self.finished),
             finish_time=finish,
             nominal_time=nominal,

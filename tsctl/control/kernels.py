@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from .scaling_bounds import (
+    forward_floor,
     limit_by_velocity,
     scaling_bounds,
     select_scaling_acceleration,
@@ -139,6 +140,9 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
         top = kpc * (1.0 - c) - kvc * c_dot
         if c_ddot > top:
             c_ddot, crossed = top, crossed or top < c_min
+    floor = forward_floor(s, s_dot, s_ddot, c, c_dot, dt)  # σ̇ >= 0 at the next step, last
+    if c_ddot < floor:  # the reference stops rather than run backwards (and blow up)
+        c_ddot, crossed = floor, crossed or floor > c_max
     for i in range(n):
         u[i] += beta1[i] * c_ddot  # (17)
     state[C] = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period

@@ -120,6 +120,35 @@ def limit_by_velocity(c_min: float, c_max: float, lo: float, hi: float
 
 
 @njit(cache=True)
+def forward_floor(s: float, s_dot: float, s_ddot: float, c: float, c_dot: float, dt: float
+                  ) -> float:
+    """Smallest :math:`\\ddot c` that keeps the next step's path speed :math:`\\ge 0`.
+
+    With :math:`\\ddot c` held over the period, the next step's path speed is affine in
+    :math:`\\ddot c`, :math:`\\dot\\sigma^+ = A + \\kappa\\ddot c` (the same :math:`A,
+    \\kappa` as :func:`velocity_scaling_bounds`), so :math:`\\dot\\sigma^+ \\ge 0` is
+    :math:`\\ddot c \\ge -A/\\kappa`; :math:`\\kappa \\le 0` gives :math:`-\\infty`.
+
+    Why it is needed. Nothing in (20)-(26) keeps :math:`\\dot\\sigma \\ge 0`. When the
+    torque bound of a joint is active, :math:`\\ddot\\sigma` must cancel the
+    :math:`q_d''\\dot\\sigma^2` term of (15): :math:`\\ddot\\sigma \approx
+    -(q_{d,i}''/q_{d,i}')\\,\\dot\\sigma^2 + \\ldots` Once the reference runs backwards
+    (:math:`\\dot\\sigma < 0`) with :math:`q_{d,i}''/q_{d,i}' > 0`, this Riccati equation
+    blows up in finite time: :math:`c` reached :math:`-10^{32}` within 0.1 s on an arm
+    whose gravity exceeds a joint's limit (``tests/test_runaway.py``). Holding
+    :math:`\\dot\\sigma \\ge 0` keeps the reference on the path: it stops where no
+    admissible motion exists, and the actuators saturate. Compiled (numba).
+    """
+    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
+    s_dot_next = s_dot + dt * s_ddot
+    kappa = dt * (s_next + 0.5 * dt * s_dot_next)
+    if not kappa > 0.0:
+        return -math.inf
+    a = c_dot * s_next + (c + dt * c_dot) * s_dot_next
+    return -a / kappa
+
+
+@njit(cache=True)
 def select_scaling_acceleration(v: float, c_min: float, c_max: float) -> tuple[float, bool]:
     """Switching logic (26): :math:`\\ddot c` from the law's ``v`` and the bounds.
 
