@@ -9,7 +9,7 @@ import tsctl
 from tsctl.exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from tsctl.presets import PRESETS
 
-ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+ROBOTS = Path(__file__).resolve().parents[1] / "tsctl" / "robots"
 
 
 def test_paper_arm_loads_with_sidecar():

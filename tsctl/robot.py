@@ -176,7 +176,7 @@ class Robot:
 
 
 def shipped_robot_dir() -> Path:
-    """The folder holding the URDFs shipped with tsctl (``robots/``)."""
+    """The folder holding the URDFs shipped with tsctl (``tsctl/robots/``)."""
     return Path(str(resources.files("tsctl.robots")))
 
 
