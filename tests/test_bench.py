@@ -18,16 +18,22 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert bench.main(["--quick", "--no-long-chain", "--json", str(out)]) == 0
     assert "time-scaling" in capsys.readouterr().out
     report = json.loads(out.read_text())
-    assert set(report) == {"machine", "settings", "robots", "runs", "targets"}
+    assert set(report) == {"machine", "settings", "robots", "runs", "targets", "viable"}
     assert {"python", "numpy", "pinocchio", "cpu_count"} <= set(report["machine"])
     assert set(report["robots"]) == {"citedi_2dof", "ur5", "panda"}
     for label, r in report["robots"].items():
         for key in ("floor_controller", "floor_plant", "classical_step", "time_scaling_step",
-                    "plant_step"):
+                    "lookahead_step", "plant_step"):
             assert STEP_KEYS <= set(r[key]), (label, key)
             assert r[key]["median_ns"] > 0, (label, key)
-        for key in ("classical_step", "time_scaling_step", "plant_step"):
+        for key in ("classical_step", "time_scaling_step", "lookahead_step", "plant_step"):
             assert r[key]["floor_ratio"] > 0, (label, key)
+        calls = r["lookahead_calls"]
+        for part in ("step", "floor"):
+            assert calls[part]["median_ns"] <= calls[part]["p99_ns"] <= calls[part]["max_ns"]
+    viable = report["viable"]
+    assert viable["points"] == 500 and viable["dof"] == 7
+    assert viable["pass"]["median_ns"] > 0 and viable["refresh"]["median_ns"] > 0
     for label, r in report["runs"].items():
         assert {"real_time_factor", "steps", "wall", "result_bytes", "result_bytes_per_step",
                 "by_duration"} <= set(r), label

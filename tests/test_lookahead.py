@@ -82,7 +82,10 @@ def test_lookahead_bound_puts_the_next_state_on_the_boundary(sigma_dot):
 
 
 def test_command_is_computed_torque_with_the_chosen_path_acceleration():
-    """u = K^-1 [RNEA(q, q_dot, q_d' sigma_ddot + q_d'' sigma_dot^2 + Kv e_dot + Kp e) + f]."""
+    """The command is computed torque (17) with the sigma_ddot the step chose.
+
+    u = K^-1 [RNEA(q, q_dot, q_d' sigma_ddot + q_d'' sigma_dot^2 + Kv e_dot + Kp e) + f].
+    """
     r = robot("citedi_2dof")
     ctl = LookaheadController(r, paper_reference())
     q, v = np.array([0.9, 0.2]), np.array([0.3, -0.4])
@@ -162,3 +165,16 @@ def test_torque_limited_circles_of_other_arms(name):
     res = tsctl.simulate(LookaheadController(tight, ref), duration=4.0)
     assert not res.saturated.any()
     assert res.metrics().rms_error <= 0.005, res.metrics().rms_error
+
+
+@pytest.mark.slow
+def test_phase_plane_figure(paper_exact, tmp_path):
+    """The phase-plane figure draws the viable sets and the run, modulo the period."""
+    pytest.importorskip("matplotlib")
+    from tsctl.plots import plot_phase_plane, viable_sets
+
+    sets = viable_sets(robot("citedi_2dof"), paper_reference(), 0.95)
+    assert list(sets) == ["viable set, μ = 1", "viable set, μ = 0.95"]
+    assert np.all(sets["viable set, μ = 0.95"].x_max <= sets["viable set, μ = 1"].x_max)
+    out = plot_phase_plane({"lookahead": paper_exact}, sets, tmp_path / "phase.png")
+    assert out.stat().st_size > 10_000

@@ -29,10 +29,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import __version__
-from .control import ComputedTorque, Controller, TimeScalingController
+from ._version import __version__
+from .control import ComputedTorque, Controller, LookaheadController, TimeScalingController
 from .model_error import ModelError, make_plant
 from .paths import Circle
+from .planning import viable_kernels
+from .planning.viable import ViableSet, dynamic_parameters
 from .reference import Reference
 from .robot import Robot, load_robot
 from .simulate import simulate
@@ -107,6 +109,7 @@ class Settings:
 
 FULL = Settings()
 QUICK = Settings(number=20, repeat=3, run_repeat=1, duration=0.05, durations=(0.02, 0.04))
+VIABLE_POINTS = 500  # grid points of the viable-set benchmark (Panda)
 
 
 def stats(samples_ns: Sequence[float]) -> dict[str, float]:
@@ -118,6 +121,29 @@ def stats(samples_ns: Sequence[float]) -> dict[str, float]:
         q1 = q3 = xs[0]
     return {"median_ns": statistics.median(xs), "q1_ns": q1, "q3_ns": q3,
             "min_ns": xs[0], "max_ns": xs[-1], "samples": len(xs)}
+
+
+def time_each_call(call: Callable[[int], None], count: int) -> dict[str, float]:
+    """Time ``call(k)`` one by one, ``count`` times after one warm-up call; per-call [ns].
+
+    Median, 99th percentile and max of the individual calls (the timer's own cost,
+    tens of ns, included), for the tail a 1 kHz loop must fit.
+    """
+    call(0)
+    times = np.empty(count)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        clock = time.perf_counter_ns
+        for k in range(count):
+            start = clock()
+            call(k)
+            times[k] = clock() - start
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return {"median_ns": float(np.median(times)), "p99_ns": float(np.percentile(times, 99)),
+            "max_ns": float(times.max()), "calls": count}
 
 
 def time_per_call(loop: Callable[[int], None], number: int, repeat: int,
@@ -199,7 +225,8 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     out["floor_plant"] = time_per_call(floor_plant, number, repeat)
 
     for key, cls in (("classical_step", ComputedTorque),
-                     ("time_scaling_step", TimeScalingController)):
+                     ("time_scaling_step", TimeScalingController),
+                     ("lookahead_step", LookaheadController)):
         controller = cls(robot, reference)
 
         def controller_loop(n: int, step: Callable[..., np.ndarray] = controller.step) -> None:
@@ -220,10 +247,64 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
                                       setup=lambda: sim.reset(qs[0], vs[0]))
     floor_c = out["floor_controller"]["median_ns"]
     floor_p = out["floor_plant"]["median_ns"]
-    for key in ("classical_step", "time_scaling_step"):
+    for key in ("classical_step", "time_scaling_step", "lookahead_step"):
         out[key]["floor_ratio"] = out[key]["median_ns"] / floor_c
+    out["lookahead_calls"] = _lookahead_calls(robot, reference, ts, qs, vs, pqs,
+                                              number * repeat)
     out["plant_step"]["floor_ratio"] = out["plant_step"]["median_ns"] / floor_p
     return out
+
+
+def _lookahead_calls(robot: Robot, reference: Reference, ts: list[float],
+                     qs: list[np.ndarray], vs: list[np.ndarray], pqs: list[np.ndarray],
+                     count: int) -> dict[str, Any]:
+    """The look-ahead step and its floor timed call by call: median, p99, max [ns]."""
+    controller = LookaheadController(robot, reference)
+    model, data = robot.model, robot.model.createData()
+    zero, n_states = np.zeros(robot.dof), len(ts)
+
+    def step(k: int) -> None:
+        j = k % n_states
+        if j == 0:
+            controller.reset()
+        controller.step(ts[j], qs[j], vs[j])
+
+    def floor(k: int) -> None:
+        j = k % n_states
+        pin.rnea(model, data, pqs[j], vs[j], zero)
+        pin.crba(model, data, pqs[j])
+
+    out = {"step": time_each_call(step, count), "floor": time_each_call(floor, count)}
+    out["floor_ratio"] = out["step"]["median_ns"] / out["floor"]["median_ns"]
+    return out
+
+
+def bench_viable(settings: Settings) -> dict[str, Any]:
+    """One whole-path viable-set pass, and a refresh for new parameters (Panda, 500 points).
+
+    ``pass``: the compiled periodic backward pass alone; ``refresh``:
+    :meth:`tsctl.planning.ViableSet.refresh` (regressor product, friction rows, the pass);
+    ``build``: the construction with its regressor calls, for comparison.
+    """
+    robot, reference, plant = load(next(b for b in ROBOTS if b.label == "panda"))
+    start = time.perf_counter_ns()
+    vs = ViableSet(robot, reference.path, reference.timing.s_start, points=VIABLE_POINTS)
+    build_ns = time.perf_counter_ns() - start
+    theta = dynamic_parameters(plant)
+    x, work, args = vs.x_max.copy(), np.zeros((8, robot.dof + 1)), vs._pass_args
+    number = max(settings.number // 20, 1)
+
+    def one_pass(n: int) -> None:
+        for _ in range(n):
+            viable_kernels.periodic_pass(*args, x, work)
+
+    def refresh(n: int) -> None:
+        for _ in range(n):
+            vs.refresh(theta)
+
+    return {"points": VIABLE_POINTS, "dof": robot.dof, "build_ns": build_ns,
+            "pass": time_per_call(one_pass, number, settings.repeat),
+            "refresh": time_per_call(refresh, number, settings.repeat)}
 
 
 def result_nbytes(result: Any) -> int:
@@ -313,6 +394,8 @@ def run(settings: Settings = FULL, long_chains: bool = True,
     for bench in ROBOTS:
         say(f"closed loop: {bench.label}")
         report["runs"][bench.label] = bench_run(bench, settings)
+    say("viable set: panda")
+    report["viable"] = bench_viable(settings)
     panda, panda_run = report["robots"]["panda"], report["runs"]["panda"]
     step = panda["time_scaling_step"]
     report["targets"] = {
@@ -355,6 +438,7 @@ def format_report(report: dict[str, Any]) -> str:
         rows = (("floor RNEA+CRBA", r["floor_controller"], None),
                 ("classical", r["classical_step"], r["floor_controller"]),
                 ("time-scaling", r["time_scaling_step"], r["floor_controller"]),
+                ("lookahead", r["lookahead_step"], r["floor_controller"]),
                 ("floor ABA", r["floor_plant"], None),
                 ("plant", r["plant_step"], r["floor_plant"]))
         for name, x, floor in rows:
@@ -362,6 +446,20 @@ def format_report(report: dict[str, Any]) -> str:
             lines.append(f"{label:<15}{r['dof']:>4} {name:<17}{_us(x['median_ns']):>10}"
                          f"{_us(x['q1_ns']):>9}{_us(x['q3_ns']):>9}{fl}")
         lines.append("")
+    lines.append("look-ahead step timed call by call: median / p99 / max µs (floor RNEA+CRBA)")
+    for label, r in report["robots"].items():
+        c = r["lookahead_calls"]
+        st, fl = c["step"], c["floor"]
+        lines.append(f"{label:<15}{r['dof']:>4} {_us(st['median_ns'])} /{_us(st['p99_ns'])} /"
+                     f"{_us(st['max_ns'])}   floor {_us(fl['median_ns'])} /"
+                     f"{_us(fl['p99_ns'])}   ratio {c['floor_ratio']:.2f}")
+    if "viable" in report:
+        v = report["viable"]
+        lines.append(f"viable set, {v['dof']}-joint Panda, {v['points']} points: pass "
+                     f"{_us(v['pass']['median_ns'])} µs [{_us(v['pass']['q1_ns'])},"
+                     f"{_us(v['pass']['q3_ns'])}], refresh {_us(v['refresh']['median_ns'])} µs, "
+                     f"build {v['build_ns'] / 1e6:.1f} ms")
+    lines.append("")
     lines.append(f"{'closed loop':<15}{'s':>6}{'steps':>8}{'wall s':>9}{'× real time':>13}"
                  f"{'µs/step':>9}{'result MB':>11}{'B/step':>8}")
     for label, r in report["runs"].items():

@@ -13,6 +13,8 @@ file                   content                                         paper
 ``scaling.png``        :math:`c(t)`, :math:`r(t)` and path speed         Fig. 9
 ``identification.png`` identified vs true :math:`M(q_0)`, and the        (none)
                        margin, over time (runs with ``--adapt``)
+``phase_plane.png``    :math:`\dot\sigma` vs :math:`\sigma` with the maximum     (none)
+                       velocity curve and the viable sets
 =====================  ==============================================  ============
 
 matplotlib is the ``plots`` extra, imported only when a figure is drawn.
@@ -279,10 +281,75 @@ def _mass(model: Any, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.array(pin.crba(identified, identified.createData(), q))
 
 
+def viable_sets(robot: Any, reference: Reference, margin: float,
+                points: int = 400) -> dict[str, Any]:
+    r"""The viable sets of ``reference``'s path for ``robot`` at :math:`\mu = 1` and ``margin``.
+
+    For :func:`plot_phase_plane`; empty if the path is not viable at the full limits.
+    """
+    from .planning.viable import ViableSet
+
+    s0, path = reference.timing.s_start, reference.path
+    try:
+        full = ViableSet(robot, path, s0, None if path.periodic else reference.s_end,
+                         margin=1.0, points=points)
+    except ConfigError:  # e.g. a periodic path without a known period
+        return {}
+    if not full.feasible:
+        return {}
+    sets = {"viable set, μ = 1": full}
+    if margin < 1.0:
+        sets[f"viable set, μ = {margin:g}"] = ViableSet(
+            robot, path, s0, None if path.periodic else reference.s_end, margin=margin,
+            points=points)
+    return sets
+
+
+def plot_phase_plane(results: Mapping[str, Result], sets: Mapping[str, Any],
+                     path: str | Path) -> Path:
+    r"""Phase plane :math:`\dot\sigma` against :math:`\sigma` (modulo the period).
+
+    The maximum velocity curve and the viable sets :math:`\sqrt{X(\sigma)}` of ``sets``
+    (label -> :class:`tsctl.planning.ViableSet`, the first one's MVC drawn dashed), and
+    each controller's :math:`(\sigma, \dot\sigma)`.
+    """
+    plt = _pyplot()
+    first = _check(results)
+    colors = controller_colors(list(results))
+    fig, ax = plt.subplots(figsize=(8.5, 5.0))
+    lead = next(iter(sets.values()))
+    ax.plot(lead.grid, np.sqrt(np.maximum(lead.x_mvc, 0)), color="black", ls="--", lw=1.0,
+            label="maximum velocity curve, μ = 1")
+    for (name, vs), shade in zip(sets.items(), ("0.55", "0.25", "0.1"), strict=False):
+        ax.plot(vs.grid, np.sqrt(np.maximum(vs.x_max, 0)), color=shade, lw=1.6, label=name)
+    s0, length = lead.grid[0], lead.grid[-1] - lead.grid[0]
+    for name, res in results.items():
+        sigma = res.sigma.astype(float)
+        if lead.periodic:
+            sigma = s0 + np.mod(sigma - s0, length)
+            sigma[1:][np.diff(sigma) < 0] = np.nan  # no line across the wrap
+        ax.plot(sigma, res.sigma_dot, color=colors[name], lw=0.9, label=name)
+    ax.set_xlabel(r"path parameter $\sigma$" + (" (modulo one period)" if lead.periodic
+                                                 else ""))
+    ax.set_ylabel(r"path speed $\dot\sigma$ [1/s]")
+    top = max([float(np.sqrt(np.max(vs.x_max))) for vs in sets.values()]
+              + [float(np.max(res.sigma_dot)) for res in results.values()])
+    ax.set_ylim(0, 1.4 * top)  # the MVC rises far above where a motion can go
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{first.robot}: phase plane, the viable set and each run")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def paper_figures(results: Mapping[str, Result], out_dir: str | Path, *,
                   joints: tuple[int, int] = (0, 1), last: float = 3.0,
-                  reference: Reference | None = None) -> list[Path]:
-    """Write the four figures above into ``out_dir``; return their paths."""
+                  reference: Reference | None = None,
+                  sets: Mapping[str, Any] | None = None) -> list[Path]:
+    """Write the figures above into ``out_dir``; return their paths.
+
+    ``sets``: viable sets for ``phase_plane.png`` (:func:`viable_sets`); none, no figure.
+    """
     out = Path(out_dir)
     paths = [plot_commands(results, out / "commands.png"),
              plot_errors(results, out / "errors.png")]
@@ -291,4 +358,6 @@ def paper_figures(results: Mapping[str, Result], out_dir: str | Path, *,
         paths.append(plot_joint_space(results, out / "joint_space.png", last=last,
                                       joints=joints, reference=reference))
     paths.append(plot_scaling(results, out / "scaling.png"))
+    if sets:
+        paths.append(plot_phase_plane(results, sets, out / "phase_plane.png"))
     return paths

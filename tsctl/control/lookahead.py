@@ -27,8 +27,10 @@ END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have
 
 
 class LookaheadDiagnostics(Diagnostics):
-    """:class:`~tsctl.control.Diagnostics` plus ``conflict``: the look-ahead bound lay below
-    the torque lower bound, and the torque bound won.
+    """:class:`~tsctl.control.Diagnostics` plus ``conflict``.
+
+    ``conflict``: the look-ahead bound lay below the torque lower bound, and the torque
+    bound won.
     """
 
     SCALARS = Diagnostics.SCALARS + ("conflict",)
@@ -41,8 +43,7 @@ class LookaheadDiagnostics(Diagnostics):
 
 
 class LookaheadController(TrackingGainRows, Controller):
-    r"""Computed torque on :math:`q_d(\sigma)` with :math:`\ddot\sigma` inside the torque
-    bounds and the viable set.
+    r"""Computed torque on :math:`q_d(\sigma)`, :math:`\ddot\sigma` within torque and viable set.
 
     :math:`\sigma` and :math:`\dot\sigma` are the controller's states, integrated with
     :math:`\ddot\sigma` held over the period; :math:`c = \sigma/s` is reported. The law
@@ -59,8 +60,8 @@ class LookaheadController(TrackingGainRows, Controller):
     :math:`\ddot\sigma` whose next state is in the viable set
     (:func:`tsctl.control.lookahead_kernels.lookahead_bound`). When
     :math:`\ddot\sigma^{la} < \ddot\sigma^{min}` the torque bound wins and the step is
-    counted as a conflict (``conflict``). A finite path ends at rest at :math:`s_f` (the viable set is
-    0 there): once the timing law has ended, the law asks for :math:`+\infty` and the
+    counted as a conflict (``conflict``). A finite path ends at rest at :math:`s_f` (the
+    viable set is 0 there): once the timing law has ended, the law asks for :math:`+\infty` and the
     look-ahead bound alone brings :math:`\sigma` along the set's boundary to rest at
     :math:`s_f`; from then on the reference holds :math:`q_d(s_f)`.
 

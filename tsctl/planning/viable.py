@@ -58,9 +58,9 @@ def dynamic_parameters(robot: Robot) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class _Regressor:
-    """Regressor slices on the grid, reshaped for one product: ``Y`` is (3 N n, p)."""
+    """Regressor slices on the grid and the Coulomb directions (module docstring)."""
 
-    Y: np.ndarray  # rows [a; b; g] of every grid point, inertial columns in use only
+    Y: np.ndarray  # (3, N, n, p): slices of a, b, g per grid point, inertial columns in use
     columns: np.ndarray  # indices of those columns in θ
     dq: np.ndarray  # q_d' on the grid (N, n)
     up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
@@ -79,11 +79,10 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
         Y[0, k] = pin.computeJointTorqueRegressor(model, data, pq, zero, dq[k]) - Yg
         Y[1, k] = pin.computeJointTorqueRegressor(model, data, pq, dq[k], ddq[k]) - Yg
         Y[2, k] = Yg
-    flat = Y.reshape(-1, Y.shape[-1])
-    columns = np.flatnonzero(np.any(flat != 0.0, axis=0))
+    columns = np.flatnonzero(np.any(Y.reshape(-1, Y.shape[-1]) != 0.0, axis=0))
     up_positive, lo_negative = coulomb_directions(dq)
-    return _Regressor(np.ascontiguousarray(flat[:, columns]), columns, dq, up_positive,
-                      lo_negative)
+    return _Regressor(np.ascontiguousarray(Y[..., columns]), columns,
+                      np.ascontiguousarray(dq), up_positive, lo_negative)
 
 
 class ViableSet:
@@ -105,7 +104,8 @@ class ViableSet:
         Grid points (segments + 1), at least 9.
     velocity_limit:
         Optional joint speed limits :math:`v^{max}` (n,) [rad/s]: caps
-        :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none.
+        :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none; entries
+        :math:`\le 0` or infinite mean no limit on that joint.
     period:
         Path length of one period (periodic path); default
         :func:`tsctl.planning.path_period`.
@@ -160,14 +160,11 @@ class ViableSet:
         :math:`K^{-1}(g + f_c)` of the upper/lower rows, ``W`` = :math:`K^{-1}F_v q_d'`.
         """
         R, n = self._regressor, self._u_max.size
-        N = self.grid.size
+        rows = tuple(np.empty((self.grid.size, n)) for _ in range(5))
         inertial = theta.size - 3 * n
-        abg = (R.Y @ theta[R.columns]).reshape(3, N, n) * self._inv_gain
-        fv, fp, fm = (theta[inertial + k * n:inertial + (k + 1) * n] * self._inv_gain
-                      for k in range(3))
-        CU = abg[2] + np.where(R.up_positive, fp, -fm)
-        CL = abg[2] + np.where(R.lo_negative, -fm, fp)
-        return abg[0], abg[1], CU, CL, R.dq * fv
+        vk.regressor_rows(R.Y, np.ascontiguousarray(theta[R.columns]), self._inv_gain, R.dq,
+                          R.up_positive, R.lo_negative, theta[inertial:].reshape(3, n), *rows)
+        return rows
 
     def refresh(self, theta: np.ndarray, margin: float | None = None) -> bool:
         r"""Recompute :attr:`x_max` for parameters :math:`\theta`, in place.
@@ -234,8 +231,9 @@ def _velocity_cap(dq: np.ndarray, velocity_limit: np.ndarray | None) -> np.ndarr
     if velocity_limit is None:
         return np.full(dq.shape[0], np.inf)
     v_max = np.asarray(velocity_limit, dtype=float).reshape(-1)
-    if v_max.size != dq.shape[1] or not np.all(v_max > 0):
-        raise ConfigError(f"velocity_limit needs {dq.shape[1]} entries > 0, got {v_max}")
+    if v_max.size != dq.shape[1] or np.any(np.isnan(v_max)):
+        raise ConfigError(f"velocity_limit needs {dq.shape[1]} numbers, got {v_max}")
+    v_max = np.where(v_max > 0, v_max, np.inf)  # 0 or less: no limit (URDF without one)
     with np.errstate(divide="ignore"):
         ratio = np.where(np.abs(dq) > 0, v_max / np.abs(dq), np.inf)
     return np.min(ratio, axis=1) ** 2

@@ -26,7 +26,8 @@ function of :math:`x` (by the sign of :math:`a_j`), and :math:`x` is feasible if
 lower bound is below every upper bound; each pair gives one linear inequality in
 :math:`x`. The viscous term is bounded by its tangent at :math:`\hat x`
 (:func:`tsctl.planning.torque_model.viscous_tangent`), first at the solution without
-it, then at the solution with it: conservative for the exact rows.
+it, then (:data:`VISCOUS_REFINEMENTS` times) at the last solution: each result is
+conservative for the exact rows.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from numba import njit
 from .torque_model import TINY_X, viscous_tangent
 
 INFEASIBLE = -1.0  # X_k of a grid point from which no admissible motion exists
-VISCOUS_REFINEMENTS = 2  # tangent refinements of the viscous bound per grid point
+VISCOUS_REFINEMENTS = 1  # tangent bounds of the viscous term per grid point (each conservative)
 _ZERO_A = 1e-12  # |a_j| below this fraction of max |a| does not bound u_sigma
 
 
@@ -129,7 +130,7 @@ def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
     """:math:`X_k` of grid point ``k`` given :math:`X_{k+1}` = ``x_next`` (module docstring).
 
     ``viscous``: the point has a viscous term, bounded by its tangent at the solution
-    without it, then at the solution with it (:data:`VISCOUS_REFINEMENTS`).
+    without it (:data:`VISCOUS_REFINEMENTS` times, each at the last solution).
     ``work`` is an (8, n+1) scratch.
     """
     _rows(k, 0.0, A, B, CU, CL, W, limit, work)
@@ -264,3 +265,34 @@ def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
     k = min(int(xi), segments - 1)
     slope = (X[k + 1] - X[k]) / delta
     return X[k] + slope * (xi - k) * delta, slope
+
+
+@njit(cache=True)
+def regressor_rows(Y: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray, dq: np.ndarray,
+                   up_positive: np.ndarray, lo_negative: np.ndarray, friction: np.ndarray,
+                   A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
+                   W: np.ndarray) -> None:
+    r"""The rows ``A, B, CU, CL, W`` (N, n) from the regressor slices, in place.
+
+    ``Y`` (3, N, n, p): the slices of :math:`a, b, g` over the inertial parameters
+    ``theta`` (p,) in use; ``friction`` (3, n): :math:`F_v, f_c^+, f_c^-` [torque
+    units]; ``inv_gain`` :math:`K^{-1}`. :math:`A = K^{-1} Y_a\theta`,
+    :math:`B = K^{-1} Y_b\theta`, :math:`C = K^{-1}(Y_g\theta + f_c)` with the Coulomb
+    value of each row (:func:`tsctl.planning.torque_model.coulomb_directions`),
+    :math:`W = K^{-1}F_v q_d'`.
+    """
+    N, n, p = Y.shape[1], Y.shape[2], Y.shape[3]
+    for k in range(N):
+        for j in range(n):
+            a = b = g = 0.0
+            for m in range(p):
+                t = theta[m]
+                a += Y[0, k, j, m] * t
+                b += Y[1, k, j, m] * t
+                g += Y[2, k, j, m] * t
+            ki = inv_gain[j]
+            fp, fm = friction[1, j], friction[2, j]
+            A[k, j], B[k, j] = a * ki, b * ki
+            CU[k, j] = (g + (fp if up_positive[k, j] else -fm)) * ki
+            CL[k, j] = (g + (-fm if lo_negative[k, j] else fp)) * ki
+            W[k, j] = friction[0, j] * dq[k, j] * ki
