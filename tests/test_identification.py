@@ -172,3 +172,40 @@ def test_stuck_joint_rows_are_excluded():
     assert not ident.filter.started[1]  # joint 2 never gave a row
     assert np.abs(ident.residual[0]) < 1e-4 * r.torque_limit[0]
     assert ident.residual[1] == 0.0
+
+
+def test_physical_mode_keeps_what_the_data_determined():
+    """The posterior's physical mode predicts the data's torques; a plain projection does not.
+
+    Horizontal 2-DOF arm, plant 1.5 × the prior: the masses are unidentifiable and stay
+    at the prior, so the raw estimate is not physical. The constrained mode is physical
+    and predicts the torque of fresh states to 1e-3 of the largest; the body-wise
+    projection is 10 × worse.
+    """
+    from tsctl.identification.constrained import ConstrainedMode
+
+    r = robot("citedi_2dof")
+    model, data = r.model, r.model.createData()
+    x0 = dynamic_parameters(model)
+    truth = 1.5 * x0
+    scale = prior_scale(model, r.torque_limit, 1.0, friction=False)
+    est = ParameterEstimator(x0, scale, np.full(2, 1e-3))
+    for q, v, a in _states(r, 200, seed=9):
+        Y = torque_regressor(model, data, q, v, a)
+        est.add(Y, Y @ truth, np.ones(2, bool))
+    x = est.solve()
+    assert not is_consistent(x)
+    eps = np.full(2, 1e-8)
+    mode = ConstrainedMode(x0, scale, x0.size, eps, iterations=20)
+    theta = mode.solve((x - x0) / scale, est.information())
+    assert is_consistent(theta, 0.99e-8)
+    plain = project(x, eps)
+
+    def worst(th):
+        errs = [torque_regressor(model, data, q, v, a) @ (th - truth)
+                for q, v, a in _states(r, 20, seed=10)]
+        return np.abs(errs).max() / np.abs([torque_regressor(model, data, q, v, a) @ truth
+                                            for q, v, a in _states(r, 20, seed=10)]).max()
+
+    assert worst(theta) < 1e-3
+    assert worst(plain) > 10 * worst(theta)

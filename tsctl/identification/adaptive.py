@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ConfigError
-from .consistency import project
+from .constrained import ConstrainedMode
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
 from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
@@ -80,12 +80,15 @@ class Adaptation:
         masses = np.maximum(self.theta0[::BODY], 1e-3 * self.theta0[::BODY].max())
         self.eps = 1e-6 * masses  # smallest pseudo-inertia eigenvalue kept [kg·m²]
         self.every = max(1, int(round(o.update_period / dt)))
+        est = self.identifier.estimator
+        self.mode = ConstrainedMode(est.x0, est.scale, self.identifier.inertial, self.eps)
         self.reset()
 
     def reset(self) -> None:
         """The estimate's own parameters again, the identifier at its prior."""
         self.estimate.set_parameters(self.theta0, self.friction0)
         self.identifier.reset()
+        self.mode.reset()
         self.margin = self.options.margin.low
         self._k = 0
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
@@ -101,8 +104,10 @@ class Adaptation:
     def update(self, t: float) -> None:
         """Solve x̂, project it, set the estimated model, and log."""
         ident = self.identifier
-        x = ident.estimator.solve()
-        theta = project(x[:ident.inertial], self.eps)
+        est = ident.estimator
+        z_hat = (est.solve() - est.x0) / est.scale
+        x = self.mode.solve(z_hat, est.information())  # physical posterior mode
+        theta = x[:ident.inertial]
         friction = friction_from(x[ident.inertial:]) if ident.known_friction is None else None
         self.estimate.set_parameters(theta, friction)
         std = ident.prediction_std()

@@ -11,10 +11,10 @@ frame's origin, the pseudo-inertia (Wensing, Kim & Slotine, RA-L 2017)
 is the second moment of the body's mass distribution; :math:`J \\succ 0` holds exactly
 for the parameters of a physical body (positive mass, triangle inequalities of the
 principal moments), and then every M(q) is positive definite. :func:`project` maps a
-body's θ to the nearest (Frobenius, in J) J with eigenvalues at least ε, so the model
-the controllers use stays physical whatever the identifier's raw estimate is; the
-estimator keeps its own raw estimate (projecting it would bias the directions the data
-does determine).
+body's θ to the nearest (Frobenius, in J) J with eigenvalues at least ε. The adaptive
+model uses the finer :mod:`.constrained` (the posterior's mode among physical
+parameters), which keeps what the data determined; the estimator keeps its own raw
+estimate.
 """
 
 from __future__ import annotations
@@ -37,11 +37,22 @@ def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
 
 
 def from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
-    """One body's θ from its pseudo-inertia J (inverse of :func:`pseudo_inertia`)."""
-    sigma = J[:3, :3]
-    inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.r_[J[3, 3], J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1],
-                 inertia[0, 2], inertia[1, 2], inertia[2, 2]]
+    """One body's θ from its pseudo-inertia J (inverse of :func:`pseudo_inertia`).
+
+    ``J`` may be a stack (..., 4, 4); the result is then (..., 10).
+    """
+    sigma = J[..., :3, :3]
+    tr = np.trace(sigma, axis1=-2, axis2=-1)
+    out = np.empty(J.shape[:-2] + (BODY,))
+    out[..., 0] = J[..., 3, 3]
+    out[..., 1:4] = J[..., :3, 3]
+    out[..., 4] = tr - sigma[..., 0, 0]
+    out[..., 5] = -sigma[..., 0, 1]
+    out[..., 6] = tr - sigma[..., 1, 1]
+    out[..., 7] = -sigma[..., 0, 2]
+    out[..., 8] = -sigma[..., 1, 2]
+    out[..., 9] = tr - sigma[..., 2, 2]
+    return out
 
 
 def is_consistent(theta: np.ndarray, eps: float = 0.0) -> bool:
@@ -62,3 +73,4 @@ def project(theta: np.ndarray, eps: np.ndarray) -> np.ndarray:
         out[BODY * b:BODY * b + BODY] = from_pseudo_inertia(
             (V[b] * np.maximum(w[b], eps[b])) @ V[b].T)
     return out
+

@@ -83,6 +83,10 @@ class ParameterEstimator:
         self.x = self.x0 + self.scale * z
         return self.x
 
+    def information(self) -> np.ndarray:
+        r""":math:`\Lambda = I + \Lambda_d`, the posterior information (normalised)."""
+        return self.info + np.eye(self.x0.size)
+
     def prediction_std(self, phi: np.ndarray) -> np.ndarray:
         """Posterior standard deviation of each row of Φx [N·m], at the last solve.
 

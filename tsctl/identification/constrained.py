@@ -1,0 +1,133 @@
+"""The most probable physical parameters: the posterior's mode inside the physical set.
+
+The estimator's mean :math:`\\hat z` (:mod:`.estimator`) need not be physical. Projecting
+it body by body (:func:`.consistency.project`) can move exactly the combinations the
+data determined, because the unidentifiable coordinates sit at their prior values (on
+the horizontal 2-DOF arm the link masses): tracking then suffers from an error the data
+had removed. Instead, the model gets
+
+.. math::
+
+    z^\\star = \\arg\\min_z\\ (z - \\hat z)^T \\Lambda (z - \\hat z)
+    \\quad\\text{s.t. } J_b(\\theta(z)) \\succ 0 \\ \\forall b,
+
+the mode of the posterior restricted to physical parameters: the data's directions
+(large :math:`\\Lambda`) are kept, the correction goes into the directions the data does
+not see. Each body's pseudo-inertia is written :math:`J_b = \\varepsilon_b I + L_b L_b^T` with
+:math:`L_b` lower triangular and a positive diagonal :math:`e^{d}` (the log-Cholesky
+parametrisation of Rucker & Wensing, RA-L 2022), so every iterate is physical; a few
+damped Gauss-Newton steps per model update, warm-started from the last solution, follow
+the estimate as it moves. When :math:`\\hat z` itself is physical it is the answer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .consistency import from_pseudo_inertia, pseudo_inertia
+from .parameters import BODY
+
+_TRIL = np.tril_indices(4)  # the 10 entries of L, row by row
+_DIAG = np.flatnonzero(_TRIL[0] == _TRIL[1])
+_RANGE = np.arange(4)
+_UNIT = np.zeros((10, 4, 4))
+_UNIT[np.arange(10), _TRIL[0], _TRIL[1]] = 1.0
+
+
+def cholesky_parameters(J: np.ndarray) -> np.ndarray:
+    """The 10 log-Cholesky parameters of a positive-definite J (log of L's diagonal)."""
+    L = np.linalg.cholesky(J)
+    p = L[_TRIL].copy()
+    p[_DIAG] = np.log(p[_DIAG])
+    return p
+
+
+def body_theta(p: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    r"""θ and dθ/dp (10×10) of one body with :math:`J = \varepsilon I + LL^T`.
+
+    L has the log-Cholesky parameters ``p``.
+    """
+    L = np.zeros((4, 4))
+    L[_TRIL] = p
+    L[_RANGE, _RANGE] = np.exp(p[_DIAG])
+    E = _UNIT.copy()  # dL/dp_k, stacked
+    E[_DIAG, _RANGE, _RANGE] = L[_RANGE, _RANGE]
+    dL = E @ L.T
+    J = L @ L.T
+    J[_RANGE, _RANGE] += eps
+    return from_pseudo_inertia(J), from_pseudo_inertia(dL + dL.transpose(0, 2, 1)).T
+
+
+class ConstrainedMode:
+    """Tracks :math:`z^\\star` (module doc) across model updates.
+
+    Parameters
+    ----------
+    x0, scale:
+        Prior mean and standard deviations (:mod:`.parameters`); ``x0`` is physical.
+    inertial:
+        Number of inertial entries of x (10 per body); the rest (friction) is free.
+    eps:
+        Smallest eigenvalue :math:`\\varepsilon_b` of J, per body [kg·m²]; the prior's
+        must be larger.
+    iterations:
+        Gauss-Newton steps per update at most.
+    """
+
+    def __init__(self, x0: np.ndarray, scale: np.ndarray, inertial: int, eps: np.ndarray,
+                 iterations: int = 4) -> None:
+        self.x0, self.scale, self.inertial = x0, scale, inertial
+        self.eps, self.iterations = eps, iterations
+        self.reset()
+
+    def reset(self) -> None:
+        """Warm start at the prior."""
+        self._p = self._parameters(self.x0)
+        self._free = np.zeros(self.x0.size - self.inertial)
+
+    def _parameters(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([
+            cholesky_parameters(pseudo_inertia(x[BODY * b:BODY * b + BODY]) - e * np.eye(4))
+            for b, e in enumerate(self.eps)])
+
+    def _z(self, p: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """z(p, free) and its Jacobian."""
+        nb, s = self.inertial // BODY, self.scale
+        theta, jac = np.empty(self.inertial), np.zeros((self.x0.size, self.x0.size))
+        for b in range(nb):
+            sl = slice(BODY * b, BODY * b + BODY)
+            theta[sl], jac[sl, sl] = body_theta(p[sl], self.eps[b])
+        z = np.r_[(theta - self.x0[:self.inertial]) / s[:self.inertial], free]
+        jac[:self.inertial] /= s[:self.inertial, None]
+        jac[self.inertial:, self.inertial:] = np.eye(free.size)
+        return z, jac
+
+    def solve(self, z_hat: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """X of :math:`z^\\star` for the estimate ``z_hat`` with information ``lam`` (Λ)."""
+        x_hat = self.x0 + self.scale * z_hat
+        if all(np.linalg.eigvalsh(pseudo_inertia(x_hat[i:i + BODY])).min() > e
+               for i, e in zip(range(0, self.inertial, BODY), self.eps, strict=True)):
+            self._p, self._free = self._parameters(x_hat), z_hat[self.inertial:].copy()
+            return x_hat
+        p, free = self._p, self._free
+        z, jac = self._z(p, free)
+        cost = (z - z_hat) @ lam @ (z - z_hat)
+        damping = 1e-6
+        for _ in range(self.iterations):
+            H = jac.T @ lam @ jac
+            g = jac.T @ (lam @ (z - z_hat))
+            while True:
+                step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), -g)
+                p_new, f_new = p + step[:p.size], free + step[p.size:]
+                with np.errstate(over="ignore", invalid="ignore"):
+                    z_new, jac_new = self._z(p_new, f_new)
+                    new = (z_new - z_hat) @ lam @ (z_new - z_hat)
+                if new <= cost or damping > 1e6:  # False for NaN: damp more
+                    break
+                damping *= 10.0
+            if not new <= cost:
+                break
+            p, free, z, jac, cost = p_new, f_new, z_new, jac_new, new
+            damping = max(damping / 10.0, 1e-9)
+        self._p, self._free = p, free
+        return self.x0 + self.scale * z
