@@ -39,6 +39,7 @@ from .exceptions import (
 from .scenario import (
     ALIASES,
     OPTIONS,
+    Option,
     Scenario,
     apply_overrides,
     controller_names,
@@ -52,6 +53,7 @@ from .scenario import (
     parse_value,
     run_scenario,
 )
+from .viewer.playback import check_html_target  # no meshcat needed
 
 ROBOT_OPTIONS = tuple(o for o in OPTIONS if o.group == "robot" and o.flag != "--robot")
 """The options that change how a robot loads: taken by every command that loads one."""
@@ -93,7 +95,28 @@ def build_parser() -> argparse.ArgumentParser:
                      "torque-constrained arms by online time-scaling of reference trajectories.")
     parser.add_argument("--version", action="version", version=f"tsctl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add in (_add_run, _add_robots, _add_inspect, _add_play, _add_sweep):
+        add(sub, common)
+    return parser
 
+
+def _add_option(group: Any, option: Option) -> None:
+    """One scenario option of :data:`tsctl.scenario.OPTIONS` as an argparse option."""
+    kwargs: dict[str, Any] = {"metavar": option.metavar, "help": option.help,
+                              "dest": option.key, "default": argparse.SUPPRESS}
+    if option.choices:
+        kwargs["choices"] = option.choices
+        kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
+    if option.kind == "joints":
+        kwargs["action"] = "append"
+    if option.kind == "flag":
+        kwargs["action"] = "store_true"
+        del kwargs["metavar"]
+    group.add_argument(option.flag, **kwargs)
+
+
+def _add_run(sub: Any, common: _Parser) -> None:
+    """The ``run`` subcommand: a scenario file, the scenario options, the results folder."""
     run = sub.add_parser("run", parents=[common], help="run a scenario (default: the "
                          "paper's experiment) and write its results folder",
                          description="Run a scenario and write OUT/: scenario.toml, "
@@ -107,17 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     for option in OPTIONS:
         group = groups.get(option.group) or groups.setdefault(
             option.group, run.add_argument_group(option.group))
-        kwargs: dict[str, Any] = {"metavar": option.metavar, "help": option.help,
-                                  "dest": option.key, "default": argparse.SUPPRESS}
-        if option.choices:
-            kwargs["choices"] = option.choices
-            kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
-        if option.kind == "joints":
-            kwargs["action"] = "append"
-        if option.kind == "flag":
-            kwargs["action"] = "store_true"
-            del kwargs["metavar"]
-        group.add_argument(option.flag, **kwargs)
+        _add_option(group, option)
     out = run.add_argument_group("results")
     out.add_argument("--out", metavar="DIR", help="results folder (default "
                      "runs/<name>-<date>-<time>); never replaced without --force")
@@ -128,19 +141,26 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
     run.set_defaults(func=cmd_run)
 
+
+def _add_robots(sub: Any, common: _Parser) -> None:
+    """The ``robots`` subcommand."""
     robots = sub.add_parser("robots", parents=[common], help="list the robots tsctl loads")
     robots.set_defaults(func=cmd_robots)
 
+
+def _add_inspect(sub: Any, common: _Parser) -> None:
+    """The ``inspect`` subcommand: a robot and the robot options of ``run``."""
     insp = sub.add_parser("inspect", parents=[common], help="joints, limits, friction and "
                           "command gain of a robot; assumption (3) at q = 0")
     insp.add_argument("robot", help="preset name, example-robot-data name or FILE.urdf")
     robot_group = insp.add_argument_group("robot")
     for option in ROBOT_OPTIONS:  # the robot options of tsctl run, but --robot
-        robot_group.add_argument(option.flag, metavar=option.metavar, help=option.help,
-                                 dest=option.key, default=argparse.SUPPRESS,
-                                 action="append" if option.kind == "joints" else "store")
+        _add_option(robot_group, option)
     insp.set_defaults(func=cmd_inspect)
 
+
+def _add_play(sub: Any, common: _Parser) -> None:
+    """The ``play`` subcommand: a results folder, live or as HTML."""
     play = sub.add_parser("play", parents=[common], help="replay a results folder in "
                           "Meshcat, or write it as HTML")
     play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl run")
@@ -152,8 +172,6 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--controller", action="append", metavar="NAME",
                       help="only this controller (repeatable)")
     play.set_defaults(func=cmd_play)
-    _add_sweep(sub, common)
-    return parser
 
 
 def _add_sweep(sub: Any, common: _Parser) -> None:
@@ -252,7 +270,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = apply_overrides(base, overrides)
     out = Path(args.out) if args.out else _default_out(scenario.name)
     if args.html:  # before the run, not after it
-        _check_html(Path(args.html), args.force)
+        check_html_target(Path(args.html), args.force)
     progress = sys.stderr.isatty() and not args.quiet
     run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
                  figures=not args.no_figures)
@@ -269,15 +287,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:
         print(format_summary(summary))
-    return 0
-
-
-def _check_html(path: Path, force: bool) -> None:
-    if path.is_dir():
-        raise ConfigError(f"--html {path} is a folder; give the name of an HTML file")
-    if (path.exists() or path.is_symlink()) and not force:
-        raise ConfigError(f"--html file {path} exists; pass --force to overwrite it, or "
-                          "choose another file")
+    return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
 
 
 def _default_out(name: str) -> Path:
@@ -329,7 +339,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     if not (args.speed > 0 and args.fps > 0):
         raise ConfigError("--speed and --fps must be > 0")
     if args.html:
-        _check_html(Path(args.html), args.force)
+        check_html_target(Path(args.html), args.force)
     viewer = _viewer()
     if args.html:
         extra = {"ghost": True} if args.ghost else {}
