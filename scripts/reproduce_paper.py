@@ -10,7 +10,10 @@ plants whose link masses and inertias are the estimate's times 1.0, 1.2 and 0.8
 - the same controllers (still bounding c̈ with u_max = 2 V) against an actuator that
   applies u unsaturated, so the only change is the command delivered while the limits
   cross;
-- the voltage limit u_max of controller and plant raised to 3 V and 4 V.
+- the voltage limit u_max of controller and plant raised to 3 V and 4 V;
+- the main table again with the hardware's measurement chain in the loop
+  (``tsctl.simulation.sensing_preset("realistic")``: 2000-count encoders, one period
+  of delay, a 50 Hz filtered backward difference, a 14-bit D/A over ±10 V).
 
 It writes the equivalents of Figs. 4-9 (``tsctl.plots.paper_figures``, +20 % plant)
 and three figures of its own to ``--out``, and prints the generated Markdown block of
@@ -34,6 +37,7 @@ import numpy as np
 
 import tsctl
 from tsctl.paths import Circle
+from tsctl.simulation import Sensing, sensing_preset
 from tsctl.timing import PaperTiming
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,12 +73,15 @@ class Study:
         ``(u_max [V], controller name) -> Result`` at +20 % plant error.
     long:
         The time-scaling controller at +20 % plant error over ``LONG_DURATION``.
+    sensed:
+        As ``main``, with the realistic measurement chain.
     """
 
     main: Mapping[tuple[str, str], tsctl.Result]
     ideal: Mapping[str, tsctl.Result]
     raised: Mapping[tuple[float, str], tsctl.Result]
     long: tsctl.Result
+    sensed: Mapping[tuple[str, str], tsctl.Result]
 
 
 def reference() -> tsctl.Reference:
@@ -83,20 +90,22 @@ def reference() -> tsctl.Reference:
 
 
 def run(robot: tsctl.Robot, plant: tsctl.Robot, controller: str,
-        duration: float = DURATION) -> tsctl.Result:
+        duration: float = DURATION, sensing: Sensing | None = None) -> tsctl.Result:
     """One closed-loop run of ``controller`` (a key of ``CONTROLLERS``)."""
     return tsctl.simulate(CONTROLLERS[controller](robot, reference()), plant,
-                          duration=duration)
+                          duration=duration, sensing=sensing)
 
 
 def run_study() -> Study:
     """Run every simulation of the reproduction (deterministic, about 15 s)."""
     robot = tsctl.load_robot(ROBOT)
-    main, ideal = {}, {}
+    main, ideal, sensed = {}, {}, {}
+    chain = sensing_preset("realistic", robot)
     for label, scale in PLANT_ERRORS:
         plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=scale))
         for name in CONTROLLERS:
             main[label, name] = run(robot, plant, name)
+            sensed[label, name] = run(robot, plant, name, sensing=chain)
         unsaturated = plant.replace(command_limit=plant.command_limit * IDEAL_LIMIT_FACTOR)
         ideal[label] = run(robot, unsaturated, "time-scaling")
     raised = {}
@@ -107,7 +116,7 @@ def run_study() -> Study:
             raised[u_max, name] = run(strong, plant, name)
     plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=1.2))
     long = run(robot, plant, "time-scaling", LONG_DURATION)
-    return Study(main, ideal, raised, long)
+    return Study(main, ideal, raised, long, sensed)
 
 
 def sig(x: float, digits: int = 3) -> str:
@@ -160,15 +169,15 @@ def authority(result: tsctl.Result) -> tuple[np.ndarray, np.ndarray]:
     return beta1, beta2
 
 
-def main_table(study: Study) -> list[str]:
-    """Rows of the results table, one per plant error and controller."""
+def main_table(study: Study, sensed: bool = False) -> list[str]:
+    """Rows of the results table, one per plant error and controller (``sensed``: Table 4)."""
     lines = [
         "| plant error | controller | RMS ‖e‖ [rad] | max ‖e‖ [rad] | saturated q1 [%] "
         "| saturated q2 [%] | both saturated [%] | max \\|u1\\| [V] | max \\|u2\\| [V] "
         "| (20)-(21) crossed [%] | c(10 s) [-] | mean σ̇ [1/s] |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for (label, name), result in study.main.items():
+    for (label, name), result in (study.sensed if sensed else study.main).items():
         m = result.metrics(last=WINDOW)
         lines.append(
             f"| {label} | {name} | {sig(m.rms_error)} | {sig(m.max_error)} | "
@@ -233,6 +242,23 @@ def raised_table(study: Study) -> list[str]:
     return lines
 
 
+def sensing_lines(study: Study) -> list[str]:
+    """Per plant error: RMS ratio classical / time-scaling and c(10 s), with and without."""
+    lines = []
+    for label, _ in PLANT_ERRORS:
+        ratio = []
+        for runs in (study.main, study.sensed):
+            rms = {name: runs[label, name].metrics(last=WINDOW).rms_error
+                   for name in CONTROLLERS}
+            ratio.append(rms["classical"] / rms["time-scaling"])
+        c_ideal = study.main[label, "time-scaling"].c[-1]
+        c_real = study.sensed[label, "time-scaling"].c[-1]
+        lines.append(f"- {label} plant: classical / time-scaling RMS ‖e‖ {sig(ratio[0])} "
+                     f"without the chain, {sig(ratio[1])} with it; c(10 s) {sig(c_ideal)} "
+                     f"and {sig(c_real)} (difference {c_real - c_ideal:+.4f}).")
+    return lines
+
+
 def drift_line(study: Study) -> str:
     """Report c of the long +20 % time-scaling run every 10 s."""
     res = study.long
@@ -265,6 +291,15 @@ def render_block(study: Study) -> str:
         *raised_table(study),
         "",
         drift_line(study),
+        "",
+        "Table 4. Table 1 with the hardware's measurement chain between plant and "
+        "controllers (sensing preset realistic: 2000 counts/rev, one period of delay, "
+        "backward difference through a 50 Hz first-order low-pass, 14-bit D/A over ±10 V; "
+        "errors on the true q).",
+        "",
+        *main_table(study, sensed=True),
+        "",
+        *sensing_lines(study),
         "",
         END,
     ]

@@ -191,3 +191,35 @@ def test_paper_experiment_with_the_realistic_chain(arm: tsctl.Robot) -> None:
     c_ideal = runs["time-scaling", "ideal"].c[-1]
     c_real = runs["time-scaling", "realistic"].c[-1]
     assert abs(c_real - c_ideal) <= 0.05
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--encoder-counts", "0"], "--encoder-counts must be > 0"),
+    (["--encoder-counts", "-500"], "--encoder-counts must be > 0"),
+    (["--velocity-cutoff", "600"], "Nyquist"),
+    (["--delay", "1.5"], "whole number of periods"),
+    (["--sensing", "realistic", "--robot", "panda"], "encoder counts"),
+])
+def test_bad_sensing_options_are_one_line_usage_errors(args, text, tmp_path, capsys
+                                                       ) -> None:  # type: ignore[no-untyped-def]
+    from tsctl.cli import main
+
+    code = main(["run", *args, "--duration", "0.1", "--no-figures",
+                 "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and text in err and "\n" not in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_cli_runs_the_realistic_chain(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """``tsctl run --sensing realistic`` records what the controller saw, a whole count."""
+    from tsctl.cli import main
+
+    out = tmp_path / "r"
+    assert main(["run", "--sensing", "realistic", "--duration", "0.3", "--no-figures",
+                 "--out", str(out), "-q"]) == 0
+    res = tsctl.Result.load(out / "time-scaling.npz")
+    counts = res.q_measured / (2 * math.pi / 2000)
+    assert np.max(np.abs(counts - np.rint(counts))) < 1e-9
+    assert 'preset = "realistic"' in (out / "scenario.toml").read_text()
+    assert res.info["sensing"]["delay"] == 1

@@ -143,3 +143,22 @@ def test_sidecar_and_load_override(panda) -> None:  # type: ignore[no-untyped-de
     assert slow.velocity_limit[1] == 1.0 and slow.velocity_limit[0] == panda.velocity_limit[0]
     with pytest.raises(tsctl.exceptions.TsctlError):
         tsctl.load_robot("panda", velocity_limits=-1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(__import__("tsctl.presets").presets.PRESET_NAMES))
+@pytest.mark.parametrize("kind", ["circle", "point-to-point"])
+def test_default_paths_stay_inside_the_joint_range(name: str, kind: str) -> None:
+    """The default circle and move of every shipped robot keep q_d(s) inside the URDF range."""
+    from tsctl.scenario.build import build_reference
+    from tsctl.scenario.defaults import resolve
+    from tsctl.scenario.spec import PathSpec, RobotSpec, Scenario
+
+    robot = tsctl.load_robot(name)
+    scenario = resolve(Scenario(robot=RobotSpec(name), path=PathSpec(kind)), robot)
+    reference = build_reference(scenario, robot)
+    path, s0 = reference.path, reference.timing.s_start
+    end = reference.s_end if np.isfinite(reference.s_end) else s0 + 2 * np.pi / path.speed
+    q = path.derivatives(np.linspace(s0, end, 721))[0]
+    lower, upper = robot.position_limits
+    assert np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12), name

@@ -18,7 +18,7 @@ import inspect
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from ..control import CONTROLLERS, Controller, ScalingGains, TrackingGains
+from ..control import CONTROLLERS, Controller, LookaheadController, ScalingGains, TrackingGains
 from ..exceptions import ConfigError
 from ..reference import Reference
 from ..robot import Robot
@@ -66,6 +66,21 @@ def make_controller(name: str, robot: Robot, reference: Reference,
     return controller
 
 
+def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Controller:
+    """The look-ahead controller with the scenario's ``lookahead_margin`` and ``_points``.
+
+    With ``run.velocity_limits`` its viable set is capped by the robot's joint speed limits.
+    """
+    g = scenario.gains
+    v_max = robot.velocity_limit if scenario.velocity_limits else None
+    return LookaheadController(robot, reference, gains=TrackingGains(g.kp, g.kv),
+                               rate=scenario.rate, margin=g.lookahead_margin,
+                               points=g.lookahead_points, velocity_limit=v_max)
+
+
+register_controller("lookahead", _lookahead)
+
+
 def _build(name: str, robot: Robot, reference: Reference, scenario: Scenario) -> Controller:
     if name in FACTORIES:
         return FACTORIES[name](robot, reference, scenario)
@@ -76,6 +91,7 @@ def _build(name: str, robot: Robot, reference: Reference, scenario: Scenario) ->
         "scaling": ScalingGains(g.kpc, g.kvc, g.kr),
         "rate": scenario.rate,
         "margin": g.margin,
+        "velocity_limit": True if scenario.velocity_limits else None,
     }
     accepted = inspect.signature(cls).parameters
     return cls(robot, reference, **{k: v for k, v in offered.items() if k in accepted})

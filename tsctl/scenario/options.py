@@ -52,6 +52,9 @@ OPTIONS: tuple[Option, ...] = (
            "tau = K u (27); VALUE or JOINT=VALUE", "[J=]K", group="robot"),
     Option("--command-limit", "robot.command_limits", "joints", "u_max [command unit] (40);"
            " VALUE or JOINT=VALUE", "[J=]U", group="robot"),
+    Option("--velocity-limit", "robot.velocity_limits", "joints", "v_max [rad/s] for all "
+           "joints, or JOINT=VALUE (repeatable); overrides <limit velocity>", "[J=]V",
+           group="robot"),
     Option("--path", "path.kind", "str", "path kind (default circle)", "KIND",
            tuple(PATH_KINDS), group="path"),
     Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
@@ -87,6 +90,9 @@ OPTIONS: tuple[Option, ...] = (
            group="run"),
     Option("--adapt", "run.adapt", "flag", "identify the plant online and update every "
            "controller's model from it (docs/method.md)", group="run"),
+    Option("--enforce-velocity-limits", "run.velocity_limits", "flag", "time-scaling and "
+           "toppra keep joint speeds within the velocity limits (docs/simulation.md)",
+           group="run"),
     Option("--metrics-window", "run.metrics_window", "float", "error metrics over the last "
            "S seconds (0: whole run; default 3)", "S", group="run"),
     Option("--kp", "gains.kp", "gain", "Kp [1/s²] (41), one value or one per joint", "KP",
@@ -100,6 +106,11 @@ OPTIONS: tuple[Option, ...] = (
            group="gains"),
     Option("--toppra-margin", "gains.margin", "float", "fraction of the limits the toppra "
            "baseline plans for, in (0, 1] (default 0.9)", "M", group="gains"),
+    Option("--lookahead-margin", "gains.lookahead_margin", "float", "fraction of the limits "
+           "the lookahead controller's viable set keeps, in (0, 1] (default 0.95)", "M",
+           group="gains"),
+    Option("--lookahead-points", "gains.lookahead_points", "int", "grid points of the "
+           "lookahead controller's viable set (default 400)", "N", group="gains"),
     Option("--plant-mass-scale", "model_error.mass_scale", "float", "plant masses and "
            "inertias = estimate x this (default 1.2)", "X", group="model error"),
     Option("--payload-mass", "model_error.payload_mass", "float", "unmodelled payload [kg]",
@@ -114,8 +125,37 @@ OPTIONS: tuple[Option, ...] = (
            "plant", "FILE", group="model error"),
 )
 
+SENSING_OPTIONS: tuple[Option, ...] = (
+    Option("--sensing", "sensing.preset", "str", "measurement chain: ideal (none) or "
+           "realistic (the robot's encoders, one period of delay, 50 Hz filter, 14-bit D/A)",
+           "PRESET", ("ideal", "realistic"), group="sensing"),
+    Option("--encoder-counts", "sensing.encoder_counts", "gain", "encoder counts per "
+           "revolution, quadrature included; one value or one per joint", "N",
+           group="sensing"),
+    Option("--velocity-estimator", "sensing.velocity", "str", "velocity from the counts "
+           "(default difference)", "KIND", ("difference", "observer"), group="sensing"),
+    Option("--velocity-cutoff", "sensing.cutoff", "float", "low-pass cut-off (or observer "
+           "bandwidth) [Hz], below rate / 2", "HZ", group="sensing"),
+    Option("--filter-order", "sensing.filter_order", "int", "first-order stages of the "
+           "low-pass, 1 or 2", "N", group="sensing"),
+    Option("--position-noise", "sensing.noise", "float", "position noise, standard "
+           "deviation [rad]", "RAD", group="sensing"),
+    Option("--noise-seed", "sensing.seed", "int", "seed of the position noise", "N",
+           group="sensing"),
+    Option("--delay", "sensing.delay", "float", "measurement delay, whole control periods",
+           "N", group="sensing"),
+    Option("--dac-bits", "sensing.dac_bits", "int", "D/A resolution of the command [bits]",
+           "B", group="sensing"),
+    Option("--dac-range", "sensing.dac_range", "gain", "D/A range +-R [command unit] "
+           "(default u_max)", "R", group="sensing"),
+    Option("--actuator-lag", "sensing.lag", "float", "first-order actuator time constant "
+           "[s]", "S", group="sensing"),
+)
+OPTIONS = OPTIONS + SENSING_OPTIONS
+
 LABELS: dict[str, str] = {o.key: o.flag for o in OPTIONS}
-_ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits"),
+_ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
+                              "velocity_limits"),
                     "model_error": ("payload_frame", "plant_urdf")}
 
 

@@ -22,11 +22,13 @@ from .spec import (
     ROBOT_KEYS,
     RUN_KEYS,
     SECTIONS,
+    SENSING_KEYS,
     TIMING_KINDS,
     GainSpec,
     PathSpec,
     RobotSpec,
     Scenario,
+    SensingSpec,
     TimingSpec,
     check_timing_keys,
     default_timing,
@@ -99,6 +101,7 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         timing=parse_timing(table["timing"], path.kind, lab),
         gains=parse_gains(table["gains"], lab),
         model_error=parse_model_error(table["model_error"], base, lab),
+        sensing=parse_sensing(table["sensing"], lab),
         base_dir=base,
         **parse_run(table["run"], lab),
     )
@@ -122,6 +125,7 @@ def parse_robot(raw: dict[str, Any], base: Path | None, lab: Label) -> RobotSpec
         "torque_limits": per_joint,
         "command_gain": per_joint,
         "command_limits": per_joint,
+        "velocity_limits": per_joint,
     }))
 
 
@@ -171,10 +175,20 @@ def parse_gains(raw: dict[str, Any], lab: Label) -> GainSpec:
         kv=gain(lab("gains.kv"), raw.get("kv", default.kv)),
         kpc=number(lab("gains.kpc"), raw.get("kpc", default.kpc)),
         margin=number(lab("gains.margin"), raw.get("margin", default.margin)),
+        lookahead_margin=number(lab("gains.lookahead_margin"),
+                                raw.get("lookahead_margin", default.lookahead_margin)),
+        lookahead_points=int(number(lab("gains.lookahead_points"),
+                                    raw.get("lookahead_points", default.lookahead_points),
+                                    integer=True)),
         **optional(raw, "gains", lab, {"kvc": number, "kr": number}),
     )
-    if gains.margin > 1.0:
-        raise ConfigError(f"{lab('gains.margin')} must be in (0, 1], got {gains.margin!r}")
+    for key in ("margin", "lookahead_margin"):
+        if getattr(gains, key) > 1.0:
+            raise ConfigError(f"{lab('gains.' + key)} must be in (0, 1], got "
+                              f"{getattr(gains, key)!r}")
+    if gains.lookahead_points < 9:
+        raise ConfigError(f"{lab('gains.lookahead_points')} must be >= 9, got "
+                          f"{gains.lookahead_points}")
     return gains
 
 
@@ -201,6 +215,39 @@ def parse_model_error(raw: dict[str, Any], base: Path | None, lab: Label) -> Mod
     )
 
 
+def parse_sensing(raw: dict[str, Any], lab: Label) -> SensingSpec:
+    """The ``[sensing]`` table: a preset and field overrides, checked as a Sensing would be."""
+    from ..simulation.sensing import REALISTIC, SENSING_PRESETS, VELOCITY_ESTIMATORS, Sensing
+
+    check_keys(raw, SENSING_KEYS, "sensing")
+
+    def non_negative(key: str, value: Any) -> float:
+        return number(key, value, strict=False)
+
+    def whole(key: str, value: Any) -> int:
+        return int(number(key, value, integer=True, strict=False))
+
+    spec = SensingSpec(**optional(raw, "sensing", lab, {
+        "preset": lambda key, value: choice(key, value, SENSING_PRESETS),
+        "encoder_counts": gain,
+        "velocity": lambda key, value: choice(key, value, VELOCITY_ESTIMATORS),
+        "cutoff": number,
+        "filter_order": whole,
+        "noise": non_negative,
+        "seed": whole,
+        "delay": non_negative,
+        "dac_bits": whole,
+        "dac_range": gain,
+        "lag": number,
+    }))
+    base = REALISTIC if spec.preset == "realistic" else {}
+    try:  # the values together, as the run will combine them (encoder counts aside)
+        Sensing(**{**base, **spec.overrides()})
+    except ConfigError as error:
+        raise ConfigError(f"[sensing]: {error}") from None
+    return spec
+
+
 def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
     """The ``[run]`` table, as the :class:`Scenario` fields it sets."""
     check_keys(raw, RUN_KEYS, "run")
@@ -217,6 +264,8 @@ def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
                                integer=True)),
         "metrics_window": window or None,
         "adapt": _flag(lab("run.adapt"), raw.get("adapt", default.adapt)),
+        "velocity_limits": _flag(lab("run.velocity_limits"),
+                                 raw.get("velocity_limits", default.velocity_limits)),
     }
 
 

@@ -35,6 +35,7 @@ from ..reference import Reference
 from ..result import Result, jsonable
 from ..robot import Robot, load_robot
 from ..simulate import simulate
+from ..simulation.sensing import Sensing, sensing_preset
 from .build import build_reference
 from .controllers import make_controller
 from .defaults import resolve
@@ -52,7 +53,8 @@ def load_estimate(scenario: Scenario) -> Robot:
     return load_robot(spec.spec, joints=spec.joints,
                       torque_limits=per_joint_arg(spec.torque_limits),
                       command_gain=per_joint_arg(spec.command_gain),
-                      command_limits=per_joint_arg(spec.command_limits))
+                      command_limits=per_joint_arg(spec.command_limits),
+                      velocity_limits=per_joint_arg(spec.velocity_limits))
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,
@@ -78,6 +80,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     error = resolved.model_error
     estimate, plant = estimate_and_plant(robot, error)
     controllers, notes = _build_controllers(resolved, estimate, reference)
+    sensing = build_sensing(resolved, estimate)
     for note in notes:
         log.warning("%s", note)
     staging = staging_folder(out) if out is not None else None
@@ -86,7 +89,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
         for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
             results[name] = simulate(controller, plant, duration=resolved.duration,
-                                     substeps=resolved.substeps, progress=progress)
+                                     substeps=resolved.substeps, progress=progress,
+                                     sensing=sensing)
         if staging is not None and out is not None:
             _write(staging, resolved, results, reference, notes, figures, (estimate, plant))
             publish(staging, out, force)
@@ -95,6 +99,14 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
             shutil.rmtree(staging, ignore_errors=True)
         raise
     return results
+
+
+def build_sensing(scenario: Scenario, robot: Robot) -> Sensing | None:
+    """The scenario's measurement chain for ``robot`` (``None``: the controllers see q, q̇)."""
+    spec = scenario.sensing
+    if spec.preset is None and not spec.overrides():
+        return None
+    return sensing_preset(spec.preset or "ideal", robot, **spec.overrides())
 
 
 def _build_controllers(scenario: Scenario, estimate: Robot, reference: Reference

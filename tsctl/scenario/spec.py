@@ -45,12 +45,16 @@ TIMING_ROLES: dict[str, str] = {
 }
 """What each timing key sets, for the error naming a key of another timing law."""
 
-ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits")
-RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt")
-GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin")
+ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits",
+              "velocity_limits")
+RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt",
+            "velocity_limits")
+GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin", "lookahead_margin", "lookahead_points")
 ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
               "plant_urdf")
-SECTIONS = ("robot", "path", "timing", "gains", "model_error", "run")
+SENSING_KEYS = ("preset", "encoder_counts", "velocity", "cutoff", "filter_order", "noise",
+                "seed", "delay", "dac_bits", "dac_range", "lag")
+SECTIONS = ("robot", "path", "timing", "gains", "model_error", "sensing", "run")
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,7 @@ class RobotSpec:
     torque_limits: PerJoint = None  # tau_max [N·m] (2)
     command_gain: PerJoint = None  # K [N·m per command unit] (27)
     command_limits: PerJoint = None  # u_max [command unit] (40)
+    velocity_limits: PerJoint = None  # v_max [rad/s]; overrides <limit velocity>
 
 
 @dataclass(frozen=True)
@@ -106,7 +111,10 @@ class GainSpec:
     r""":math:`K_p` [1/s²], :math:`K_v` [1/s] (41)-(42), :math:`k_{pc}, k_{vc}, k_r` (24)-(25).
 
     ``kvc = None`` means :math:`2\sqrt{k_{pc}}`, ``kr = None`` means :math:`k_{pc}/2`.
-    ``margin`` is the fraction of the limits the TOPP-RA baseline (``toppra``) plans for.
+    ``margin`` is the fraction of the limits the TOPP-RA baseline (``toppra``) plans for;
+    ``lookahead_margin`` the fraction the look-ahead controller's viable set keeps
+    (:math:`\mu`, the rest is left to the feedback terms), on a grid of
+    ``lookahead_points`` points (:class:`tsctl.control.LookaheadController`).
     """
 
     kp: float | tuple[float, ...] = 70.0
@@ -115,6 +123,36 @@ class GainSpec:
     kvc: float | None = None
     kr: float | None = None
     margin: float = 0.9
+    lookahead_margin: float = 0.95
+    lookahead_points: int = 400
+
+
+@dataclass(frozen=True)
+class SensingSpec:
+    """The measurement chain (:class:`tsctl.simulation.Sensing`); all ``None``: none.
+
+    ``preset`` (``ideal`` or ``realistic``, :func:`tsctl.simulation.sensing_preset`)
+    gives the starting values; each other key, set, replaces the preset's. Units:
+    ``encoder_counts`` [counts/rev, quadrature included], ``cutoff`` [Hz], ``noise``
+    [rad], ``delay`` [periods], ``dac_bits`` [bits], ``dac_range`` [command unit],
+    ``lag`` [s].
+    """
+
+    preset: str | None = None
+    encoder_counts: float | tuple[float, ...] | None = None
+    velocity: str | None = None
+    cutoff: float | None = None
+    filter_order: int | None = None
+    noise: float | None = None
+    seed: int | None = None
+    delay: float | None = None
+    dac_bits: int | None = None
+    dac_range: float | tuple[float, ...] | None = None
+    lag: float | None = None
+
+    def overrides(self) -> dict[str, Any]:
+        """The keys set, but ``preset``, as :class:`tsctl.simulation.Sensing` fields."""
+        return {k: getattr(self, k) for k in SENSING_KEYS[1:] if getattr(self, k) is not None}
 
 
 @dataclass(frozen=True)
@@ -136,6 +174,11 @@ class Scenario:
     adapt:
         Every controller identifies the plant online and updates its estimated model
         (:meth:`tsctl.control.Controller.adapt`, :mod:`tsctl.identification`).
+    velocity_limits:
+        The controllers that can (``time-scaling``, ``toppra``) keep the joint speeds
+        within the robot's velocity limits (``run.velocity_limits``; default false).
+    sensing:
+        The measurement chain between plant and controllers (``[sensing]``).
     base_dir:
         Folder that relative file names in the scenario start from (not written).
     """
@@ -152,6 +195,8 @@ class Scenario:
     substeps: int = 1
     metrics_window: float | None = 3.0
     adapt: bool = False
+    velocity_limits: bool = False
+    sensing: SensingSpec = field(default_factory=SensingSpec)
     base_dir: Path | None = field(default=None, compare=False)
 
     @classmethod
@@ -189,6 +234,9 @@ class Scenario:
         run = table(self, RUN_KEYS)
         if not self.adapt:
             del run["adapt"]  # written only when set
+        if not self.velocity_limits:
+            del run["velocity_limits"]
+        sensing = table(self.sensing, SENSING_KEYS)
         return {
             "name": self.name,
             "robot": table(self.robot, ROBOT_KEYS),
@@ -196,6 +244,7 @@ class Scenario:
             "timing": table(self.timing, ("kind",) + timing_keys(self.timing.kind)),
             "gains": table(self.gains, GAIN_KEYS),
             "model_error": error,
+            **({"sensing": sensing} if sensing else {}),
             "run": run if self.metrics_window is not None else {**run, "metrics_window": 0.0},
         }
 
