@@ -172,3 +172,22 @@ def test_optimum_matches_toppra_within_one_percent(task):
         _, duration = time_optimum(r, path, 1.0, 2.0)
         plan = plan_toppra(r, path, 1.0, 2.0, margin=1.0, segments=400)
         assert duration == pytest.approx(plan.duration, rel=0.01), (duration, plan.duration)
+
+
+def test_receding_horizon_refreshes_only_its_window():
+    """A windowed refresh recomputes [sigma, sigma + h] only, at rest at its end."""
+    r = robot("citedi_2dof")
+    path = PointToPoint([1.0, 0.0], [-1.0, 1.5])
+    vs = ViableSet(r, path, 1.0, 2.0, points=201)
+    full = vs.x_max.copy()
+    heavy = dynamic_parameters(tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2)))
+    vs.refresh(heavy, window=(1.3, 0.2))
+    k0, k1 = 60, 60 + 2 + 40  # sigma_k = 1 + k / 200
+    np.testing.assert_array_equal(vs.x_max[:k0], full[:k0])
+    np.testing.assert_array_equal(vs.x_max[k1:], full[k1:])
+    assert vs.x_max[k1 - 1] == 0.0  # at rest at the horizon's end
+    whole = ViableSet(tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2)), path, 1.0, 2.0,
+                      points=201).x_max
+    assert np.all(vs.x_max[k0:k1] <= whole[k0:k1] * (1 + 1e-12))
+    vs.refresh(heavy, window=(1.3, 1.0))  # the window reaches s_f: the whole pass there
+    np.testing.assert_allclose(vs.x_max[k0:], whole[k0:], rtol=1e-12)

@@ -85,6 +85,10 @@ class LookaheadController(TrackingGainRows, Controller):
         shrinks to where the limits suffice.
     velocity_limit:
         Optional joint speed limits [rad/s] of the viable set.
+    horizon:
+        Finite path: path length of the receding horizon over which
+        :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh
+        costs the same on a long path as on a short one; ``None``: the whole path.
 
     Attributes
     ----------
@@ -98,7 +102,8 @@ class LookaheadController(TrackingGainRows, Controller):
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0, margin: float = 0.95, points: int = 400,
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
-                 k_up: float = 0.1, velocity_limit: np.ndarray | None = None) -> None:
+                 k_up: float = 0.1, velocity_limit: np.ndarray | None = None,
+                 horizon: float | None = None) -> None:
         self._init_gains(gains, robot.dof)
         self._work = np.empty((2, robot.dof))
         super().__init__(robot, reference, rate)
@@ -115,14 +120,21 @@ class LookaheadController(TrackingGainRows, Controller):
             raise ConfigError(f"the path is not viable for {robot.name} within {margin:g} of "
                               "the limits: no speed, not even rest, keeps it admissible")
         self.margin = float(margin)
+        if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
+            raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
+        self.horizon = horizon
         self._law = np.array([_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma),
                               self.dt, _positive("k_down", k_down), _positive("k_up", k_up)])
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 
     def model_updated(self, theta: np.ndarray, margin: float) -> None:
-        """Refresh the viable set for the new parameters ``theta`` and margin μ (adaptation)."""
-        self.viable.refresh(theta, margin)
+        r"""Refresh the viable set for the new parameters ``theta`` and margin μ (adaptation).
+
+        With a ``horizon``, only :math:`[\sigma, \sigma + h]` (receding horizon).
+        """
+        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
+        self.viable.refresh(theta, margin, window)
         self.margin = float(margin)
 
     def reset(self) -> None:

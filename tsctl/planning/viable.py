@@ -60,7 +60,7 @@ def dynamic_parameters(robot: Robot) -> np.ndarray:
 class _Regressor:
     """Regressor slices on the grid and the Coulomb directions (module docstring)."""
 
-    Y: np.ndarray  # (3, N, n, p): slices of a, b, g per grid point, inertial columns in use
+    Y: np.ndarray  # (N, 3, n, p): slices of a, b, g per grid point, inertial columns in use
     columns: np.ndarray  # indices of those columns in θ
     dq: np.ndarray  # q_d' on the grid (N, n)
     up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
@@ -72,13 +72,13 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
     model, data = robot.model, robot.model.createData()
     q, dq, ddq = path.derivatives(grid)
     zero = np.zeros(robot.dof)
-    Y = np.empty((3, len(grid), robot.dof, INERTIAL_PARAMETERS * (model.njoints - 1)))
+    Y = np.empty((len(grid), 3, robot.dof, INERTIAL_PARAMETERS * (model.njoints - 1)))
     for k in range(len(grid)):
         pq = robot.pin_q(q[k])
         Yg = pin.computeJointTorqueRegressor(model, data, pq, zero, zero).copy()
-        Y[0, k] = pin.computeJointTorqueRegressor(model, data, pq, zero, dq[k]) - Yg
-        Y[1, k] = pin.computeJointTorqueRegressor(model, data, pq, dq[k], ddq[k]) - Yg
-        Y[2, k] = Yg
+        Y[k, 0] = pin.computeJointTorqueRegressor(model, data, pq, zero, dq[k]) - Yg
+        Y[k, 1] = pin.computeJointTorqueRegressor(model, data, pq, dq[k], ddq[k]) - Yg
+        Y[k, 2] = Yg
     columns = np.flatnonzero(np.any(Y.reshape(-1, Y.shape[-1]) != 0.0, axis=0))
     up_positive, lo_negative = coulomb_directions(dq)
     return _Regressor(np.ascontiguousarray(Y[..., columns]), columns,
@@ -149,29 +149,42 @@ class ViableSet:
         self.x_max = np.empty(points)
         self._x_mvc = np.empty(points)
         self._work = np.zeros((8, robot.dof + 1))
+        self._rows = tuple(np.zeros((points, robot.dof)) for _ in range(5))
         theta = dynamic_parameters(robot)
         self.parameter_count = theta.size
         self.refresh(theta, margin)
 
-    def rows(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+    def rows(self, theta: np.ndarray, lo: int = 0, hi: int | None = None
+             ) -> tuple[np.ndarray, ...]:
         r"""Command-space rows ``A, B, CU, CL, W`` (N, n) for parameters :math:`\theta`.
 
         ``A`` = :math:`K^{-1}a`, ``B`` = :math:`K^{-1}b`, ``CU``/``CL`` =
         :math:`K^{-1}(g + f_c)` of the upper/lower rows, ``W`` = :math:`K^{-1}F_v q_d'`.
+        Only grid points ``lo..hi-1`` are recomputed (the others keep their values); the
+        arrays are the set's own, overwritten by the next call.
         """
         R, n = self._regressor, self._u_max.size
-        rows = tuple(np.empty((self.grid.size, n)) for _ in range(5))
+        window = slice(lo, self.grid.size if hi is None else hi)
         inertial = theta.size - 3 * n
-        vk.regressor_rows(R.Y, np.ascontiguousarray(theta[R.columns]), self._inv_gain, R.dq,
-                          R.up_positive, R.lo_negative, theta[inertial:].reshape(3, n), *rows)
-        return rows
+        vk.regressor_rows(R.Y[window], np.ascontiguousarray(theta[R.columns]),
+                          self._inv_gain, R.dq[window], R.up_positive[window],
+                          R.lo_negative[window], theta[inertial:].reshape(3, n),
+                          *(r[window] for r in self._rows))
+        return self._rows
 
-    def refresh(self, theta: np.ndarray, margin: float | None = None) -> bool:
+    def refresh(self, theta: np.ndarray, margin: float | None = None,
+                window: tuple[float, float] | None = None) -> bool:
         r"""Recompute :attr:`x_max` for parameters :math:`\theta`, in place.
 
         ``theta`` as :func:`dynamic_parameters` returns it; ``margin`` :math:`\mu`
         (default: the last one). One product with the stored regressor slices and one
         compiled pass; returns :attr:`feasible`.
+
+        ``window = (sigma, horizon)`` (finite path): a receding horizon. Only the grid
+        points in :math:`[\sigma, \sigma + h]` are recomputed, with the terminal
+        condition "at rest at the horizon's end" (:math:`X = 0` there; :math:`s_f` if
+        nearer): the cost is that of the window, not of the path. The rest keeps its
+        values, so refresh the window ahead of :math:`\sigma` well before it is reached.
         """
         if margin is not None:
             if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
@@ -181,8 +194,8 @@ class ViableSet:
         if theta.shape != (self.parameter_count,):
             raise ConfigError(f"theta must be a 1-D parameter vector as dynamic_parameters() "
                               f"returns, got shape {theta.shape}")
-        rows = self.rows(theta)
-        self._rows = rows
+        lo, hi = self._window(window)
+        rows = self.rows(theta, lo, hi)
         limit = self.margin * self._u_max
         has_viscous = np.any(rows[4] != 0.0, axis=1)
         self._pass_args = (self.delta, self.cap, *rows, limit, has_viscous)
@@ -190,8 +203,23 @@ class ViableSet:
         if self.periodic:
             self.feasible = vk.periodic_pass(*self._pass_args, self.x_max, self._work)
         else:
-            self.feasible = vk.backward_pass(0.0, *self._pass_args, self.x_max, self._work)
+            part = slice(lo, hi)
+            self.feasible = vk.backward_pass(
+                0.0, self.delta, self.cap[part], *(r[part] for r in rows), limit,
+                has_viscous[part], self.x_max[part], self._work)
         return bool(self.feasible)
+
+    def _window(self, window: tuple[float, float] | None) -> tuple[int, int]:
+        """Grid indices ``lo, hi`` (exclusive) of a receding-horizon window."""
+        if window is None or self.periodic:
+            return 0, self.grid.size
+        sigma, horizon = window
+        if not (math.isfinite(horizon) and horizon > 0):
+            raise ConfigError(f"horizon must be a finite path length > 0, got {horizon!r}")
+        eps = 1e-9  # grid points within rounding of sigma or of the horizon's end count
+        lo = min(max(int(math.floor((sigma - self.s_start) / self.delta + eps)), 0),
+                 self.grid.size - 2)
+        return lo, min(self.grid.size, lo + 2 + int(math.ceil(horizon / self.delta - eps)))
 
     @property
     def x_mvc(self) -> np.ndarray:

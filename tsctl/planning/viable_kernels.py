@@ -274,22 +274,22 @@ def regressor_rows(Y: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray, dq: n
                    W: np.ndarray) -> None:
     r"""The rows ``A, B, CU, CL, W`` (N, n) from the regressor slices, in place.
 
-    ``Y`` (3, N, n, p): the slices of :math:`a, b, g` over the inertial parameters
+    ``Y`` (N, 3, n, p): the slices of :math:`a, b, g` over the inertial parameters
     ``theta`` (p,) in use; ``friction`` (3, n): :math:`F_v, f_c^+, f_c^-` [torque
     units]; ``inv_gain`` :math:`K^{-1}`. :math:`A = K^{-1} Y_a\theta`,
     :math:`B = K^{-1} Y_b\theta`, :math:`C = K^{-1}(Y_g\theta + f_c)` with the Coulomb
     value of each row (:func:`tsctl.planning.torque_model.coulomb_directions`),
     :math:`W = K^{-1}F_v q_d'`.
     """
-    N, n, p = Y.shape[1], Y.shape[2], Y.shape[3]
+    N, n, p = Y.shape[0], Y.shape[2], Y.shape[3]
     for k in range(N):
         for j in range(n):
             a = b = g = 0.0
             for m in range(p):
                 t = theta[m]
-                a += Y[0, k, j, m] * t
-                b += Y[1, k, j, m] * t
-                g += Y[2, k, j, m] * t
+                a += Y[k, 0, j, m] * t
+                b += Y[k, 1, j, m] * t
+                g += Y[k, 2, j, m] * t
             ki = inv_gain[j]
             fp, fm = friction[1, j], friction[2, j]
             A[k, j], B[k, j] = a * ki, b * ki
