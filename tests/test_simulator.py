@@ -153,27 +153,26 @@ def test_compiled_actuation_matches_the_actuator():
     A NaN command stays NaN.
     """
     from tsctl.simulation import Actuator
-    from tsctl.simulation.kernels import actuate
+    from tsctl.simulation.kernels import TAU, TAU_NET, actuate
 
     rng = np.random.default_rng(7)
     gain, limit = rng.uniform(0.5, 3.0, 5), rng.uniform(0.5, 2.0, 5)
     viscous, v = rng.uniform(0, 1, 5), rng.normal(size=5)
     v[1] = 0.0  # f_c(0) = f_c^+
-    fr = Friction(viscous, rng.uniform(0, 1, 5), rng.uniform(0, 1, 5))
-    f_pos, f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
     act = Actuator(gain, limit)
     for coulomb in (False, True):
+        fr = Friction(viscous, *(rng.uniform(0, 1, (2, 5)) * coulomb))
+        constants = np.array([limit, gain, viscous, fr.coulomb_positive,
+                              fr.coulomb_negative, np.full(5, 50.0)])
         u = rng.normal(0, 2.0, 5)
         u[0] = np.nan
-        out = np.empty((3, 5))
-        actuate(u, v, act.limit, act.gain, viscous, f_pos, f_neg, coulomb, out[0], out[1],
-                out[2])
+        u_applied, work = np.empty(5), np.empty((2, 5))
+        actuate(u, v, constants, u_applied, work)
         sat = act.saturate(u)
-        np.testing.assert_array_equal(out[0], sat)  # NaN compares equal to NaN here
-        np.testing.assert_array_equal(out[1], act.torque(sat))
-        friction = fr.torque(v) if coulomb else viscous * v
-        np.testing.assert_allclose(out[2], act.torque(sat) - friction, rtol=1e-15)
-        assert np.isnan(out[0, 0]) and np.all(np.abs(out[0, 1:]) <= limit[1:])
+        np.testing.assert_array_equal(u_applied, sat)  # NaN compares equal to NaN here
+        np.testing.assert_array_equal(work[TAU], act.torque(sat))
+        np.testing.assert_allclose(work[TAU_NET], act.torque(sat) - fr.torque(v), rtol=1e-15)
+        assert np.isnan(u_applied[0]) and np.all(np.abs(u_applied[1:]) <= limit[1:])
 
 
 def numpy_coulomb_step(r: tsctl.Robot, q: np.ndarray, v: np.ndarray, tau: np.ndarray,

@@ -19,6 +19,12 @@ STEP_OK = 0  # the state at the end of the substep is finite and below the bound
 STEP_BAD = 1  # not finite, or a speed above the bound: the caller raises with details
 STEP_REST = 2  # a Coulomb joint reaches or leaves rest: finish with implicit_advance
 
+# Rows of the plant's constants, one (6, n) array (each array argument of a kernel costs
+# about 0.1 µs of dispatch, so the constants travel as one).
+LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND = range(6)  # u_max, K, F_v, f_c+, f_c-, |q̇| bound
+# Rows of the step's work array, one (2, n) array: τ = K sat(u) and the net torque.
+TAU, TAU_NET = range(2)
+
 
 @njit(cache=True)
 def coulomb_term(v: float, f_pos: float, f_neg: float) -> float:
@@ -27,16 +33,28 @@ def coulomb_term(v: float, f_pos: float, f_neg: float) -> float:
 
 
 @njit(cache=True)
-def actuate(u: np.ndarray, v: np.ndarray, limit: np.ndarray, gain: np.ndarray,
-            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
-            u_applied: np.ndarray, tau: np.ndarray, tau_net: np.ndarray) -> None:
+def has_coulomb(plant: np.ndarray) -> bool:
+    """Whether any joint of the constants ``plant`` has Coulomb friction."""
+    for i in range(plant.shape[1]):
+        if plant[F_POS, i] > 0.0 or plant[F_NEG, i] > 0.0:
+            return True
+    return False
+
+
+@njit(cache=True)
+def actuate(u: np.ndarray, v: np.ndarray, plant: np.ndarray, u_applied: np.ndarray,
+            work: np.ndarray) -> None:
     """Saturation (34), command gain (27) and friction (1), in one pass.
 
     :math:`\\mathrm{sat}(u)`, :math:`\\tau = K\\,\\mathrm{sat}(u)` and
-    :math:`\\tau - F_v\\dot q - f_c(\\dot q)` (the Coulomb term only if ``coulomb``),
-    written to ``u_applied``, ``tau`` and ``tau_net``. A NaN command stays NaN, so that
-    the divergence screen sees it.
+    :math:`\\tau - F_v\\dot q - f_c(\\dot q)` (the Coulomb term only on a plant with
+    Coulomb friction), written to ``u_applied``, ``work[TAU]`` and ``work[TAU_NET]``.
+    ``plant`` holds the constants by rows :data:`LIMIT` ... :data:`BOUND`. A NaN
+    command stays NaN, so that the divergence screen sees it.
     """
+    coulomb = has_coulomb(plant)
+    tau, tau_net = work[TAU], work[TAU_NET]
+    limit, gain, viscous = plant[LIMIT], plant[GAIN], plant[VISCOUS]
     for i in range(u.shape[0]):
         x = u[i]
         if x > limit[i]:
@@ -47,25 +65,24 @@ def actuate(u: np.ndarray, v: np.ndarray, limit: np.ndarray, gain: np.ndarray,
         tau[i] = gain[i] * x
         tau_net[i] = tau[i] - viscous[i] * v[i]
         if coulomb:
-            tau_net[i] = tau_net[i] - coulomb_term(v[i], f_pos[i], f_neg[i])
+            tau_net[i] = tau_net[i] - coulomb_term(v[i], plant[F_POS, i], plant[F_NEG, i])
 
 
 @njit(cache=True)
-def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, tau: np.ndarray,
-            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
-            bound: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
-            tau_net: np.ndarray) -> int:
+def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, plant: np.ndarray,
+            q_next: np.ndarray, v_next: np.ndarray, work: np.ndarray) -> int:
     """Semi-implicit Euler: :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+`.
 
-    Writes ``q_next``, ``v_next`` and ``tau_net`` :math:`= \\tau - F_v\\dot q^+ -
+    Writes ``q_next``, ``v_next`` and ``work[TAU_NET]`` :math:`= \\tau - F_v\\dot q^+ -
     f_c(\\dot q^+)` for the next substep; returns :data:`STEP_OK` or :data:`STEP_BAD`.
-    With ``coulomb``, if a joint's velocity does not keep its sign over the step the
-    explicit Coulomb term is wrong: only ``v_next`` (the trial velocity) is written and
-    the result is :data:`STEP_REST`.
+    On a plant with Coulomb friction, if a joint's velocity does not keep its sign over
+    the step the explicit Coulomb term is wrong: only ``v_next`` (the trial velocity) is
+    written and the result is :data:`STEP_REST`.
     """
     n = q.shape[0]
     for i in range(n):
         v_next[i] = v[i] + h * dv[i]
+    coulomb = has_coulomb(plant)
     if coulomb:
         finite = True
         for i in range(n):
@@ -74,14 +91,13 @@ def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, tau: np.ndar
             for i in range(n):
                 if not v_next[i] * v[i] > 0.0:
                     return STEP_REST
-    return _finish(q, v_next, h, tau, viscous, f_pos, f_neg, coulomb, bound, q_next, tau_net)
+    return _finish(q, v_next, h, plant, coulomb, q_next, work)
 
 
 @njit(cache=True)
-def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float, tau: np.ndarray,
-                     viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray,
-                     bound: np.ndarray, f_warm: np.ndarray, q_next: np.ndarray,
-                     v_next: np.ndarray, tau_net: np.ndarray) -> int:
+def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float,
+                     plant: np.ndarray, f_warm: np.ndarray, q_next: np.ndarray,
+                     v_next: np.ndarray, work: np.ndarray) -> int:
     """Finish a substep with Coulomb friction implicit in :math:`\\dot q^+` (Moreau-Jean).
 
     On entry ``v_next`` holds the trial velocity :math:`v^{try}` of the explicit
@@ -91,6 +107,7 @@ def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float, tau:
     :func:`advance`.
     """
     n = q.shape[0]
+    f_pos, f_neg = plant[F_POS].copy(), plant[F_NEG].copy()
     f_c = np.empty(n)
     for i in range(n):
         f_c[i] = coulomb_term(v[i], f_pos[i], f_neg[i])  # (33) at the start-of-step velocity
@@ -98,22 +115,22 @@ def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float, tau:
     f, v_plus = coulomb_forces(W, v_free, -f_neg, f_pos, f_warm, True)
     f_warm[:] = f
     v_next[:] = v_plus
-    return _finish(q, v_next, h, tau, viscous, f_pos, f_neg, True, bound, q_next, tau_net)
+    return _finish(q, v_next, h, plant, True, q_next, work)
 
 
 @njit(cache=True)
-def _finish(q: np.ndarray, v_next: np.ndarray, h: float, tau: np.ndarray,
-            viscous: np.ndarray, f_pos: np.ndarray, f_neg: np.ndarray, coulomb: bool,
-            bound: np.ndarray, q_next: np.ndarray, tau_net: np.ndarray) -> int:
+def _finish(q: np.ndarray, v_next: np.ndarray, h: float, plant: np.ndarray, coulomb: bool,
+            q_next: np.ndarray, work: np.ndarray) -> int:
     """:math:`q^+ = q + h\\dot q^+`, the next substep's net torque, the divergence screen."""
     state = STEP_OK
+    tau, tau_net = work[TAU], work[TAU_NET]
     for i in range(q.shape[0]):
         vi = v_next[i]
         qi = q[i] + h * vi
         q_next[i] = qi
-        tau_net[i] = tau[i] - viscous[i] * vi
+        tau_net[i] = tau[i] - plant[VISCOUS, i] * vi
         if coulomb:
-            tau_net[i] = tau_net[i] - coulomb_term(vi, f_pos[i], f_neg[i])
-        if not (abs(vi) <= bound[i] and abs(qi) < np.inf):  # False for NaN too
+            tau_net[i] = tau_net[i] - coulomb_term(vi, plant[F_POS, i], plant[F_NEG, i])
+        if not (abs(vi) <= plant[BOUND, i] and abs(qi) < np.inf):  # False for NaN too
             state = STEP_BAD
     return state

@@ -33,7 +33,20 @@ import pinocchio as pin
 from ..exceptions import ConfigError, SimulationDiverged
 from ..robot import Robot
 from .actuator import Actuator
-from .kernels import STEP_OK, STEP_REST, actuate, advance, implicit_advance
+from .kernels import (
+    BOUND,
+    F_NEG,
+    F_POS,
+    GAIN,
+    LIMIT,
+    STEP_OK,
+    STEP_REST,
+    TAU_NET,
+    VISCOUS,
+    actuate,
+    advance,
+    implicit_advance,
+)
 
 DEFAULT_VELOCITY_BOUND = 50.0  # [rad/s] floor of the divergence bound
 
@@ -71,16 +84,22 @@ class Simulator:
         self.substeps = substeps
         self.h = self.dt / substeps
         self.friction = fr = plant.friction
-        self._viscous = np.array(fr.viscous)  # writable copies: one kernel signature
-        self._f_pos, self._f_neg = np.array(fr.coulomb_positive), np.array(fr.coulomb_negative)
-        self._coulomb = fr.has_coulomb
-        self._tau, self._tau_net = np.empty(plant.dof), np.empty(plant.dof)  # step buffers
         if velocity_bound is None:
             limit = plant.velocity_limit
             limit = np.where(np.isfinite(limit) & (limit > 0), 10.0 * limit, 0.0)
             velocity_bound = np.maximum(limit, DEFAULT_VELOCITY_BOUND)
-        self.velocity_bound = np.broadcast_to(np.asarray(velocity_bound, dtype=float),
-                                              (plant.dof,)).copy()
+        n = plant.dof
+        # The kernels' constants, rows LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND.
+        self._constants = np.empty((6, n))
+        self._constants[LIMIT], self._constants[GAIN] = self.actuator.limit, self.actuator.gain
+        self._constants[VISCOUS], self._constants[F_POS] = fr.viscous, fr.coulomb_positive
+        self._constants[F_NEG] = fr.coulomb_negative
+        self._constants[BOUND] = np.broadcast_to(np.asarray(velocity_bound, dtype=float), (n,))
+        self.velocity_bound = self._constants[BOUND]  # a view: edits reach the kernels
+        self._work = np.empty((2, n))  # rows TAU, TAU_NET, rewritten every step
+        self._tau_net = self._work[TAU_NET]  # ABA's torque (a view of the work array)
+        self._pin_q = plant.pin_q if plant.model.nq != n else None  # continuous joints
+        self._n, self._shape = n, (n,)
         self.reset(plant.q_initial, np.zeros(plant.dof))
 
     def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
@@ -103,25 +122,22 @@ class Simulator:
         The applied command :math:`\\mathrm{sat}(u)` is available as
         :attr:`u_applied` afterwards. Each call returns new arrays.
         """
-        n = self.plant.dof
-        if not (type(u) is np.ndarray and u.shape == (n,)):
+        if not (type(u) is np.ndarray and u.shape == self._shape):
             u = self._as_command(u)
-        u_applied, tau, tau_net = np.empty(n), self._tau, self._tau_net
-        q, v, h, viscous, bound = self.q, self.v, self.h, self._viscous, self.velocity_bound
-        f_pos, f_neg, coulomb, actuator = self._f_pos, self._f_neg, self._coulomb, self.actuator
-        actuate(u, v, actuator.limit, actuator.gain, viscous, f_pos, f_neg, coulomb,
-                u_applied, tau, tau_net)
+        n, q, v, h, plant, work = self._n, self.q, self.v, self.h, self._constants, self._work
+        u_applied = np.empty(n)
+        actuate(u, v, plant, u_applied, work)
         self.u_applied = u_applied
-        model, data, pin_q = self.model, self.data, self.plant.pin_q
+        model, data, pin_q, tau_net = self.model, self.data, self._pin_q, self._tau_net
         for _ in range(self.substeps):
-            dv = pin.aba(model, data, pin_q(q), v, tau_net)
+            pq = q if pin_q is None else pin_q(q)
+            dv = pin.aba(model, data, pq, v, tau_net)
             q_next, v_next = np.empty(n), np.empty(n)
-            state = advance(q, v, dv, h, tau, viscous, f_pos, f_neg, coulomb, bound,
-                            q_next, v_next, tau_net)
+            state = advance(q, v, dv, h, plant, q_next, v_next, work)
             if state == STEP_REST:  # a joint reaches or leaves rest: Coulomb implicit
-                W = h * pin.computeMinverse(model, data, pin_q(q))
-                state = implicit_advance(W, q, v, h, tau, viscous, f_pos, f_neg, bound,
-                                         self._f_warm, q_next, v_next, tau_net)
+                W = h * pin.computeMinverse(model, data, pq)
+                state = implicit_advance(W, q, v, h, plant, self._f_warm, q_next, v_next,
+                                         work)
             q, v = q_next, v_next
         self.t += self.dt
         if state != STEP_OK:  # the state at the end of the period
