@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..control.gains import ScalingGains, TrackingGains
 from ..exceptions import ConfigError
 from ..model_error import ModelError
 from .toml import PerJoint, dumps
@@ -117,9 +118,9 @@ class GainSpec:
     ``lookahead_points`` points (:class:`tsctl.control.LookaheadController`).
     """
 
-    kp: float | tuple[float, ...] = 70.0
-    kv: float | tuple[float, ...] = 3.5
-    kpc: float = 10.0
+    kp: float | tuple[float, ...] = TrackingGains.kp  # (41)
+    kv: float | tuple[float, ...] = TrackingGains.kv  # (42)
+    kpc: float = ScalingGains.kpc  # section 5.2.3
     kvc: float | None = None
     kr: float | None = None
     margin: float = 0.9
