@@ -7,6 +7,7 @@ before its fix.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -222,3 +223,62 @@ def test_a_run_that_needed_overrides_replays(tmp_path: Path,
     assert code == 0, err
     _, robot = load_run(out)
     assert robot.torque_limit.tolist() == [5.0, 5.0]
+
+
+class _Runaway(tsctl.TimeScalingController):
+    """Time scaling whose state c runs off at 0.05 s (what the old bounds allowed)."""
+
+    name = "runaway"
+
+    def step(self, t: float, q, v):  # type: ignore[no-untyped-def]
+        u = super().step(t, q, v)
+        if t >= 0.05:
+            self.diagnostics.c = -1e32
+        return u
+
+
+class _NaNCommand(tsctl.ComputedTorque):
+    """Computed torque whose command turns NaN at 0.05 s."""
+
+    name = "nan-command"
+
+    def step(self, t: float, q, v):  # type: ignore[no-untyped-def]
+        u = super().step(t, q, v)
+        return u * float("nan") if t >= 0.05 else u
+
+
+def test_a_diverging_controller_is_caught_and_named() -> None:
+    """Item 5: the controller's divergence is named where it happens, not the plant's NaN."""
+    from tsctl.exceptions import ControllerDiverged
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+
+    robot = tsctl.load_robot("citedi_2dof")
+    reference = tsctl.Reference(Circle(), PaperTiming())
+    for cls, needle in ((_Runaway, "state c = -1e+32"), (_NaNCommand, "command u = nan")):
+        with pytest.raises(ControllerDiverged, match=re.escape(needle)) as caught:
+            tsctl.simulate(cls(robot, reference), robot, duration=0.3)
+        assert caught.value.controller == cls.name
+        assert caught.value.time == pytest.approx(0.05)
+        assert f"controller '{cls.name}' diverged at t = 0.0500 s" in str(caught.value)
+
+
+def test_the_other_controllers_keep_their_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """Item 5: a failed controller leaves the others' files and rows; the summary says why."""
+    import json
+
+    from tsctl.control import CONTROLLERS
+
+    monkeypatch.setitem(CONTROLLERS, "nan-command", _NaNCommand)
+    out = tmp_path / "D"
+    code, stdout, err = cli(capsys, "run", "--controller", "classical,nan-command,time-scaling",
+                            "--duration", "0.2", "--no-figures", "--out", str(out))
+    assert code == 1, err
+    assert (out / "classical.npz").is_file() and (out / "time-scaling.npz").is_file()
+    assert not (out / "nan-command.npz").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["controllers"]) == {"classical", "time-scaling"}
+    assert "controller 'nan-command' diverged" in summary["failed"]["nan-command"]
+    assert "FAILED: nan-command: controller 'nan-command' diverged at t = 0.0500 s" in stdout
+    assert "classical" in stdout and "time-scaling" in stdout

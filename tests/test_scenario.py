@@ -368,18 +368,22 @@ def test_the_published_folder_follows_the_umask(tmp_path: Path) -> None:
 
 
 def test_a_failed_run_leaves_no_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """If the second controller fails, neither OUT nor a partial sibling remains."""
+    """If the second controller fails, neither OUT nor a partial sibling remains.
+
+    (A diverged run is not such a failure: the other controllers keep their results,
+    ``tests/test_new_user.py``.)
+    """
     calls = []
     real = scenario_run.simulate
 
     def flaky(*args, **kwargs):  # type: ignore[no-untyped-def]
         calls.append(1)
         if len(calls) == 2:
-            raise tsctl.exceptions.SimulationDiverged(0.1, "test")
+            raise TsctlError("the second run failed")
         return real(*args, **kwargs)
 
     monkeypatch.setattr(scenario_run, "simulate", flaky)
-    with pytest.raises(TsctlError, match="diverged"):
+    with pytest.raises(TsctlError, match="second run failed"):
         run_scenario(short(Scenario.paper()), tmp_path / "out", figures=False)
     assert list(tmp_path.iterdir()) == []
 

@@ -96,6 +96,29 @@ class SimulationDiverged(TsctlError, RuntimeError):
         super().__init__(f"simulation diverged at t = {time:.4f} s: {reason}")
 
 
+class ControllerDiverged(SimulationDiverged):
+    """A controller's own state or command left every sensible range (NaN, inf, huge).
+
+    Raised where it happens, before the plant diverges, or in place of the plant's
+    divergence it caused.
+
+    Attributes
+    ----------
+    controller:
+        Name of the controller.
+    time:
+        Simulation time [s] of the first step at which the controller went wrong.
+    """
+
+    def __init__(self, controller: str, time: float, reason: str) -> None:
+        self.controller = controller
+        SimulationDiverged.__init__(self, time, reason)
+        self.args = (f"controller '{controller}' diverged at t = {time:.4f} s: {reason}",)
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class MissingExtra(TsctlError, ImportError):
     """An optional dependency is not installed; the message names the extra."""
 

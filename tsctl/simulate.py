@@ -15,7 +15,8 @@ import numpy as np
 
 from ._version import __version__
 from .control import Controller
-from .exceptions import ConfigError, PositionLimitWarning
+from .control.controller import Diagnostics
+from .exceptions import ConfigError, ControllerDiverged, PositionLimitWarning, SimulationDiverged
 from .planning.viable import time_optimum
 from .reference import Reference
 from .result import Result
@@ -148,6 +149,7 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     measure, drive = chain.measure, chain.drive
     d = controller.diagnostics  # after reset(): the object every step overwrites
     S, row = run.S, d.values
+    c_index = d.SCALARS.index("c")
     vel_tol, settle_steps = settle
     at_rest = 0
     bar = _progress(steps, progress)
@@ -168,7 +170,12 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
             u = control(t, q_m, v_m)
         Q[k], V[k], U[k] = q, v, u
         QR[k], VR[k], S[k] = d.q_ref, d.v_ref, row
-        q, v = advance(u if drive is None else drive(u))
+        if not -C_BOUND < row[c_index] < C_BOUND:  # NaN fails too: caught where it happens
+            raise ControllerDiverged(controller.name, t, _state_text(d))
+        try:
+            q, v = advance(u if drive is None else drive(u))
+        except SimulationDiverged as diverged:  # the controller's fault, if its u was
+            raise _blame(controller, U[:k + 1], dt, diverged) from diverged
         UA[k] = sim.u_applied
         if read_back is not None:  # with the measurement the step used
             read_back(t, Q[k] if measure is None else QM[k],
@@ -235,6 +242,32 @@ def _optimum(plant: Robot, reference: Reference) -> dict[str, float]:
     speed, time = time_optimum(plant, reference.path, reference.timing.s_start,
                                reference.s_end)
     return {"optimum_mean_speed": speed, "optimum_time": time}
+
+
+C_BOUND = 1e6  # [-] |c| beyond this is a diverged controller state (nominal c = 1)
+U_BOUND = 1e6  # [-] |u| / u_max beyond this is a diverged command
+
+
+def _state_text(d: Diagnostics) -> str:
+    """The controller's scaling state, for the message of :class:`ControllerDiverged`."""
+    return f"its time-scaling state c = {d.c:.3g} (ċ = {d.c_dot:.3g}, c̈ = {d.c_ddot:.3g})"
+
+
+def _blame(controller: Controller, U: np.ndarray, dt: float,
+           diverged: SimulationDiverged) -> SimulationDiverged:
+    """The plant's divergence, or the controller's if its command went wrong first.
+
+    A command that is NaN, inf or beyond ``U_BOUND`` times the limit is the
+    controller's: the error names it and the first such step.
+    """
+    limit = controller.estimate.robot.command_limit
+    bad = ~(np.abs(U) <= U_BOUND * limit)  # NaN counts as bad
+    if not bad.any():
+        return diverged
+    k, i = (int(x) for x in np.argwhere(bad)[0])
+    joint = controller.estimate.robot.joint_names[i]
+    return ControllerDiverged(controller.name, k * dt, f"its command u = {U[k, i]:.3g} on "
+                              f"joint '{joint}' (limit {limit[i]:.3g}); then {diverged}")
 
 
 def _warn_position_limits(result: Result) -> None:

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._version import __version__
 from ..control import Controller
-from ..exceptions import MissingExtra
+from ..exceptions import MissingExtra, SimulationDiverged
 from ..model_error import estimate_and_plant
 from ..reference import Reference
 from ..result import Result, jsonable
@@ -68,6 +68,11 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     folder of tsctl (:func:`tsctl.scenario.folder.results_folder`), if it appeared
     during the run, or for any invalid scenario value; :class:`~tsctl.TsctlError` if
     the folder cannot be written.
+
+    A controller whose run diverges (:class:`~tsctl.exceptions.SimulationDiverged`,
+    :class:`~tsctl.exceptions.ControllerDiverged`) is logged as an error and left out
+    of the results; the others keep theirs, and ``summary.json`` names it under
+    ``failed`` with the reason. If every controller fails, the first error is raised.
     """
     out = Path(out_dir).expanduser() if out_dir is not None else None
     if out is not None:
@@ -86,13 +91,21 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     staging = staging_folder(out) if out is not None else None
     try:
         results: dict[str, Result] = {}
+        failed: dict[str, SimulationDiverged] = {}
         for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
-            results[name] = simulate(controller, plant, duration=resolved.duration,
-                                     substeps=resolved.substeps, progress=progress,
-                                     sensing=sensing)
+            try:
+                results[name] = simulate(controller, plant, duration=resolved.duration,
+                                         substeps=resolved.substeps, progress=progress,
+                                         sensing=sensing)
+            except SimulationDiverged as error:  # the others still run and keep their files
+                log.error("%s failed: %s", name, error)
+                failed[name] = error
+        if not results:
+            raise next(iter(failed.values()))
         if staging is not None and out is not None:
-            _write(staging, resolved, results, reference, notes, figures, (estimate, plant))
+            _write(staging, resolved, results, reference, notes, figures, (estimate, plant),
+                   {n: str(e) for n, e in failed.items()})
             publish(staging, out, force)
     except BaseException:
         if staging is not None:
@@ -156,7 +169,7 @@ def plane_joints(scenario: Scenario) -> tuple[int, int]:
 
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            reference: Reference, notes: Sequence[str], figures: bool,
-           models: tuple[Robot, Robot]) -> None:
+           models: tuple[Robot, Robot], failed: dict[str, str] | None = None) -> None:
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
@@ -177,5 +190,5 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
             paths.append(plot_identification(results, *models,
                                               folder / "figures" / "identification.png"))
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
-    text = json.dumps(jsonable(summary(scenario, results, notes, files)), indent=2)
+    text = json.dumps(jsonable(summary(scenario, results, notes, files, failed)), indent=2)
     (folder / "summary.json").write_text(text + "\n")

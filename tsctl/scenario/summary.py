@@ -18,7 +18,8 @@ from .spec import Scenario
 
 
 def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str] = (),
-            files: dict[str, list[str]] | None = None) -> dict[str, Any]:
+            files: dict[str, list[str]] | None = None,
+            failed: dict[str, str] | None = None) -> dict[str, Any]:
     """Gather the content of ``summary.json``: scenario, metrics by controller, warnings, files."""
     window = scenario.metrics_window
     first = next(iter(results.values()))
@@ -33,6 +34,7 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
         "metrics_window": window,
         "controllers": {name: res.metrics(window).to_dict() for name, res in results.items()},
         "warnings": list(notes),
+        "failed": dict(failed or {}),  # controller name -> why its run failed
         "files": files or {},
     }
 
@@ -64,6 +66,7 @@ def format_summary(summary: dict[str, Any]) -> str:
               "limit",
               f"results: {summary['out']}"]
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
+    lines += [f"FAILED: {name}: {why}" for name, why in summary.get("failed", {}).items()]
     return "\n".join(lines)
 
 
