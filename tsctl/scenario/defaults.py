@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -37,10 +37,7 @@ from ..exceptions import ConfigError, JointError
 from ..reference import gravity_torque, static_margin  # noqa: F401  (robots.py reads it here)
 from ..robot import Robot
 from .build import order_columns, read_waypoints
-from .spec import check_timing_keys, default_timing
-
-if TYPE_CHECKING:
-    from .spec import Scenario
+from .spec import PathSpec, Scenario, TimingSpec, check_timing_keys, default_timing
 
 TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
 RADIUS_FRACTION = 0.25  # [-] of the smaller half-range
@@ -128,57 +125,78 @@ def _two_digits(v0: float, cap: float) -> float:
 
 def resolve(scenario: Scenario, robot: Robot) -> Scenario:
     """``scenario`` with every robot-dependent value chosen for the loaded ``robot``."""
-    path, timing = scenario.path, scenario.timing
-    names = robot.joint_names
+    path = scenario.path
+    timing = resolve_timing(scenario.timing, path.kind)
+    for key in ("center", "start", "goal"):
+        value = getattr(path, key)
+        if value is not None and len(value) != robot.dof:
+            raise ConfigError(f"path.{key} has {len(value)} values but {robot.name} controls "
+                              f"{robot.dof} joints ({', '.join(robot.joint_names)}); give "
+                              "one per joint")
+    s_end = path.s_end if path.s_end is not None else timing.s_start + 1.0
+    if path.kind == "circle":
+        path = _resolve_circle(path, robot, timing.speed or 1.0)
+    elif path.kind == "point-to-point":
+        path = _resolve_point_to_point(path, robot, s_end)
+    else:
+        path = _resolve_waypoints(path, robot, s_end)
+    return scenario.replace(robot=dataclasses.replace(scenario.robot, joints=robot.joint_names),
+                            path=path, timing=timing)
+
+
+def resolve_timing(timing: TimingSpec, path_kind: str) -> TimingSpec:
+    """The timing law chosen (or the path's default) with its values, the others cleared."""
     check_timing_keys([k for k in ("ramp_time", "speed", "move_time")
-                       if getattr(timing, k) is not None], timing.kind, path.kind)
-    kind = timing.kind or default_timing(path.kind)
-    timing = dataclasses.replace(
+                       if getattr(timing, k) is not None], timing.kind, path_kind)
+    kind = timing.kind or default_timing(path_kind)
+    return dataclasses.replace(
         timing, kind=kind,
         ramp_time=(timing.ramp_time or 1.0) if kind == "paper" else None,
         speed=(timing.speed or 1.0) if kind in ("paper", "constant") else None,
         move_time=(timing.move_time or MOVE_TIME) if kind == "rest-to-rest" else None,
     )
-    for key in ("center", "start", "goal"):
-        value = getattr(path, key)
-        if value is not None and len(value) != robot.dof:
-            raise ConfigError(f"path.{key} has {len(value)} values but {robot.name} controls "
-                              f"{robot.dof} joints ({', '.join(names)}); give one per joint")
-    s_end = path.s_end if path.s_end is not None else timing.s_start + 1.0
-    if path.kind == "circle":
-        if path.joints is not None:
-            for joint in path.joints:
-                if joint not in names:
-                    raise JointError(joint, f"path.joints: '{joint}' is not a controlled "
-                                     f"joint of {robot.name}.", names)
-            pair = cast("tuple[int, int]", tuple(names.index(j) for j in path.joints))
-        else:
-            pair = default_circle_joints(robot)
-        r0 = path.radius or default_radius(robot, pair)
-        center = path.center or default_center(robot, pair, r0)
-        speed = path.speed or demanding_speed(robot, pair, center, r0, timing.speed or 1.0)
-        path = dataclasses.replace(path, joints=(names[pair[0]], names[pair[1]]),
-                                   center=center, radius=r0, speed=speed)
-    elif path.kind == "point-to-point":
-        start, goal = path.start, path.goal
-        if start is None or goal is None:  # q0 -/+ r0 on the default joints
-            moved = default_move_joints(robot)
-            r0 = default_radius(robot, moved)
-            middle = np.array(default_center(robot, moved, r0))
-            step = np.zeros(robot.dof)
-            step[list(moved)] = r0
-            start = start or tuple((middle - step).tolist())
-            goal = goal or tuple((middle + step).tolist())
-        path = dataclasses.replace(path, start=start, goal=goal, s_end=s_end)
+
+
+def _resolve_circle(path: PathSpec, robot: Robot, path_speed: float) -> PathSpec:
+    """A circle's joints, radius, centre and speed: those given, else rules 1-4 above."""
+    names = robot.joint_names
+    if path.joints is not None:
+        for joint in path.joints:
+            if joint not in names:
+                raise JointError(joint, f"path.joints: '{joint}' is not a controlled "
+                                 f"joint of {robot.name}.", names)
+        pair = cast("tuple[int, int]", tuple(names.index(j) for j in path.joints))
     else:
-        if path.file is not None:
-            header, rows = read_waypoints(Path(path.file))
-            points = order_columns(rows, header, robot, f"waypoint file {path.file}")
-        elif path.points is not None:
-            points = order_columns(path.points, None, robot, "path.points")
-        else:
-            raise ConfigError("path kind 'waypoints' needs path.points or path.file "
-                              "(--waypoints FILE)")
-        path = dataclasses.replace(path, points=points, file=None, s_end=s_end)
-    return scenario.replace(
-        robot=dataclasses.replace(scenario.robot, joints=names), path=path, timing=timing)
+        pair = default_circle_joints(robot)
+    r0 = path.radius or default_radius(robot, pair)
+    center = path.center or default_center(robot, pair, r0)
+    speed = path.speed or demanding_speed(robot, pair, center, r0, path_speed)
+    return dataclasses.replace(path, joints=(names[pair[0]], names[pair[1]]),
+                               center=center, radius=r0, speed=speed)
+
+
+def _resolve_point_to_point(path: PathSpec, robot: Robot, s_end: float) -> PathSpec:
+    r"""The ends given, else :math:`q_0 \mp r_0` on the default joints."""
+    start, goal = path.start, path.goal
+    if start is None or goal is None:
+        moved = default_move_joints(robot)
+        r0 = default_radius(robot, moved)
+        middle = np.array(default_center(robot, moved, r0))
+        step = np.zeros(robot.dof)
+        step[list(moved)] = r0
+        start = start or tuple((middle - step).tolist())
+        goal = goal or tuple((middle + step).tolist())
+    return dataclasses.replace(path, start=start, goal=goal, s_end=s_end)
+
+
+def _resolve_waypoints(path: PathSpec, robot: Robot, s_end: float) -> PathSpec:
+    """The waypoints, from the file or the table, in the robot's joint order."""
+    if path.file is not None:
+        header, rows = read_waypoints(Path(path.file))
+        points = order_columns(rows, header, robot, f"waypoint file {path.file}")
+    elif path.points is not None:
+        points = order_columns(path.points, None, robot, "path.points")
+    else:
+        raise ConfigError("path kind 'waypoints' needs path.points or path.file "
+                          "(--waypoints FILE)")
+    return dataclasses.replace(path, points=points, file=None, s_end=s_end)
