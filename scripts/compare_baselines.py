@@ -1,6 +1,6 @@
-"""Classical, online time-scaling and TOPP-RA-planned-plus-tracked, on the same plant.
+"""Classical, online time-scaling, TOPP-RA-planned-plus-tracked and look-ahead, on one plant.
 
-For one task (robot, path, timing law, model error) this runs the three controllers
+For one task (robot, path, timing law, model error) this runs the four controllers
 against the same true plant with the same limits and prints one table:
 
 * tracking RMS and max of ||q_d(sigma) - q|| over the whole run [rad];
@@ -15,7 +15,7 @@ against the same true plant with the same limits and prints one table:
 * computation time per control step, and the planner's own time (not deterministic:
   printed in a separate table, kept out of ``--check``).
 
-It writes one figure per case overlaying the three joint-space paths, and with
+It writes one figure per case overlaying the four joint-space paths, and with
 ``--write-docs`` replaces the tables in docs/baselines.md between their markers.
 ``--check`` fails if the docs table differs from what the script produces.
 
@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "baselines.md"
 FIGURES = ROOT / "docs" / "figures"
 CONTROLLERS = {"classical": tsctl.ComputedTorque, "time-scaling": tsctl.TimeScalingController,
-               "toppra": ToppraTracking}
+               "toppra": ToppraTracking, "lookahead": tsctl.LookaheadController}
 ARRIVAL_TOL = 5e-2  # [rad] distance to the goal that counts as arrived
 STEADY = 3.0  # [s] window of the steady-state speed on a periodic path
 MARKS = {"table": ("<!-- baselines:table:begin -->", "<!-- baselines:table:end -->"),
@@ -138,7 +138,7 @@ def _arrival(res: tsctl.Result, goal: np.ndarray) -> float | None:
 
 
 def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
-    """Run the three controllers and the optimum; return rows, optimum, results."""
+    """Run the four controllers and the optimum; return rows, optimum, results."""
     robot = tsctl.load_robot(case.robot)
     plant = tsctl.make_plant(robot, case.error)
     reference = case.build(robot)
@@ -209,7 +209,7 @@ def timing_table(blocks: list[tuple[Case, list[Row], dict]]) -> str:
 
 
 def figure(case: Case, run: dict, folder: Path) -> Path:
-    """Joint-space paths of the three controllers over the desired path; returns the file."""
+    """Joint-space paths of the four controllers over the desired path; returns the file."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -222,7 +222,8 @@ def figure(case: Case, run: dict, folder: Path) -> Path:
     qd = ref.path.positions(s)
     fig, ax = plt.subplots(figsize=(5.2, 5.0))
     ax.plot(qd[:, i], qd[:, j], "k--", lw=1.2, label="desired path $q_d(s)$")
-    for (name, res), color in zip(run["results"].items(), ("C3", "C0", "C2"), strict=True):
+    for (name, res), color in zip(run["results"].items(), ("C3", "C0", "C2", "C1"),
+                                  strict=True):
         ax.plot(res.q[:, i], res.q[:, j], color=color, lw=0.9, label=name)
     ax.set_xlabel(f"{robot.joint_names[i]} [rad]")
     ax.set_ylabel(f"{robot.joint_names[j]} [rad]")

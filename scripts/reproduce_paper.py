@@ -13,7 +13,9 @@ plants whose link masses and inertias are the estimate's times 1.0, 1.2 and 0.8
 - the voltage limit u_max of controller and plant raised to 3 V and 4 V;
 - the main table again with the hardware's measurement chain in the loop
   (``tsctl.simulation.sensing_preset("realistic")``: 2000-count encoders, one period
-  of delay, a 50 Hz filtered backward difference, a 14-bit D/A over ±10 V).
+  of delay, a 50 Hz filtered backward difference, a 14-bit D/A over ±10 V);
+- the look-ahead controller (``tsctl.LookaheadController``, not in the paper) on the
+  same plants, against the time-optimal traversal of each true plant.
 
 It writes the equivalents of Figs. 4-9 (``tsctl.plots.paper_figures``, +20 % plant)
 and three figures of its own to ``--out``, and prints the generated Markdown block of
@@ -75,6 +77,8 @@ class Study:
         The time-scaling controller at +20 % plant error over ``LONG_DURATION``.
     sensed:
         As ``main``, with the realistic measurement chain.
+    lookahead:
+        ``plant error label -> Result`` of the look-ahead controller, as ``main``.
     """
 
     main: Mapping[tuple[str, str], tsctl.Result]
@@ -82,6 +86,7 @@ class Study:
     raised: Mapping[tuple[float, str], tsctl.Result]
     long: tsctl.Result
     sensed: Mapping[tuple[str, str], tsctl.Result]
+    lookahead: Mapping[str, tsctl.Result]
 
 
 def reference() -> tsctl.Reference:
@@ -99,13 +104,15 @@ def run(robot: tsctl.Robot, plant: tsctl.Robot, controller: str,
 def run_study() -> Study:
     """Run every simulation of the reproduction (deterministic, about 15 s)."""
     robot = tsctl.load_robot(ROBOT)
-    main, ideal, sensed = {}, {}, {}
+    main, ideal, sensed, lookahead = {}, {}, {}, {}
     chain = sensing_preset("realistic", robot)
     for label, scale in PLANT_ERRORS:
         plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=scale))
         for name in CONTROLLERS:
             main[label, name] = run(robot, plant, name)
             sensed[label, name] = run(robot, plant, name, sensing=chain)
+        lookahead[label] = tsctl.simulate(tsctl.LookaheadController(robot, reference()), plant,
+                                          duration=DURATION)
         unsaturated = plant.replace(command_limit=plant.command_limit * IDEAL_LIMIT_FACTOR)
         ideal[label] = run(robot, unsaturated, "time-scaling")
     raised = {}
@@ -116,7 +123,7 @@ def run_study() -> Study:
             raised[u_max, name] = run(strong, plant, name)
     plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=1.2))
     long = run(robot, plant, "time-scaling", LONG_DURATION)
-    return Study(main, ideal, raised, long, sensed)
+    return Study(main, ideal, raised, long, sensed, lookahead)
 
 
 def sig(x: float, digits: int = 3) -> str:
@@ -259,6 +266,25 @@ def sensing_lines(study: Study) -> list[str]:
     return lines
 
 
+def lookahead_table(study: Study) -> list[str]:
+    """Rows of the look-ahead table: look-ahead and time-scaling per plant error."""
+    lines = [
+        "| plant error | controller | RMS ‖e‖ [rad] | RMS ‖e‖, whole run [rad] "
+        "| saturated [%] | (20)-(21) crossed [steps] | look-ahead conflicts [steps] "
+        "| mean σ̇ [1/s] | optimum ratio |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, _ in PLANT_ERRORS:
+        for name, result in (("lookahead", study.lookahead[label]),
+                             ("time-scaling", study.main[label, "time-scaling"])):
+            m, whole = result.metrics(last=WINDOW), result.metrics()
+            lines.append(
+                f"| {label} | {name} | {sig(m.rms_error)} | {sig(whole.rms_error)} | "
+                f"{pct(float(result.saturated.any(axis=1).mean()))} | {m.crossed_steps} | "
+                f"{m.conflict_steps} | {sig(m.mean_sigma_dot)} | {sig(m.optimum_ratio)} |")
+    return lines
+
+
 def drift_line(study: Study) -> str:
     """Report c of the long +20 % time-scaling run every 10 s."""
     res = study.long
@@ -300,6 +326,14 @@ def render_block(study: Study) -> str:
         *main_table(study, sensed=True),
         "",
         *sensing_lines(study),
+        "",
+        "Table 5. The look-ahead controller (not in the paper; docs/method.md) on the "
+        f"plants of Table 1, defaults (margin 0.95, 400 grid points). RMS ‖e‖, mean σ̇ "
+        f"and the optimum ratio (mean σ̇ over the true plant's time-optimal mean ṡ) over "
+        f"the last {WINDOW:g} s; saturated (any joint), crossings and conflicts over the "
+        "whole run.",
+        "",
+        *lookahead_table(study),
         "",
         END,
     ]

@@ -63,7 +63,8 @@ def test_selection_keeps_torque_bounds_first():
     assert select_path_acceleration(-5.0, -1.0, 4.0, 3.0) == (-1.0, False, False)
     assert select_path_acceleration(5.0, -1.0, 4.0, -2.0) == (-1.0, False, True)
     a, crossed, conflict = select_path_acceleration(5.0, 1.0, -1.0, -50.0)  # bounds crossed
-    assert crossed and conflict and a == -1.0  # as (26) but not below the crossed max
+    assert crossed and conflict and a == 1.0  # as (26): min(target, lower bound)
+    assert select_path_acceleration(0.5, 1.0, -1.0, 3.0) == (0.5, True, False)
 
 
 @pytest.mark.parametrize("sigma_dot", [0.0, 0.3, 2.0])

@@ -89,15 +89,14 @@ def select_path_acceleration(target: float, lo: float, hi: float,
     ``target`` clipped to :math:`[\ddot\sigma^{min}, \min(\ddot\sigma^{max},
     \ddot\sigma^{la})]`; if the look-ahead bound is below :math:`\ddot\sigma^{min}`
     (conflict) the torque bound wins: :math:`\ddot\sigma^{min}`, the hardest braking
-    within the limits. Bounds crossed: as (26), :math:`\min(v, \ddot\sigma^{min})` with
-    :math:`v = \min(\text{target}, \ddot\sigma^{la})`, but not below
-    :math:`\ddot\sigma^{max}` (the look-ahead bound can ask for far more braking than
-    the actuators give; between the crossed bounds each joint violates at most one).
+    within the limits. Torque bounds crossed (no admissible :math:`\ddot\sigma` at
+    all): as (26), :math:`\min(\text{target}, \ddot\sigma^{min})`; the look-ahead
+    bound, which may then ask for far more braking than the actuators give, is left out
+    (it still counts as a conflict when below :math:`\ddot\sigma^{min}`).
     """
     conflict = lookahead < lo
-    if hi < lo:  # as (26), kept within [hi, lo]: no joint is pushed past both bounds
-        v = min(target, lookahead)
-        return max(lo if lo < v else v, hi), True, conflict
+    if hi < lo:  # no admissible sigma_ddot: (26) on the law, the torque bound first
+        return (lo if lo < target else target), True, conflict
     if conflict:
         return lo, False, True
     return max(lo, min(target, hi, lookahead)), False, False
