@@ -78,7 +78,7 @@ def test_main_job_writes_the_paper_folder(tmp_path: Path, capsys: Cap) -> None:
     assert names == ["classical.metrics.json", "classical.npz", "figures", "scenario.toml",
                      "summary.json", "time-scaling.metrics.json", "time-scaling.npz"]
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
-        "commands.png", "errors.png", "joint_space.png", "scaling.png"]
+        "commands.png", "errors.png", "joint_space.png", "phase_plane.png", "scaling.png"]
     summary = json.loads((out / "summary.json").read_text())
     classical = summary["controllers"]["classical"]
     scaled = summary["controllers"]["time-scaling"]

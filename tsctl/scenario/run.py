@@ -179,11 +179,13 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         npz, js = result.save(folder / f"{name}.npz", metrics_window=scenario.metrics_window)
         files["results"] += [npz.name, js.name]
     if figures:
-        from ..plots import paper_figures
+        from ..plots import paper_figures, viable_sets
 
         paths = paper_figures(results, folder / "figures", reference=reference,
                               joints=plane_joints(scenario),
-                              last=scenario.metrics_window or 3.0)
+                              last=scenario.metrics_window or 3.0,
+                              sets=viable_sets(models[0], reference,
+                                               scenario.gains.lookahead_margin))
         if scenario.adapt:  # estimate and plant: identified vs true M
             from ..plots import plot_identification
 
