@@ -30,6 +30,7 @@ import pinocchio as pin
 from . import erd
 from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from .friction import Friction
+from .inertia import check_inertias
 from .presets import PRESET_NAMES, find_preset
 from .sidecar import Sidecar, read_sidecar, sidecar_path_for
 from .units import joint_kinds, label
@@ -344,7 +345,7 @@ def load_robot(
     q0 = _initial_configuration(src.model, q_full, names, q_initial)
     if visual is None and src.visual_error:
         log.warning("no visual geometry for %s: %s", name, src.visual_error)
-    return Robot(
+    robot = Robot(
         name=name,
         model=model,
         visual_model=visual,
@@ -363,6 +364,8 @@ def load_robot(
         spec=os.fspath(spec),
         encoder_counts=counts,
     )
+    check_inertias(model, robot.pin_q(robot.q_initial), src.urdf or name)  # M(q) regular
+    return robot
 
 
 @dataclass(frozen=True)
