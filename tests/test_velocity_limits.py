@@ -29,9 +29,15 @@ def fast_circle(panda: tsctl.Robot) -> tsctl.Reference:
 
 @pytest.fixture(scope="module")
 def runs(panda: tsctl.Robot, fast_circle: tsctl.Reference) -> dict[str, tsctl.Result]:
-    return {str(limit): tsctl.simulate(
+    from tsctl.control import LookaheadController
+
+    out = {str(limit): tsctl.simulate(
         tsctl.TimeScalingController(panda, fast_circle, velocity_limit=limit),
         duration=DURATION) for limit in (None, True)}
+    out["lookahead"] = tsctl.simulate(
+        LookaheadController(panda, fast_circle, velocity_limit=panda.velocity_limit),
+        duration=DURATION)
+    return out
 
 
 def next_path_speed(c_ddot: float, s: float, s_dot: float, s_ddot: float, c: float,
@@ -89,6 +95,13 @@ def test_time_scaling_keeps_panda_within_its_speed_limits(runs) -> None:  # type
     assert free.max_velocity_ratio > 2.0
     assert limited.max_velocity_ratio <= 1.01
     assert limited.progress > 0.2  # it still moves along the path
+
+
+def test_lookahead_keeps_panda_within_its_speed_limits(runs) -> None:  # type: ignore[no-untyped-def]
+    """The look-ahead controller with the speed-capped viable set: max ratio <= 1.01."""
+    m = runs["lookahead"].metrics()
+    assert m.max_velocity_ratio <= 1.01
+    assert m.progress > 0.2
 
 
 @pytest.mark.slow

@@ -21,7 +21,10 @@ Array layouts (all float64, C-contiguous):
 ``state``
     ``[c, ċ, r]``, advanced in place by :func:`time_scaling_command`.
 ``scaling``
-    ``[k_pc, k_vc, k_r, Δt, r*]``, see :class:`tsctl.control.ScalingGains`.
+    ``[k_pc, k_vc, k_r, Δt, r*, limited, v_1^max, ..., v_n^max]``, see
+    :class:`tsctl.control.ScalingGains`; ``limited`` 1.0 when the joint speed limits
+    :math:`v^{max}` [rad/s] that follow are enforced, 0.0 otherwise (then :math:`n`
+    entries of ``inf``).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
@@ -43,7 +46,7 @@ from .scaling_bounds import (
 VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
 KP, KV = range(2)
 C, C_DOT, R = range(3)
-KPC, KVC, KR, DT, HOMING_TARGET = range(5)
+KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, V_MAX = range(7)  # V_MAX: first of n
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
  CROSSED) = range(9)
 
@@ -96,8 +99,7 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
                          homing: bool, ceiling: bool, nle: np.ndarray, M: np.ndarray,
                          gains: np.ndarray, model: np.ndarray, scaling: np.ndarray,
                          state: np.ndarray, u: np.ndarray, v_ref: np.ndarray,
-                         diag: np.ndarray, work: np.ndarray, v_max: np.ndarray,
-                         velocity_limited: bool) -> None:
+                         diag: np.ndarray, work: np.ndarray) -> None:
     """One step of (11)-(26): ``u`` of (17), ``state`` advanced, ``diag`` written.
 
     ``qd, dqd, ddqd`` are :math:`q_d, q_d', q_d''` at :math:`\\sigma = c s` (11);
@@ -105,10 +107,10 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
     has ended, :math:`r` relaxes to :math:`r^*` instead of following (25). ``ceiling``:
     a finite timing law is running, :math:`c \\le 1`. See
     :class:`tsctl.control.TimeScalingController` for both. ``work`` is a ``(2, n)``
-    scratch array. ``velocity_limited``: the bounds (20)-(21) are narrowed so that
-    the next step's reference speeds stay within ``v_max`` [rad/s]
-    (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`); otherwise
-    ``v_max`` is not read.
+    scratch array. With ``scaling[VELOCITY_LIMITED]`` set, the bounds (20)-(21) are
+    narrowed so that the next step's reference speeds stay within
+    :math:`v^{max}` (``scaling[V_MAX:]``) [rad/s]
+    (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`).
     """
     n = q.shape[0]
     c, c_dot, r = state[C], state[C_DOT], state[R]
@@ -125,8 +127,9 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
             m_dqd += M[i, j] * dqd[j]
         beta1[i] = m_dqd * s * model[INV_GAIN, i]  # K⁻¹ M̂ q_d' s (18), (28)
     c_min, c_max = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
-    if velocity_limited:  # |q_d' σ̇⁺| <= v_max at the next step
-        lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
+    if scaling[VELOCITY_LIMITED] != 0.0:  # |q_d' σ̇⁺| <= v_max at the next step
+        lo, hi = velocity_scaling_bounds(dqd, scaling[V_MAX:], s, s_dot, s_ddot, c, c_dot,
+                                         dt)
         c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
     if homing:  # finite path, timing law ended: home r to r* > 1
         r_dot = kr * (scaling[HOMING_TARGET] - r)

@@ -72,11 +72,12 @@ class TimeScalingController(TrackingGainRows, Controller):
         self._work = np.empty((2, robot.dof))  # scratch of the compiled step
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
-        # [k_pc, k_vc, k_r, Δt, r*] for the compiled step (tsctl.control.kernels)
-        self._scaling = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target])
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
-        self._v_max = np.inf * np.ones(robot.dof) if self.velocity_limit is None \
-            else self.velocity_limit
+        limited = self.velocity_limit is not None
+        v_max = self.velocity_limit if limited else np.full(robot.dof, np.inf)
+        # [k_pc, k_vc, k_r, Δt, r*, limited, v_max...] for the compiled step (kernels)
+        self._scaling = np.concatenate(([self._kpc, self._kvc, self._kr, self.dt,
+                                         g.homing_target, 1.0 if limited else 0.0], v_max))
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`.
@@ -101,7 +102,7 @@ class TimeScalingController(TrackingGainRows, Controller):
         time_scaling_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, t >= t_end,
                              s_end < math.inf and t < t_end, nle, M, self._gains,
                              m.kernel_model, self._scaling, self.state, u, v_ref, d.values,
-                             self._work, self._v_max, self.velocity_limit is not None)
+                             self._work)
         d.q_ref, d.v_ref = qd, v_ref
         return u
 
