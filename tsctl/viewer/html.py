@@ -33,7 +33,7 @@ from meshcat.animation import Animation, AnimationClip, AnimationTrack, js_quate
 from meshcat.commands import SetAnimation
 from meshcat.path import Path as MeshcatPath
 
-from .scene import Scene
+from .scene import DESIRED, Scene
 
 
 class HtmlWindow:
@@ -101,8 +101,6 @@ def legend_html(scene: Scene) -> str:
     def swatch(rgb: tuple[float, ...]) -> str:
         r, g, b = (int(255 * c) for c in rgb[:3])
         return f'<span class="sw" style="background:rgb({r},{g},{b})"></span>'
-
-    from .scene import DESIRED
 
     where = "overlaid, first solid" if scene.ghost else "left to right"
     rows = [f"<div>{swatch(c)}{html_escape.escape(label)} (actual)</div>"
