@@ -47,6 +47,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     cols = ["controller", f"RMS e [{e_unit}]", f"max e [{e_unit}]", "saturated [%]",
             "max|u|/u_max",
             "crossed [%]", "c final"] + (["finish [s]", "time ratio"] if finite else [])
+    speed = any(m.get("max_velocity_ratio") is not None for m in summary["controllers"].values())
+    cols += ["max|v|/v_max"] if speed else []
     limit = summary["command_limit"]
     rows = []
     for name, m in summary["controllers"].items():
@@ -56,6 +58,8 @@ def format_summary(summary: dict[str, Any]) -> str:
                f"{100 * m['crossed_fraction']:.1f}", f"{m['c_final']:.3f}"]
         if finite:
             row += [_opt(m["finish_time"], ".2f"), _opt(m["time_ratio"], ".2f")]
+        if speed:  # the URDF's velocity limits, on the plant's true speed
+            row.append(_opt(m.get("max_velocity_ratio"), ".2f"))
         rows.append(row)
     widths = [max(len(r[k]) for r in [cols] + rows) for k in range(len(cols))]
     lines = [head, ""]
