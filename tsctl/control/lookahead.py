@@ -33,7 +33,7 @@ class LookaheadDiagnostics(Diagnostics):
     bound won.
     """
 
-    SCALARS = Diagnostics.SCALARS + ("conflict",)
+    SCALARS = Diagnostics.SCALARS + ("conflict",)  # type: ignore[assignment]
     __slots__ = ()
     conflict = _Flag(LK.CONFLICT, "Whether the look-ahead bound was below the torque bound")
 
@@ -98,6 +98,7 @@ class LookaheadController(TrackingGainRows, Controller):
     """
 
     name = "lookahead"
+    diagnostics: LookaheadDiagnostics
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0, margin: float = 0.95, points: int = 400,

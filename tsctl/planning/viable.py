@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -198,13 +199,13 @@ class ViableSet:
         rows = self.rows(theta, lo, hi)
         limit = self.margin * self._u_max
         has_viscous = np.any(rows[4] != 0.0, axis=1)
-        self._pass_args = (self.delta, self.cap, *rows, limit, has_viscous)
+        self._pass_args: tuple[Any, ...] = (self.delta, self.cap, *rows, limit, has_viscous)
         self._mvc_valid = False
         if self.periodic:
-            self.feasible = vk.periodic_pass(*self._pass_args, self.x_max, self._work)
+            self.feasible = vk.periodic_pass(*self._pass_args, self.x_max, self._work)  # type: ignore[call-arg]
         else:
             part = slice(lo, hi)
-            self.feasible = vk.backward_pass(
+            self.feasible = vk.backward_pass(  # type: ignore[call-arg]
                 0.0, self.delta, self.cap[part], *(r[part] for r in rows), limit,
                 has_viscous[part], self.x_max[part], self._work)
         return bool(self.feasible)
@@ -225,7 +226,7 @@ class ViableSet:
     def x_mvc(self) -> np.ndarray:
         """Maximum velocity curve (N,) [1/s²] of the current parameters, computed on demand."""
         if not self._mvc_valid:
-            vk.max_velocity_curve(*self._pass_args, self._x_mvc, self._work)
+            vk.max_velocity_curve(*self._pass_args, self._x_mvc, self._work)  # type: ignore[call-arg]
             self._mvc_valid = True
         return self._x_mvc
 
@@ -247,7 +248,7 @@ class ViableSet:
         x = np.empty_like(self.x_max)
         start = self.x_max[0] if self.periodic else 0.0
         for _ in range(100 if self.periodic else 1):
-            time = vk.forward_pass(start, delta, self.x_max, *rows, limit, x, self._work)
+            time = vk.forward_pass(start, delta, self.x_max, *rows, limit, x, self._work)  # type: ignore[call-arg]
             if abs(x[-1] - start) <= 1e-9 * max(1.0, start):
                 break
             start = x[-1]
