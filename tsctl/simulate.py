@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -200,10 +201,12 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
     names = controller.diagnostics.SCALARS
     S = run.S
-    scalars = {name: S[:m, i].copy() for i, name in enumerate(names) if name != "crossed"}
+    arrays: dict[str, Any] = {name: array[:m] for name, array in rows.items()}
+    arrays.update({name: S[:m, i].copy() for i, name in enumerate(names) if name != "crossed"})
+    arrays.update({name: array[:m] for name, array in run.measured.items()})
+    arrays.update(_optimum(plant, reference))  # scalars of the optimum, beside the arrays
     crossed = S[:m, names.index("crossed")] != 0.0
     lower, upper = plant.position_limits
-    measured = {name: array[:m] for name, array in run.measured.items()}
     adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
     info = {"tsctl": __version__, "substeps": substeps, "plant": plant.name,
             "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame,
@@ -212,12 +215,9 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
         info["sensing"] = sensing.to_dict()
     return Result(
         t=np.arange(m) * controller.dt,
-        **{name: array[:m] for name, array in rows.items()},
         saturated=saturated,
-        **{name: array[:m] for name, array in scalars.items()},
         crossed=crossed,
-        q_measured=measured.get("q_measured"),
-        v_measured=measured.get("v_measured"),
+        **arrays,
         controller=controller.name,
         robot=estimate.name,
         joint_names=estimate.joint_names,
@@ -231,7 +231,6 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
         s_nominal_final=reference.timing.evaluate((m - 1) * controller.dt)[0],
         nominal_time=reference.nominal_duration,
         finished=finished,
-        **_optimum(plant, reference),
         info=info,
         adaptation={} if adaptation is None else adaptation.record(),
     )

@@ -74,10 +74,12 @@ class TimeScalingController(TrackingGainRows, Controller):
         self._s_end = reference.s_end  # s_f, read once (a property chain)
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         limited = self.velocity_limit is not None
-        v_max = self.velocity_limit if limited else np.full(robot.dof, np.inf)
+        v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
+            else self.velocity_limit
         # [k_pc, k_vc, k_r, Δt, r*, limited, v_max...] for the compiled step (kernels)
-        self._scaling = np.concatenate(([self._kpc, self._kvc, self._kr, self.dt,
-                                         g.homing_target, 1.0 if limited else 0.0], v_max))
+        head = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target,
+                         1.0 if limited else 0.0])
+        self._scaling: np.ndarray = np.concatenate((head, v_max))
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`.
