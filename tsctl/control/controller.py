@@ -162,6 +162,25 @@ class Controller(ABC):
         """Whether the reference has reached the end :math:`s_f` of a finite path."""
         return self.diagnostics.sigma >= self.reference.s_end
 
+    def _hold_command(self, q: np.ndarray, v: np.ndarray, s_end: float, gains: np.ndarray,
+                      work: np.ndarray) -> np.ndarray:
+        """Computed torque on :math:`q_d(s_f)` at rest, the end of a finite path [command unit].
+
+        :func:`tsctl.control.kernels.tracking_command` with :math:`\\dot\\sigma = \\gamma
+        = 0`; sets the diagnostics' ``q_ref``, ``v_ref``. ``gains``: rows :math:`K_p,
+        K_v`; ``work``: an (n,) scratch.
+        """
+        check_measurement(q, v)
+        m = self.estimate
+        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
+        nle, M = m.dynamics_terms(q, v)
+        n = q.shape[0]
+        u, v_ref = np.empty(n), np.empty(n)
+        K.tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, gains, m.kernel_model, u,
+                           v_ref, work)
+        self.diagnostics.q_ref, self.diagnostics.v_ref = qd, v_ref
+        return u
+
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""

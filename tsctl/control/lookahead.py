@@ -21,7 +21,6 @@ from ..robot import Robot
 from . import lookahead_kernels as LK
 from .controller import Controller, Diagnostics, _Flag, check_measurement
 from .gains import TrackingGainRows, TrackingGains, _positive
-from .kernels import tracking_command
 
 END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
 
@@ -176,19 +175,11 @@ class LookaheadController(TrackingGainRows, Controller):
 
     def _hold(self, q: np.ndarray, v: np.ndarray, s: float) -> np.ndarray:
         """At :math:`s_f`: computed torque on :math:`q_d(s_f)` at rest."""
-        d, m, s_end = self.diagnostics, self.estimate, self._s_end
+        d, s_end = self.diagnostics, self._s_end
         self.state[LK.SIGMA_STATE], self.state[LK.SIGMA_DOT_STATE] = s_end, 0.0
         c = s_end / s
         rho = self.state[LK.RHO_STATE]
         self.state[:3] = c, 0.0, rho
         d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot, d.r = s_end, 0.0, c, 0.0, 0.0, rho
         d.c_ddot_min, d.c_ddot_max, d.crossed, d.conflict = -math.inf, math.inf, False, False
-        check_measurement(q, v)
-        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
-        nle, M = m.dynamics_terms(q, v)
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
-        tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, self._gains, m.kernel_model, u,
-                         v_ref, self._work[0])
-        d.q_ref, d.v_ref = qd, v_ref
-        return u
+        return self._hold_command(q, v, s_end, self._gains, self._work[0])
