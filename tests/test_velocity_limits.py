@@ -175,3 +175,17 @@ def test_default_paths_stay_inside_the_joint_range(name: str, kind: str) -> None
     q = path.derivatives(np.linspace(s0, end, 721))[0]
     lower, upper = robot.position_limits
     assert np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12), name
+
+
+def test_limits_survive_save_and_load(runs, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """velocity_limit and position_limits (infinite entries too) round-trip through .npz."""
+    import dataclasses
+
+    res = runs["True"]
+    lower, upper = res.position_limits
+    res = dataclasses.replace(res, position_limits=((-np.inf,) + lower[1:],
+                                                    upper[:-1] + (np.inf,)))
+    back = tsctl.Result.load(res.save(tmp_path / "run")[0])
+    assert back.velocity_limit == res.velocity_limit
+    assert back.position_limits == res.position_limits
+    assert back.metrics().max_velocity_ratio == res.metrics().max_velocity_ratio
