@@ -179,3 +179,17 @@ def test_phase_plane_figure(paper_exact, tmp_path):
     assert np.all(sets["viable set, μ = 0.95"].x_max <= sets["viable set, μ = 1"].x_max)
     out = plot_phase_plane({"lookahead": paper_exact}, sets, tmp_path / "phase.png")
     assert out.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_velocity_limit_caps_the_joint_speeds():
+    """With joint speed limits at half the free run's peak, the arm keeps to them (1 %)."""
+    r = robot("panda")
+    ref = circle_for(r, (1, 3), radius=0.4, speed=6.0)
+    free = tsctl.simulate(LookaheadController(r, ref), duration=4.0)
+    peak = np.abs(free.v).max(axis=0)
+    v_max = np.where(peak > 0.05, 0.5 * peak, np.inf)
+    res = tsctl.simulate(LookaheadController(r, ref, velocity_limit=v_max), duration=4.0)
+    moving = np.isfinite(v_max)
+    assert np.all(np.abs(res.v).max(axis=0)[moving] <= 1.01 * v_max[moving])
+    assert not res.saturated.any() and res.metrics().rms_error < 0.005
