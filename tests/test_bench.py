@@ -18,7 +18,11 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert bench.main(["--quick", "--no-long-chain", "--json", str(out)]) == 0
     assert "time-scaling" in capsys.readouterr().out
     report = json.loads(out.read_text())
-    assert set(report) == {"machine", "settings", "robots", "runs", "targets", "viable"}
+    assert set(report) == {"machine", "settings", "robots", "runs", "targets", "viable",
+                           "scenarios"}
+    assert {"paper/classical", "paper/time-scaling"} <= set(report["scenarios"])
+    for label, r in report["scenarios"].items():
+        assert r["real_time_factor"] > 0 and r["steps"] > 0, label
     assert {"python", "numpy", "pinocchio", "cpu_count"} <= set(report["machine"])
     assert set(report["robots"]) == {"citedi_2dof", "ur5", "panda"}
     for label, r in report["robots"].items():
@@ -40,7 +44,8 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
         per_step = {row["result_bytes_per_step"] for row in r["by_duration"]}
         assert len(per_step) == 1, f"{label}: result memory is not linear in the run length"
     assert set(report["targets"]) == {"panda_step_median_ns", "panda_step_floor_ratio",
-                                      "panda_real_time_factor"}
+                                      "panda_real_time_factor",
+                                      "scenario_real_time_factor_min"}
 
 
 def test_stats_of_known_samples():

@@ -24,6 +24,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -80,6 +81,11 @@ LONG_CHAINS: tuple[BenchRobot, ...] = (
 TARGET_STEP_NS = 15_000  # [ns] Panda time-scaling step, median
 TARGET_STEP_FLOOR_RATIO = 6.0  # Panda time-scaling step / (RNEA + CRBA)
 TARGET_REAL_TIME_FACTOR = 50.0  # 10-s Panda closed-loop run
+TARGET_SCENARIO_REAL_TIME_FACTOR = 100.0  # every shipped scenario's closed loop
+TARGET_SWEEP_WALL_S = 90.0  # [s] a 1,000-run paper sweep of 10-s runs on this machine
+TARGET_PARALLEL_EFFICIENCY = 0.8  # sweep rate on 2 workers / (2 x rate on 1)
+SCENARIOS = Path(__file__).resolve().parents[1] / "docs" / "scenarios"
+"""The shipped scenario files (``docs/scenarios/*.toml``) of the closed-loop benchmark."""
 
 
 @dataclass(frozen=True)
@@ -274,7 +280,8 @@ def _lookahead_calls(robot: Robot, reference: Reference, ts: list[float],
         pin.rnea(model, data, pqs[j], vs[j], zero)
         pin.crba(model, data, pqs[j])
 
-    out = {"step": time_each_call(step, count), "floor": time_each_call(floor, count)}
+    out: dict[str, Any] = {"step": time_each_call(step, count),
+                           "floor": time_each_call(floor, count)}
     out["floor_ratio"] = out["step"]["median_ns"] / out["floor"]["median_ns"]
     return out
 
@@ -296,7 +303,7 @@ def bench_viable(settings: Settings) -> dict[str, Any]:
 
     def one_pass(n: int) -> None:
         for _ in range(n):
-            viable_kernels.periodic_pass(*args, x, work)
+            viable_kernels.periodic_pass(*args, x, work)  # type: ignore[call-arg]
 
     def refresh(n: int) -> None:
         for _ in range(n):
@@ -349,6 +356,41 @@ def bench_run(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     return out
 
 
+def bench_scenarios(settings: Settings) -> dict[str, Any]:
+    """Closed loop of every shipped scenario and controller: real-time factor of simulate.
+
+    The scenario is built as ``tsctl run`` builds it (untimed); the figure is the
+    simulated time over the median wall time of ``settings.run_repeat`` runs.
+    """
+    from .model_error import estimate_and_plant
+    from .scenario import build_reference, from_toml, load_estimate, make_controller, resolve
+
+    out: dict[str, Any] = {}
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        scenario = from_toml(path)
+        robot = load_estimate(scenario)
+        resolved = resolve(scenario, robot)
+        reference = build_reference(resolved, robot)
+        estimate, plant = estimate_and_plant(robot, resolved.model_error)
+        duration = min(resolved.duration, max(settings.duration, 0.05))
+        for name in resolved.controllers:
+            controller = make_controller(name, estimate, reference, resolved)
+            simulate(controller, plant, duration=min(duration, 0.5))  # warm-up
+            walls, steps = [], 0
+            for _ in range(settings.run_repeat):
+                start = time.perf_counter_ns()
+                steps = len(simulate(controller, plant, duration=duration,
+                                     substeps=resolved.substeps).t)
+                walls.append(time.perf_counter_ns() - start)
+            wall = stats(walls)
+            simulated = steps / resolved.rate
+            out[f"{path.stem}/{name}"] = {
+                "simulated_s": simulated, "steps": steps, "wall": wall,
+                "real_time_factor": simulated / (wall["median_ns"] * 1e-9),
+                "per_step_ns": wall["median_ns"] / steps}
+    return out
+
+
 def machine() -> dict[str, Any]:
     """The machine and versions the numbers were measured on."""
     info: dict[str, Any] = {
@@ -377,11 +419,14 @@ def machine() -> dict[str, Any]:
 
 
 def run(settings: Settings = FULL, long_chains: bool = True,
-        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+        progress: Callable[[str], None] | None = None, sweeps: bool = False) -> dict[str, Any]:
     """Every benchmark; the JSON-ready report.
 
     Keys: ``machine``, ``settings``, ``robots`` (label -> :func:`bench_robot`), ``runs``
-    (label -> :func:`bench_run`, Panda and the 2-DOF arm), ``targets``.
+    (label -> :func:`bench_run`, Panda and the 2-DOF arm), ``scenarios`` (every shipped
+    scenario's closed loop, :func:`bench_scenarios`), with ``sweeps`` also ``sweep``
+    (:func:`tsctl.sweep.bench.bench_sweep`: a 200-run paper sweep on 1 and 2 workers)
+    and ``sweep_1000`` (1,000 runs on 2 workers), ``targets``.
     """
     say = progress or (lambda _: None)
     report: dict[str, Any] = {"machine": machine(), "settings": settings.__dict__.copy(),
@@ -396,6 +441,10 @@ def run(settings: Settings = FULL, long_chains: bool = True,
         report["runs"][bench.label] = bench_run(bench, settings)
     say("viable set: panda")
     report["viable"] = bench_viable(settings)
+    say("closed loop: shipped scenarios")
+    report["scenarios"] = bench_scenarios(settings)
+    if sweeps:
+        _bench_sweeps(report, settings, say)
     panda, panda_run = report["robots"]["panda"], report["runs"]["panda"]
     step = panda["time_scaling_step"]
     report["targets"] = {
@@ -409,11 +458,64 @@ def run(settings: Settings = FULL, long_chains: bool = True,
                                    "met": panda_run["real_time_factor"]
                                    >= TARGET_REAL_TIME_FACTOR},
     }
+    slowest = min(r["real_time_factor"] for r in report["scenarios"].values())
+    report["targets"]["scenario_real_time_factor_min"] = {
+        "value": slowest, "target": TARGET_SCENARIO_REAL_TIME_FACTOR,
+        "met": slowest >= TARGET_SCENARIO_REAL_TIME_FACTOR}
+    if sweeps:
+        wall = report["sweep_1000"]["by_workers"][2]["wall_s"]
+        efficiency = report["sweep"]["parallel_efficiency"]
+        report["targets"]["sweep_1000_wall_s"] = {"value": wall, "target": TARGET_SWEEP_WALL_S,
+                                                  "met": wall <= TARGET_SWEEP_WALL_S}
+        report["targets"]["sweep_parallel_efficiency"] = {
+            "value": efficiency, "target": TARGET_PARALLEL_EFFICIENCY,
+            "met": efficiency >= TARGET_PARALLEL_EFFICIENCY}
     try:
         report["machine"]["loadavg_end"] = list(os.getloadavg())
     except OSError:
         pass
     return report
+
+
+def _bench_sweeps(report: dict[str, Any], settings: Settings,
+                  say: Callable[[str], None]) -> None:
+    """The sweep benchmarks (Dask): 200 runs on 1 and 2 workers, then 1,000 on 2."""
+    from .sweep.bench import bench_sweep
+
+    quick = settings is QUICK
+    runs, target, duration = (8, 8, 0.2) if quick else (200, 1000, 10.0)
+    say(f"sweep: {runs} paper runs on 1 and 2 workers")
+    report["sweep"] = bench_sweep(runs, (1, 2), duration)
+    say(f"sweep: {target} paper runs on 2 workers")
+    report["sweep_1000"] = bench_sweep(target, (2,), duration)
+
+
+def lookahead_report(settings: Settings) -> dict[str, Any]:
+    """The look-ahead benchmarks alone: Panda's step, call by call, and the viable set."""
+    robot, reference, plant = load(next(b for b in ROBOTS if b.label == "panda"))
+    count = settings.number * settings.repeat
+    ts, qs, vs, _ = _replay(lambda: TimeScalingController(robot, reference), plant,
+                            max(settings.number, 2))
+    pqs = [robot.pin_q(q) for q in qs]
+    return {"machine": machine(), "settings": settings.__dict__.copy(),
+            "panda_lookahead_calls": _lookahead_calls(robot, reference, ts, qs, vs, pqs, count),
+            "viable": bench_viable(settings)}
+
+
+def format_lookahead(report: dict[str, Any]) -> str:
+    """The look-ahead benchmarks as text (µs)."""
+    c, v = report["panda_lookahead_calls"], report["viable"]
+    st, fl = c["step"], c["floor"]
+    return "\n".join([
+        f"Panda lookahead step, {st['calls']} calls timed one by one: median "
+        f"{_us(st['median_ns'])} µs, p99 {_us(st['p99_ns'])} µs, max {_us(st['max_ns'])} µs",
+        f"floor RNEA+CRBA, same states: median {_us(fl['median_ns'])} µs, "
+        f"p99 {_us(fl['p99_ns'])} µs; step / floor (medians) {c['floor_ratio']:.2f}",
+        f"viable set, {v['dof']} joints, {v['points']} points: one pass "
+        f"{_us(v['pass']['median_ns'])} µs [{_us(v['pass']['q1_ns'])}, "
+        f"{_us(v['pass']['q3_ns'])}], refresh (product + pass) "
+        f"{_us(v['refresh']['median_ns'])} µs [{_us(v['refresh']['q1_ns'])}, "
+        f"{_us(v['refresh']['q3_ns'])}], build {v['build_ns'] / 1e6:.1f} ms"])
 
 
 def _us(ns: float) -> str:
@@ -473,10 +575,35 @@ def format_report(report: dict[str, Any]) -> str:
                          f"{row['per_step_ns'] / 1000:>9.2f}{row['result_bytes'] / 1e6:>11.3f}"
                          f"{row['result_bytes_per_step']:>8.0f}")
     lines.append("")
+    lines.append(f"{'shipped scenario / controller':<34}{'sim s':>7}{'wall s':>9}"
+                 f"{'× real time':>13}{'µs/step':>9}")
+    for label, r in report.get("scenarios", {}).items():
+        lines.append(f"{label:<34}{r['simulated_s']:>7.2f}{r['wall']['median_ns'] * 1e-9:>9.3f}"
+                     f"{r['real_time_factor']:>13.1f}{r['per_step_ns'] / 1000:>9.2f}")
+    for key in ("sweep", "sweep_1000"):
+        if key in report:
+            lines.extend(_sweep_lines(report[key]))
+    lines.append("")
     for key, x in report["targets"].items():
         lines.append(f"target {key}: {x['value']:.4g} vs {x['target']:g} -> "
                      f"{'met' if x['met'] else 'MISSED'}")
     return "\n".join(lines)
+
+
+def _sweep_lines(r: dict[str, Any]) -> list[str]:
+    lines = ["", f"sweep of {r['runs']} paper runs of {r['duration_s']:g} s (bare simulate "
+             f"{r['bare_simulate_s'] * 1e3:.1f} ms/run)"]
+    for count, w in r["by_workers"].items():
+        lines.append(f"  {count} worker(s): wall {w['wall_s']:.1f} s (start-up "
+                     f"{w['startup_s']:.1f} s), {w['runs_per_s']:.2f} runs/s after start-up, "
+                     f"{w['runs_per_s_with_startup']:.2f} with it")
+    if "overhead_per_run_s" in r:
+        lines.append(f"  overhead per run vs bare simulate: {r['overhead_per_run_s'] * 1e3:.1f}"
+                     f" ms ({r['overhead_in_worker_s'] * 1e3:.1f} in the worker around simulate,"
+                     f" {r['overhead_dask_table_s'] * 1e3:.1f} Dask and table)")
+    if "parallel_efficiency" in r:
+        lines.append(f"  parallel efficiency on 2 workers: {r['parallel_efficiency']:.2f}")
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -487,10 +614,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--json", metavar="FILE", help="write the report as JSON to FILE")
     parser.add_argument("--no-long-chain", action="store_true",
                         help="skip the longer example-robot-data chains")
+    parser.add_argument("--sweeps", action="store_true",
+                        help="also the sweep benchmarks on Dask (about 3 min; tsctl[sweep])")
+    parser.add_argument("--lookahead-only", action="store_true",
+                        help="only the look-ahead benchmarks: Panda's step call by call and "
+                        "one viable-set pass and refresh")
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
+    if args.lookahead_only:
+        look = lookahead_report(settings)
+        print(format_lookahead(look))
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as f:
+                json.dump(look, f, indent=2)
+                f.write("\n")
+        return 0
     report = run(settings, long_chains=not args.no_long_chain,
-                 progress=lambda msg: print(f"... {msg}", file=sys.stderr, flush=True))
+                 progress=lambda msg: print(f"... {msg}", file=sys.stderr, flush=True),
+                 sweeps=args.sweeps)
     print(format_report(report))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:

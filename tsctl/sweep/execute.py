@@ -9,8 +9,9 @@ are skipped. Ctrl-C or SIGTERM cancels the runs not yet done and raises
 :class:`~tsctl.exceptions.SweepInterrupted`; the finished rows stay on disk.
 
 Before the cluster starts, the client performs each controller's first run for a few
-milliseconds, so that numba compiles the kernels once and writes its on-disk cache; the
-workers then load the compiled code from that cache rather than each compiling it.
+milliseconds, so that numba compiles the kernels once and writes its on-disk cache; each
+worker then does the same before the runs are submitted, loading the compiled code from
+that cache (on the same machine) rather than each compiling it.
 """
 
 from __future__ import annotations
@@ -35,12 +36,17 @@ from .table import TABLE_NAME, Table, columns, finished_ids
 from .task import Task, one_line, run_one
 
 WARM_UP_DURATION = 0.005  # [s] of each controller's first run, to compile the kernels
+_FIRST = 64  # runs searched for each controller's first one
 CONNECT_TIMEOUT = "10s"  # to reach an existing scheduler
 
 
 @dataclasses.dataclass(frozen=True)
 class Outcome:
-    """What :func:`execute` did: runs skipped (already in the table) and run, wall time."""
+    """What :func:`execute` did: runs skipped (already in the table) and run, wall times.
+
+    ``wall_s`` is the whole call; ``startup_s`` the part before the first run was
+    submitted (expansion, warm-up, cluster start).
+    """
 
     total: int
     skipped: int
@@ -48,6 +54,7 @@ class Outcome:
     wall_s: float
     workers: int
     scheduler: str
+    startup_s: float = 0.0
 
 
 def default_workers() -> int:
@@ -87,20 +94,25 @@ def execute(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     task = Task(str(base.base_dir) if base.base_dir else None, spec.success,
                 str(npz.resolve()) if npz is not None else None)
     start = time.perf_counter()
-    count = workers or default_workers()
+    count, ready = workers or default_workers(), start
     if todo:
-        count = _run_all(todo, task, table, scheduler, count, progress, len(runs), len(done))
+        count, ready = _run_all(todo, task, table, scheduler, count, progress, len(runs),
+                                len(done))
     table.sort()
     return Outcome(len(runs), len(done), len(todo), time.perf_counter() - start,
-                   count, scheduler or "local")
+                   count, scheduler or "local", ready - start)
 
 
 def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | None,
-             workers: int, progress: bool, total: int, done: int) -> int:
-    """Submit every run, append rows as they complete; the number of workers used."""
+             workers: int, progress: bool, total: int, done: int) -> tuple[int, float]:
+    """Submit every run, append rows as they complete; workers used, time of submission."""
     distributed = _distributed()
     warm_up(todo, task)
     with _client(distributed, scheduler, workers) as client, _sigterm_as_interrupt():
+        if scheduler is None:
+            client.wait_for_workers(workers)
+        client.run(warm_up, todo[:_FIRST], task)  # each worker loads the compiled kernels
+        ready = time.perf_counter()
         token = uuid.uuid4().hex[:8]
         futures = {client.submit(run_one, run, task, key=f"tsctl-{run.run_id}-{token}",
                                  pure=False): run for run in todo}
@@ -117,7 +129,7 @@ def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | Non
         finally:
             if bar is not None:
                 bar.close()
-        return len(client.scheduler_info().get("workers", {})) or workers
+        return len(client.scheduler_info().get("workers", {})) or workers, ready
 
 
 def _row(future: Any, run: Run) -> dict[str, Any]:
@@ -133,7 +145,11 @@ def _row(future: Any, run: Run) -> dict[str, Any]:
 
 
 def warm_up(runs: Sequence[Run], task: Task) -> None:
-    """Run each controller's first run for a few milliseconds here, compiling its kernels."""
+    """Run each controller's first run for a few milliseconds here, compiling its kernels.
+
+    In the client this compiles the kernels and writes numba's on-disk cache; on each
+    worker (``Client.run``) it loads them from that cache before the runs start.
+    """
     first: dict[str, Run] = {}
     for run in runs:
         first.setdefault(run.controller, run)
