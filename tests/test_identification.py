@@ -93,7 +93,7 @@ def test_estimator_recovers_theta_on_exciting_data():
     truth = dynamic_parameters(model)
     rng = np.random.default_rng(3)
     x0 = truth * (1 + 0.3 * rng.uniform(-1, 1, truth.size))
-    scale = prior_scale(model, r.torque_limit, 1.0, friction=False)
+    scale = prior_scale(model, r.torque_limit, 1.0, friction=None)
     est = ParameterEstimator(x0, scale, np.full(r.dof, 1e-3))
     rows = []
     for q, v, a in _states(r, 200, seed=4):
@@ -125,7 +125,7 @@ def test_projection_keeps_consistency_on_adversarial_data():
     bad = truth.copy()
     bad[10] = -0.5  # body 2: negative mass
     bad[14:20] *= -3.0  # and inertia
-    est = ParameterEstimator(truth, prior_scale(model, r.torque_limit, 1.0, False),
+    est = ParameterEstimator(truth, prior_scale(model, r.torque_limit, 1.0, None),
                              np.full(2, 1e-3))
     data = model.createData()
     for q, v, a in _states(r, 100, seed=6):
@@ -170,8 +170,9 @@ def test_stuck_joint_rows_are_excluded():
         q, v = q + dt * v + 0.5 * dt * dt * a, v + dt * a
     assert ident.rows_used > 300
     assert not ident.filter.started[1]  # joint 2 never gave a row
-    assert np.abs(ident.residual[0]) < 1e-4 * r.torque_limit[0]
-    assert ident.residual[1] == 0.0
+    residual = ident.residual_rms(ident.estimator.solve())
+    assert residual[0] < 1e-4 * r.torque_limit[0]
+    assert residual[1] == 0.0  # no row of joint 2 kept
 
 
 def test_physical_mode_keeps_what_the_data_determined():
@@ -188,7 +189,7 @@ def test_physical_mode_keeps_what_the_data_determined():
     model, data = r.model, r.model.createData()
     x0 = dynamic_parameters(model)
     truth = 1.5 * x0
-    scale = prior_scale(model, r.torque_limit, 1.0, friction=False)
+    scale = prior_scale(model, r.torque_limit, 1.0, friction=None)
     est = ParameterEstimator(x0, scale, np.full(2, 1e-3))
     for q, v, a in _states(r, 200, seed=9):
         Y = torque_regressor(model, data, q, v, a)

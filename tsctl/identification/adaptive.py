@@ -4,10 +4,11 @@ A controller with an :class:`Adaptation` (``controller.adapt()``) owns its ident
 after each step it is given the command the actuator applied (as a real controller
 reads back its D/A output) with the measurement of that step, and every
 ``update_period`` seconds the controller's :class:`~tsctl.control.EstimatedModel`
-takes the identified parameters, projected to physical consistency
-(:mod:`.consistency`): M̂, Ĉq̇ + ĝ, the friction and so β1, β2 (18)-(19) follow the
-identified model from the next step on. :attr:`margin` is the evidence-driven margin
-(:mod:`.margin`) a look-ahead plan uses; :meth:`record` returns the history.
+takes the identified parameters, the posterior's physical mode (:mod:`.constrained`),
+once the evidence supports it (:meth:`.MarginRule.trusted`): M̂, Ĉq̇ + ĝ, the friction
+and so β1, β2 (18)-(19) follow the identified model from the next step on.
+:attr:`margin` is the evidence-driven margin (:mod:`.margin`) a look-ahead plan uses;
+:meth:`record` returns the history.
 """
 
 from __future__ import annotations
@@ -90,6 +91,8 @@ class Adaptation:
         self.identifier.reset()
         self.mode.reset()
         self.margin = self.options.margin.low
+        self.trusted = False
+        self.theta = np.r_[self.theta0, friction_parameters(self.friction0)]  # in use
         self._k = 0
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
                                                       "margin")}
@@ -102,24 +105,29 @@ class Adaptation:
             self.update(t + self.dt)
 
     def update(self, t: float) -> None:
-        """Solve x̂, project it, set the estimated model, and log."""
-        ident = self.identifier
+        """Solve x̂, take its physical mode, use it if trusted, and log."""
+        ident, rule = self.identifier, self.options.margin
         est = ident.estimator
         z_hat = (est.solve() - est.x0) / est.scale
         x = self.mode.solve(z_hat, est.information())  # physical posterior mode
-        theta = x[:ident.inertial]
-        friction = friction_from(x[ident.inertial:]) if ident.known_friction is None else None
-        self.estimate.set_parameters(theta, friction)
         std = ident.prediction_std()
-        self.margin = self.options.margin.margin(std, ident.residual_rms, self.torque_limit,
-                                                 ident.rows_used, ident.n)
-        full = np.r_[theta, friction_parameters(self.estimate.friction)]
-        if self.on_update is not None:
-            self.on_update(full, self.margin)
+        n, limit = ident.n, self.torque_limit
+        residual = ident.residual_rms(x)  # of the model it would use, on recent rows
+        self.trusted = rule.trusted(residual, limit, ident.rows_used, n)
+        if self.trusted:
+            friction = friction_from(x[ident.inertial:]) if ident.known_friction is None \
+                else None
+            self.estimate.set_parameters(x[:ident.inertial], friction)
+            self.theta = np.r_[x[:ident.inertial], friction_parameters(self.estimate.friction)]
+            self.margin = rule.margin(std, residual, limit, ident.rows_used, n)
+            if self.on_update is not None:
+                self.on_update(self.theta, self.margin)
+        else:
+            self.margin = rule.low
         log = self._log
         log["t"].append(t)
-        log["theta"].append(full)
-        log["residual"].append(ident.residual_rms.copy())
+        log["theta"].append(self.theta)
+        log["residual"].append(residual)
         log["std"].append(std)
         log["margin"].append(self.margin)
 

@@ -5,7 +5,9 @@ Each control step it is given what a real controller has: the measurement of the
 the period that followed, :math:`\\tau = K\\,\\mathrm{sat}(u)` (27) read back from
 the D/A. Every ``decimation`` steps it evaluates the momentum regressors
 (:mod:`.regressor`), adds a filtered row per joint (:mod:`.filter`) to the estimator
-(:mod:`.estimator`), and tracks the a-priori residual of those rows.
+(:mod:`.estimator`), and keeps the last ``WINDOW`` samples' rows, on which
+:meth:`Identifier.residual_rms` tells how well a parameter vector explains the recent
+measurements.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from .estimator import ParameterEstimator
 from .filter import MomentumFilter
 from .parameters import dynamic_parameters, friction_parameters, prior_scale
 from .regressor import MomentumRegressor, friction_regressor
+
+WINDOW = 50  # samples kept for the residual test (0.25 s at 200 Hz)
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,7 @@ class IdentificationOptions:
 
     sample_rate: float = 200.0
     cutoff: float = 20.0
-    stick_velocity: float = 0.01
+    stick_velocity: float = 0.05
     friction: bool = True
     prior: float = 1.0
     noise: float = 0.002
@@ -91,7 +95,8 @@ class Identifier:
         self.filter = MomentumFilter(n, x0.size, self.decimation * dt, o.cutoff)
         noise = o.noise * robot.torque_limit
         self.estimator = ParameterEstimator(
-            x0, prior_scale(robot.model, robot.torque_limit, o.prior, o.friction), noise,
+            x0, prior_scale(robot.model, robot.torque_limit, o.prior,
+                            robot.friction if o.friction else None), noise,
             o.forgetting ** self.decimation)
         self.reset()
 
@@ -104,8 +109,11 @@ class Identifier:
         self._vmin = np.full(self.n, np.inf)  # min of sign(q̇_start)·q̇ over the interval
         self._sign = np.ones(self.n)
         self._friction_last = np.zeros(self.n)
-        self.residual = np.zeros(self.n)  # a-priori residual of the last valid rows [N·m]
-        self.residual_rms = np.zeros(self.n)  # its running RMS (time constant ~ 50 samples)
+        p = self.estimator.x0.size
+        self._phi = np.zeros((WINDOW, self.n, p))  # the last WINDOW samples' rows
+        self._y = np.zeros((WINDOW, self.n))
+        self._rows = np.zeros((WINDOW, self.n), dtype=bool)
+        self._slot = 0
         self.rows_used = 0
 
     def observe(self, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> bool:
@@ -134,19 +142,24 @@ class Identifier:
         tau = self.gain * self._acc / self.decimation - friction
         rows = self.filter.sample(P, G, tau, valid)
         if rows.any():
-            self._residual(rows)
             self.estimator.add(self.filter.phi, self.filter.y, rows)
             self.rows_used += int(rows.sum())
+            k = self._slot
+            self._phi[k], self._y[k], self._rows[k] = self.filter.phi, self.filter.y, rows
+            self._slot = (k + 1) % WINDOW
         self._acc[:] = 0.0
         self._sign = np.where(v >= 0.0, 1.0, -1.0)
         self._vmin[:] = np.abs(v)
 
-    def _residual(self, rows: np.ndarray) -> None:
-        """A-priori residual F[y] − F[Φ]x̂ of the new rows, and its running RMS."""
-        phi, y = self.filter.phi, self.filter.y
-        r = y[rows] - phi[rows] @ self.estimator.x
-        self.residual[rows] = r
-        self.residual_rms[rows] = np.sqrt(0.98 * self.residual_rms[rows] ** 2 + 0.02 * r * r)
+    def residual_rms(self, x: np.ndarray) -> np.ndarray:
+        r"""RMS per joint of :math:`F[y] - F[\Phi]x` on the recent rows [N·m].
+
+        Over the valid rows of the last ``WINDOW`` samples (0 for a joint without any):
+        how well the parameters ``x`` explain the recent measurements.
+        """
+        r = np.where(self._rows, self._y - self._phi @ x, 0.0)
+        count = np.maximum(self._rows.sum(axis=0), 1)
+        return np.sqrt((r * r).sum(axis=0) / count)
 
     def prediction_std(self) -> np.ndarray:
         """Posterior standard deviation of the last rows' torque [N·m] (0 before any)."""

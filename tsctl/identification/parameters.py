@@ -23,6 +23,7 @@ import pinocchio as pin
 from ..friction import Friction
 
 BODY = 10  # dynamic parameters per body (Pinocchio)
+FRICTION_FLOOR = 0.01  # floor of the friction prior, relative to the torque limit
 
 
 def dynamic_parameters(model: pin.Model) -> np.ndarray:
@@ -44,33 +45,31 @@ def friction_from(theta_f: np.ndarray) -> Friction:
     return Friction(f[:n], f[n:2 * n], f[2 * n:])
 
 
-def length_scale(model: pin.Model) -> float:
-    """A characteristic link length L [m]: the longest joint offset, at least 0.1 m."""
-    offsets = [np.linalg.norm(model.jointPlacements[i].translation)
-               for i in range(1, model.njoints)]
-    return max(0.1, float(max(offsets, default=0.0)))
-
-
 def prior_scale(model: pin.Model, torque_limit: np.ndarray, relative: float,
-                friction: bool) -> np.ndarray:
+                friction: Friction | None) -> np.ndarray:
     """Prior standard deviation s of every entry of x.
 
-    Per body, with :math:`\\bar m = \\max(m, 0.1\\,\\mathrm{mean}(m))` and the length L of
-    :func:`length_scale`: ``relative`` × (:math:`\\bar m`, :math:`\\bar m L`,
-    :math:`\\bar m L^2`) for the mass, first-moment and inertia entries [kg, kg·m,
-    kg·m²]. Friction: ``relative`` × 5 % of :math:`\\tau^{max}` for the Coulomb terms
-    [N·m] and for the viscous ones per rad/s [N·m·s/rad].
+    Per body, with :math:`\bar m = \\max(m, 0.1\\,\\mathrm{mean}(m))` and the body's own
+    length :math:`\\ell = \\max(\\|c\\|, 0.05\\,\\mathrm{m})` (centre of mass from the
+    joint): ``relative`` × (:math:`\bar m`, :math:`\bar m \\ell`, :math:`\bar m \\ell^2`)
+    for the mass, first-moment and inertia entries [kg, kg·m, kg·m²], so that a small
+    distal body's inertia, which a motion may hardly excite, cannot wander by more than
+    its own size without evidence. ``friction``: the estimate's, when identified; each
+    coefficient's standard deviation is ``relative`` × (its value + ``FRICTION_FLOOR`` ×
+    :math:`\tau^{max}`) [N·m, or N·m·s/rad per rad/s], so that friction does not absorb
+    what the rest of the model leaves unexplained on a joint that hardly moves.
     """
     masses = np.array([model.inertias[i].mass for i in range(1, model.njoints)])
     floor = 0.1 * max(float(masses.mean()), 1e-3)
-    L = length_scale(model)
     blocks = []
-    for m in np.maximum(masses, floor):
-        blocks.append(np.r_[m, np.full(3, m * L), np.full(6, m * L * L)])
+    for i in range(1, model.njoints):
+        m = max(model.inertias[i].mass, floor)
+        ell = max(float(np.linalg.norm(model.inertias[i].lever)), 0.05)
+        blocks.append(np.r_[m, np.full(3, m * ell), np.full(6, m * ell * ell)])
     s = np.concatenate(blocks) * relative
-    if friction:
-        tau = 0.05 * np.asarray(torque_limit, dtype=float) * relative
-        s = np.r_[s, tau, tau, tau]
+    if friction is not None:
+        floor = FRICTION_FLOOR * np.asarray(torque_limit, dtype=float)
+        s = np.r_[s, relative * (friction_parameters(friction) + np.tile(floor, 3))]
     return s
 
 
