@@ -1,0 +1,232 @@
+"""Adaptive controllers: the estimated model learns the plant in closed loop."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scenarios import paper_reference, robot
+
+import tsctl
+from tsctl.identification import dynamic_parameters, is_consistent
+from tsctl.paths import Circle
+from tsctl.timing import PaperTiming
+
+
+def _mass_matrices(model, theta, configurations):
+    model = model.copy()
+    for i in range(1, model.njoints):
+        model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
+    data = model.createData()
+    return [pin.crba(model, data, q) for q in configurations]
+
+
+def _relative_mass_error(estimate, plant, theta, seed=0):
+    """Max over 10 random configurations of max|M̂ − M| / max|M|."""
+    rng = np.random.default_rng(seed)
+    qs = rng.uniform(-np.pi, np.pi, (10, plant.dof))
+    want = _mass_matrices(plant.model, dynamic_parameters(plant.model), qs)
+    got = _mass_matrices(estimate.model, theta, qs)
+    return max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(got, want, strict=True))
+
+
+@pytest.fixture(scope="module")
+def paper_plus_20():
+    """time-scaling --adapt on the paper's circle, plant +20 %, estimate not told (3 s)."""
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    controller = tsctl.TimeScalingController(est, paper_reference())
+    controller.adapt()
+    return est, plant, controller, tsctl.simulate(controller, plant, duration=3.0)
+
+
+@pytest.mark.slow
+def test_identified_mass_matrix_matches_the_plant(paper_plus_20):
+    """By t = 3 s the identified M̂ is within 1 % of the plant's.
+
+    At 10 random configurations, while the estimate it started from is 20 % off.
+    """
+    est, plant, _, res = paper_plus_20
+    a = res.adaptation
+    assert a["t"][-1] == pytest.approx(3.0)
+    assert _relative_mass_error(est, plant, dynamic_parameters(est.model)) > 0.15
+    assert _relative_mass_error(est, plant, a["theta"][-1]) < 0.01
+
+
+@pytest.mark.slow
+def test_adaptive_run_records_and_stays_physical(paper_plus_20, tmp_path):
+    """Every θ̂ the model used is physical; the margin rises; the history is saved.
+
+    The margin starts at its floor and rises once the residuals are small; the history
+    survives save and load.
+    """
+    _, _, controller, res = paper_plus_20
+    a = res.adaptation
+    p = dynamic_parameters(controller.estimate.model).size
+    assert all(is_consistent(theta[:p]) for theta in a["theta"])
+    rule = controller.adaptation.options.margin
+    assert a["margin"][0] == rule.low and a["margin"][-1] > 0.9
+    assert np.all(a["residual"][-1] < 0.01 * controller.estimate.robot.torque_limit)
+    res.save(tmp_path / "run")
+    back = tsctl.Result.load(tmp_path / "run.npz")
+    assert set(back.adaptation) == set(a)
+    np.testing.assert_array_equal(back.adaptation["theta"], a["theta"])
+
+
+@pytest.mark.slow
+def test_classical_adapt_tracks_better():
+    """Classical --adapt tracks ten times better than classical on the plant +20 %.
+
+    On a circle slow enough for the limits (v_0 = 4), over the last second (measured:
+    0.044 and 0.0007 rad).
+    """
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    results = []
+    for adapt in (False, True):
+        controller = tsctl.ComputedTorque(est, tsctl.Reference(Circle(speed=4.0), PaperTiming()))
+        if adapt:
+            controller.adapt()
+        results.append(tsctl.simulate(controller, plant, duration=3.0))
+    rms = [r.metrics(1.0).rms_error for r in results]
+    assert not results[1].saturated.any()
+    assert rms[1] < 0.1 * rms[0], rms
+
+
+def test_adaptive_runs_are_pure_and_leave_the_robot_alone():
+    """Two runs of one adaptive controller agree; the robot keeps its parameters.
+
+    Reset restores the prior, and the robot the estimate came from, here also the plant,
+    is never changed.
+    """
+    r = robot("citedi_2dof")
+    before = dynamic_parameters(r.model)
+    controller = tsctl.TimeScalingController(r, paper_reference())
+    controller.adapt()
+    first = tsctl.simulate(controller, duration=0.5)
+    second = tsctl.simulate(controller, duration=0.5)
+    np.testing.assert_array_equal(first.q, second.q)
+    np.testing.assert_array_equal(first.adaptation["theta"], second.adaptation["theta"])
+    np.testing.assert_array_equal(dynamic_parameters(r.model), before)
+    assert controller.estimate.model is not r.model
+
+
+def test_scenario_key_and_flag():
+    """``[run] adapt = true`` and ``--adapt`` build adaptive controllers.
+
+    A non-boolean value is a one-line ConfigError naming the key.
+    """
+    from tsctl.cli import build_parser
+    from tsctl.scenario import Scenario, from_dict
+    from tsctl.scenario.controllers import make_controller
+    from tsctl.scenario.options import OPTIONS, apply_overrides, parse_value
+
+    base = Scenario.paper()
+    assert "adapt" not in base.to_dict()["run"]
+    data = base.to_dict()
+    data["run"]["adapt"] = True
+    scenario = from_dict(data)
+    assert scenario.adapt and from_dict(scenario.to_dict()).adapt
+    r = robot("citedi_2dof")
+    assert make_controller("time-scaling", r, paper_reference(), scenario).adaptation
+    assert make_controller("time-scaling", r, paper_reference(), base).adaptation is None
+    data["run"]["adapt"] = "yes"
+    with pytest.raises(tsctl.exceptions.ConfigError, match="run.adapt"):
+        from_dict(data)
+    args = build_parser().parse_args(["run", "--adapt"])
+    option = next(o for o in OPTIONS if o.flag == "--adapt")
+    assert apply_overrides(base, {option.key: parse_value(option, getattr(args, option.key))
+                                  }).adapt
+
+
+@pytest.mark.slow
+def test_identification_figure(paper_plus_20, tmp_path):
+    """plot_identification writes a PNG for an adaptive run."""
+    pytest.importorskip("matplotlib")
+    from tsctl.plots import plot_identification
+
+    est, plant, _, res = paper_plus_20
+    path = plot_identification({"time-scaling": res}, est, plant, tmp_path / "id.png")
+    assert path.stat().st_size > 10_000
+
+
+def _lookahead_adapt(est, plant, reference, duration=10.0, **kwargs):
+    from tsctl.control import CONTROLLERS
+
+    controller = CONTROLLERS["lookahead"](est, reference, **kwargs)
+    controller.adapt()
+    return tsctl.simulate(controller, plant, duration=duration)
+
+
+def _spectral_mass_error(estimate, plant, theta, seed=0):
+    """Max over 10 random configurations of ‖M̂ − M‖₂ / ‖M‖₂."""
+    rng = np.random.default_rng(seed)
+    qs = rng.uniform(-np.pi, np.pi, (10, plant.dof))
+    want = _mass_matrices(plant.model, dynamic_parameters(plant.model), qs)
+    got = _mass_matrices(estimate.model, theta, qs)
+    return max(np.linalg.norm(a - b, 2) / np.linalg.norm(b, 2)
+               for a, b in zip(got, want, strict=True))
+
+
+@pytest.fixture(scope="module")
+def lookahead_plus_20():
+    """Lookahead --adapt on the paper's circle, plant +20 %, estimate not told (10 s)."""
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    return est, plant, _lookahead_adapt(est, plant, paper_reference())
+
+
+@pytest.mark.slow
+def test_lookahead_adapt_on_the_paper_circle(lookahead_plus_20):
+    """lookahead --adapt on the paper's circle, plant +20 %, meets the targets.
+
+    No saturated step after 2 s, RMS error of the last 3 s ≤ 0.005 rad, mean path speed
+    ≥ 0.95 of the true optimum (measured: 0 steps, 0.0026 rad, 0.978).
+    """
+    _, _, res = lookahead_plus_20
+    m = res.metrics(3.0)
+    assert not res.saturated[res.t >= 2.0].any()
+    assert m.rms_error <= 0.005, m.rms_error
+    assert m.optimum_ratio >= 0.95, m.optimum_ratio
+
+
+@pytest.mark.slow
+def test_lookahead_adapt_identifies_the_mass_matrix(lookahead_plus_20):
+    """By t = 3 s the model in use has ‖M̂ − M‖ ≤ 1 % of ‖M‖.
+
+    At 10 random configurations (measured 0.2 %); the estimate it started from is 20 %
+    off.
+    """
+    est, plant, res = lookahead_plus_20
+    a = res.adaptation
+    k = np.flatnonzero(a["t"] <= 3.0 + 1e-9)[-1]
+    assert _spectral_mass_error(est, plant, dynamic_parameters(est.model)) > 0.15
+    assert _spectral_mass_error(est, plant, a["theta"][k]) <= 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scale", [0.7, 1.5])
+def test_lookahead_adapt_optimistic_and_pessimistic(scale):
+    """Plant masses ×0.7 (an optimistic estimate) and ×1.5 meet the targets.
+
+    No saturated step after 3 s and RMS ≤ 0.01 rad over the last 3 s (measured: 0 and
+    0.0057 rad, 0 and 0.0009 rad).
+    """
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"),
+                                          tsctl.ModelError(mass_scale=scale))
+    res = _lookahead_adapt(est, plant, paper_reference())
+    assert not res.saturated[res.t >= 3.0].any(), scale
+    assert res.metrics(3.0).rms_error <= 0.01, (scale, res.metrics(3.0).rms_error)
+
+
+@pytest.mark.slow
+def test_lookahead_adapt_panda_payload():
+    """Panda with an unknown 3 kg payload at the tool meets the targets.
+
+    Torque-limited circle in joints 1 and 3: no saturated step after 3 s, RMS ≤ 0.01 rad,
+    optimum_ratio ≥ 0.9 (measured: 0, 0.0044 rad, 0.985).
+    """
+    r = robot("panda")
+    est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(payload_mass=3.0))
+    reference = tsctl.Reference(Circle(center=r.q_initial, radius=0.4, speed=12.0,
+                                       joints=(0, 2)), PaperTiming())
+    res = _lookahead_adapt(est, plant, reference, gains=tsctl.TrackingGains(kp=400.0, kv=40.0))
+    m = res.metrics(3.0)
+    assert not res.saturated[res.t >= 3.0].any()
+    assert m.rms_error <= 0.01, m.rms_error
+    assert m.optimum_ratio >= 0.9, m.optimum_ratio
