@@ -173,7 +173,7 @@ def lookahead_plus_20():
 
 @pytest.mark.slow
 def test_lookahead_adapt_on_the_paper_circle(lookahead_plus_20):
-    """lookahead --adapt on the paper's circle, plant +20 %, meets the targets.
+    """Lookahead --adapt on the paper's circle, plant +20 %, meets the targets.
 
     No saturated step after 2 s, RMS error of the last 3 s ≤ 0.005 rad, mean path speed
     ≥ 0.95 of the true optimum (measured: 0 steps, 0.0026 rad, 0.978).
