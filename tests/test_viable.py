@@ -191,3 +191,14 @@ def test_receding_horizon_refreshes_only_its_window():
     assert np.all(vs.x_max[k0:k1] <= whole[k0:k1] * (1 + 1e-12))
     vs.refresh(heavy, window=(1.3, 1.0))  # the window reaches s_f: the whole pass there
     np.testing.assert_allclose(vs.x_max[k0:], whole[k0:], rtol=1e-12)
+
+
+def test_fixed_set_from_rnea_equals_the_regressor_set():
+    """fixed=True (RNEA rows, no regressor) gives the same set; it takes no new parameters."""
+    r = robot("panda")
+    path = Circle(center=r.q_initial, radius=0.3, speed=3.0, joints=(1, 3))
+    a = ViableSet(r, path, 1.0, margin=0.9, points=120)
+    b = ViableSet(r, path, 1.0, margin=0.9, points=120, fixed=True)
+    np.testing.assert_allclose(b.x_max, a.x_max, rtol=1e-10)
+    with pytest.raises(ConfigError, match="fixed"):
+        b.refresh(dynamic_parameters(r))

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, PlanningError
+from ..exceptions import ConfigError, PlanningError, TsctlError
 from ..paths import Path
 from ..robot import Robot
 from . import viable_kernels as vk
@@ -110,6 +110,10 @@ class ViableSet:
     period:
         Path length of one period (periodic path); default
         :func:`tsctl.planning.path_period`.
+    fixed:
+        The model stays as given: the rows come once from RNEA
+        (:func:`tsctl.planning.torque_rows`), no regressor slices are kept (cheaper to
+        build), and :meth:`refresh` cannot take new parameters.
 
     Attributes
     ----------
@@ -128,7 +132,8 @@ class ViableSet:
 
     def __init__(self, robot: Robot, path: Path, s_start: float, s_end: float | None = None,
                  *, margin: float = 0.95, points: int = 400,
-                 velocity_limit: np.ndarray | None = None, period: float | None = None) -> None:
+                 velocity_limit: np.ndarray | None = None, period: float | None = None,
+                 fixed: bool = False) -> None:
         if not (isinstance(points, int) and points >= 9):
             raise ConfigError(f"viable-set points must be an integer >= 9, got {points!r}")
         self.periodic = path.periodic
@@ -145,14 +150,21 @@ class ViableSet:
         self.s_start = float(s_start)
         self._inv_gain = 1.0 / robot.command_gain
         self._u_max = np.asarray(robot.command_limit, dtype=float)
-        self._regressor = _regressor(robot, path, self.grid)
-        self.cap = _velocity_cap(self._regressor.dq, velocity_limit)
         self.x_max = np.empty(points)
         self._x_mvc = np.empty(points)
         self._work = np.zeros((8, robot.dof + 1))
-        self._rows = tuple(np.zeros((points, robot.dof)) for _ in range(5))
         theta = dynamic_parameters(robot)
         self.parameter_count = theta.size
+        if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
+            self._regressor: _Regressor | None = None
+            self._rows, dq = _fixed_rows(robot, path, self.grid)
+            self.cap = _velocity_cap(dq, velocity_limit)
+            self._set_margin(margin)
+            self._passes(0, points)
+            return
+        self._regressor = _regressor(robot, path, self.grid)
+        self.cap = _velocity_cap(self._regressor.dq, velocity_limit)
+        self._rows = tuple(np.zeros((points, robot.dof)) for _ in range(5))
         self.refresh(theta, margin)
 
     def rows(self, theta: np.ndarray, lo: int = 0, hi: int | None = None
@@ -165,6 +177,9 @@ class ViableSet:
         arrays are the set's own, overwritten by the next call.
         """
         R, n = self._regressor, self._u_max.size
+        if R is None:
+            raise ConfigError("this ViableSet was built with fixed=True: it keeps no "
+                              "regressor, so it cannot take new parameters")
         window = slice(lo, self.grid.size if hi is None else hi)
         inertial = theta.size - 3 * n
         vk.regressor_rows(R.Y[window], np.ascontiguousarray(theta[R.columns]),
@@ -188,15 +203,23 @@ class ViableSet:
         values, so refresh the window ahead of :math:`\sigma` well before it is reached.
         """
         if margin is not None:
-            if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
-                raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
-            self.margin = float(margin)
+            self._set_margin(margin)
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.parameter_count,):
             raise ConfigError(f"theta must be a 1-D parameter vector as dynamic_parameters() "
                               f"returns, got shape {theta.shape}")
         lo, hi = self._window(window)
-        rows = self.rows(theta, lo, hi)
+        self.rows(theta, lo, hi)
+        return self._passes(lo, hi)
+
+    def _set_margin(self, margin: float) -> None:
+        if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
+            raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
+        self.margin = float(margin)
+
+    def _passes(self, lo: int, hi: int) -> bool:
+        """The compiled pass over grid points ``lo..hi-1`` from the current rows."""
+        rows = self._rows
         limit = self.margin * self._u_max
         has_viscous = np.any(rows[4] != 0.0, axis=1)
         self._pass_args: tuple[Any, ...] = (self.delta, self.cap, *rows, limit, has_viscous)
@@ -255,6 +278,20 @@ class ViableSet:
         return x, float(time)
 
 
+def _fixed_rows(robot: Robot, path: Path, grid: np.ndarray
+                ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Rows ``A, B, CU, CL, W`` of the model as it is (the planner's RNEA rows), and q_d'."""
+    from .toppra_planner import torque_rows
+
+    n = robot.dof
+    a, b, c, _ = torque_rows(robot, path, grid, robot.torque_limit)  # viscous left out
+    k_inv = 1.0 / robot.command_gain
+    dq = path.derivatives(grid)[1]
+    rows = tuple(np.ascontiguousarray(x * k_inv) for x in (
+        a[:, :n], b[:, :n], c[:, :n], c[:, n:], robot.friction.viscous * dq))
+    return rows, dq
+
+
 def _velocity_cap(dq: np.ndarray, velocity_limit: np.ndarray | None) -> np.ndarray:
     r""":math:`\min_i (v^{max}_i/|q_{d,i}'|)^2` per grid point (inf without a limit)."""
     if velocity_limit is None:
@@ -287,10 +324,10 @@ def time_optimum(robot: Robot, path: Path, s_start: float, s_end: float = math.i
     """
     try:
         vs = ViableSet(robot, path, s_start, None if path.periodic else s_end, margin=1.0,
-                       points=points)
+                       points=points, fixed=True)
         if not vs.feasible:
             return math.nan, math.nan
         _, time = vs.optimum()
-    except (ConfigError, PlanningError):
+    except TsctlError:  # ConfigError, PathError, PlanningError: no optimum to compare with
         return math.nan, math.nan
     return float((vs.grid[-1] - vs.grid[0]) / time), float(time)
