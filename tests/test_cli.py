@@ -391,11 +391,11 @@ def test_unknown_scenario_key(tmp_path: Path, capsys: Cap) -> None:
 
 
 def test_malformed_urdf(tmp_path: Path, capsys: Cap) -> None:
-    """A URDF that does not parse: exit 1, 'cannot read URDF'."""
+    """A URDF that does not parse: exit 1, the file named and said to be truncated."""
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'>")
     code, _, err = run(capsys, "run", "--robot", str(bad), "--out", str(tmp_path / "o"))
-    assert code == 1 and "cannot read URDF" in error_line(err)
+    assert code == 1 and f"URDF file {bad} is truncated" in error_line(err)
     assert not (tmp_path / "o").exists()
 
 

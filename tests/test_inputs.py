@@ -56,3 +56,96 @@ def test_a_massless_link_locked_away_loads(tmp_path: Path) -> None:
     path = two_link(tmp_path / "two.urdf", "")
     robot = tsctl.load_robot(path, joints=["shoulder"])
     assert robot.dof == 1
+
+
+SLIDER = Path(__file__).parent / "data" / "slider_arm.urdf"
+SCENARIO = 'name = "mine"\n[run]\nduration = 0.1\ncontrollers = ["classical"]\n'
+CSV = "0.0, 0.0\n0.5, 0.2\n1.0, 0.4\n"
+JSON = '{"points": [[0.0, 0.0], [0.5, 0.2], [1.0, 0.4]]}\n'
+
+
+def make(tmp: Path, name: str, kind: str, good: str) -> Path:
+    """A file ``name`` in ``tmp`` with the problem ``kind`` (see tsctl.inputs.KINDS)."""
+    path = tmp / name
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "unreadable":  # unreadable even for root: reading it fails with EIO
+        path.symlink_to("/proc/self/mem")
+    elif kind == "binary":
+        path.write_bytes(b"\x00\x01\x02" + good.encode()[:40])
+    elif kind == "truncated":
+        path.write_text(good.rstrip()[:-5])  # the last 5 characters lost
+    elif kind == "corrupt":
+        path.write_text(good.replace("\n", "\n}{ not this format ]]\n", 1))
+    return path
+
+
+def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
+    from tsctl.cli import main
+
+    code = main(list(argv))
+    return code, capsys.readouterr().err
+
+
+KINDS = ["missing", "folder", "unreadable", "binary", "truncated", "corrupt"]
+WORDS = {"missing": "does not exist", "folder": "is a folder", "unreadable": "is not readable",
+         "binary": "is a binary file", "truncated": "is truncated", "corrupt": "is corrupt"}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("what, name, good, argv, code", [
+    ("scenario file", "s.toml", SCENARIO, ["run", "{path}", "--no-figures"], 2),
+    ("waypoint file", "w.csv", CSV, ["run", "--waypoints", "{path}", "--no-figures"], 2),
+    ("waypoint file", "w.json", JSON, ["run", "--waypoints", "{path}", "--no-figures"], 2),
+    ("URDF file", "r.urdf", SLIDER.read_text(), ["inspect", "{path}"], None),
+])
+def test_every_file_problem_is_one_line_naming_the_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str, what: str, name: str,
+        good: str, argv: list[str], code: int | None) -> None:
+    """Class 1: missing, folder, unreadable, binary, truncated, corrupt: said so, in one line.
+
+    Scenario and waypoint files are usage errors (2); a URDF that exists but is
+    unusable is a runtime error (1), a missing one a usage error (2) as docs/cli.md says.
+    """
+    path = make(tmp_path, name, kind, good)
+    args = [a.replace("{path}", str(path)) for a in argv]
+    if args[0] == "run":
+        args += ["--out", str(tmp_path / "out")]
+    got, err = cli(capsys, *args)
+    expected = code if code is not None else (2 if kind in ("missing", "folder") else 1)
+    assert got == expected, (got, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert f"{path} {WORDS[kind]}" in lines[0] and what.split()[0].lower() in lines[0].lower(), \
+        lines[0]
+    assert "allow_pickle" not in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_result_files_say_what_is_wrong(tmp_path: Path, kind: str) -> None:
+    """Class 1 for results .npz: no zip or numpy message, no hint to use allow_pickle."""
+    from tsctl.inputs import InputFileError
+    from tsctl.result import Result
+
+    good = tmp_path / "good.npz"
+    robot = tsctl.load_robot("citedi_2dof")
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+
+    controller = tsctl.ComputedTorque(robot, tsctl.Reference(Circle(), PaperTiming()))
+    tsctl.simulate(controller, robot, duration=0.05).save(good)
+    data = good.read_bytes()
+    path = tmp_path / "r.npz"
+    if kind == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif kind == "corrupt":
+        path.write_bytes(data[:4] + bytes(b ^ 0x5A for b in data[4:200]) + data[200:])
+    elif kind == "binary":  # a binary file that is not an archive: corrupt for .npz
+        path.write_bytes(b"\x00" * 64)
+    else:
+        path = make(tmp_path, "r.npz", kind, "")
+    with pytest.raises(InputFileError) as caught:
+        Result.load(path)
+    word = {"binary": "is corrupt"}.get(kind, WORDS[kind])
+    assert f"result file {path} {word}" in str(caught.value)
+    assert "allow_pickle" not in str(caught.value) and "\n" not in str(caught.value)

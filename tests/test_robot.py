@@ -93,8 +93,8 @@ def test_unknown_robot_suggests_names():
 
 
 def test_missing_and_malformed_urdf(tmp_path):
-    """A missing URDF and a malformed one give URDFError naming the file."""
-    with pytest.raises(URDFError, match="does not exist"):
+    """A missing URDF (a usage error) and a malformed one give errors naming the file."""
+    with pytest.raises(tsctl.TsctlError, match="nope.urdf does not exist"):
         tsctl.load_robot(tmp_path / "nope.urdf")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot")

@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
+import zlib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ConfigError, TsctlError
+from .inputs import InputFileError, read_bytes
 
 ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "u", "u_applied", "saturated", "sigma",
           "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r", "crossed")
@@ -273,6 +276,10 @@ class Result:
     def load(cls, path: str | Path) -> Result:
         """Read a result written by :meth:`save`."""
         path = Path(path)
+        head = read_bytes(path, "result file")[:4]  # missing, a folder, unreadable
+        if head != b"PK\x03\x04":  # every .npz is a zip archive
+            raise InputFileError(path, "corrupt", f"result file {path} is corrupt: not a "
+                                 "tsctl result file (not an .npz archive)")
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in ARRAYS}
@@ -282,8 +289,18 @@ class Result:
                 adaptation = {k.removeprefix("adaptation_"): data[k] for k in data.files
                               if k.startswith("adaptation_")}
                 meta = json.loads(str(data["meta"]))
-        except (OSError, KeyError, ValueError) as error:
-            raise TsctlError(f"{path} is not a tsctl result file: {error}") from error
+        except zipfile.BadZipFile as error:  # the zip directory at the end is missing
+            raise InputFileError(path, "truncated", f"result file {path} is truncated: its "
+                                 "archive directory is missing") from error
+        except KeyError as error:
+            raise InputFileError(path, "corrupt", f"result file {path} is corrupt: not a "
+                                 f"tsctl result file (it lacks the array {error})") from error
+        except ValueError as error:  # object arrays, or meta that is not JSON
+            raise InputFileError(path, "corrupt", f"result file {path} is corrupt: its "
+                                 "arrays or metadata are not those tsctl writes") from error
+        except (OSError, EOFError, zlib.error) as error:  # a member that does not inflate
+            raise InputFileError(path, "corrupt", f"result file {path} is corrupt: an array "
+                                 "does not decompress") from error
         meta["joint_names"] = tuple(meta["joint_names"])
         meta["command_limit"] = tuple(meta["command_limit"])
         meta["velocity_limit"] = tuple(math.inf if x is None else x

@@ -31,6 +31,13 @@ from . import erd
 from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from .friction import Friction
 from .inertia import check_inertias
+from .inputs import (
+    InputFileError,
+    InputFileUsageError,
+    URDFFileError,
+    check_xml,
+    read_bytes,
+)
 from .presets import PRESET_NAMES, find_preset
 from .sidecar import Sidecar, read_sidecar, sidecar_path_for
 from .units import joint_kinds, label
@@ -239,8 +246,12 @@ def _parser_reason(error: Exception, lines: list[str]) -> str:
 
 def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | None,
                                      tuple[str, ...]]:
-    if not path.is_file():
-        raise URDFError(f"URDF file {path} does not exist")
+    try:  # missing, a folder (usage errors), unreadable, binary, truncated, corrupt
+        check_xml(path, "URDF file")
+    except InputFileError as error:
+        if isinstance(error, InputFileUsageError):
+            raise
+        raise URDFFileError(error.path, error.kind, str(error)) from None
     with _c_stderr() as lines:
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -251,8 +262,7 @@ def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | 
     if failure is not None:
         raise URDFError(f"cannot read URDF {path}: {_parser_reason(failure, lines)}; "
                         "fix the file") from failure
-    dirs = [str(p) for p in list(path.resolve().parents)[:4]]
-    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    dirs = package_dirs(path)
     with _c_stderr() as lines:
         try:
             visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL,
@@ -263,13 +273,22 @@ def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | 
     return model, visual, error_text, tuple(dirs)
 
 
+def package_dirs(urdf: Path) -> list[str]:
+    """Folders searched for ``package://PKG/...`` meshes of ``urdf``, in this order.
+
+    Every folder above the URDF, nearest first (``PKG`` is often the URDF's package,
+    several levels up), then each entry of ``ROS_PACKAGE_PATH``.
+    """
+    dirs = [str(p) for p in urdf.resolve().parents]
+    return dirs + [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+
+
 def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]:
     """Resolve ``spec`` to (name, URDF path or None, example-robot-data name or None)."""
     text = os.fspath(spec)
     path = Path(text).expanduser()
     if path.suffix == ".urdf" or os.sep in text or path.is_file():
-        if not path.exists():
-            raise URDFError(f"URDF file {path} does not exist")
+        read_bytes(path, "URDF file")  # missing or a folder: a usage error (exit code 2)
         return path.stem, path, None
     preset = find_preset(text)
     source = preset.source if preset else text

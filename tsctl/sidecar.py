@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._tomllib import tomllib
 from .exceptions import ConfigError
+from .inputs import parse_toml
 
 JOINT_KEYS = frozenset(
     {
@@ -68,13 +68,7 @@ def sidecar_path_for(urdf: Path) -> Path:
 
 def read_sidecar(path: Path) -> Sidecar:
     """Parse and validate a sidecar file."""
-    try:
-        with open(path, "rb") as stream:
-            raw = tomllib.load(stream)
-    except FileNotFoundError as error:
-        raise ConfigError(f"sidecar file {path} does not exist") from error
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"sidecar file {path} is not valid TOML: {error}") from error
+    raw = parse_toml(path, "sidecar file", usage=True)
     unknown = set(raw) - {"robot", "joints"}
     if unknown:
         raise ConfigError(f"sidecar {path}: unknown section(s) {sorted(unknown)}")

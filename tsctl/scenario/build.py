@@ -12,13 +12,13 @@ files that ``tsctl run --waypoints FILE`` accepts:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar, cast
 
 from ..exceptions import ConfigError
+from ..inputs import InputFileUsageError, parse_json, read_text
 from ..paths import Circle, PointToPoint, Spline
 from ..paths import Path as JointPath
 from ..reference import Reference
@@ -38,15 +38,8 @@ def _resolved(value: _T | None) -> _T:
 
 def read_waypoints(path: Path) -> tuple[tuple[str, ...] | None, list[list[float]]]:
     """Joint names (or ``None``) and rows of a CSV or JSON waypoint file."""
-    try:
-        content = path.read_text()
-    except OSError as error:
-        raise ConfigError(f"cannot read waypoint file {path}: {error.strerror}") from error
     if path.suffix.lower() == ".json":
-        try:
-            data = json.loads(content)
-        except json.JSONDecodeError as error:
-            raise ConfigError(f"waypoint file {path} is not valid JSON: {error}") from error
+        data = parse_json(path, "waypoint file", usage=True)
         header = None
         if isinstance(data, dict):
             header = data.get("joints")
@@ -60,6 +53,7 @@ def read_waypoints(path: Path) -> tuple[tuple[str, ...] | None, list[list[float]
         rows = [[_cell(path, k + 1, v) for v in row] for k, row in enumerate(data)]
         return (tuple(header) if header else None), rows
     header, rows = None, []
+    content = read_text(path, "waypoint file", usage=True)
     for number, line in enumerate(content.splitlines(), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
@@ -69,6 +63,10 @@ def read_waypoints(path: Path) -> tuple[tuple[str, ...] | None, list[list[float]
             header = tuple(cells)
             continue
         rows.append([_cell(path, number, c) for c in cells])
+    if len(rows) > 1 and len(rows[-1]) < len(rows[0]) and not content.endswith("\n"):
+        raise InputFileUsageError(path, "truncated", f"waypoint file {path} is truncated: "
+                                  f"its last row has {len(rows[-1])} of {len(rows[0])} "
+                                  "values and no line end")
     return header, rows
 
 
@@ -84,8 +82,8 @@ def _cell(path: Path, line: int, value: object) -> float:
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ConfigError(f"waypoint file {path}, row {line}: {value!r} is not a number"
-                          ) from None
+        raise InputFileUsageError(path, "corrupt", f"waypoint file {path} is corrupt: row "
+                                  f"{line}: {value!r} is not a number") from None
     if not math.isfinite(number):
         raise ConfigError(f"waypoint file {path}, row {line}: {value!r} is not finite")
     return number

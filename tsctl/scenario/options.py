@@ -10,6 +10,7 @@ URDF, and the name; changing a path or timing kind drops that kind's parameters.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -172,7 +173,7 @@ def parse_value(option: Option, raw: Any) -> Any:
         if option.kind == "int":
             return int(raw)
         if option.kind == "file":
-            return str(Path(raw).expanduser().resolve())
+            return os.path.abspath(Path(raw).expanduser())  # as given, links not resolved
         if option.kind == "list":
             return [float(x) for x in raw.split(",")]
         if option.kind == "names":
@@ -217,7 +218,7 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
     new = dict(overrides)
     spec = new.get("robot.spec")
     if spec is not None and (spec.endswith(".urdf") or "/" in spec):
-        new["robot.spec"] = spec = str(Path(spec).expanduser().resolve())
+        new["robot.spec"] = spec = os.path.abspath(Path(spec).expanduser())
     robot_changed = spec is not None and spec != data["robot"].get("spec")
     joints_changed = "robot.joints" in new and new["robot.joints"] != data["robot"].get(
         "joints")

@@ -10,30 +10,26 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
-from .._tomllib import tomllib
 from ..exceptions import ConfigError
+from ..inputs import parse_toml
 
 PerJoint = float | tuple[tuple[str, float], ...] | None
 """A value for every joint, one per named joint, or unset."""
 
 
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file; a missing or malformed file is a :class:`ConfigError`."""
-    if not path.is_file():
-        raise ConfigError(f"scenario file {path} does not exist")
-    try:
-        with open(path, "rb") as stream:
-            return tomllib.load(stream)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"scenario file {path} is not valid TOML: {error}") from error
-    except OSError as error:
-        raise ConfigError(f"cannot read scenario file {path}: {error.strerror}") from error
+def read_toml(path: Path, what: str = "scenario file") -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed file is a :class:`ConfigError`.
+
+    (:class:`tsctl.inputs.InputFileUsageError`, naming the file and what is wrong.)
+    """
+    return parse_toml(path, what, usage=True)
 
 
 def check_keys(table: Mapping[str, Any], valid: Iterable[str], section: str,
@@ -158,9 +154,11 @@ def existing_file(key: str, value: Any, base: Path | None) -> str:
     path = Path(text(key, value)).expanduser()
     if not path.is_absolute() and base is not None:
         path = base / path
+    if path.is_dir():
+        raise ConfigError(f"{key}: {path} is a folder, not a file; give the file inside it")
     if not path.is_file():
         raise ConfigError(f"{key}: file {path} does not exist")
-    return str(path.resolve())
+    return os.path.abspath(path)  # links kept: errors name the file as the user gave it
 
 
 def dumps(data: Mapping[str, Any], header: Sequence[str] = ()) -> str:
