@@ -42,6 +42,7 @@ from ..scenario import (
     expand_controllers,
     timing_keys,
 )
+from ..scenario import spec as scenario_spec
 from ..scenario.toml import check_keys, read_toml
 from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
 
@@ -53,9 +54,12 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
     "gains": GAIN_KEYS,
     "model_error": ERROR_KEYS,
     "run": tuple(k for k in RUN_KEYS if k != "controllers"),
+    **{section: getattr(scenario_spec, f"{section.upper()}_KEYS") for section in SECTIONS
+       if hasattr(scenario_spec, f"{section.upper()}_KEYS") and section != "run"},
 }
-"""Keys a sweep may set or vary, by scenario section (a section missing here accepts any
-key: the scenario parser checks it when the runs are built)."""
+"""Keys a sweep may set or vary, by scenario section: the scenario file format's tables
+(``tsctl.scenario.spec``). A section without a table here accepts any key; the scenario
+parser checks it when the runs are built."""
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
