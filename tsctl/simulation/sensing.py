@@ -17,9 +17,10 @@ whole periods of delay. The velocity the controller receives is an estimate from
   ``filter_order`` (1 or 2) cascaded first-order low-passes at ``cutoff``
   :math:`f_c` [Hz], each :math:`y \mathrel{+}= \alpha (x - y)`,
   :math:`\alpha = 1 - e^{-2\pi f_c \Delta t}` (the exact discretisation of
-  :math:`\tau\dot y = x - y`, :math:`\tau = 1/(2\pi f_c)`). On a ramp the estimate lags
-  by :math:`\Delta t/2` (the difference) plus ``filter_order`` :math:`\cdot\tau`, and
-  settles to the true speed within about :math:`5\tau` per stage (``settling_time``).
+  :math:`\tau\dot y = x - y`, :math:`\tau = 1/(2\pi f_c)`). At a constant speed the
+  estimate converges to it with time constant :math:`\tau` per stage, within 1 % after
+  :math:`5\tau` per stage (``settling_time``); while the speed ramps it lags by about
+  :math:`\Delta t/2` (the difference) plus ``filter_order`` :math:`\cdot\tau`.
 * ``observer``: a kinematic (alpha-beta) observer of the double integrator
   :math:`\ddot q = 0`, prediction :math:`\hat q^- = \hat q + \Delta t\,\hat v`,
   innovation :math:`\rho = q_m - \hat q^-`, :math:`\hat q = \hat q^- + \alpha\rho`,
