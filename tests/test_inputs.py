@@ -149,3 +149,41 @@ def test_result_files_say_what_is_wrong(tmp_path: Path, kind: str) -> None:
     word = {"binary": "is corrupt"}.get(kind, WORDS[kind])
     assert f"result file {path} {word}" in str(caught.value)
     assert "allow_pickle" not in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_exit_codes_match_the_docs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Class: exit codes of every command as docs/cli.md gives them (2 usage, 1 runtime)."""
+    bad_urdf = tmp_path / "bad.urdf"
+    bad_urdf.write_text("<robot name='x'><link name='a'/></robot>")  # no movable joint
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "summary.json").write_text("{}")
+    (broken / "classical.npz").write_bytes(b"PK\x03\x04 not really")
+    cases = [
+        (["inspect", str(tmp_path / "nosuch.urdf")], 2),
+        (["inspect", "nosuch_robot"], 2),
+        (["inspect", str(bad_urdf)], 1),
+        (["robots", "extra"], 2),
+        (["run", "--duration", "-1"], 2),
+        (["run", "--robot", str(tmp_path / "nosuch.urdf")], 2),
+        (["play", str(tmp_path / "nosuch")], 2),
+        (["play", str(broken), "--html", str(tmp_path / "x.html")], 1),
+        (["--version"], 0),
+    ]
+    for argv, code in cases:
+        got, err = cli(capsys, *argv)
+        assert got == code, (argv, got, err)
+        assert len(err.strip().splitlines()) <= 1, (argv, err)
+
+
+@pytest.mark.parametrize("name", ["../../escaped", "a/b", ".hidden", "x\\y", "a:b", ""])
+def test_names_never_write_outside_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                        monkeypatch: pytest.MonkeyPatch, name: str) -> None:
+    """Class: a scenario name that would leave runs/ (or hide the folder) is refused."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    code, err = cli(capsys, "run", "--name", name, "--duration", "0.05", "--no-figures")
+    assert code == 2 and ("cannot name a results folder" in err or "non-empty" in err), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cwd"]
+    assert not (tmp_path / "cwd" / "runs").exists()

@@ -38,6 +38,7 @@ from .toml import (
     check_keys,
     choice,
     existing_file,
+    folder_name,
     gain,
     matrix,
     names,
@@ -91,7 +92,7 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         if not isinstance(data.get(section, {}), Mapping):
             raise ConfigError(f"[{section}] must be a table")
     table = {section: dict(data.get(section, {})) for section in SECTIONS}
-    name = text(lab("name"), data.get("name", Scenario.name))
+    name = folder_name(lab("name"), text(lab("name"), data.get("name", Scenario.name)))
     robot = parse_robot(table["robot"], base, lab)
     path = parse_path(table["path"], base, lab)
     return Scenario(

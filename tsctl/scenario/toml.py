@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -147,6 +148,24 @@ def gain(key: str, value: Any) -> float | tuple[float, ...]:
             number(f"{key}[{i}]", v)
         return values
     return number(key, value)
+
+
+_NOT_IN_NAMES = re.compile(r"[/\\\x00-\x1f\x7f:*?\"<>|]")
+
+
+def folder_name(key: str, value: str) -> str:
+    """``value`` if it can name one folder inside ``runs/``, else a :class:`ConfigError`.
+
+    A scenario name becomes ``runs/<name>-<date>-<time>``: a path separator or ``..``
+    would put the folder elsewhere, a leading dot would hide it, control characters and
+    ``:*?"<>|`` are not portable.
+    """
+    if not value or len(value) > 100 or value.startswith(".") or ".." in value \
+            or _NOT_IN_NAMES.search(value):
+        raise ConfigError(f"{key} {value!r} cannot name a results folder: no '/', '\\', "
+                          "'..', leading '.', control characters or :*?\"<>|, at most 100 "
+                          "characters; or choose the folder itself with --out")
+    return value
 
 
 def existing_file(key: str, value: Any, base: Path | None) -> str:
