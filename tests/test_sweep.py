@@ -47,8 +47,9 @@ def write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
 
 
 def comparable(path: Path) -> list[dict[str, str]]:
-    """The rows of a table without their wall times (the only column that may differ)."""
-    return [{k: v for k, v in row.items() if k != "wall_s"} for row in read_rows(path)]
+    """The rows of a table without wall times (the only column that may differ) and files."""
+    return [{k: v for k, v in row.items() if k not in ("wall_s", "npz")}
+            for row in read_rows(path)]
 
 
 def differences(a: Path, b: Path) -> list[str]:
@@ -156,7 +157,7 @@ def local(tmp_path_factory):
     """The small sweep on the default local cluster (one worker process per core)."""
     folder = tmp_path_factory.mktemp("local")
     sweep = write(folder, SMALL)
-    summary = run_sweep(sweep, folder / "out", figures=True)
+    summary = run_sweep(sweep, folder / "out", figures=True, save_runs=True)
     return folder / "out", summary
 
 
@@ -177,6 +178,8 @@ def test_local_cluster_sweep_writes_table_summary_and_figures(local):
             "random_model_error_payload_mass.png"} <= {p.name for p in
                                                        (out / "figures").iterdir()}
     assert (out / "summary.json").is_file()
+    saved = sorted(p.name for p in (out / "runs").glob("*.npz"))  # --save-runs: each ok run
+    assert saved == sorted(f"{r['run_id']}.npz" for r in ok) == sorted(r["npz"] for r in ok)
 
 
 @pytest.fixture

@@ -77,10 +77,10 @@ def execute(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     base = base_scenario(spec)
     runs = expand(spec, base)
     path = out / TABLE_NAME
-    if path.exists() and not resume:
+    done = finished_ids(path)
+    if done and not resume:
         raise ConfigError(f"{out} already holds a sweep table; pass --resume to complete "
                           "it, or choose another --out")
-    done = finished_ids(path)
     known = {run.run_id for run in runs}
     stray = [run_id for run_id in done if run_id not in known]
     if stray:

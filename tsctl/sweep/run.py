@@ -6,7 +6,7 @@ The output folder::
     OUT/runs.csv         one row per run (tsctl.sweep.table), appended as runs complete
     OUT/summary.json     what ran and how it went, per controller (tsctl.sweep.summary)
     OUT/figures/*.png    metrics against each axis, success map (tsctl.sweep.figures)
-    OUT/runs/<id>.npz    every recorded signal of each run, with save_runs only
+    OUT/runs/<id>.npz    every recorded signal of each run (and .metrics.json), save_runs
 """
 
 from __future__ import annotations

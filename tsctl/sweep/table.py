@@ -66,7 +66,9 @@ class Table:
         if self.path.exists():
             _drop_partial_line(self.path)
             header = read_header(self.path)
-            if header != self.columns:
+            if header != self.columns and not read_rows(self.path):  # no run yet: renew
+                self._write(self.columns, mode="w")
+            elif header != self.columns:
                 raise ConfigError(f"{self.path} has other columns than this sweep (another "
                                   "sweep file, or a sweep from another tsctl version); "
                                   "choose another --out")
