@@ -176,7 +176,7 @@ def test_lookahead_adapt_on_the_paper_circle(lookahead_plus_20):
     """Lookahead --adapt on the paper's circle, plant +20 %, meets the targets.
 
     No saturated step after 2 s, RMS error of the last 3 s ≤ 0.005 rad, mean path speed
-    ≥ 0.95 of the true optimum (measured: 0 steps, 0.0026 rad, 0.978).
+    ≥ 0.95 of the true optimum (measured: 0 steps, 0.0024 rad, 0.978).
     """
     _, _, res = lookahead_plus_20
     m = res.metrics(3.0)
@@ -205,7 +205,7 @@ def test_lookahead_adapt_optimistic_and_pessimistic(scale):
     """Plant masses ×0.7 (an optimistic estimate) and ×1.5 meet the targets.
 
     No saturated step after 3 s and RMS ≤ 0.01 rad over the last 3 s (measured: 0 and
-    0.0057 rad, 0 and 0.0009 rad).
+    0.0056 rad, 0 and 0.0009 rad).
     """
     est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"),
                                           tsctl.ModelError(mass_scale=scale))
@@ -219,7 +219,7 @@ def test_lookahead_adapt_panda_payload():
     """Panda with an unknown 3 kg payload at the tool meets the targets.
 
     Torque-limited circle in joints 1 and 3: no saturated step after 3 s, RMS ≤ 0.01 rad,
-    optimum_ratio ≥ 0.9 (measured: 0, 0.0044 rad, 0.985).
+    optimum_ratio ≥ 0.9 (measured: 0, 0.0045 rad, 0.954).
     """
     r = robot("panda")
     est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(payload_mass=3.0))

@@ -13,11 +13,13 @@ had removed. Instead, the model gets
 
 the mode of the posterior restricted to physical parameters: the data's directions
 (large :math:`\\Lambda`) are kept, the correction goes into the directions the data does
-not see. Each body's pseudo-inertia is written :math:`J_b = \\varepsilon_b I + L_b L_b^T` with
-:math:`L_b` lower triangular and a positive diagonal :math:`e^{d}` (the log-Cholesky
-parametrisation of Rucker & Wensing, RA-L 2022), so every iterate is physical; a few
-damped Gauss-Newton steps per model update, warm-started from the last solution, follow
-the estimate as it moves. When :math:`\\hat z` itself is physical it is the answer.
+not see. Each body's pseudo-inertia is written :math:`J_b = \\varepsilon_b I + L_b L_b^T`
+with :math:`L_b` lower triangular (a Cholesky parametrisation, as the log-Cholesky one of
+Rucker & Wensing, RA-L 2022, but with the floor :math:`\\varepsilon_b I` in place of the
+exponential diagonal, which collapses to :math:`-\\infty` on a flat body such as a
+planar link), so every iterate is physical with :math:`J_b \\succeq \\varepsilon_b I`; a
+few damped Gauss-Newton steps per model update, warm-started from the last solution,
+follow the estimate as it moves. When :math:`\\hat z` itself is physical it is the answer.
 """
 
 from __future__ import annotations
@@ -28,31 +30,24 @@ from .consistency import from_pseudo_inertia, pseudo_inertia
 from .parameters import BODY
 
 _TRIL = np.tril_indices(4)  # the 10 entries of L, row by row
-_DIAG = np.flatnonzero(_TRIL[0] == _TRIL[1])
 _RANGE = np.arange(4)
 _UNIT = np.zeros((10, 4, 4))
 _UNIT[np.arange(10), _TRIL[0], _TRIL[1]] = 1.0
 
 
 def cholesky_parameters(J: np.ndarray) -> np.ndarray:
-    """The 10 log-Cholesky parameters of a positive-definite J (log of L's diagonal)."""
-    L = np.linalg.cholesky(J)
-    p = L[_TRIL].copy()
-    p[_DIAG] = np.log(p[_DIAG])
-    return p
+    """The 10 entries of the Cholesky factor L of a positive-definite J, row by row."""
+    return np.linalg.cholesky(J)[_TRIL].copy()
 
 
 def body_theta(p: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     r"""θ and dθ/dp (10×10) of one body with :math:`J = \varepsilon I + LL^T`.
 
-    L has the log-Cholesky parameters ``p``.
+    L is lower triangular with the entries ``p`` (row by row).
     """
     L = np.zeros((4, 4))
     L[_TRIL] = p
-    L[_RANGE, _RANGE] = np.exp(p[_DIAG])
-    E = _UNIT.copy()  # dL/dp_k, stacked
-    E[_DIAG, _RANGE, _RANGE] = L[_RANGE, _RANGE]
-    dL = E @ L.T
+    dL = _UNIT @ L.T  # dL/dp_k = E_k, stacked
     J = L @ L.T
     J[_RANGE, _RANGE] += eps
     return from_pseudo_inertia(J), from_pseudo_inertia(dL + dL.transpose(0, 2, 1)).T
@@ -119,9 +114,8 @@ class ConstrainedMode:
             while True:
                 step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), -g)
                 p_new, f_new = p + step[:p.size], free + step[p.size:]
-                with np.errstate(over="ignore", invalid="ignore"):
-                    z_new, jac_new = self._z(p_new, f_new)
-                    new = (z_new - z_hat) @ lam @ (z_new - z_hat)
+                z_new, jac_new = self._z(p_new, f_new)
+                new = (z_new - z_hat) @ lam @ (z_new - z_hat)
                 if new <= cost or damping > 1e6:  # False for NaN: damp more
                     break
                 damping *= 10.0

@@ -1,0 +1,202 @@
+"""Online identification (``--adapt``): the look-ahead controller learning its plant.
+
+Runs ``lookahead`` with and without ``--adapt`` (:meth:`tsctl.control.Controller.adapt`,
+:mod:`tsctl.identification`) on the paper's circle against plants whose masses and
+inertias are the estimate's times 1.2, 0.7 and 1.5 (the estimate is not told), the
+time-scaling controller with ``--adapt`` on the +20 % plant, the Panda on a
+torque-limited circle with an unknown 3 kg payload at the tool, and the +20 % case
+with the realistic measurement chain. It prints the generated Markdown block of
+``docs/results.md`` (between its own markers) and writes
+``docs/figures/identification.png``; ``--write-docs`` rewrites the block in place,
+``--check`` runs everything, writes nothing and exits 1 with a diff if the committed
+block differs from a fresh run.
+
+    python scripts/reproduce_identification.py --write-docs
+    python scripts/reproduce_identification.py --check
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import tsctl
+from tsctl.control import CONTROLLERS
+from tsctl.identification import dynamic_parameters, model_with
+from tsctl.paths import Circle
+from tsctl.simulation import sensing_preset
+from tsctl.timing import PaperTiming
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC_PATH = ROOT / "docs" / "results.md"
+FIGURE = ROOT / "docs" / "figures" / "identification.png"
+BEGIN, END = "<!-- BEGIN identification-table -->", "<!-- END identification-table -->"
+DURATION = 10.0  # [s]
+WINDOW = 3.0  # [s], error and speed metrics over the last 3 s
+IDENTIFIED_BY = 3.0  # [s], time at which the identified M̂ is compared with the plant's
+CONFIGURATIONS = 10  # random configurations of the M̂ comparison (seed 0)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row: robot, plant error, controller, adaptation, sensing."""
+
+    label: str
+    robot: str
+    error: tsctl.ModelError
+    controller: str = "lookahead"
+    adapt: bool = True
+    sensing: str | None = None
+    settle: float = 3.0  # [s], saturated steps are counted after this time
+
+
+CASES = (
+    Case("paper, +20 %", "citedi_2dof", tsctl.ModelError(mass_scale=1.2), adapt=False,
+         settle=2.0),
+    Case("paper, +20 %", "citedi_2dof", tsctl.ModelError(mass_scale=1.2), settle=2.0),
+    Case("paper, +20 %", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         controller="time-scaling", settle=2.0),
+    Case("paper, ×0.7", "citedi_2dof", tsctl.ModelError(mass_scale=0.7), adapt=False),
+    Case("paper, ×0.7", "citedi_2dof", tsctl.ModelError(mass_scale=0.7)),
+    Case("paper, ×1.5", "citedi_2dof", tsctl.ModelError(mass_scale=1.5), adapt=False),
+    Case("paper, ×1.5", "citedi_2dof", tsctl.ModelError(mass_scale=1.5)),
+    Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         sensing="realistic"),
+    Case("Panda, 3 kg payload", "panda", tsctl.ModelError(payload_mass=3.0), adapt=False),
+    Case("Panda, 3 kg payload", "panda", tsctl.ModelError(payload_mass=3.0)),
+)
+
+
+def reference(robot: tsctl.Robot) -> tsctl.Reference:
+    """The paper's circle on the 2-DOF arm, a torque-limited circle on the Panda.
+
+    The Panda's is in joints 1 and 3 around its initial configuration (radius 0.4 rad,
+    v0 = 12), as scripts/compare_baselines.py's panda-payload case.
+    """
+    if robot.dof == 2:
+        return tsctl.Reference(Circle(), PaperTiming())
+    return tsctl.Reference(Circle(center=robot.q_initial, radius=0.4, speed=12.0,
+                                  joints=(0, 2)), PaperTiming())
+
+
+def run(case: Case) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Robot]:
+    """Simulate one case; return the result, the estimate and the plant."""
+    robot = tsctl.load_robot(case.robot)
+    estimate, plant = tsctl.estimate_and_plant(robot, case.error)
+    gains = tsctl.TrackingGains(kp=400.0, kv=40.0) if robot.dof > 2 else None
+    controller = CONTROLLERS[case.controller](estimate, reference(robot), gains=gains)
+    if case.adapt:
+        controller.adapt()
+    sensing = sensing_preset(case.sensing, plant) if case.sensing else None
+    return tsctl.simulate(controller, plant, duration=DURATION, sensing=sensing), estimate, plant
+
+
+def mass_error(result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Robot) -> float:
+    """Max over random configurations of ‖M̂ − M‖₂/‖M‖₂, M̂ the model in use at 3 s."""
+    a = result.adaptation
+    theta = dynamic_parameters(estimate.model)
+    if a:
+        theta = a["theta"][np.flatnonzero(a["t"] <= IDENTIFIED_BY + 1e-9)[-1]]
+    model = model_with(estimate.model, theta)
+    data, plant_data = model.createData(), plant.model.createData()
+    lower, upper = plant.position_limits
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(np.maximum(lower, -np.pi), np.minimum(upper, np.pi),
+                     (CONFIGURATIONS, plant.dof))
+    return max(np.linalg.norm(pin.crba(model, data, q) - (M := pin.crba(plant.model, plant_data,
+                                                                        q)), 2)
+               / np.linalg.norm(M, 2) for q in qs)
+
+
+def row(case: Case, result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Robot) -> str:
+    """One Markdown row of the table."""
+    m = result.metrics(WINDOW)
+    late = int(result.saturated[result.t >= case.settle].any(axis=1).sum())
+    margin = f"{result.adaptation['margin'][-1]:.3f}" if result.adaptation else "—"
+    name = case.controller + (" --adapt" if case.adapt else "")
+    ratio = f"{m.optimum_ratio:.3f}" if m.optimum_ratio is not None else "—"
+    return (f"| {case.label} | {name} | {late} (t ≥ {case.settle:g} s) | "
+            f"{100 * result.saturated.any(axis=1).mean():.1f} | {m.rms_error:.4f} | {ratio} | "
+            f"{100 * mass_error(result, estimate, plant):.2f} | {margin} |")
+
+
+def render_block(rows: list[str]) -> str:
+    """The generated block of ``docs/results.md``, markers included."""
+    return "\n".join([
+        BEGIN,
+        "<!-- Generated by scripts/reproduce_identification.py --write-docs; do not edit. -->",
+        "",
+        f"Table 6. Online identification. {DURATION:g} s runs; RMS ‖e‖ and the optimum ratio "
+        f"over the last {WINDOW:g} s; saturated steps (any joint) after the time shown and "
+        f"over the whole run; ‖M̂ − M‖/‖M‖ of the model in use at t = {IDENTIFIED_BY:g} s, "
+        f"the largest over {CONFIGURATIONS} random configurations; μ the margin in use at "
+        "the end.",
+        "",
+        "| case | controller | saturated steps | saturated [%] | RMS e [rad] | "
+        "optimum ratio | M̂ error [%] | μ |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+        *rows,
+        "",
+        END,
+    ])
+
+
+def splice(doc: str, block: str) -> str:
+    """Replace the text between the markers of ``doc`` by ``block`` (append if absent)."""
+    head, found, rest = doc.partition(BEGIN)
+    if not found:
+        return doc.rstrip("\n") + "\n\n" + block + "\n"
+    _, _, tail = rest.partition(END)
+    return head + block + tail
+
+
+def current_block(doc: str) -> str:
+    """The generated block of ``doc`` (empty if none)."""
+    _, found, rest = doc.partition(BEGIN)
+    return BEGIN + rest.partition(END)[0] + END if found else ""
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every case; print, write or ``--check`` the block; write the figure."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write-docs", action="store_true", help="rewrite the block")
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing; exit 1 with a diff if the block is stale")
+    args = parser.parse_args(argv)
+    rows, figure_runs = [], {}
+    for case in CASES:
+        result, estimate, plant = run(case)
+        rows.append(row(case, result, estimate, plant))
+        if case.label == "paper, +20 %" and case.adapt:
+            figure_runs[case.controller] = (result, estimate, plant)
+    block = render_block(rows)
+    doc = DOC_PATH.read_text(encoding="utf-8")
+    if args.check:
+        old = current_block(doc)
+        if old == block:
+            print(f"{DOC_PATH.relative_to(ROOT)} (identification) is up to date")
+            return 0
+        sys.stdout.writelines(difflib.unified_diff(
+            (old + "\n").splitlines(keepends=True), (block + "\n").splitlines(keepends=True),
+            "committed", "fresh run"))
+        return 1
+    print(block)
+    if args.write_docs:
+        from tsctl.plots import plot_identification
+
+        _, estimate, plant = figure_runs["lookahead"]
+        plot_identification({k: r for k, (r, _, _) in figure_runs.items()}, estimate, plant,
+                            FIGURE)
+        DOC_PATH.write_text(splice(doc, block), encoding="utf-8")
+        print(f"wrote {DOC_PATH} and {FIGURE}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
