@@ -12,14 +12,11 @@ Pinocchio stores as ``(cos q, sin q)``, is converted by :meth:`Robot.pin_q`.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import logging
 import math
 import os
-import sys
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -31,16 +28,11 @@ from . import erd
 from .exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from .friction import Friction
 from .inertia import check_inertias
-from .inputs import (
-    InputFileError,
-    InputFileUsageError,
-    URDFFileError,
-    check_xml,
-    read_bytes,
-)
+from .inputs import read_bytes
 from .presets import PRESET_NAMES, find_preset
 from .sidecar import Sidecar, read_sidecar, sidecar_path_for
 from .units import joint_kinds, label
+from .urdf import build_urdf
 
 log = logging.getLogger(__name__)
 
@@ -212,77 +204,6 @@ def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], wh
     return {j: float(v) for j, v in items.items()}
 
 
-@contextlib.contextmanager
-def _c_stderr() -> Iterator[list[str]]:
-    """Collect what C++ code writes to file descriptor 2 (urdfdom's parse errors).
-
-    The parser prints its reasons there and raises a generic error; the reasons become
-    part of tsctl's one-line message instead of stray lines on the terminal.
-    """
-    sys.stderr.flush()
-    saved = os.dup(2)
-    lines: list[str] = []
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(sink.read().decode(errors="replace").splitlines())
-    for line in lines:
-        log.debug("urdf parser: %s", line)
-
-
-def _parser_reason(error: Exception, lines: list[str]) -> str:
-    """The first reason the URDF parser gave, else the exception's first line."""
-    for line in lines:
-        if line.strip().startswith("Error:"):
-            return line.strip().removeprefix("Error:").strip()
-    text = str(error).strip()
-    return text.splitlines()[0] if text else type(error).__name__
-
-
-def _build_urdf(path: Path) -> tuple[pin.Model, pin.GeometryModel | None, str | None,
-                                     tuple[str, ...]]:
-    try:  # missing, a folder (usage errors), unreadable, binary, truncated, corrupt
-        check_xml(path, "URDF file")
-    except InputFileError as error:
-        if isinstance(error, InputFileUsageError):
-            raise
-        raise URDFFileError(error.path, error.kind, str(error)) from None
-    with _c_stderr() as lines:
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as error:
-            failure: Exception | None = error
-        else:
-            failure = None
-    if failure is not None:
-        raise URDFError(f"cannot read URDF {path}: {_parser_reason(failure, lines)}; "
-                        "fix the file") from failure
-    dirs = package_dirs(path)
-    with _c_stderr() as lines:
-        try:
-            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL,
-                                           package_dirs=dirs)
-            error_text = None
-        except (RuntimeError, ValueError) as error:
-            visual, error_text = None, _parser_reason(error, lines)
-    return model, visual, error_text, tuple(dirs)
-
-
-def package_dirs(urdf: Path) -> list[str]:
-    """Folders searched for ``package://PKG/...`` meshes of ``urdf``, in this order.
-
-    Every folder above the URDF, nearest first (``PKG`` is often the URDF's package,
-    several levels up), then each entry of ``ROS_PACKAGE_PATH``.
-    """
-    dirs = [str(p) for p in urdf.resolve().parents]
-    return dirs + [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-
-
 def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]:
     """Resolve ``spec`` to (name, URDF path or None, example-robot-data name or None)."""
     text = os.fspath(spec)
@@ -405,7 +326,7 @@ def _load_source(spec: str | os.PathLike[str]) -> _Source:
     name, urdf, erd_name = _source(spec)
     if erd_name is None:
         assert urdf is not None
-        model, visual, visual_error, dirs = _build_urdf(urdf)
+        model, visual, visual_error, dirs = build_urdf(urdf)
         return _Source(name, urdf, model, visual, visual_error, None, dirs)
     loader = erd.load(erd_name)  # the model of that name, fixed base, or URDFError
     return _Source(name, Path(loader.df_path), loader.robot.model, loader.robot.visual_model,
