@@ -113,6 +113,9 @@ def test_model_update_refreshes_the_viable_set():
     heavy = tsctl.make_plant(r, PAPER_PLANT_ERROR)
     ctl.model_updated(tsctl.planning.dynamic_parameters(heavy), 0.8)
     assert ctl.margin == 0.8 and np.all(ctl.viable.x_max < before)
+    ctl.reset()  # a new run starts from the model the controller was built with
+    assert ctl.margin == 0.95
+    np.testing.assert_array_equal(ctl.viable.x_max, before)
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..planning.viable import ViableSet
+from ..planning.viable import ViableSet, dynamic_parameters
 from ..reference import Reference
 from ..robot import Robot
 from . import lookahead_kernels as LK
@@ -60,9 +60,9 @@ class LookaheadController(TrackingGainRows, Controller):
     (:func:`tsctl.control.lookahead_kernels.lookahead_bound`). When
     :math:`\ddot\sigma^{la} < \ddot\sigma^{min}` the torque bound wins and the step is
     counted as a conflict (``conflict``). A finite path ends at rest at :math:`s_f` (the
-    viable set is 0 there): once the timing law has ended, the law asks for :math:`+\infty` and the
-    look-ahead bound alone brings :math:`\sigma` along the set's boundary to rest at
-    :math:`s_f`; from then on the reference holds :math:`q_d(s_f)`.
+    viable set is 0 there): once the timing law has ended, the law asks for
+    :math:`+\infty` and the look-ahead bound alone brings :math:`\sigma` along the set's
+    boundary to rest at :math:`s_f`; from then on the reference holds :math:`q_d(s_f)`.
 
     Parameters
     ----------
@@ -120,6 +120,8 @@ class LookaheadController(TrackingGainRows, Controller):
             raise ConfigError(f"the path is not viable for {robot.name} within {margin:g} of "
                               "the limits: no speed, not even rest, keeps it admissible")
         self.margin = float(margin)
+        self._initial = (dynamic_parameters(robot), self.margin)  # restored by reset()
+        self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
         self.horizon = horizon
@@ -136,10 +138,19 @@ class LookaheadController(TrackingGainRows, Controller):
         window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
         self.viable.refresh(theta, margin, window)
         self.margin = float(margin)
+        self._refreshed = True
 
     def reset(self) -> None:
-        r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`."""
+        r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`.
+
+        A viable set refreshed by :meth:`model_updated` returns to the one of the model
+        the controller was built with, so that a run does not depend on the one before.
+        """
         super().reset()
+        if getattr(self, "_refreshed", False):
+            theta, margin = self._initial
+            self.viable.refresh(theta, margin)
+            self.margin, self._refreshed = margin, False
         s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
         self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0])
         self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
