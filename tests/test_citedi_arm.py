@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tsctl.sidecar import tomllib  # the standard library one on Python >= 3.11
+from tsctl._tomllib import tomllib  # the standard library one on Python >= 3.11
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "fit_citedi_arm.py"
