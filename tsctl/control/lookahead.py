@@ -91,6 +91,8 @@ class LookaheadController(TrackingGainRows, Controller):
 
     Attributes
     ----------
+    velocity_limit:
+        The joint speed limits the viable set keeps [rad/s], or ``None``.
     viable:
         The :class:`~tsctl.planning.ViableSet` of the estimate; ``viable.refresh(theta)``
         updates it for new parameters (the next step uses it).
@@ -120,6 +122,8 @@ class LookaheadController(TrackingGainRows, Controller):
             raise ConfigError(f"the path is not viable for {robot.name} within {margin:g} of "
                               "the limits: no speed, not even rest, keeps it admissible")
         self.margin = float(margin)
+        self.velocity_limit = None if velocity_limit is None else np.asarray(
+            velocity_limit, dtype=float)
         self._initial = (dynamic_parameters(robot), self.margin)  # restored by reset()
         self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):

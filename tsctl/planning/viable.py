@@ -314,17 +314,19 @@ def viable_set(robot: Robot, path: Path, s_start: float, s_end: float | None = N
 
 
 def time_optimum(robot: Robot, path: Path, s_start: float, s_end: float = math.inf, *,
-                 points: int = 400) -> tuple[float, float]:
+                 points: int = 400, velocity_limit: np.ndarray | None = None
+                 ) -> tuple[float, float]:
     r"""The time-optimal traversal of ``path`` for ``robot`` at the full limits (:math:`\mu = 1`).
 
     Returns ``(mean_speed [1/s], time [s])``: on a periodic path (``s_end`` infinite)
     the periodic optimum's mean :math:`\dot s` and period time; on a finite path from
     rest at ``s_start`` to rest at ``s_end``. ``(nan, nan)`` if the path is not viable
     (e.g. gravity alone exceeds a limit) or a periodic path has no known period.
+    ``velocity_limit``: joint speed limits [rad/s] the optimum must keep too (default none).
     """
     try:
         vs = ViableSet(robot, path, s_start, None if path.periodic else s_end, margin=1.0,
-                       points=points, fixed=True)
+                       points=points, fixed=True, velocity_limit=velocity_limit)
         if not vs.feasible:
             return math.nan, math.nan
         _, time = vs.optimum()
