@@ -184,7 +184,18 @@ def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[A
                                        processes=True, dashboard_address=None,
                                        silence_logs=logging.ERROR)
     with cluster, distributed.Client(cluster) as client:
+        client.run(_ignore_interrupts)
         yield client
+
+
+def _ignore_interrupts() -> None:
+    """On a local worker: leave Ctrl-C to the client, which stops the cluster cleanly.
+
+    Ctrl-C reaches every process of the terminal's process group, the local workers
+    included; without this each would print a traceback as it dies.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
