@@ -187,3 +187,34 @@ def test_names_never_write_outside_runs(tmp_path: Path, capsys: pytest.CaptureFi
     assert code == 2 and ("cannot name a results folder" in err or "non-empty" in err), err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cwd"]
     assert not (tmp_path / "cwd" / "runs").exists()
+
+
+@pytest.mark.slow
+def test_sigterm_is_handled_like_ctrl_c(tmp_path: Path) -> None:
+    """Class: SIGTERM mid-run leaves no partial folder, one line, earlier results intact."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    earlier = tmp_path / "earlier"
+    earlier.mkdir()
+    (earlier / "summary.json").write_text('{"kept": true}')
+    out = tmp_path / "D"
+    proc = subprocess.Popen([sys.executable, "-m", "tsctl", "run", "--duration", "300",
+                             "--no-figures", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".D.partial-*")) and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.05)
+    assert list(tmp_path.glob(".D.partial-*")), ("the run never started writing",
+                                                 proc.poll(), os.listdir(tmp_path))
+    time.sleep(0.3)  # inside the simulation
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines()[-1] == "tsctl: terminated" and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["earlier"]
+    assert (earlier / "summary.json").read_text() == '{"kept": true}'

@@ -18,7 +18,9 @@ import argparse
 import importlib
 import json
 import logging
+import signal
 import sys
+import threading
 import time
 import traceback
 import warnings
@@ -213,12 +215,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             (("verbose", 0), ("quiet", False), ("json", False), ("debug", False))}
     vars(args).update(opts)
     handler = _configure_logging(args.verbose, args.quiet)
+    previous = _catch_sigterm()
     try:
         with warnings.catch_warnings(record=True) as caught:
             code = args.func(args)
         for message in dict.fromkeys(str(w.message) for w in caught):  # each one once
             log.warning("%s", message)
         return code
+    except Terminated:  # SIGTERM, handled as Ctrl-C is: partial output removed
+        print("tsctl: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("tsctl: interrupted", file=sys.stderr)
         return 130
@@ -234,6 +240,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         log.removeHandler(handler)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it unwinds as on Ctrl-C."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def _catch_sigterm() -> Any:
+    """Turn SIGTERM into :class:`Terminated` (main thread only); return the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 def _one_line(error: BaseException) -> str:
