@@ -57,8 +57,8 @@ def differences(a: Path, b: Path) -> list[str]:
     rows_a, rows_b = comparable(a), comparable(b)
     if len(rows_a) != len(rows_b):
         return [f"{len(rows_a)} rows against {len(rows_b)}"]
-    return [f"run {x['run']} {k}: {x[k]} != {y.get(k)}" for x, y in zip(rows_a, rows_b)
-            for k in x if x[k] != y.get(k)]
+    return [f"run {x['run']} {k}: {x[k]} != {y.get(k)}"
+            for x, y in zip(rows_a, rows_b, strict=True) for k in x if x[k] != y.get(k)]
 
 
 BAD = [
@@ -269,3 +269,23 @@ def test_resume_refuses_a_table_of_another_sweep(tmp_path):
     spec = load_sweep(write(tmp_path, '[set]\n"run.duration" = 0.01'))
     with pytest.raises(ConfigError, match="does not define"):
         run_sweep(spec, out, resume=True, figures=False)
+
+
+@pytest.mark.parametrize("axes", [{"gains.kp": [50.0, 70.0], "gains.kv": [3.0, 4.0]},
+                                  {"gains.kp": [50.0, 70.0]}])
+def test_figures_from_a_table(tmp_path, axes):
+    """The views of a table over two grid axes (cells), or one (axis x controller)."""
+    from tsctl.sweep.figures import sweep_figures
+
+    spec = parse_sweep({"axes": axes})
+    table = Table(tmp_path / "runs.csv", columns(spec.axis_keys, ["rms_error"]))
+    for run in expand(spec):
+        ok = run.index % 3 != 0
+        table.append({"run": run.index, "run_id": run.run_id, "controller": run.controller,
+                      **dict(run.values), "status": "ok" if ok else "diverged",
+                      "success": ok, "saturated_steps": run.index,
+                      "rms_error": 0.01 * run.index})
+    paths = sweep_figures(spec, tmp_path / "runs.csv", tmp_path / "figures")
+    names = {p.name for p in paths}
+    assert "success_map.png" in names and "metrics_vs_gains_kp.png" in names
+    assert all(p.stat().st_size > 1000 for p in paths)
