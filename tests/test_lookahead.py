@@ -18,7 +18,12 @@ PAPER_PLANT_ERROR = tsctl.ModelError(mass_scale=1.2)
 
 
 def saturating_point_to_point() -> tsctl.Reference:
-    """The paper's arm, a move whose nominal 0.4 s timing saturates the classical controller."""
+    """The paper's arm, a move whose nominal 0.4 s timing saturates the classical controller.
+
+    The move of ``tests/test_finite_task.py`` with 0.4 s instead of 0.5 s: its optimum
+    takes 0.443 s, so a 0.5-s timing (whose quintic saturates only at its peaks) would cap
+    the optimum ratio of any controller that keeps to it at 0.887.
+    """
     return tsctl.Reference(PointToPoint([1.0, 0.0], [-1.0, 1.5]), RestToRest(1.0, 2.0, 0.4))
 
 
