@@ -218,3 +218,24 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path: Path) -> None:
     assert err.strip().splitlines()[-1] == "tsctl: terminated" and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["earlier"]
     assert (earlier / "summary.json").read_text() == '{"kept": true}'
+
+
+def test_absurd_runs_are_refused_up_front(capsys: pytest.CaptureFixture[str],
+                                          monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """Class: a run too long, or too large for memory, is refused with the figure and option."""
+    import tsctl.run_size as run_size
+
+    code, err = cli(capsys, "run", "--duration", "1e7", "--out", str(tmp_path / "a"))
+    assert code == 2 and "1e+10 control steps" in err and "--duration" in err, err
+    monkeypatch.setattr(run_size, "available_memory", lambda: 10**9)  # 1 GB
+    code, err = cli(capsys, "run", "--duration", "20", "--rate", "1e6", "--out",
+                    str(tmp_path / "b"))
+    assert code == 2 and "GB, more than the 1 GB of memory available" in err, err
+    assert "--rate" in err and not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    robot = tsctl.load_robot("citedi_2dof")
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+
+    controller = tsctl.ComputedTorque(robot, tsctl.Reference(Circle(), PaperTiming()))
+    with pytest.raises(tsctl.exceptions.ConfigError, match="control steps"):
+        tsctl.simulate(controller, robot, duration=1e7)

@@ -22,6 +22,7 @@ from .planning.viable import time_optimum
 from .reference import Reference
 from .result import Result
 from .robot import Robot
+from .run_size import check_run_size
 from .simulation import Simulator
 from .simulation.sensing import Drive, Measurement, Sensing
 from .units import joint_kinds
@@ -109,6 +110,8 @@ def _step_count(controller: Controller, duration: float | None) -> int:
     steps = int(round(duration * controller.rate))
     if steps < 1:
         raise ConfigError(f"duration {duration} s is shorter than one control period")
+    check_run_size(duration, controller.rate, controller.estimate.robot.dof,
+                   controller.diagnostics.values.size)  # before anything is allocated
     return steps
 
 

@@ -34,6 +34,7 @@ from ..model_error import estimate_and_plant
 from ..reference import Reference
 from ..result import Result, jsonable
 from ..robot import Robot, load_robot
+from ..run_size import check_run_size
 from ..simulate import simulate
 from ..simulation.sensing import Sensing, sensing_preset
 from .build import build_reference
@@ -80,6 +81,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     if out is not None and figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     robot = load_estimate(scenario)
+    check_run_size(scenario.duration, scenario.rate, robot.dof,
+                   runs=len(scenario.controllers))  # too long or too large: refused now
     resolved = resolve(scenario, robot)
     reference = build_reference(resolved, robot)
     error = resolved.model_error
