@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import logging
+import math
 import os
 import signal
 import threading
@@ -170,7 +171,12 @@ def _distributed() -> Any:
 
 @contextlib.contextmanager
 def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A client of the scheduler at ``scheduler``, or of a new local cluster."""
+    """A client of the scheduler at ``scheduler``, or of a new local cluster.
+
+    The local scheduler sends every run to a worker at once (``worker-saturation``
+    infinite): the runs are independent and alike, so queueing them on the workers
+    saves a scheduler round trip between runs, and work stealing evens out the rest.
+    """
     if scheduler is not None:
         try:
             client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -180,9 +186,12 @@ def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[A
         with client:
             yield client
         return
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                       processes=True, dashboard_address=None,
-                                       silence_logs=logging.ERROR)
+    import dask
+
+    with dask.config.set({"distributed.scheduler.worker-saturation": math.inf}):
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=logging.ERROR)
     with cluster, distributed.Client(cluster) as client:
         client.run(_ignore_interrupts)
         yield client
