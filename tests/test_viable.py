@@ -15,34 +15,45 @@ from tsctl.paths import Circle, PointToPoint
 from tsctl.planning import ViableSet, dynamic_parameters, time_optimum
 
 
-def u_interval(r: tsctl.Robot, path, sigma: float, x: float, mu: float) -> tuple[float, float]:
-    """Admissible sigma_ddot at (sigma, sigma_dot = sqrt x) from RNEA and Friction.torque."""
+def torque_row(r: tsctl.Robot, path, sigma: float, x: float) -> tuple[np.ndarray, np.ndarray]:
+    """The torque tau0 + m sigma_ddot at (sigma, sigma_dot = sqrt x), RNEA + Friction.torque."""
     model, data = r.model, r.model.createData()
     q, dq, ddq = path.evaluate(sigma)
     pq, v, zero = r.pin_q(q), dq * math.sqrt(x), np.zeros(r.dof)
     tau0 = pin.rnea(model, data, pq, v, ddq * x) + r.friction.torque(v)  # at sigma_ddot = 0
     m_dq = pin.rnea(model, data, pq, zero, dq) - pin.rnea(model, data, pq, zero, zero)
-    lo, hi = -math.inf, math.inf
-    limit = mu * r.torque_limit
-    for i in range(r.dof):
-        if abs(m_dq[i]) < 1e-12:
-            assert abs(tau0[i]) <= limit[i] * (1 + 1e-9)
-            continue
-        a, b = (limit[i] - tau0[i]) / m_dq[i], (-limit[i] - tau0[i]) / m_dq[i]
-        lo, hi = max(lo, min(a, b)), min(hi, max(a, b))
-    return lo, hi
+    return tau0, m_dq
 
 
-def boundary_gaps(r, path, vs: ViableSet) -> np.ndarray:
-    """Per grid point (but the last), how far the boundary state misses an admissible step."""
+def least_excess(tau0, m_dq, limit, lo: float, hi: float) -> float:
+    """The min over sigma_ddot in [lo, hi] of max_i (|tau_i| - limit_i) / limit_i (<= 0: fine).
+
+    The function is convex and piecewise linear in sigma_ddot: its minimum is at an end or
+    where some joint meets a limit.
+    """
+    if lo > hi:
+        return math.inf
+    candidates = [lo, hi]
+    for i in np.flatnonzero(m_dq != 0):
+        candidates += [(sign * limit[i] - tau0[i]) / m_dq[i] for sign in (1, -1)]
+    return min(float(np.max((np.abs(tau0 + m_dq * u) - limit) / limit))
+               for u in candidates if lo <= u <= hi)
+
+
+def boundary_excess(r, path, vs: ViableSet) -> np.ndarray:
+    """Per grid point (but the last): the least torque excess of a step that stays inside.
+
+    From the boundary state (sigma_k, sqrt X_k), over the sigma_ddot that keep
+    0 <= x_{k+1} <= X_{k+1}: the relative amount by which the best one exceeds the limits.
+    """
     X, delta = vs.x_max, vs.delta
-    gaps = []
+    limit = vs.margin * r.torque_limit
+    out = []
     for k in range(len(vs.grid) - 1):
-        lo, hi = u_interval(r, path, vs.grid[k], X[k], vs.margin)
-        hi = min(hi, (X[k + 1] - X[k]) / (2 * delta))  # x_{k+1} <= X_{k+1}
-        lo = max(lo, -X[k] / (2 * delta))  # x_{k+1} >= 0
-        gaps.append((lo - hi) / max(1.0, abs(lo), abs(hi)))
-    return np.array(gaps)
+        tau0, m_dq = torque_row(r, path, vs.grid[k], X[k])
+        out.append(least_excess(tau0, m_dq, limit, -X[k] / (2 * delta),
+                                (X[k + 1] - X[k]) / (2 * delta)))
+    return np.array(out)
 
 
 def random_path(draw, r: tsctl.Robot):
@@ -67,20 +78,22 @@ def cases(draw):
     return model, random_path(draw, r), draw(st.floats(0.5, 1.0))
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(cases())
 def test_boundary_states_have_an_admissible_step_inside(case):
     """From every boundary state of a fine grid, some admissible sigma_ddot stays inside.
 
     Checked against Pinocchio's RNEA and the friction model directly (exact viscous and
-    Coulomb term), not the regressor rows the set was computed from.
+    Coulomb term), not the regressor rows the set was computed from: the best step that
+    stays inside exceeds no torque limit by more than 1e-9 of it.
     """
     model, path, mu = case
     vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
                    points=200)
     assume(vs.feasible)
-    gaps = boundary_gaps(model, path, vs)
-    assert gaps.max() <= 1e-9, (path, mu, gaps.max(), int(gaps.argmax()))
+    excess = boundary_excess(model, path, vs)
+    assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
 
 
 def test_boundary_is_maximal_without_friction():
@@ -88,11 +101,12 @@ def test_boundary_is_maximal_without_friction():
     r = robot("citedi_2dof").replace(friction=tsctl.Friction.zero(2))
     path = paper_reference().path
     vs = ViableSet(r, path, 1.0, margin=0.9, points=120)
-    X, delta = vs.x_max, vs.delta
+    X, delta, limit = vs.x_max, vs.delta, 0.9 * r.torque_limit
     for k in range(len(vs.grid) - 1):
         x = X[k] * (1 + 1e-6) + 1e-12
-        lo, hi = u_interval(r, path, vs.grid[k], x, 0.9)
-        assert max(lo, -x / (2 * delta)) > min(hi, (X[k + 1] - x) / (2 * delta)), k
+        tau0, m_dq = torque_row(r, path, vs.grid[k], x)
+        excess = least_excess(tau0, m_dq, limit, -x / (2 * delta), (X[k + 1] - x) / (2 * delta))
+        assert excess > 0, (k, excess)
 
 
 def test_finite_set_ends_at_rest_and_periodic_set_closes():

@@ -31,7 +31,13 @@ import numpy as np
 import pinocchio as pin
 
 from ._version import __version__
-from .control import ComputedTorque, Controller, LookaheadController, TimeScalingController
+from .control import (
+    ComputedTorque,
+    Controller,
+    LookaheadController,
+    TimeScalingController,
+    TrackingGains,
+)
 from .model_error import ModelError, make_plant
 from .paths import Circle
 from .planning import viable_kernels
@@ -298,7 +304,8 @@ def bench_viable(settings: Settings) -> dict[str, Any]:
     vs = ViableSet(robot, reference.path, reference.timing.s_start, points=VIABLE_POINTS)
     build_ns = time.perf_counter_ns() - start
     theta = dynamic_parameters(plant)
-    x, work, args = vs.x_max.copy(), np.zeros((8, robot.dof + 1)), vs._pass_args
+    x, args = vs.x_max.copy(), vs._pass_args
+    work = np.zeros((viable_kernels.WORK_ROWS, robot.dof + 1))
     number = max(settings.number // 20, 1)
 
     def one_pass(n: int) -> None:
@@ -502,6 +509,78 @@ def lookahead_report(settings: Settings) -> dict[str, Any]:
             "viable": bench_viable(settings)}
 
 
+def adaptive_report(settings: Settings) -> dict[str, Any]:
+    """The adaptive look-ahead step on the Panda (``--adapt``), call by call.
+
+    The states, and the commands the actuator applied, of a closed-loop run of
+    ``lookahead --adapt`` on a torque-limited circle with an unknown 3 kg payload are
+    replayed: each call is ``step(t, q, v)`` then ``read_back(t, q, v, u_applied)``, so
+    the identifier's sample (every 5th call) and its model update with the viable-set
+    refresh (every 50th) fall on the calls they fell on in the run. Reported: median,
+    p99 and max of the calls, their mean (the cost amortised), the floor (RNEA + CRBA at
+    the same states) and the update alone.
+    """
+    from .identification import AdaptationOptions
+
+    robot = load_robot("panda")
+    plant = make_plant(robot, ModelError(payload_mass=3.0))
+    reference = Reference(Circle(center=robot.q_initial, radius=0.4, speed=12.0,
+                                 joints=(0, 2)), PaperTiming())
+    gains = TrackingGains(kp=400.0, kv=40.0)
+
+    def make() -> LookaheadController:
+        controller = LookaheadController(robot, reference, gains=gains)
+        controller.adapt(AdaptationOptions())
+        return controller
+
+    steps = 2000 if settings is QUICK else 5000
+    result = simulate(make(), plant, duration=steps / 1000.0)
+    ts, qs, vs, ua = list(result.t), list(result.q), list(result.v), list(result.u_applied)
+    controller, pqs = make(), [robot.pin_q(q) for q in qs]
+    model, data, zero = robot.model, robot.model.createData(), np.zeros(robot.dof)
+
+    def step(k: int) -> None:
+        j = k % steps
+        if j == 0:
+            controller.reset()
+        controller.step(ts[j], qs[j], vs[j])
+        controller.read_back(ts[j], qs[j], vs[j], ua[j])
+
+    def floor(k: int) -> None:
+        j = k % steps
+        pin.rnea(model, data, pqs[j], vs[j], zero)
+        pin.crba(model, data, pqs[j])
+
+    def update(k: int) -> None:
+        controller.adaptation.update(ts[-1])
+
+    calls = time_each_call(step, steps - 1)
+    out: dict[str, Any] = {"machine": machine(), "steps": steps, "step": calls,
+                           "floor": time_each_call(floor, steps - 1),
+                           "update": time_each_call(update, 50)}
+    clock = time.perf_counter_ns
+    controller.reset()
+    start = clock()
+    for k in range(steps):
+        step(k)
+    out["mean_ns"] = (clock() - start) / steps
+    out["floor_ratio"] = calls["median_ns"] / out["floor"]["median_ns"]
+    return out
+
+
+def format_adaptive(report: dict[str, Any]) -> str:
+    """The adaptive step benchmark as text (µs)."""
+    st, fl, up = report["step"], report["floor"], report["update"]
+    return "\n".join([
+        f"Panda lookahead --adapt step (step + read_back), {st['calls']} calls replayed one "
+        f"by one: median {_us(st['median_ns'])} µs, p99 {_us(st['p99_ns'])} µs, max "
+        f"{_us(st['max_ns'])} µs, mean (amortised) {_us(report['mean_ns'])} µs",
+        f"floor RNEA+CRBA, same states: median {_us(fl['median_ns'])} µs, p99 "
+        f"{_us(fl['p99_ns'])} µs; step / floor (medians) {report['floor_ratio']:.2f}",
+        f"model update alone (solve, physical mode, viable-set refresh; every 50 steps): "
+        f"median {_us(up['median_ns'])} µs, p99 {_us(up['p99_ns'])} µs"])
+
+
 def format_lookahead(report: dict[str, Any]) -> str:
     """The look-ahead benchmarks as text (µs)."""
     c, v = report["panda_lookahead_calls"], report["viable"]
@@ -619,8 +698,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--lookahead-only", action="store_true",
                         help="only the look-ahead benchmarks: Panda's step call by call and "
                         "one viable-set pass and refresh")
+    parser.add_argument("--adaptive-only", action="store_true",
+                        help="only the adaptive step benchmark: Panda's lookahead --adapt "
+                        "step call by call, with the identifier's update amortised")
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
+    if args.adaptive_only:
+        adaptive = adaptive_report(settings)
+        print(format_adaptive(adaptive))
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as f:
+                json.dump(adaptive, f, indent=2)
+                f.write("\n")
+        return 0
     if args.lookahead_only:
         look = lookahead_report(settings)
         print(format_lookahead(look))

@@ -152,7 +152,7 @@ class ViableSet:
         self._u_max = np.asarray(robot.command_limit, dtype=float)
         self.x_max = np.empty(points)
         self._x_mvc = np.empty(points)
-        self._work = np.zeros((8, robot.dof + 1))
+        self._work = np.zeros((vk.WORK_ROWS, robot.dof + 1))
         theta = dynamic_parameters(robot)
         self.parameter_count = theta.size
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor

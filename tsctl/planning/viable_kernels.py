@@ -40,8 +40,14 @@ from numba import njit
 from .torque_model import TINY_X, viscous_tangent
 
 INFEASIBLE = -1.0  # X_k of a grid point from which no admissible motion exists
+WORK_ROWS = 10  # rows of the (WORK_ROWS, n + 1) scratch of the passes
 VISCOUS_REFINEMENTS = 1  # tangent bounds of the viscous term per grid point (each conservative)
-_ZERO_A = 1e-12  # |a_j| below this fraction of max |a| does not bound u_sigma
+
+
+@njit(cache=True)
+def _bound(work: np.ndarray, row: int, m: int, p: float, q: float, w: float) -> None:
+    """Store the bound ``p u <= q - w x`` (or ``>=``) as entry ``m`` of rows ``row..row+2``."""
+    work[row, m], work[row + 1, m], work[row + 2, m] = p, q, w
 
 
 @njit(cache=True)
@@ -49,19 +55,19 @@ def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float
     """Largest x of the LP (module docstring) for the rows in ``work`` (see :func:`_rows`).
 
     Rows 0-3 of ``work`` hold ``bu, hu, bl, hl``: ``a u + bu x <= hu``,
-    ``a u + bl x >= hl``; rows 4-7 are scratch (n+1 columns). ``x_next = inf`` leaves out
-    the step to the next point (the maximum velocity curve). Returns
+    ``a u + bl x >= hl``; rows 4-9 are scratch (n+1 columns). Each row becomes a bound
+    ``p u <= q - w x`` (upper) or ``p u >= q - w x`` (lower) with ``p = |a| > 0``; an
+    upper U and a lower L are compatible iff ``(p_L w_U - p_U w_L) x <= p_L q_U - p_U q_L``
+    (cross-multiplied, so a small ``|a|`` loses no precision). ``x_next = inf`` leaves
+    out the step to the next point (the maximum velocity curve). Returns
     :data:`INFEASIBLE` if no x >= 0 is feasible.
     """
     n = a.shape[0]
     x_lo, x_hi = 0.0, cap
-    n_up, n_lo = 0, 0  # u <= al + be x  (rows 4, 5);  u >= ga + de x  (rows 6, 7)
-    a_scale = 0.0
-    for j in range(n):
-        a_scale = max(a_scale, abs(a[j]))
+    n_up, n_lo = 0, 0  # upper bounds in rows 4-6, lower bounds in rows 7-9
     for j in range(n):
         aj, bu, hu, bl, hl = a[j], work[0, j], work[1, j], work[2, j], work[3, j]
-        if abs(aj) <= _ZERO_A * a_scale:  # rows bound x only: bu x <= hu, bl x >= hl
+        if aj == 0.0:  # rows bound x only: bu x <= hu, bl x >= hl
             if bu > 0.0:
                 x_hi = min(x_hi, hu / bu)
             elif bu < 0.0:
@@ -75,24 +81,24 @@ def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float
             elif hl > 0.0:
                 return INFEASIBLE
             continue
-        inv = 1.0 / aj
         if aj > 0.0:
-            work[4, n_up], work[5, n_up] = hu * inv, -bu * inv
-            work[6, n_lo], work[7, n_lo] = hl * inv, -bl * inv
+            _bound(work, 4, n_up, aj, hu, bu)
+            _bound(work, 7, n_lo, aj, hl, bl)
         else:
-            work[6, n_lo], work[7, n_lo] = hu * inv, -bu * inv
-            work[4, n_up], work[5, n_up] = hl * inv, -bl * inv
+            _bound(work, 7, n_lo, -aj, -hu, -bu)
+            _bound(work, 4, n_up, -aj, -hl, -bl)
         n_up += 1
         n_lo += 1
     if x_next < math.inf:  # 0 <= x + 2Δu <= X_{k+1}
-        work[4, n_up], work[5, n_up] = x_next / (2 * delta), -1.0 / (2 * delta)
-        work[6, n_lo], work[7, n_lo] = 0.0, -1.0 / (2 * delta)
+        _bound(work, 4, n_up, 2.0 * delta, x_next, 1.0)
+        _bound(work, 7, n_lo, 2.0 * delta, 0.0, 1.0)
         n_up += 1
         n_lo += 1
     for k in range(n_up):
-        al, be = work[4, k], work[5, k]
+        pu, qu, wu = work[4, k], work[5, k], work[6, k]
         for m in range(n_lo):
-            coef, rhs = work[7, m] - be, al - work[6, m]  # coef x <= rhs
+            pl, ql, wl = work[7, m], work[8, m], work[9, m]
+            coef, rhs = pl * wu - pu * wl, pl * qu - pu * ql  # coef x <= rhs
             if coef > 0.0:
                 if rhs < x_hi * coef:
                     x_hi = rhs / coef
@@ -131,7 +137,7 @@ def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
 
     ``viscous``: the point has a viscous term, bounded by its tangent at the solution
     without it (:data:`VISCOUS_REFINEMENTS` times, each at the last solution).
-    ``work`` is an (8, n+1) scratch.
+    ``work`` is a (10, n+1) scratch.
     """
     _rows(k, 0.0, A, B, CU, CL, W, limit, work)
     x = _lp(A[k], work, x_next, delta, cap)
