@@ -201,3 +201,14 @@ def test_velocity_limit_caps_the_joint_speeds():
     moving = np.isfinite(v_max)
     assert np.all(np.abs(res.v).max(axis=0)[moving] <= 1.01 * v_max[moving])
     assert not res.saturated.any() and res.metrics().rms_error < 0.005
+
+
+@pytest.mark.slow
+def test_result_files_keep_conflicts_and_the_optimum(paper_exact, tmp_path):
+    """Saved and loaded, a look-ahead result keeps its conflict flags and optimum ratio."""
+    npz, js = paper_exact.save(tmp_path / "lookahead.npz", metrics_window=3.0)
+    back = tsctl.Result.load(npz)
+    np.testing.assert_array_equal(back.conflict, paper_exact.conflict)
+    assert back.optimum_mean_speed == paper_exact.optimum_mean_speed > 0
+    assert back.metrics(3.0).optimum_ratio == paper_exact.metrics(3.0).optimum_ratio
+    assert '"optimum_ratio"' in js.read_text() and '"conflict_steps": 0' in js.read_text()
