@@ -150,5 +150,9 @@ class PositionLimitWarning(UserWarning):
     """A joint of the plant left its URDF position range during a run."""
 
 
+class DefaultPathWarning(UserWarning):
+    """The default path of a robot does not do what it is for (reach the torque limits)."""
+
+
 class MissingMeshWarning(UserWarning):
     """Some mesh files of a robot do not resolve; it is drawn with simple shapes."""
