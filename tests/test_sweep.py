@@ -116,6 +116,8 @@ def test_controller_axis_takes_the_registry_and_aliases():
     assert [r.controller for r in runs] == controller_names()
     base = expand(parse_sweep({}))  # no axis: the base scenario's controllers
     assert [r.controller for r in base] == ["classical", "time-scaling"]
+    fixed = expand(parse_sweep({"set": {"controller": "all"}}))  # [set] takes aliases too
+    assert [r.controller for r in fixed] == controller_names()
 
 
 def test_ranges_include_both_ends():

@@ -81,7 +81,7 @@ def _controllers(spec: SweepSpec, base: Scenario) -> list[str]:
         return list(axes[CONTROLLER_KEY])
     fixed = dict(spec.fixed)
     if CONTROLLER_KEY in fixed:
-        return [str(fixed[CONTROLLER_KEY])]
+        return list(fixed[CONTROLLER_KEY])
     return list(base.controllers)
 
 

@@ -81,7 +81,7 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
     for table in ("set", "axes", "zip", "random", "success"):
         if not isinstance(data.get(table, {}), Mapping):
             raise ConfigError(f"[{table}] must be a table")
-    fixed = tuple((_key("set", k), v) for k, v in data.get("set", {}).items())
+    fixed = tuple((_key("set", k), _fixed(k, v)) for k, v in data.get("set", {}).items())
     axes = tuple((_key("axes", k), _values("axes", k, v)) for k, v in data.get("axes", {}).items())
     zipped = tuple((_key("zip", k), _values("zip", k, v)) for k, v in data.get("zip", {}).items())
     _check_zip(zipped)
@@ -120,6 +120,16 @@ def _key(table: str, key: Any) -> str:
         except ConfigError as error:
             raise ConfigError(f"{where}: {error}") from None
     return key
+
+
+def _fixed(key: str, value: Any) -> Any:
+    """A ``[set]`` value; ``controller`` becomes its tuple of names (aliases expanded)."""
+    if key != CONTROLLER_KEY:
+        return value
+    names = value if isinstance(value, list) else [value]
+    if not names or not all(isinstance(v, str) for v in names):
+        raise ConfigError(f"[set] \"{key}\" must name controllers, got {value!r}")
+    return expand_controllers(names, key=f"[set] \"{key}\"")
 
 
 def _values(table: str, key: str, value: Any) -> tuple[Any, ...]:
