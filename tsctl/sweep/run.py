@@ -84,7 +84,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     status = ", ".join(f"{n} {s}" for s, n in summary["status"].items())
     lines = [f"sweep '{summary['name']}': {summary['runs']} runs ({status}); ran "
              f"{summary['ran']} in {summary['wall_s']:.1f} s on {summary['workers']} "
-             f"workers ({summary['scheduler']})"]
+             f"worker{'' if summary['workers'] == 1 else 's'} ({summary['scheduler']})"]
     for name, c in summary["controllers"].items():
         rms = c["rms_error"]
         spread = (f"RMS error median {rms['median']:.3g} rad [{rms['min']:.3g}, "
