@@ -24,6 +24,8 @@ from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
 from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
 
+MARGIN_STEP = 0.005  # smallest change of the margin passed on to the controller
+
 
 @dataclass(frozen=True)
 class AdaptationOptions:
@@ -61,7 +63,10 @@ class Adaptation:
     options:
         See :class:`AdaptationOptions`.
     on_update:
-        Called as ``on_update(x, margin)`` after each model update, with
+        Called as ``on_update(x, margin)`` whenever the model or the margin changed,
+        from the first trusted model on (a viable set must follow the model the
+        controller uses: a stale set makes the look-ahead bound conflict with the
+        torque bounds); with
         :math:`x = [\theta; F_v; f_c^+; f_c^-]` the parameters now in the model (the layout
         of :func:`tsctl.planning.viable.dynamic_parameters`) and the margin μ; a
         look-ahead controller refreshes its viable set there.
@@ -93,6 +98,8 @@ class Adaptation:
         self.margin = self.options.margin.low
         self.trusted = False
         self.theta = np.r_[self.theta0, friction_parameters(self.friction0)]  # in use
+        self._applied: np.ndarray | None = None  # the identified x in the model, if any
+        self._notified: float | None = None  # μ of the last on_update
         self._k = 0
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
                                                       "margin")}
@@ -114,16 +121,21 @@ class Adaptation:
         n, limit = ident.n, self.torque_limit
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
         self.trusted = rule.trusted(residual, limit, ident.rows_used, n)
-        if self.trusted:
+        margin = rule.margin(std, residual, limit, ident.rows_used, n) if self.trusted \
+            else rule.low
+        moved = self.trusted
+        if moved:
             friction = friction_from(x[ident.inertial:]) if ident.known_friction is None \
                 else None
             self.estimate.set_parameters(x[:ident.inertial], friction)
             self.theta = np.r_[x[:ident.inertial], friction_parameters(self.estimate.friction)]
-            self.margin = rule.margin(std, residual, limit, ident.rows_used, n)
+            self._applied = x
+        if self._applied is None:  # no model identified yet: the controller's own
+            self.margin = margin
+        elif moved or self._notified is None or abs(margin - self._notified) > MARGIN_STEP:
+            self.margin = self._notified = margin
             if self.on_update is not None:
                 self.on_update(self.theta, self.margin)
-        else:
-            self.margin = rule.low
         log = self._log
         log["t"].append(t)
         log["theta"].append(self.theta)

@@ -40,17 +40,23 @@ def cholesky_parameters(J: np.ndarray) -> np.ndarray:
     return np.linalg.cholesky(J)[_TRIL].copy()
 
 
-def body_theta(p: np.ndarray, eps: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    r"""θ and dθ/dp (10×10) of one body with :math:`J = \varepsilon I + LL^T`.
+def body_theta(p: np.ndarray, eps: np.ndarray | float = 0.0
+               ) -> tuple[np.ndarray, np.ndarray]:
+    r"""θ and dθ/dp of bodies with :math:`J = \varepsilon I + LL^T`.
 
-    L is lower triangular with the entries ``p`` (row by row).
+    L is lower triangular with the entries ``p`` (row by row); ``p`` is (10,) for one
+    body, giving θ (10,) and dθ/dp (10, 10), or (nb, 10) for nb bodies at once, giving
+    (nb, 10) and (nb, 10, 10).
     """
-    L = np.zeros((4, 4))
-    L[_TRIL] = p
-    dL = _UNIT @ L.T  # dL/dp_k = E_k, stacked
-    J = L @ L.T
-    J[_RANGE, _RANGE] += eps
-    return from_pseudo_inertia(J), from_pseudo_inertia(dL + dL.transpose(0, 2, 1)).T
+    p = np.asarray(p, dtype=float)
+    L = np.zeros(p.shape[:-1] + (4, 4))
+    L[..., _TRIL[0], _TRIL[1]] = p
+    Lt = np.swapaxes(L, -1, -2)
+    J = L @ Lt
+    J[..., _RANGE, _RANGE] += np.asarray(eps, dtype=float)[..., None]
+    dL = _UNIT @ Lt[..., None, :, :]  # dL/dp_k = E_k, stacked along the next-to-first axis
+    dJ = dL + np.swapaxes(dL, -1, -2)
+    return from_pseudo_inertia(J), np.swapaxes(from_pseudo_inertia(dJ), -1, -2)
 
 
 class ConstrainedMode:
@@ -72,7 +78,10 @@ class ConstrainedMode:
     def __init__(self, x0: np.ndarray, scale: np.ndarray, inertial: int, eps: np.ndarray,
                  iterations: int = 4) -> None:
         self.x0, self.scale, self.inertial = x0, scale, inertial
-        self.eps, self.iterations = eps, iterations
+        self.eps, self.iterations = np.asarray(eps, dtype=float), iterations
+        nb = inertial // BODY  # positions of the bodies' 10x10 blocks in the Jacobian
+        b, i, j = np.meshgrid(np.arange(nb), np.arange(BODY), np.arange(BODY), indexing="ij")
+        self._rows, self._cols = (BODY * b + i).reshape(-1), (BODY * b + j).reshape(-1)
         self.reset()
 
     def reset(self) -> None:
@@ -87,15 +96,13 @@ class ConstrainedMode:
 
     def _z(self, p: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """z(p, free) and its Jacobian."""
-        nb, s = self.inertial // BODY, self.scale
-        theta, jac = np.empty(self.inertial), np.zeros((self.x0.size, self.x0.size))
-        for b in range(nb):
-            sl = slice(BODY * b, BODY * b + BODY)
-            theta[sl], jac[sl, sl] = body_theta(p[sl], self.eps[b])
-        z = np.r_[(theta - self.x0[:self.inertial]) / s[:self.inertial], free]
-        jac[:self.inertial] /= s[:self.inertial, None]
-        jac[self.inertial:, self.inertial:] = np.eye(free.size)
-        return z, jac
+        nb, s, k = self.inertial // BODY, self.scale, self.inertial
+        theta, blocks = body_theta(p.reshape(nb, BODY), self.eps)
+        jac = np.zeros((self.x0.size, self.x0.size))
+        jac[self._rows, self._cols] = blocks.reshape(-1)
+        jac[:k] /= s[:k, None]
+        jac[k:, k:] = np.eye(free.size)
+        return np.r_[(theta.reshape(-1) - self.x0[:k]) / s[:k], free], jac
 
     def solve(self, z_hat: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """X of :math:`z^\\star` for the estimate ``z_hat`` with information ``lam`` (Λ)."""
@@ -121,7 +128,10 @@ class ConstrainedMode:
                 damping *= 10.0
             if not new <= cost:
                 break
+            converged = cost - new <= 1e-9 * cost
             p, free, z, jac, cost = p_new, f_new, z_new, jac_new, new
             damping = max(damping / 10.0, 1e-9)
+            if converged:
+                break
         self._p, self._free = p, free
         return self.x0 + self.scale * z
