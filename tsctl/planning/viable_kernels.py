@@ -135,10 +135,18 @@ def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
                 limit: np.ndarray, viscous: bool, work: np.ndarray) -> float:
     """:math:`X_k` of grid point ``k`` given :math:`X_{k+1}` = ``x_next`` (module docstring).
 
-    ``viscous``: the point has a viscous term, bounded by its tangent at the solution
-    without it (:data:`VISCOUS_REFINEMENTS` times, each at the last solution).
-    ``work`` is a (10, n+1) scratch.
+    ``viscous``: the point has a viscous term, bounded by its tangent (conservative at
+    any tangent point). In a backward pass the tangent is taken at :math:`X_{k+1}`, next
+    to the answer on a fine grid: one LP. Where that is far off (the result outside
+    :math:`[X_{k+1}/2, 2X_{k+1}]`), or without a next point, the LP is solved without
+    the viscous term and then :data:`VISCOUS_REFINEMENTS` times with the tangent at the
+    last solution. ``work`` is a (10, n+1) scratch.
     """
+    if viscous and TINY_X < x_next < math.inf:
+        _rows(k, math.sqrt(x_next), A, B, CU, CL, W, limit, work)
+        x = _lp(A[k], work, x_next, delta, cap)
+        if 0.5 * x_next <= x <= 2.0 * x_next:
+            return x
     _rows(k, 0.0, A, B, CU, CL, W, limit, work)
     x = _lp(A[k], work, x_next, delta, cap)
     if not viscous or x < 0.0:
