@@ -25,9 +25,11 @@ solved in closed form: every row bounds :math:`u_\sigma` above or below by an af
 function of :math:`x` (by the sign of :math:`a_j`), and :math:`x` is feasible iff every
 lower bound is below every upper bound; each pair gives one linear inequality in
 :math:`x`. The viscous term is bounded by its tangent at :math:`\hat x`
-(:func:`tsctl.planning.torque_model.viscous_tangent`), first at the solution without
-it, then (:data:`VISCOUS_REFINEMENTS` times) at the last solution: each result is
-conservative for the exact rows.
+(:func:`tsctl.planning.torque_model.viscous_tangent`): in a backward pass at
+:math:`\hat x = X_{k+1}`, else (and where that lands far from the answer) first at the
+solution without it, then (:data:`VISCOUS_REFINEMENTS` times) at the last solution.
+The tangent bounds :math:`\sqrt{x}` from above at any :math:`\hat x`, so each result
+is conservative for the exact rows.
 """
 
 from __future__ import annotations
