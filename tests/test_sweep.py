@@ -291,4 +291,3 @@ def test_figures_from_a_table(tmp_path, axes):
     names = {p.name for p in paths}
     assert "success_map.png" in names and "metrics_vs_gains_kp.png" in names
     assert all(p.stat().st_size > 1000 for p in paths)
-
