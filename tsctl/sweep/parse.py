@@ -43,7 +43,7 @@ from ..scenario import (
     timing_keys,
 )
 from ..scenario import spec as scenario_spec
-from ..scenario.toml import check_keys, read_toml
+from ..scenario.toml import check_keys, finite, number, read_toml, text
 from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
 
 TOP_KEYS = ("name", "scenario", "seed", "seed_key", "set", "axes", "zip", "random", "success")
@@ -87,9 +87,9 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
     _check_zip(zipped)
     samples, random = _random(data.get("random", {}))
     spec = SweepSpec(
-        name=_text("name", data.get("name", default_name)),
+        name=text("name", data.get("name", default_name)),
         scenario=_scenario(data.get("scenario"), base_dir),
-        seed=_integer("seed", data.get("seed", 0)),
+        seed=int(number("seed", data.get("seed", 0), strict=False, integer=True)),
         fixed=fixed, axes=axes, zipped=zipped, samples=samples, random=random,
         success=_success(data.get("success", {})),
         seed_key=_key("seed_key", data["seed_key"]) if "seed_key" in data else None,
@@ -157,13 +157,13 @@ def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
     check_keys(table, ("start", "stop", "num", "step"), where.strip("[]"))
     if "start" not in table or "stop" not in table or ("num" in table) == ("step" in table):
         raise ConfigError(f"{where}: a range needs start, stop and one of num or step")
-    start, stop = _finite(f"{where} start", table["start"]), _finite(f"{where} stop",
+    start, stop = finite(f"{where} start", table["start"]), finite(f"{where} stop",
                                                                     table["stop"])
     if "num" in table:
-        num = _integer(f"{where} num", table["num"], minimum=1)
+        num = int(number(f"{where} num", table["num"], minimum=1, strict=False, integer=True))
         grid: np.ndarray = np.linspace(start, stop, num)
     else:
-        step = _finite(f"{where} step", table["step"])
+        step = finite(f"{where} step", table["step"])
         count = (stop - start) / step if step != 0 else -1.0
         if not (step != 0 and count >= 0):
             raise ConfigError(f"{where}: step {step:g} does not lead from {start:g} to "
@@ -192,7 +192,7 @@ def _random(table: Mapping[str, Any]) -> tuple[int, tuple[Distribution, ...]]:
         return 0, ()
     if "n" not in table:
         raise ConfigError("[random] needs n, the number of samples")
-    n = _integer("[random] n", table["n"], minimum=1)
+    n = int(number("[random] n", table["n"], minimum=1, strict=False, integer=True))
     return n, tuple(_distribution(_key("random", k), v) for k, v in axes.items())
 
 
@@ -208,7 +208,7 @@ def _distribution(key: str, value: Any) -> Distribution:
                           f"{', '.join(DISTRIBUTIONS)}")
     if not (isinstance(params, list) and len(params) == 2):
         raise ConfigError(f"{where}: {kind} takes two numbers, got {params!r}")
-    a, b = (_finite(f"{where} {kind}", p) for p in params)
+    a, b = (finite(f"{where} {kind}", p) for p in params)
     if kind == "normal" and not b > 0:
         raise ConfigError(f"{where}: normal = [mean, std] needs std > 0, got {b:g}")
     if kind == "uniform" and not a < b:
@@ -224,9 +224,9 @@ def _success(table: Mapping[str, Any]) -> Success:
     default = Success()
     startup = table.get("startup", default.startup)
     rms = table.get("rms", default.rms)
-    if not (_finite("success.startup", startup) >= 0):
+    if not (finite("success.startup", startup) >= 0):
         raise ConfigError(f"success.startup must be >= 0 s, got {startup!r}")
-    if not (_finite("success.rms", rms) > 0):
+    if not (finite("success.rms", rms) > 0):
         raise ConfigError(f"success.rms must be > 0 rad, got {rms!r}")
     return Success(float(startup), float(rms))
 
@@ -234,7 +234,7 @@ def _success(table: Mapping[str, Any]) -> Success:
 def _scenario(value: Any, base_dir: Path | None) -> Path | None:
     if value is None:
         return None
-    path = Path(_text("scenario", value)).expanduser()
+    path = Path(text("scenario", value)).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if not path.is_file():
@@ -255,21 +255,3 @@ def _check_repeats(spec: SweepSpec) -> None:
             seen[key] = table
     if spec.seed_key is not None and spec.seed_key in seen:
         raise ConfigError(f"seed_key \"{spec.seed_key}\" is also in [{seen[spec.seed_key]}]")
-
-
-def _finite(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{key} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _integer(key: str, value: Any, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"{key} must be an integer >= {minimum}, got {value!r}")
-    return value
-
-
-def _text(key: str, value: Any) -> str:
-    if not isinstance(value, str) or not value:
-        raise ConfigError(f"{key} must be a non-empty string, got {value!r}")
-    return value
