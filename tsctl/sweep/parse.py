@@ -32,30 +32,20 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..scenario import (
-    ERROR_KEYS,
-    GAIN_KEYS,
-    PATH_KINDS,
-    ROBOT_KEYS,
-    RUN_KEYS,
-    SECTIONS,
-    expand_controllers,
-    timing_keys,
-)
-from ..scenario import spec as scenario_spec
+from ..scenario import expand_controllers
+from ..scenario import spec as layout
 from ..scenario.toml import check_keys, finite, number, read_toml, text
 from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
 
 TOP_KEYS = ("name", "scenario", "seed", "seed_key", "set", "axes", "zip", "random", "success")
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
-    "robot": ROBOT_KEYS,
-    "path": ("kind",) + tuple(dict.fromkeys(k for keys in PATH_KINDS.values() for k in keys)),
-    "timing": ("kind",) + timing_keys(None),
-    "gains": GAIN_KEYS,
-    "model_error": ERROR_KEYS,
-    "run": tuple(k for k in RUN_KEYS if k != "controllers"),
-    **{section: getattr(scenario_spec, f"{section.upper()}_KEYS") for section in SECTIONS
-       if hasattr(scenario_spec, f"{section.upper()}_KEYS") and section != "run"},
+    **{section: getattr(layout, f"{section.upper()}_KEYS") for section in layout.SECTIONS
+       if hasattr(layout, f"{section.upper()}_KEYS")},
+    "path": ("kind",) + tuple(dict.fromkeys(k for ks in layout.PATH_KINDS.values() for k in ks)),
+    "timing": ("kind",) + layout.timing_keys(None),
+    "gains": layout.GAIN_KEYS,
+    "model_error": layout.ERROR_KEYS,
+    "run": tuple(k for k in layout.RUN_KEYS if k != "controllers"),
 }
 """Keys a sweep may set or vary, by scenario section: the scenario file format's tables
 (``tsctl.scenario.spec``). A section without a table here accepts any key; the scenario
@@ -110,9 +100,9 @@ def _key(table: str, key: Any) -> str:
     if key == "run.controllers":
         raise ConfigError(f"{where}: vary or set 'controller' (one per run), not "
                           "'run.controllers'")
-    if not name or section not in SECTIONS:
+    if not name or section not in layout.SECTIONS:
         raise ConfigError(f"{where}: unknown key '{key}'; keys are 'section.key' with a "
-                          f"section among {', '.join(SECTIONS)}, or '{CONTROLLER_KEY}'")
+                          f"section among {', '.join(layout.SECTIONS)}, or '{CONTROLLER_KEY}'")
     valid = SECTION_KEYS.get(section)
     if valid is not None and name not in valid:
         try:
