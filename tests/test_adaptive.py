@@ -205,7 +205,7 @@ def test_lookahead_adapt_optimistic_and_pessimistic(scale):
     """Plant masses ×0.7 (an optimistic estimate) and ×1.5 meet the targets.
 
     No saturated step after 3 s and RMS ≤ 0.01 rad over the last 3 s (measured: 0 and
-    0.0056 rad, 0 and 0.0009 rad).
+    0.0037 rad, 0 and 0.0009 rad).
     """
     est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"),
                                           tsctl.ModelError(mass_scale=scale))
@@ -219,7 +219,7 @@ def test_lookahead_adapt_panda_payload():
     """Panda with an unknown 3 kg payload at the tool meets the targets.
 
     Torque-limited circle in joints 1 and 3: no saturated step after 3 s, RMS ≤ 0.01 rad,
-    optimum_ratio ≥ 0.9 (measured: 0, 0.0045 rad, 0.954).
+    optimum_ratio ≥ 0.9 (measured: 0, 0.0038 rad, 0.986).
     """
     r = robot("panda")
     est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(payload_mass=3.0))

@@ -17,9 +17,10 @@ not see. Each body's pseudo-inertia is written :math:`J_b = \\varepsilon_b I + L
 with :math:`L_b` lower triangular (a Cholesky parametrisation, as the log-Cholesky one of
 Rucker & Wensing, RA-L 2022, but with the floor :math:`\\varepsilon_b I` in place of the
 exponential diagonal, which collapses to :math:`-\\infty` on a flat body such as a
-planar link), so every iterate is physical with :math:`J_b \\succeq \\varepsilon_b I`; a
-few damped Gauss-Newton steps per model update, warm-started from the last solution,
-follow the estimate as it moves. When :math:`\\hat z` itself is physical it is the answer.
+planar link), so every iterate is physical with :math:`J_b \\succeq \\varepsilon_b I`; one
+damped Gauss-Newton step per model update (``iterations``), warm-started from the last
+solution, follows the estimate as it moves. When :math:`\\hat z` itself is physical it is
+the answer.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ class ConstrainedMode:
     """
 
     def __init__(self, x0: np.ndarray, scale: np.ndarray, inertial: int, eps: np.ndarray,
-                 iterations: int = 4) -> None:
+                 iterations: int = 1) -> None:
         self.x0, self.scale, self.inertial = x0, scale, inertial
         self.eps, self.iterations = np.asarray(eps, dtype=float), iterations
         nb = inertial // BODY  # positions of the bodies' 10x10 blocks in the Jacobian

@@ -68,8 +68,8 @@ def prior_scale(model: pin.Model, torque_limit: np.ndarray, relative: float,
         blocks.append(np.r_[m, np.full(3, m * ell), np.full(6, m * ell * ell)])
     s = np.concatenate(blocks) * relative
     if friction is not None:
-        floor = FRICTION_FLOOR * np.asarray(torque_limit, dtype=float)
-        s = np.r_[s, relative * (friction_parameters(friction) + np.tile(floor, 3))]
+        tau_floor = FRICTION_FLOOR * np.asarray(torque_limit, dtype=float)
+        s = np.r_[s, relative * (friction_parameters(friction) + np.tile(tau_floor, 3))]
     return s
 
 
