@@ -8,6 +8,7 @@ missing browser is a failure. Set ``TSCTL_SCREENSHOTS=DIR`` to keep the screensh
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -65,6 +66,18 @@ def screenshot(chromium: str, html: Path, query: str, out: Path) -> np.ndarray:
     return np.asarray(Image.open(out).convert("RGB"), dtype=int)
 
 
+def page_status(chromium: str, html: Path, tmp: Path) -> tuple[str, str]:
+    """``("ready" | "error" | "", error text)`` of the page after it has loaded."""
+    cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu",
+           "--enable-unsafe-swiftshader", "--no-first-run", f"--user-data-dir={tmp}/dom",
+           f"--window-size={SIZE[0]},{SIZE[1]}", "--virtual-time-budget=15000",
+           "--dump-dom", html.resolve().as_uri()]
+    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=False).stdout
+    status = re.search(r'<body[^>]*data-tsctl="(\w+)"', dom)
+    errors = re.search(r'<pre id="tsctl-errors"[^>]*>(.*?)</pre>', dom, re.S)
+    return (status[1] if status else ""), (errors[1].strip() if errors else "")
+
+
 def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Mask of pixels that differ between two screenshots."""
     return np.abs(a - b).max(axis=2) > CHANGED
@@ -72,6 +85,8 @@ def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def check_page(chromium: str, html: Path, times: tuple[float, float], tmp: Path,
                name: str, min_robot: float) -> None:
+    status, errors = page_status(chromium, html, tmp)  # no script error, scene drawn
+    assert status == "ready", f"{name}: {errors or 'the page never finished loading'}"
     early = screenshot(chromium, html, f"t={times[0]}", tmp / f"{name}-early.png")
     late = screenshot(chromium, html, f"t={times[1]}", tmp / f"{name}-late.png")
     bare = screenshot(chromium, html, f"t={times[1]}&hide=robot", tmp / f"{name}-bare.png")

@@ -282,3 +282,52 @@ def test_the_other_controllers_keep_their_results(tmp_path: Path, monkeypatch: p
     assert "controller 'nan-command' diverged" in summary["failed"]["nan-command"]
     assert "FAILED: nan-command: controller 'nan-command' diverged at t = 0.0500 s" in stdout
     assert "classical" in stdout and "time-scaling" in stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", [p.name for p in __import__("tsctl.presets").presets.PRESETS])
+def test_default_circle_saturates_the_classical_controller(preset: str) -> None:
+    """Item 6: on every preset the default task is torque-limited under the nominal timing."""
+    import warnings as w
+
+    from tsctl.exceptions import DefaultPathWarning
+    from tsctl.scenario import Scenario, apply_overrides, run_scenario
+
+    scenario = apply_overrides(Scenario.paper(), {
+        "robot.spec": preset, "run.duration": 3.0, "run.controllers": ["classical"],
+        "model_error.mass_scale": 1.0})
+    with w.catch_warnings():
+        w.simplefilter("error", DefaultPathWarning)  # the rule reached its demand
+        results = run_scenario(scenario, figures=False)
+    metrics = results["classical"].metrics(3.0)
+    assert max(metrics.saturation_fraction) > 0.02, metrics.saturation_fraction
+
+
+def test_a_default_circle_that_cannot_saturate_says_so() -> None:
+    """Item 6: where the limits are out of reach, the default says so (DefaultPathWarning)."""
+    from tsctl.exceptions import DefaultPathWarning
+    from tsctl.scenario import describe_robot
+
+    robot = tsctl.load_robot(DATA / "slider_arm.urdf", torque_limits=1e5)
+    with pytest.warns(DefaultPathWarning, match="does not reach its torque limits"):
+        describe_robot(robot)
+
+
+def test_viewer_colours_are_the_png_colours() -> None:
+    """Smaller: each controller has one colour in the PNG figures and in the viewer."""
+    pytest.importorskip("meshcat")
+    import meshcat
+
+    from tsctl import plots
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+    from tsctl.viewer.html import HtmlWindow
+    from tsctl.viewer.scene import build_scene
+
+    robot = tsctl.load_robot("citedi_2dof")
+    reference = tsctl.Reference(Circle(), PaperTiming())
+    results = [tsctl.simulate(cls(robot, reference), robot, duration=0.05)
+               for cls in (tsctl.TimeScalingController, tsctl.ComputedTorque)]
+    scene = build_scene(meshcat.Visualizer(window=HtmlWindow()), results, robot)
+    png = plots.controller_colors([r.controller for r in results])
+    assert list(scene.colors) == [png[r.controller] for r in results]

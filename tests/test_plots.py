@@ -78,7 +78,8 @@ def test_colours_are_the_same_in_every_figure(paper_run: tuple, tmp_path: Path,
                 label = line.get_label().removeprefix("c, ")
                 if label in results:
                     seen.setdefault(label, set()).add(line.get_color())
-    assert seen == {"classical": {"tab:red"}, "time-scaling": {"tab:blue"}}
+    assert seen == {"classical": {(0.839, 0.153, 0.157)},  # tab:red
+                    "time-scaling": {(0.122, 0.467, 0.706)}}  # tab:blue
 
 
 def test_error_and_joint_space_axes_have_units(paper_run: tuple, tmp_path: Path,
@@ -111,7 +112,7 @@ def test_no_results_is_an_error(tmp_path: Path) -> None:
 def test_other_controllers_get_distinct_colours() -> None:
     """The paper's controllers keep their colours; others get distinct spare ones."""
     colors = plots.controller_colors(["toppra", "classical", "other"])
-    assert colors["classical"] == "tab:red"
+    assert colors["classical"] == (0.839, 0.153, 0.157)  # tab:red
     assert len(set(colors.values())) == 3
 
 

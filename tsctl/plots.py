@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 
+from .colors import RGB
+from .colors import controller_colors as shared_colors
 from .exceptions import ConfigError, MissingExtra
 from .reference import Reference
 from .result import Result
 from .units import REVOLUTE, label, units
 
-COLORS = {"classical": "tab:red", "time-scaling": "tab:blue"}
-_SPARE = ("tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
 DPI = 120
 
 
@@ -49,10 +49,9 @@ def _pyplot() -> Any:
     return plt
 
 
-def controller_colors(names: Sequence[str]) -> dict[str, str]:
-    """Pick a colour per controller: fixed for the paper's two, then a spare palette in order."""
-    spare = iter(_SPARE)
-    return {n: COLORS[n] if n in COLORS else next(spare, "tab:gray") for n in names}
+def controller_colors(names: Sequence[str]) -> dict[str, RGB]:
+    """A colour per controller, the viewer's too (:func:`tsctl.colors.controller_colors`)."""
+    return shared_colors(names)
 
 
 def joint_kinds(result: Result) -> list[str]:

@@ -13,10 +13,11 @@ The default circle for any arm (``docs/cli.md``, "Default path"):
 4. **Speed.** :math:`v_0` is the smallest value on a grid from 0.25 to 20 rad at which
    the nominal motion at the final path speed needs a peak torque
    :math:`\max_i |\tau_i|/\tau^{max}_i \ge 1.5` (inverse dynamics of the estimate;
-   the paper's circle needs 1.6), so the classical controller saturates. It is capped
-   so that joint speeds stay within twice the URDF velocity limits; on a slow arm the
-   circle may then not saturate at all. :math:`v_0` keeps two significant digits,
-   rounded down where rounding to nearest would pass the cap.
+   the paper's circle needs 1.6), so the classical controller saturates; 20 if none
+   does. :math:`v_0` keeps two significant digits. Joint speeds are not part of the
+   rule: where the nominal circle is faster than the URDF velocity limits, the
+   controllers that can (time-scaling, look-ahead, TOPP-RA) keep within them
+   (``run.velocity_limits``, default on).
 
 A point-to-point default goes from :math:`q_0 - r_0` to :math:`q_0 + r_0` on the same
 two joints (on a one-joint arm, on that joint); one that gives both ends needs no
@@ -27,13 +28,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 from typing import cast
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, JointError
+from ..exceptions import ConfigError, DefaultPathWarning, JointError
 from ..reference import gravity_torque, static_margin  # noqa: F401  (robots.py reads it here)
 from ..robot import Robot
 from .build import order_columns, read_waypoints
@@ -43,7 +45,6 @@ TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
 RADIUS_FRACTION = 0.25  # [-] of the smaller half-range
 MAX_RADIUS = 1.0  # [rad]
 SPEED_GRID = np.geomspace(0.25, 20.0, 60)  # [rad] candidate v0
-VELOCITY_MARGIN = 2.0  # [-] joint speeds stay below this times the URDF limit
 MOVE_TIME = 2.0  # [s] default rest-to-rest duration
 _SAMPLES = 120  # configurations per revolution checked for the torque demand
 
@@ -88,13 +89,9 @@ def demanding_speed(robot: Robot, joints: tuple[int, int], center: tuple[float, 
     """:math:`v_0` [rad] of rule 4 above, for the final path speed ``path_speed`` [1/s]."""
     model, data = robot.model, robot.model.createData()
     angle = np.linspace(0.0, 2.0 * np.pi, _SAMPLES, endpoint=False)
-    limit = robot.velocity_limit[list(joints)]
-    limit = limit[np.isfinite(limit) & (limit > 0)]
-    cap = SPEED_GRID[-1]
-    if limit.size:
-        cap = min(cap, VELOCITY_MARGIN * float(limit.min()) / (radius * path_speed))
     i, j = joints
-    for v0 in SPEED_GRID[SPEED_GRID <= cap]:
+    worst = 0.0
+    for v0 in SPEED_GRID:
         w = v0 * path_speed  # [rad/s] angular rate on the circle
         worst = 0.0
         for a in angle:
@@ -107,20 +104,14 @@ def demanding_speed(robot: Robot, joints: tuple[int, int], center: tuple[float, 
             tau = pin.rnea(model, data, robot.pin_q(q), v, acc)
             worst = max(worst, float(np.max(np.abs(tau) / robot.torque_limit)))
         if worst >= TORQUE_DEMAND:
-            return _two_digits(float(v0), cap)
-    return floor_two_digits(min(cap, float(SPEED_GRID[-1])))
-
-
-def floor_two_digits(x: float) -> float:
-    """``x > 0`` rounded down to two significant digits (4.357 -> 4.3)."""
-    unit = 10.0 ** (math.floor(math.log10(x)) - 1)
-    return float(f"{math.floor(round(x / unit, 9)) * unit:.2g}")
-
-
-def _two_digits(v0: float, cap: float) -> float:
-    """``v0`` to two significant digits, rounded down if rounding to nearest passes ``cap``."""
-    near = float(f"{v0:.2g}")
-    return near if near <= cap else floor_two_digits(v0)
+            return float(f"{v0:.2g}")
+    warnings.warn(DefaultPathWarning(  # say so: the task will not show the torque limits
+        f"the default circle of {robot.name} does not reach its torque limits under the "
+        f"nominal timing: at v0 = {SPEED_GRID[-1]:g}, the fastest tried, it needs "
+        f"{worst:.2f} of them at most (the rule asks {TORQUE_DEMAND}); the classical "
+        "controller may not saturate: give --speed, a heavier --payload-mass or a lower "
+        "--torque-limit to see the limits act"), stacklevel=2)
+    return float(SPEED_GRID[-1])
 
 
 def resolve(scenario: Scenario, robot: Robot) -> Scenario:

@@ -127,6 +127,26 @@ body { margin: 0; }
 <body>
 <div id="meshcat-pane"></div>
 <div id="tsctl-legend">@LEGEND@</div>
+<pre id="tsctl-errors" style="display:none"></pre>
+<script>
+// Any script error or console.error marks the page: <body data-tsctl="error">, the
+// messages in #tsctl-errors; a scene loaded without one is data-tsctl="ready".
+(function () {
+  function fail(text) {
+    document.body.setAttribute("data-tsctl", "error");
+    document.getElementById("tsctl-errors").textContent += text + "\\n";
+  }
+  window.addEventListener("error", function (e) { fail("error: " + (e.message || e)); });
+  window.addEventListener("unhandledrejection", function (e) {
+    fail("unhandled rejection: " + e.reason);
+  });
+  var original = console.error;
+  console.error = function () {
+    fail("console.error: " + Array.prototype.map.call(arguments, String).join(" "));
+    original.apply(console, arguments);
+  };
+})();
+</script>
 <script>
 @MESHCAT@
 </script>
@@ -182,9 +202,16 @@ window.tsctl = {ready: false};
   }
   viewer.set_dirty();
   window.tsctl = {ready: true, duration: viewer.animator.duration, labels: labels};
+  requestAnimationFrame(function () {  // after the first frame is drawn
+    if (!document.body.hasAttribute("data-tsctl")) {
+      document.body.setAttribute("data-tsctl", "ready");
+    }
+  });
 })().catch(function (err) {
   document.getElementById("tsctl-legend").textContent = "tsctl: cannot load the scene: " + err;
   window.tsctl = {ready: false, error: String(err)};
+  document.body.setAttribute("data-tsctl", "error");
+  document.getElementById("tsctl-errors").textContent += "cannot load the scene: " + err;
 });
 </script>
 </body>

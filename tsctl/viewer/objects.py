@@ -7,6 +7,8 @@ a ghost: one translucent colour.
 
 from __future__ import annotations
 
+import base64
+import re
 from pathlib import Path
 from typing import Any
 
@@ -46,28 +48,74 @@ class _Mesh(mg.Mesh):
         return data
 
 
-class _DaeObject(mg.Mesh):
-    """A Collada file drawn with its own materials (meshcat ``_meshfile_object``)."""
+class _MeshFileObject(mg.Mesh):
+    """A mesh file drawn with its own materials (meshcat ``_meshfile_object``).
 
-    def __init__(self, text: str, matrix: np.ndarray) -> None:
+    ``fmt`` is ``"dae"`` or ``"obj"``; ``mtl`` the text of an OBJ's material library;
+    ``resources`` maps the file names the mesh or its materials refer to (textures) to
+    ``data:`` URIs, so that a self-contained HTML page needs no other file.
+    """
+
+    def __init__(self, fmt: str, text: str, matrix: np.ndarray, mtl: str | None = None,
+                 resources: dict[str, str] | None = None) -> None:
         mg.SceneElement.__init__(self)
-        self.text = text
-        self.matrix = matrix
+        self.fmt, self.text, self.matrix = fmt, text, matrix
+        self.mtl, self.resources = mtl, resources or {}
 
     def lower(self) -> dict[str, Any]:
-        return {
-            "metadata": {"version": 4.5, "type": "Object"},
-            "geometries": [],
-            "materials": [],
-            "object": {
-                "uuid": self.uuid,
-                "type": "_meshfile_object",
-                "format": "dae",
-                "data": self.text,
-                "resources": {},
-                "matrix": [float(x) for x in self.matrix.T.flatten()],
-            },
+        obj: dict[str, Any] = {
+            "uuid": self.uuid,
+            "type": "_meshfile_object",
+            "format": self.fmt,
+            "data": self.text,
+            "resources": self.resources,
+            "matrix": [float(x) for x in self.matrix.T.flatten()],
         }
+        if self.mtl is not None:
+            obj["mtl_library"] = self.mtl
+        return {"metadata": {"version": 4.5, "type": "Object"}, "geometries": [],
+                "materials": [], "object": obj}
+
+
+_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg",
+         ".bmp": "image/bmp", ".gif": "image/gif", ".tga": "image/x-tga"}
+_TEXTURE = re.compile(r"^\s*(?:map_\w+|bump|disp|decal|refl)\s+(?:-\S+\s+\S+\s+)*(\S.*?)\s*$",
+                      re.M)
+
+
+def _data_uri(path: Path) -> str:
+    mime = _MIME.get(path.suffix.lower(), "application/octet-stream")
+    return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+
+
+def _textures(names: list[str], folder: Path) -> dict[str, str]:
+    """``data:`` URIs of the texture files ``names`` found in ``folder``, by name."""
+    out = {}
+    for name in dict.fromkeys(names):
+        path = folder / name
+        if path.is_file():
+            out[name] = _data_uri(path)
+    return out
+
+
+def _obj_object(path: Path, matrix: np.ndarray) -> _MeshFileObject | None:
+    """An OBJ with its material library and textures embedded, or ``None`` if it has none."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    libraries = re.findall(r"^\s*mtllib\s+(\S.*?)\s*$", text, re.M)
+    mtl_paths = [path.parent / name for name in libraries if (path.parent / name).is_file()]
+    if not mtl_paths:
+        return None
+    mtl = "\n".join(p.read_text(encoding="utf-8", errors="replace") for p in mtl_paths)
+    return _MeshFileObject("obj", text, matrix, mtl=mtl,
+                           resources=_textures(_TEXTURE.findall(mtl), path.parent))
+
+
+def _dae_object(path: Path, matrix: np.ndarray) -> _MeshFileObject:
+    """A Collada file with the images it refers to embedded."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    images = re.findall(r"<init_from>\s*([^<]+?)\s*</init_from>", text)
+    return _MeshFileObject("dae", text, matrix,
+                           resources=_textures([i for i in images if "." in i], path.parent))
 
 
 def part_object(part: Part, ghost_color: tuple[float, ...] | None = None,
@@ -93,15 +141,21 @@ def part_object(part: Part, ghost_color: tuple[float, ...] | None = None,
     if part.kind == "sphere":
         return _Mesh(mg.Sphere(part.size[0]), mat, np.eye(4))
     scale = np.diag([*part.scale, 1.0])
-    suffix = Path(part.mesh_path).suffix.lower()
+    path = Path(part.mesh_path)
+    suffix = path.suffix.lower()
+    own = ghost_color is None and opacity >= 1.0  # drawn in the file's own materials
     if suffix == ".dae":
-        text = Path(part.mesh_path).read_text(encoding="utf-8", errors="replace")
-        if ghost_color is None and opacity >= 1.0:
-            return _DaeObject(text, scale)
-        return _Mesh(mg.MeshGeometry(text, "dae"), mat, scale)
+        if own:
+            return _dae_object(path, scale)
+        return _Mesh(mg.MeshGeometry(path.read_text(encoding="utf-8", errors="replace"),
+                                     "dae"), mat, scale)
     if suffix == ".stl":
-        return _Mesh(mg.MeshGeometry(Path(part.mesh_path).read_bytes(), "stl"), mat, scale)
-    return _Mesh(mg.MeshGeometry(Path(part.mesh_path).read_text(), "obj"), mat, scale)
+        return _Mesh(mg.MeshGeometry(path.read_bytes(), "stl"), mat, scale)
+    textured = _obj_object(path, scale) if own else None  # with its .mtl and textures
+    if textured is not None:
+        return textured
+    return _Mesh(mg.MeshGeometry(path.read_text(encoding="utf-8", errors="replace"), "obj"),
+                 mat, scale)
 
 
 def line(points: np.ndarray, color: tuple[float, ...]) -> mg.Line:

@@ -17,14 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..colors import GRAY, controller_colors
 from ..result import Result
 from ..robot import Robot
 from .geometry import Part, robot_parts, translation
 from .objects import line, part_object, sphere
 
 DESIRED = (0.20, 0.85, 0.25)  # desired trace and marker colour
-ACTUAL = {"time-scaling": (1.0, 0.55, 0.05), "classical": (0.90, 0.15, 0.15)}
-OTHER = ((0.20, 0.55, 1.0), (0.75, 0.30, 0.90), (0.95, 0.85, 0.10))
 GHOST_OPACITY = 0.35
 MAX_TRACE_POINTS = 2000
 
@@ -128,14 +127,15 @@ def build_scene(vis, results: Sequence[Result], robot: Robot, *, ghost: bool = F
     parts = robot_parts(robot)
     times = frame_times(results, fps)
     labels = _labels(results)
-    colors, tracks, points = [], [], []
+    tracks, points = [], []
+    by_name = controller_colors([r.controller for r in results])  # as in the PNG figures
+    colors = [by_name.get(r.controller, GRAY) for r in results]
     for k, res in enumerate(results):
         idx = np.clip(np.searchsorted(res.t - res.t[0], times - 1e-9), 0, len(res.t) - 1)
         joints, _ = _kinematics(robot, res.q[idx], frame)
         _, target = _kinematics(robot, res.q_ref[idx], frame)
         actual, desired = _tool_trace(robot, res.q, frame), _tool_trace(robot, res.q_ref, frame)
         points += [joints[:, :, :3, 3].reshape(-1, 3), actual, desired]
-        colors.append(ACTUAL.get(res.controller, OTHER[k % len(OTHER)]))
         root = f"tsctl/{labels[k]}"
         _draw_robot(vis, parts, root, labels[0], k, colors[k] if ghost and k else None, share)
         vis[f"{root}/desired"].set_object(line(desired, DESIRED))
