@@ -216,3 +216,20 @@ def test_fixed_set_from_rnea_equals_the_regressor_set():
     np.testing.assert_allclose(b.x_max, a.x_max, rtol=1e-10)
     with pytest.raises(ConfigError, match="fixed"):
         b.refresh(dynamic_parameters(r))
+
+
+@pytest.mark.filterwarnings("ignore:assumption \\(3\\) fails", "ignore:joint .* left its range")
+def test_points_without_admissible_motion_are_marked_and_cut_the_pass():
+    """Where gravity alone exceeds a limit the set is -1; elsewhere it is still computed."""
+    r = robot("panda")
+    weak = r.replace(command_limit=np.where(np.arange(7) == 3, 3.0, r.command_limit))
+    path = Circle(center=r.q_initial, radius=0.3, speed=2.0, joints=(1, 3))
+    vs = ViableSet(weak, path, 1.0, points=120)
+    bad = vs.x_max < 0
+    assert not vs.feasible and bad.any() and not bad.all()
+    assert np.all(vs.x_max[bad] == -1.0) and np.all(vs.x_max[~bad] > 0)
+    assert math.isnan(time_optimum(weak, path, 1.0)[0])
+    with pytest.warns(UserWarning, match="not viable"):
+        ctl = tsctl.LookaheadController(weak, tsctl.Reference(path, tsctl.timing.PaperTiming()))
+    res = tsctl.simulate(ctl, duration=0.3)  # runs; the actuator saturates where it must
+    assert res.t.size == 300 and np.all(np.isfinite(res.u))

@@ -11,6 +11,7 @@ limits so that the feedback terms keep the rest (``docs/method.md``).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -23,6 +24,16 @@ from .controller import Controller, Diagnostics, _Flag, check_measurement
 from .gains import TrackingGainRows, TrackingGains, _positive
 
 END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
+
+
+def _warn_not_viable(viable: ViableSet, name: str) -> None:
+    """Warn where no motion, not even rest, is admissible (the set gives no bound there)."""
+    bad = viable.grid[viable.x_max < 0.0]
+    warnings.warn(f"the path is not viable for {name} within {viable.margin:g} of the limits "
+                  f"on {bad.size} of {viable.grid.size} grid points (sigma {bad.min():.4g} to "
+                  f"{bad.max():.4g}): not even rest is admissible there, so the look-ahead "
+                  "bound is left out near them and the actuators will saturate",
+                  stacklevel=3)
 
 
 class LookaheadDiagnostics(Diagnostics):
@@ -119,8 +130,7 @@ class LookaheadController(TrackingGainRows, Controller):
                                 self._s_end if self._finite else None, margin=margin,
                                 points=points, velocity_limit=velocity_limit)
         if not self.viable.feasible:
-            raise ConfigError(f"the path is not viable for {robot.name} within {margin:g} of "
-                              "the limits: no speed, not even rest, keeps it admissible")
+            _warn_not_viable(self.viable, robot.name)
         self.margin = float(margin)
         self.velocity_limit = None if velocity_limit is None else np.asarray(
             velocity_limit, dtype=float)

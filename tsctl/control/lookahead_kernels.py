@@ -70,6 +70,8 @@ def lookahead_bound(sigma: float, sigma_dot: float, dt: float, X: np.ndarray,
     """
     x_p, slope = interpolate(X, viable[GRID_START], viable[GRID_STEP],
                              viable[GRID_PERIODIC] != 0.0, sigma + sigma_dot * dt)
+    if x_p == math.inf:  # no admissible motion near sigma: no look-ahead bound
+        return math.inf
     x_p, slope = rho * max(x_p, 0.0), rho * slope
     qa = dt * dt
     qb = 2.0 * sigma_dot * dt - 0.5 * slope * qa

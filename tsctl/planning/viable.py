@@ -121,7 +121,9 @@ class ViableSet:
         :math:`\sigma_k` (N,). On a periodic path the last point is the first plus one period.
     x_max:
         :math:`X_k` [1/s²] (N,); :data:`~tsctl.planning.viable_kernels.INFEASIBLE` (-1) where
-        no admissible motion exists.
+        no admissible motion exists, not even rest (e.g. gravity alone beyond a limit).
+        The points before such a point are computed as if the path ended there freely:
+        nothing can be guaranteed through it.
     x_mvc:
         Maximum velocity curve: the largest :math:`x` with some admissible
         :math:`\ddot\sigma` at each point, before the backward pass (N,); computed

@@ -177,18 +177,22 @@ def backward_pass(x_end: float, delta: float, cap: np.ndarray, A: np.ndarray, B:
                   has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray) -> bool:
     r"""Controllable sets :math:`[0, X_k]` backwards from :math:`X_{N-1}` = ``x_end``.
 
-    Returns ``False`` (and :data:`INFEASIBLE` from the failing point down) if some point
-    has no admissible motion.
+    Returns ``False`` if some point has no admissible motion, not even at rest: that
+    point gets :data:`INFEASIBLE`, and the one before it is computed without a next set
+    (nothing after an infeasible point can be guaranteed; :func:`interpolate` reads
+    such a point as "no bound").
     """
     N = A.shape[0]
-    out[N - 1] = min(x_end, cap[N - 1])
+    out[N - 1] = min(x_end, cap[N - 1]) if x_end >= 0.0 else INFEASIBLE
+    feasible = out[N - 1] >= 0.0
     for k in range(N - 2, -1, -1):
-        out[k] = point_max_x(k, out[k + 1], delta, cap[k], A, B, CU, CL, W, limit,
+        x_next = out[k + 1] if out[k + 1] >= 0.0 else math.inf
+        out[k] = point_max_x(k, x_next, delta, cap[k], A, B, CU, CL, W, limit,
                              has_viscous[k], work)
         if out[k] < 0.0:
-            out[:k] = INFEASIBLE
-            return False
-    return True
+            out[k] = INFEASIBLE
+            feasible = False
+    return feasible
 
 
 @njit(cache=True)
@@ -207,9 +211,13 @@ def periodic_pass(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
     N = A.shape[0]
     x_end = point_max_x(0, math.inf, delta, cap[0], A, B, CU, CL, W, limit, has_viscous[0],
                         work)
-    if x_end < 0.0 or not backward_pass(x_end, delta, cap, A, B, CU, CL, W, limit,
-                                        has_viscous, out, work):
-        out[:] = INFEASIBLE
+    if not backward_pass(x_end if x_end >= 0.0 else math.inf, delta, cap, A, B, CU, CL, W,
+                         limit, has_viscous, out, work):
+        # an infeasible point cuts the loop: one more lap from the first one's X_0 is
+        # the periodic set (points without admissible motion stay INFEASIBLE)
+        backward_pass(out[0] if out[0] >= 0.0 else math.inf, delta, cap, A, B, CU, CL, W,
+                      limit, has_viscous, out, work)
+        out[N - 1] = out[0]
         return False
     for _ in range(laps):
         if abs(out[0] - out[N - 1]) <= tol * max(1.0, out[N - 1]):
@@ -268,7 +276,8 @@ def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
     r"""Piecewise-linear :math:`X(\sigma)` and its slope :math:`dX/d\sigma` on the grid.
 
     Periodic: :math:`\sigma` modulo the period ``(N-1)Δ``. Finite: 0 beyond the end,
-    :math:`X_0` before the start.
+    :math:`X_0` before the start. A segment with an :data:`INFEASIBLE` end gives
+    ``(inf, 0)``: no bound there.
     """
     segments = X.shape[0] - 1
     xi = (sigma - s0) / delta
@@ -279,6 +288,8 @@ def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
     elif xi < 0.0:
         xi = 0.0
     k = min(int(xi), segments - 1)
+    if X[k] < 0.0 or X[k + 1] < 0.0:
+        return math.inf, 0.0
     slope = (X[k + 1] - X[k]) / delta
     return X[k] + slope * (xi - k) * delta, slope
 
