@@ -4,16 +4,20 @@ For one task (robot, path, timing law, model error) this runs the four controlle
 against the same true plant with the same limits and prints one table:
 
 * tracking RMS and max of ||q_d(sigma) - q|| over the whole run [rad];
-* fraction of steps with some joint saturated, max |u| / u_max;
+* fraction of steps with some joint saturated, max |u| / u_max, max |q̇_i| / v_max,i;
 * traversal time: one lap in steady state (periodic path, from the mean sigma_dot over
   the last 3 s) or the time sigma reaches s_f (finite path); for a finite path also the
   arm's arrival, from when ||q - q_d(s_f)|| stays below 0.05 rad (static friction may
   hold the arm a little off the goal);
 * progress ratio: mean sigma_dot over the optimal mean s_dot, i.e. optimal lap (or
   traversal) time over the controller's. The optimum is TOPP-RA with the TRUE plant's model
-  and limits (margin 1);
+  and limits (margin 1), torque and joint speed limits;
 * computation time per control step, and the planner's own time (not deterministic:
   printed in a separate table, kept out of ``--check``).
+
+Every controller that can keeps the robot's URDF velocity limits (``velocity_limit``:
+time-scaling, TOPP-RA, look-ahead), as ``tsctl run`` does by default; the classical
+controller cannot (no time scaling).
 
 It writes one figure per case overlaying the four joint-space paths, and with
 ``--write-docs`` replaces the tables in docs/baselines.md between their markers.
@@ -104,6 +108,7 @@ class Row:
     max: float
     saturated: float
     max_u: float
+    max_v: float
     time: float | None
     arrival: float | None
     ratio: float | None
@@ -145,7 +150,8 @@ def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
     path = reference.path
     s0 = reference.timing.s_start
     s_end = None if path.periodic else reference.s_end
-    best = plan_toppra(plant, path, s0, s_end, margin=1.0)  # the yardstick: true model
+    best = plan_toppra(plant, path, s0, s_end, margin=1.0,  # the yardstick: true model
+                       velocity_limit=True)
     period = best.timing.period if path.periodic else None
     optimum = {"mean_speed": best.mean_speed,
                "time": period / best.mean_speed if period else best.duration}
@@ -153,6 +159,8 @@ def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
     rows, results = [], {}
     for name, cls in CONTROLLERS.items():
         kwargs = {"margin": margin} if cls is ToppraTracking else {}
+        if cls is not tsctl.ComputedTorque:  # the robot's joint speed limits, kept
+            kwargs["velocity_limit"] = robot.velocity_limit
         ctl = cls(robot, reference, gains=TrackingGains(case.kp, case.kv), **kwargs)
         acc = _timed(ctl)
         res = tsctl.simulate(ctl, plant, duration=case.duration)
@@ -169,6 +177,7 @@ def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
             controller=name, rms=whole.rms_error, max=whole.max_error,
             saturated=float(res.saturated.any(axis=1).mean()),
             max_u=float(np.max(np.abs(res.u).max(axis=0) / limit)),
+            max_v=whole.max_velocity_ratio,
             time=traversal, arrival=arrival, ratio=ratio, step_us=1e6 * float(np.median(acc)),
             planning_ms=1e3 * ctl.planning_time if isinstance(ctl, ToppraTracking) else None))
         results[name] = res
@@ -183,14 +192,16 @@ def _num(x: float | None, fmt: str) -> str:
 def table(blocks: list[tuple[Case, list[Row], dict]]) -> str:
     """Format the deterministic table in Markdown."""
     lines = ["| case | controller | RMS e [rad] | max e [rad] | saturated [%] | "
-             "max \\|u\\|/u_max | lap or traversal [s] | arrival [s] | progress ratio |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "max \\|u\\|/u_max | max \\|q̇\\|/v_max | lap or traversal [s] | arrival [s] | "
+             "progress ratio |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for case, rows, optimum in blocks:
         for r in rows:
             lines.append(f"| {case.name} | {r.controller} | {r.rms:.4f} | {r.max:.4f} | "
-                         f"{100 * r.saturated:.1f} | {r.max_u:.2f} | {_num(r.time, '.3f')} | "
+                         f"{100 * r.saturated:.1f} | {r.max_u:.2f} | {r.max_v:.2f} | "
+                         f"{_num(r.time, '.3f')} | "
                          f"{_num(r.arrival, '.3f')} | {_num(r.ratio, '.3f')} |")
-        lines.append(f"| {case.name} | *optimum (true model)* | — | — | — | 1.00 | "
+        lines.append(f"| {case.name} | *optimum (true model)* | — | — | — | 1.00 | — | "
                      f"{optimum['time']:.3f} | — | 1.000 |")
     return "\n".join(lines)
 

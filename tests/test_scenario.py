@@ -36,12 +36,10 @@ from tsctl.scenario import (
 )
 from tsctl.scenario.defaults import (
     TORQUE_DEMAND,
-    VELOCITY_MARGIN,
     default_center,
     default_circle_joints,
     default_radius,
     demanding_speed,
-    floor_two_digits,
 )
 
 
@@ -185,8 +183,12 @@ def test_default_circle_joints_follow_gravity() -> None:
     assert [ur5.joint_names[k] for k in pair] == ["shoulder_lift_joint", "elbow_joint"]
 
 
-def test_default_speed_is_demanding_or_capped_by_velocity_limits() -> None:
-    """v0 makes the nominal circle need >= 1.5 tau_max, unless capped at 2x velocity limits."""
+def test_default_speed_is_demanding_whatever_the_velocity_limits() -> None:
+    """v0 makes the nominal circle need >= 1.5 tau_max; the velocity limits do not cap it.
+
+    Panda's circle was capped at twice its 2.175 rad/s (v0 = 11) before the controllers
+    kept the limits themselves; now v0 is the torque rule's 13, faster than that cap.
+    """
     import pinocchio as pin
 
     for name in ("citedi_2dof", "ur5", "panda"):
@@ -200,18 +202,10 @@ def test_default_speed_is_demanding_or_capped_by_velocity_limits() -> None:
         peak = max(np.max(np.abs(pin.rnea(r.model, data, r.pin_q(q), dq, ddq))
                           / r.torque_limit)
                    for q, dq, ddq in (path.evaluate(s) for s in np.linspace(1, 3, 400)))
-        cap = VELOCITY_MARGIN * r.velocity_limit[list(pair)].min()
-        capped = radius * v0 >= 0.9 * cap
-        assert peak >= 0.95 * TORQUE_DEMAND or capped, (name, v0, peak)
-        speeds = max(np.max(np.abs(dq[list(pair)]))
-                     for _, dq, _ in (path.evaluate(s) for s in np.linspace(1, 3, 400)))
-        assert speeds <= cap, (name, v0, speeds, cap)  # Panda: 4.50 > 4.35 rad/s when rounded up
-
-
-def test_default_speed_keeps_two_digits_below_the_cap() -> None:
-    """v0 is rounded to two significant digits, and down where nearest would pass the cap."""
-    assert floor_two_digits(4.357) == 4.3 and floor_two_digits(12.9) == 12.0
-    assert floor_two_digits(0.0999) == 0.099 and floor_two_digits(4.4) == 4.4
+        assert peak >= 0.95 * TORQUE_DEMAND, (name, v0, peak)
+        assert v0 == float(f"{v0:.2g}"), (name, v0)  # two significant digits
+        if name == "panda":
+            assert radius * v0 > 2.0 * r.velocity_limit[list(pair)].min(), v0
 
 
 def test_path_dimension_must_match_the_controlled_joints() -> None:

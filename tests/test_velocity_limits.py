@@ -189,3 +189,122 @@ def test_limits_survive_save_and_load(runs, tmp_path) -> None:  # type: ignore[n
     assert back.velocity_limit == res.velocity_limit
     assert back.position_limits == res.position_limits
     assert back.metrics().max_velocity_ratio == res.metrics().max_velocity_ratio
+
+
+# Scenario runs (tsctl run): the limits are kept by default --------------------------------
+
+SCENARIO_DURATION = 1.6  # [s]: the paper's timing reaches its final speed at 1 s
+
+
+@pytest.fixture(scope="module")
+def panda_scenario_runs() -> dict[str, dict[str, tsctl.Result]]:
+    """Panda's default circle (nominal speeds 2.2x its limits), limits on and off.
+
+    On (the default) and off on the exact plant (``--plant-mass-scale 1``), and on on
+    the default +20 % plant.
+    """
+    from tsctl.scenario import Scenario, apply_overrides, run_scenario
+
+    default = apply_overrides(Scenario.paper(), {
+        "robot.spec": "panda", "run.duration": SCENARIO_DURATION,
+        "run.controllers": ["time-scaling", "lookahead"]})
+    assert default.velocity_limits  # the default
+    exact = apply_overrides(default, {"model_error.mass_scale": 1.0, "run.controllers": [
+        "classical", "time-scaling", "lookahead"]})
+    off = apply_overrides(exact, {"run.velocity_limits": False,
+                                  "run.controllers": ["time-scaling"]})
+    return {"on": run_scenario(exact), "off": run_scenario(off),
+            "default": run_scenario(default)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["time-scaling", "lookahead"])
+def test_default_scenario_keeps_panda_within_its_speed_limits(panda_scenario_runs,
+                                                              name: str) -> None:
+    """Run as ``tsctl run --robot panda --plant-mass-scale 1``: max |q̇_i|/v_max,i <= 1.01.
+
+    With the default plant (+20 % masses) and the paper's gains (41)-(42) the reference
+    keeps the limits (max |q_d' σ̇|/v_max <= 1.01), but the tracking error adds to the
+    speed of the arm: 1.38 (time-scaling) when this was written (docs/simulation.md).
+    """
+    m = panda_scenario_runs["on"][name].metrics()
+    assert m.max_velocity_ratio <= 1.01, (name, m.max_velocity_ratio)
+    assert m.progress > 0.2, name
+    res = panda_scenario_runs["default"][name]
+    reference = np.max(np.abs(res.v_ref) / np.array(res.velocity_limit))
+    assert reference <= 1.01, (name, reference)
+    assert res.metrics().max_velocity_ratio < 1.6, name  # unlimited: 2.2
+
+
+@pytest.mark.slow
+def test_no_velocity_limits_turns_them_off(panda_scenario_runs) -> None:
+    """run.velocity_limits = false: the time-scaling law is the paper's, past the limits."""
+    on = panda_scenario_runs["on"]["time-scaling"]
+    off = panda_scenario_runs["off"]["time-scaling"]
+    assert off.metrics().max_velocity_ratio > 1.5
+    assert on.metrics().max_velocity_ratio <= 1.01
+    assert panda_scenario_runs["on"]["classical"].metrics().max_velocity_ratio > 1.5
+
+
+@pytest.mark.slow
+def test_the_optimum_keeps_the_limits_the_controller_keeps(panda_scenario_runs) -> None:
+    """optimum_ratio compares with the optimum under the controller's own limits.
+
+    The classical controller keeps none: its optimum is the torque-only one, faster than
+    the speed-limited optimum of the time-scaling and look-ahead runs; the time-scaling
+    run without limits has the torque-only optimum too.
+    """
+    on, off = panda_scenario_runs["on"], panda_scenario_runs["off"]
+    torque_only = on["classical"].optimum_mean_speed
+    assert off["time-scaling"].optimum_mean_speed == torque_only
+    for name in ("time-scaling", "lookahead"):
+        assert on[name].optimum_mean_speed < 0.9 * torque_only, name
+    assert on["time-scaling"].optimum_mean_speed == on["lookahead"].optimum_mean_speed
+
+
+def test_optimum_with_speed_limits_is_no_faster(panda, fast_circle) -> None:  # type: ignore[no-untyped-def]
+    """time_optimum with v_max: mean speed <= the torque-only optimum (here 0.52 of it)."""
+    from tsctl.planning.viable import time_optimum
+
+    args = (panda, fast_circle.path, fast_circle.timing.s_start)
+    free, _ = time_optimum(*args)
+    limited, _ = time_optimum(*args, velocity_limit=panda.velocity_limit)
+    assert 0.0 < limited < 0.6 * free
+    loose, _ = time_optimum(*args, velocity_limit=100.0 * panda.velocity_limit)
+    assert loose == free  # limits that never bind change nothing
+
+
+def test_controllers_expose_the_limits_they_keep(panda, fast_circle) -> None:  # type: ignore[no-untyped-def]
+    """Controller.velocity_limit: None for classical, the robot's with velocity_limit=True."""
+    assert tsctl.ComputedTorque(panda, fast_circle).velocity_limit is None
+    assert tsctl.TimeScalingController(panda, fast_circle).velocity_limit is None
+    limited = tsctl.TimeScalingController(panda, fast_circle, velocity_limit=True)
+    assert np.array_equal(limited.velocity_limit, panda.velocity_limit)
+
+
+def test_scenario_key_and_option() -> None:
+    """run.velocity_limits defaults to true, is written only when false; --no-velocity-limits."""
+    from tsctl.cli import build_parser
+    from tsctl.scenario import Scenario, from_dict
+
+    assert Scenario().velocity_limits and Scenario.paper().velocity_limits
+    assert "velocity_limits" not in Scenario.paper().to_dict()["run"]
+    off = Scenario.paper().replace(velocity_limits=False)
+    assert off.to_dict()["run"]["velocity_limits"] is False
+    assert from_dict(off.to_dict()) == off
+    args = build_parser().parse_args(["run", "--no-velocity-limits"])
+    assert getattr(args, "run.velocity_limits") is False
+    assert not hasattr(build_parser().parse_args(["run"]), "run.velocity_limits")
+
+
+def test_paper_scenario_is_unchanged_by_its_limits() -> None:
+    """The paper's arm (20 rad/s limits that never bind): limits on or off, bit-identical."""
+    from tsctl.scenario import Scenario, apply_overrides, run_scenario
+
+    on = apply_overrides(Scenario.paper(), {"run.duration": 1.0})
+    off = on.replace(velocity_limits=False)
+    a, b = run_scenario(on), run_scenario(off)
+    for name in on.controllers:
+        assert np.array_equal(a[name].q, b[name].q), name
+        assert np.array_equal(a[name].u, b[name].u), name
+        assert a[name].optimum_mean_speed == b[name].optimum_mean_speed, name

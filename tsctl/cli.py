@@ -111,8 +111,8 @@ def _add_option(group: Any, option: Option) -> None:
         kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
     if option.kind == "joints":
         kwargs["action"] = "append"
-    if option.kind == "flag":
-        kwargs["action"] = "store_true"
+    if option.kind in ("flag", "off"):  # no value: sets true, or false
+        kwargs["action"] = "store_true" if option.kind == "flag" else "store_false"
         del kwargs["metavar"]
     group.add_argument(option.flag, **kwargs)
 

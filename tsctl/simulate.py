@@ -207,7 +207,7 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     arrays: dict[str, Any] = {name: array[:m] for name, array in rows.items()}
     arrays.update({name: S[:m, i].copy() for i, name in enumerate(names) if name != "crossed"})
     arrays.update({name: array[:m] for name, array in run.measured.items()})
-    arrays.update(_optimum(plant, reference))  # scalars of the optimum, beside the arrays
+    arrays.update(_optimum(plant, reference, controller.velocity_limit))  # scalars, beside
     crossed = S[:m, names.index("crossed")] != 0.0
     lower, upper = plant.position_limits
     adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
@@ -239,10 +239,17 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     )
 
 
-def _optimum(plant: Robot, reference: Reference) -> dict[str, float]:
-    """The true plant's time-optimal traversal, for the metric ``optimum_ratio``."""
+def _optimum(plant: Robot, reference: Reference,
+             velocity_limit: np.ndarray | None) -> dict[str, float]:
+    """The true plant's time-optimal traversal, for the metric ``optimum_ratio``.
+
+    Under the plant's torque limits and the joint speed limits the controller keeps
+    (:attr:`~tsctl.control.Controller.velocity_limit`; none for the classical one),
+    so that the ratio compares the controller with the best it could do within its
+    constraints.
+    """
     speed, time = time_optimum(plant, reference.path, reference.timing.s_start,
-                               reference.s_end)
+                               reference.s_end, velocity_limit=velocity_limit)
     return {"optimum_mean_speed": speed, "optimum_time": time}
 
 

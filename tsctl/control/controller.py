@@ -111,6 +111,11 @@ class Controller(ABC):
     adaptation: Any = None
     """The :class:`tsctl.identification.Adaptation` updating :attr:`estimate`, if any."""
 
+    velocity_limit: np.ndarray | None = None
+    """Joint speed limits :math:`v^{max}` (n,) [rad/s or m/s] the controller keeps, or
+    ``None`` (it keeps none: the classical controller). :func:`tsctl.simulate` computes
+    the run's optimum (``optimum_ratio``) under the same limits."""
+
     def __init__(self, robot: Robot, reference: Reference, rate: float = 1000.0) -> None:
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"control rate must be a finite number > 0 Hz, got {rate}")

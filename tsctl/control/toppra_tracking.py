@@ -16,6 +16,7 @@ from ..reference import Reference
 from ..robot import Robot
 from .computed_torque import ComputedTorque
 from .gains import TrackingGains
+from .velocity_limit import resolve_velocity_limit
 
 
 class ToppraTracking(ComputedTorque):
@@ -69,9 +70,10 @@ class ToppraTracking(ComputedTorque):
         s_end = None if path.periodic else reference.s_end
         if s_end is not None and not s_end > reference.timing.s_start:
             raise ConfigError("the task does not advance: s_f <= s_0")
+        self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         self.plan: Plan = plan_toppra(robot, path, reference.timing.s_start, s_end,
                                       margin=margin, segments=segments, cycles=cycles,
-                                      velocity_limit=velocity_limit)
+                                      velocity_limit=self.velocity_limit)
         self.planning_time = self.plan.planning_time
         self.margin = float(margin)
         self.task = reference

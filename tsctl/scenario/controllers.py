@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..control import CONTROLLERS, Controller, LookaheadController, ScalingGains, TrackingGains
+from ..control.velocity_limit import resolve_velocity_limit
 from ..exceptions import ConfigError
 from ..reference import Reference
 from ..robot import Robot
@@ -69,10 +70,12 @@ def make_controller(name: str, robot: Robot, reference: Reference,
 def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Controller:
     """The look-ahead controller with the scenario's ``lookahead_margin`` and ``_points``.
 
-    With ``run.velocity_limits`` its viable set is capped by the robot's joint speed limits.
+    With ``run.velocity_limits`` (the default) its viable set is capped by the robot's
+    joint speed limits, those it has
+    (:func:`~tsctl.control.velocity_limit.resolve_velocity_limit`).
     """
     g = scenario.gains
-    v_max = robot.velocity_limit if scenario.velocity_limits else None
+    v_max = resolve_velocity_limit(robot, scenario.velocity_limits)
     return LookaheadController(robot, reference, gains=TrackingGains(g.kp, g.kv),
                                rate=scenario.rate, margin=g.lookahead_margin,
                                points=g.lookahead_points, velocity_limit=v_max)

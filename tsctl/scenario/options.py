@@ -25,10 +25,10 @@ from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 class Option:
     """A command-line option setting scenario key ``key``; ``kind`` says how to parse it.
 
-    Kinds: ``flag`` (no value: sets true), ``float``, ``int``, ``str``, ``file`` (a path,
-    made absolute), ``list``
-    (comma-separated numbers), ``names`` (comma-separated names), ``gain`` (a number
-    or comma-separated numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``).
+    Kinds: ``flag`` (no value: sets true), ``off`` (no value: sets false), ``float``,
+    ``int``, ``str``, ``file`` (a path, made absolute), ``list`` (comma-separated
+    numbers), ``names`` (comma-separated names), ``gain`` (a number or comma-separated
+    numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``).
     """
 
     flag: str
@@ -91,9 +91,9 @@ OPTIONS: tuple[Option, ...] = (
            group="run"),
     Option("--adapt", "run.adapt", "flag", "identify the plant online and update every "
            "controller's model from it (docs/method.md)", group="run"),
-    Option("--enforce-velocity-limits", "run.velocity_limits", "flag", "time-scaling and "
-           "toppra keep joint speeds within the velocity limits (docs/simulation.md)",
-           group="run"),
+    Option("--no-velocity-limits", "run.velocity_limits", "off", "do not keep joint speeds "
+           "within the velocity limits (by default time-scaling, lookahead and toppra do; "
+           "docs/simulation.md)", group="run"),
     Option("--metrics-window", "run.metrics_window", "float", "error metrics over the last "
            "S seconds (0: whole run; default 3)", "S", group="run"),
     Option("--kp", "gains.kp", "gain", "Kp [1/s²] (41), one value or one per joint", "KP",
@@ -165,7 +165,7 @@ def parse_value(option: Option, raw: Any) -> Any:
     flag = option.flag
     if option.kind == "joints":
         return _per_joint(flag, raw)
-    if option.kind == "flag":
+    if option.kind in ("flag", "off"):
         return bool(raw)
     try:
         if option.kind == "float":

@@ -176,8 +176,10 @@ class Scenario:
         Every controller identifies the plant online and updates its estimated model
         (:meth:`tsctl.control.Controller.adapt`, :mod:`tsctl.identification`).
     velocity_limits:
-        The controllers that can (``time-scaling``, ``toppra``) keep the joint speeds
-        within the robot's velocity limits (``run.velocity_limits``; default false).
+        The controllers that can (``time-scaling``, ``lookahead``, ``toppra``) keep the
+        joint speeds within the robot's velocity limits, and their optimum
+        (``optimum_ratio``) keeps them too (``run.velocity_limits``; default true;
+        ``false`` or ``--no-velocity-limits``: torque limits only, as in the paper).
     sensing:
         The measurement chain between plant and controllers (``[sensing]``).
     base_dir:
@@ -196,7 +198,7 @@ class Scenario:
     substeps: int = 1
     metrics_window: float | None = 3.0
     adapt: bool = False
-    velocity_limits: bool = False
+    velocity_limits: bool = True
     sensing: SensingSpec = field(default_factory=SensingSpec)
     base_dir: Path | None = field(default=None, compare=False)
 
@@ -235,8 +237,8 @@ class Scenario:
         run = table(self, RUN_KEYS)
         if not self.adapt:
             del run["adapt"]  # written only when set
-        if not self.velocity_limits:
-            del run["velocity_limits"]
+        if self.velocity_limits:
+            del run["velocity_limits"]  # written only when off
         sensing = table(self.sensing, SENSING_KEYS)
         return {
             "name": self.name,
