@@ -331,3 +331,11 @@ def test_viewer_colours_are_the_png_colours() -> None:
     scene = build_scene(meshcat.Visualizer(window=HtmlWindow()), results, robot)
     png = plots.controller_colors([r.controller for r in results])
     assert list(scene.colors) == [png[r.controller] for r in results]
+
+
+def test_the_custom_path_example_of_the_docs_runs() -> None:
+    """Smaller: docs/paths.md documents CustomPath and CustomTiming with an example that runs."""
+    text = (Path(__file__).parents[1] / "docs" / "paths.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "CustomPath(" in code and "CustomTiming(" in code
+    exec(compile(code, "docs/paths.md", "exec"), {})  # noqa: S102  (the docs' own example)
