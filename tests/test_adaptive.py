@@ -230,3 +230,26 @@ def test_lookahead_adapt_panda_payload():
     assert not res.saturated[res.t >= 3.0].any()
     assert m.rms_error <= 0.01, m.rms_error
     assert m.optimum_ratio >= 0.9, m.optimum_ratio
+
+
+@pytest.mark.slow
+def test_an_unexplained_measurement_is_not_trusted():
+    """A measurement the model cannot explain leaves the controller's estimate alone.
+
+    Through the realistic sensing chain (2000-count encoders, a lagging filtered
+    velocity) the identified model does not explain the measured torques to 1 % of the
+    limits, so the controller keeps its own estimate and the conservative margin.
+    """
+    from tsctl.simulation import sensing_preset
+
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    controller = tsctl.TimeScalingController(est, paper_reference())
+    controller.adapt()
+    res = tsctl.simulate(controller, plant, duration=3.0,
+                         sensing=sensing_preset("realistic", plant))
+    a = res.adaptation
+    rule = controller.adaptation.options.margin
+    assert np.all(a["margin"] == rule.low)
+    assert np.all(a["residual"][-1] > rule.trust * est.torque_limit * 0.5)
+    np.testing.assert_array_equal(dynamic_parameters(controller.estimate.model),
+                                  dynamic_parameters(est.model))
