@@ -5,6 +5,7 @@ import pinocchio as pin
 import pytest
 from scenarios import robot
 
+import tsctl.exceptions as tsctl_errors
 from tsctl.identification import (
     IdentificationOptions,
     Identifier,
@@ -210,3 +211,24 @@ def test_physical_mode_keeps_what_the_data_determined():
 
     assert worst(theta) < 1e-3
     assert worst(plain) > 10 * worst(theta)
+
+
+def test_margin_rule_follows_the_evidence():
+    """The margin and the trust test follow the evidence.
+
+    μ is μ_min without enough rows, μ_max − (kσ + r̄)/τ^max with them, clipped; a model
+    is trusted only with enough rows and every residual under trust × τ^max.
+    """
+    from tsctl.identification import MarginRule
+
+    rule = MarginRule(low=0.7, high=0.95, sigmas=3.0, min_rows=200, trust=0.01, adopt_rows=50)
+    limit = np.array([4.0, 1.0])
+    small, zero = np.array([0.004, 0.001]), np.zeros(2)
+    assert rule.margin(small, zero, limit, 399, 2) == 0.7
+    assert rule.margin(small, zero, limit, 400, 2) == pytest.approx(0.95 - 0.003)
+    assert rule.margin(small, np.array([0.0, 0.5]), limit, 400, 2) == 0.7  # clipped
+    assert rule.trusted(np.array([0.039, 0.009]), limit, 100, 2)
+    assert not rule.trusted(np.array([0.039, 0.011]), limit, 100, 2)
+    assert not rule.trusted(zero, limit, 99, 2)
+    with pytest.raises(tsctl_errors.ConfigError):
+        MarginRule(low=0.96)
