@@ -12,7 +12,7 @@ from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller, check_measurement
 from .gains import ScalingGains, TrackingGainRows, TrackingGains
-from .kernels import time_scaling_command, tracking_command
+from .kernels import time_scaling_command
 from .velocity_limit import resolve_velocity_limit
 
 
@@ -110,18 +110,9 @@ class TimeScalingController(TrackingGainRows, Controller):
 
     def _hold(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """At the end :math:`s_f` of a finite path: computed torque on :math:`q_d(s_f)` at rest."""
-        d, m = self.diagnostics, self.estimate
-        s_end = self._s_end
-        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
+        d, s_end = self.diagnostics, self._s_end
         self.c_dot = 0.0
         d.c, d.r = self.c, self.r
         d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
         d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
-        check_measurement(q, v)
-        nle, M = m.dynamics_terms(q, v)
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
-        tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, self._gains, m.kernel_model, u,
-                         v_ref, self._work[0])
-        d.q_ref, d.v_ref = qd, v_ref
-        return u
+        return self._hold_command(q, v, s_end, self._gains, self._work[0])
