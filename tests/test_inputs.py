@@ -239,3 +239,16 @@ def test_absurd_runs_are_refused_up_front(capsys: pytest.CaptureFixture[str],
     controller = tsctl.ComputedTorque(robot, tsctl.Reference(Circle(), PaperTiming()))
     with pytest.raises(tsctl.exceptions.ConfigError, match="control steps"):
         tsctl.simulate(controller, robot, duration=1e7)
+
+
+@pytest.mark.parametrize("kind", ["unreadable", "binary", "truncated", "corrupt"])
+def test_a_bad_sidecar_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                kind: str) -> None:
+    """Class 1 for the sidecar beside a URDF: one line naming it and the problem (exit 2)."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(SLIDER.read_text())
+    good = '[robot]\nname = "arm"\n[joints.lift]\ntorque_limit = 30.0\n'
+    side = make(tmp_path, "arm.tsctl.toml", kind, good)
+    code, err = cli(capsys, "inspect", str(urdf))
+    assert code == 2 and f"sidecar file {side} {WORDS[kind]}" in err, err
+    assert len(err.strip().splitlines()) == 1
