@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import tsctl
@@ -339,3 +340,32 @@ def test_the_custom_path_example_of_the_docs_runs() -> None:
     code = text.split("```python\n", 1)[1].split("```", 1)[0]
     assert "CustomPath(" in code and "CustomTiming(" in code
     exec(compile(code, "docs/paths.md", "exec"), {})  # noqa: S102  (the docs' own example)
+
+
+def test_live_play_places_the_camera_like_the_html_export() -> None:
+    """Smaller: live ``play`` sends the camera the HTML export uses (one build_scene).
+
+    Checked in a live Meshcat session too (a Chromium screenshot over the DevTools
+    protocol after real time shows the framed arm); here the commands are compared.
+    """
+    pytest.importorskip("meshcat")
+    import meshcat
+    import umsgpack
+
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+    from tsctl.viewer import play
+    from tsctl.viewer.html import HtmlWindow
+    from tsctl.viewer.scene import build_scene
+
+    robot = tsctl.load_robot("ur5")
+    reference = tsctl.Reference(Circle(center=robot.q_initial, radius=0.5, speed=2.0,
+                                       joints=(1, 2)), PaperTiming())
+    result = tsctl.simulate(tsctl.ComputedTorque(robot, reference), robot, duration=0.05)
+    key = ("set_property", "/Cameras/default/rotated/<object>", "position")
+    live, export = HtmlWindow(), HtmlWindow()
+    play([result], robot, viewer=meshcat.Visualizer(window=live), wait=False, speed=100.0)
+    build_scene(meshcat.Visualizer(window=export), [result], robot)
+    positions = [umsgpack.unpackb(w._records[key][1])["value"] for w in (live, export)]
+    assert positions[0] == positions[1]
+    assert 0.5 < float(np.linalg.norm(positions[0])) < 10.0  # [m] near the arm, not the default
