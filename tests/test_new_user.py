@@ -369,3 +369,18 @@ def test_live_play_places_the_camera_like_the_html_export() -> None:
     positions = [umsgpack.unpackb(w._records[key][1])["value"] for w in (live, export)]
     assert positions[0] == positions[1]
     assert 0.5 < float(np.linalg.norm(positions[0])) < 10.0  # [m] near the arm, not the default
+
+
+def test_a_missing_texture_is_said(tmp_path: Path) -> None:
+    """HTML export: an OBJ whose MTL names a texture that is not there warns, naming it."""
+    pytest.importorskip("meshcat")
+    from tsctl.exceptions import MissingMeshWarning
+    from tsctl.viewer.geometry import Part
+    from tsctl.viewer.objects import part_object
+
+    (tmp_path / "m.mtl").write_text("newmtl a\nmap_Kd gone.png\n")
+    (tmp_path / "m.obj").write_text("mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    part = Part(kind="mesh", name="m", joint=1, placement=np.eye(4), color=(1, 1, 1, 1),
+                mesh_path=str(tmp_path / "m.obj"), scale=(1.0, 1.0, 1.0))
+    with pytest.warns(MissingMeshWarning, match="gone.png"):
+        part_object(part)

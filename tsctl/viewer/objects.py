@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import base64
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
 import meshcat.geometry as mg
 import numpy as np
 
+from ..exceptions import MissingMeshWarning
 from .geometry import Part
 
 # meshcat cylinders run along y, URDF cylinders along z: rotate +90 deg about x.
@@ -89,12 +91,21 @@ def _data_uri(path: Path) -> str:
 
 
 def _textures(names: list[str], folder: Path) -> dict[str, str]:
-    """``data:`` URIs of the texture files ``names`` found in ``folder``, by name."""
-    out = {}
+    """``data:`` URIs of the texture files ``names`` found in ``folder``, by name.
+
+    A texture that is not there is left out with a :class:`MissingMeshWarning` (the
+    page would otherwise fail to load it and draw the mesh untextured).
+    """
+    out, missing = {}, []
     for name in dict.fromkeys(names):
         path = folder / name
         if path.is_file():
             out[name] = _data_uri(path)
+        else:
+            missing.append(name)
+    if missing:
+        warnings.warn(f"textures not found in {folder}: {', '.join(missing)}; the meshes that "
+                      "use them are drawn without", MissingMeshWarning, stacklevel=4)
     return out
 
 
