@@ -14,8 +14,11 @@ row too, with its status and a one-line reason:
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import time
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,7 +55,7 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
     try:
         base = Path(task.base_dir) if task.base_dir is not None else None
         scenario = from_dict(run.scenario, base_dir=base)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _quiet():
             warnings.simplefilter("ignore")  # assumption (3) warnings: the same each run
             result = run_scenario(scenario, figures=False)[run.controller]
         row.update(outcome(result, scenario.metrics_window, task.success))
@@ -69,6 +72,18 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
                    success=False)
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """The ``tsctl`` logger off during a run: a failure is the row's reason, not a log line."""
+    logger = logging.getLogger("tsctl")  # its level governs every tsctl.* logger
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def outcome(result: Result, window: float | None, success: Success) -> dict[str, Any]:
