@@ -107,17 +107,18 @@ def test_sticking_joints_end_exactly_at_rest():
 @given(st.integers(0, 10**6), st.integers(1, 8), st.sampled_from([1e-4, 1e-3, 1.0]),
        st.booleans())
 def test_compiled_solver_repeats_the_numpy_solver(seed, n, scale, warm):
-    """The compiled solver gives the numpy solver's forces, bit for bit up to 3 joints.
+    """The compiled solver gives the numpy solver's forces, bit for bit up to 2 joints.
 
-    With more joints they agree to rounding: numpy and scipy (whose LAPACK numba calls)
-    may link different OpenBLAS builds, whose gesv differ in the last bits from 4
-    unknowns up. The paper arm has two joints.
+    With more joints they agree to rounding: numpy and scipy (whose BLAS and LAPACK numba
+    calls) link different OpenBLAS builds, whose products of a sticking subset's rows and
+    whose gesv can differ in the last bits (290 of 60,000 random 3-joint problems did).
+    The paper arm has two joints.
     """
     W, v_free, f_pos, f_neg = problem(seed, n, scale)
     guess = np.random.default_rng(seed + 2).uniform(-f_neg, f_pos) if warm else None
     f, v_plus = solve_coulomb(W, v_free, f_pos, f_neg, guess)
     f_ref, v_ref = numpy_solve_coulomb(W, v_free, f_pos, f_neg, guess)
-    if n <= 3:
+    if n <= 2:
         assert np.array_equal(f, f_ref) and np.array_equal(v_plus, v_ref), (f - f_ref)
     else:
         np.testing.assert_allclose(f, f_ref, rtol=1e-10, atol=1e-12)

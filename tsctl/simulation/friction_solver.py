@@ -26,8 +26,9 @@ projected Gauss-Seidel remains as a last resort.
 The solver is compiled with numba (:func:`coulomb_forces`, called by the plant's
 kernel). Its products and its linear solve are numpy's ``np.dot`` and
 ``np.linalg.solve``, which numba maps to the same BLAS ``gemv``/``ddot`` and LAPACK
-``gesv`` routines numpy calls, so that it repeats the earlier numpy solver's arithmetic
-(``tests/test_friction_solver.py`` checks the agreement bit for bit).
+``gesv`` routines numpy calls, so that it repeats the earlier numpy solver's arithmetic:
+bit for bit on one or two joints, to rounding on more, where numpy's and scipy's OpenBLAS
+builds may differ in the last bits (``tests/test_friction_solver.py``).
 """
 
 from __future__ import annotations
