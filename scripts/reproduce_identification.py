@@ -5,8 +5,9 @@ Runs ``lookahead`` with and without ``--adapt`` (:meth:`tsctl.control.Controller
 inertias are the estimate's times 1.2, 0.7 and 1.5 (the estimate is not told), the
 time-scaling controller with ``--adapt`` on the +20 % plant, the Panda on a
 torque-limited circle with an unknown 3 kg payload at the tool, and the +20 % case
-with the realistic measurement chain. It prints the generated Markdown block of
-``docs/results.md`` (between its own markers) and writes
+with the realistic measurement chain (with the fixed estimate, with the plant's
+own model: what the chain leaves to any model, and with ``--adapt``). It prints the
+generated Markdown block of ``docs/results.md`` (between its own markers) and writes
 ``docs/figures/identification.png``, and the table of identifiable parameter
 combinations of every shipped robot in ``docs/method.md``; ``--write-docs`` rewrites
 both blocks in place,
@@ -58,6 +59,7 @@ class Case:
     adapt: bool = True
     sensing: str | None = None
     settle: float = 3.0  # [s], saturated steps are counted after this time
+    told: bool = False  # the controller is given the plant's own model (a reference row)
 
 
 CASES = (
@@ -70,6 +72,10 @@ CASES = (
     Case("paper, ×0.7", "citedi_2dof", tsctl.ModelError(mass_scale=0.7)),
     Case("paper, ×1.5", "citedi_2dof", tsctl.ModelError(mass_scale=1.5), adapt=False),
     Case("paper, ×1.5", "citedi_2dof", tsctl.ModelError(mass_scale=1.5)),
+    Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         adapt=False, sensing="realistic"),
+    Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         adapt=False, sensing="realistic", told=True),
     Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
          sensing="realistic"),
     Case("Panda, 3 kg payload", "panda", tsctl.ModelError(payload_mass=3.0), adapt=False),
@@ -94,17 +100,19 @@ def run(case: Case) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Robot]:
     robot = tsctl.load_robot(case.robot)
     estimate, plant = tsctl.estimate_and_plant(robot, case.error)
     gains = tsctl.TrackingGains(kp=400.0, kv=40.0) if robot.dof > 2 else None
-    controller = CONTROLLERS[case.controller](estimate, reference(robot), gains=gains)
+    model = plant if case.told else estimate
+    controller = CONTROLLERS[case.controller](model, reference(robot), gains=gains)
     if case.adapt:
         controller.adapt()
     sensing = sensing_preset(case.sensing, plant) if case.sensing else None
     return tsctl.simulate(controller, plant, duration=DURATION, sensing=sensing), estimate, plant
 
 
-def mass_error(result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Robot) -> float:
+def mass_error(case: Case, result: tsctl.Result, estimate: tsctl.Robot,
+               plant: tsctl.Robot) -> float:
     """Max over random configurations of ‖M̂ − M‖₂/‖M‖₂, M̂ the model in use at 3 s."""
     a = result.adaptation
-    theta = dynamic_parameters(estimate.model)
+    theta = dynamic_parameters((plant if case.told else estimate).model)
     if a:
         theta = a["theta"][np.flatnonzero(a["t"] <= IDENTIFIED_BY + 1e-9)[-1]]
     model = model_with(estimate.model, theta)
@@ -123,11 +131,12 @@ def row(case: Case, result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Ro
     m = result.metrics(WINDOW)
     late = int(result.saturated[result.t >= case.settle].any(axis=1).sum())
     margin = f"{result.adaptation['margin'][-1]:.3f}" if result.adaptation else "—"
-    name = case.controller + (" --adapt" if case.adapt else "")
+    name = case.controller + (" --adapt" if case.adapt else "") + (
+        " (plant's model)" if case.told else "")
     ratio = f"{m.optimum_ratio:.3f}" if m.optimum_ratio is not None else "—"
     return (f"| {case.label} | {name} | {late} (t ≥ {case.settle:g} s) | "
             f"{100 * result.saturated.any(axis=1).mean():.1f} | {m.rms_error:.4f} | {ratio} | "
-            f"{100 * mass_error(result, estimate, plant):.2f} | {margin} |")
+            f"{100 * mass_error(case, result, estimate, plant):.2f} | {margin} |")
 
 
 def render_block(rows: list[str]) -> str:

@@ -176,7 +176,7 @@ def test_lookahead_adapt_on_the_paper_circle(lookahead_plus_20):
     """Lookahead --adapt on the paper's circle, plant +20 %, meets the targets.
 
     No saturated step after 2 s, RMS error of the last 3 s ≤ 0.005 rad, mean path speed
-    ≥ 0.95 of the true optimum (measured: 0 steps, 0.0024 rad, 0.978).
+    ≥ 0.95 of the true optimum (measured: 0 steps, 0.0020 rad, 0.982).
     """
     _, _, res = lookahead_plus_20
     m = res.metrics(3.0)
@@ -189,7 +189,7 @@ def test_lookahead_adapt_on_the_paper_circle(lookahead_plus_20):
 def test_lookahead_adapt_identifies_the_mass_matrix(lookahead_plus_20):
     """By t = 3 s the model in use has ‖M̂ − M‖ ≤ 1 % of ‖M‖.
 
-    At 10 random configurations (measured 0.2 %); the estimate it started from is 20 %
+    At 10 random configurations (measured 0.13 %); the estimate it started from is 20 %
     off.
     """
     est, plant, res = lookahead_plus_20
@@ -202,10 +202,10 @@ def test_lookahead_adapt_identifies_the_mass_matrix(lookahead_plus_20):
 @pytest.mark.slow
 @pytest.mark.parametrize("scale", [0.7, 1.5])
 def test_lookahead_adapt_optimistic_and_pessimistic(scale):
-    """Plant masses ×0.7 (an optimistic estimate) and ×1.5 meet the targets.
+    """Plant masses ×0.7 (a pessimistic estimate) and ×1.5 (optimistic) meet the targets.
 
     No saturated step after 3 s and RMS ≤ 0.01 rad over the last 3 s (measured: 0 and
-    0.0037 rad, 0 and 0.0009 rad).
+    0.0028 rad, 0 and 0.0015 rad).
     """
     est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"),
                                           tsctl.ModelError(mass_scale=scale))
@@ -219,7 +219,7 @@ def test_lookahead_adapt_panda_payload():
     """Panda with an unknown 3 kg payload at the tool meets the targets.
 
     Torque-limited circle in joints 1 and 3: no saturated step after 3 s, RMS ≤ 0.01 rad,
-    optimum_ratio ≥ 0.9 (measured: 0, 0.0038 rad, 0.986).
+    optimum_ratio ≥ 0.9 (measured: 0, 0.0055 rad, 0.921).
     """
     r = robot("panda")
     est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(payload_mass=3.0))
@@ -232,24 +232,64 @@ def test_lookahead_adapt_panda_payload():
     assert m.optimum_ratio >= 0.9, m.optimum_ratio
 
 
-@pytest.mark.slow
-def test_an_unexplained_measurement_is_not_trusted():
-    """A measurement the model cannot explain leaves the controller's estimate alone.
-
-    Through the realistic sensing chain (2000-count encoders, a lagging filtered
-    velocity) the identified model does not explain the measured torques to 1 % of the
-    limits, so the controller keeps its own estimate and the conservative margin.
-    """
+@pytest.fixture(scope="module")
+def lookahead_realistic():
+    """Lookahead --adapt, paper's circle, plant +20 %, realistic sensing chain (10 s)."""
     from tsctl.simulation import sensing_preset
 
     est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
-    controller = tsctl.TimeScalingController(est, paper_reference())
+    from tsctl.control import CONTROLLERS
+
+    controller = CONTROLLERS["lookahead"](est, paper_reference())
     controller.adapt()
-    res = tsctl.simulate(controller, plant, duration=3.0,
+    res = tsctl.simulate(controller, plant, duration=10.0,
                          sensing=sensing_preset("realistic", plant))
+    return est, plant, res
+
+
+@pytest.mark.slow
+def test_lookahead_adapt_through_the_realistic_chain(lookahead_realistic):
+    """The paper's case through the realistic sensing chain meets the targets.
+
+    Quantised encoders (2000 counts/rev), one period of delay, a 50 Hz filtered
+    velocity, a 14-bit D/A: the identifier fits the measured q itself (centred local
+    polynomial, commands aligned with the delay) and discounts the quantisation noise,
+    so the model is trusted and right. No saturated step after 3 s, RMS over the last
+    3 s ≤ 0.01 rad (measured: 0 and 0.0090 rad; the fixed estimate: 0.116 rad, the
+    plant's own model through the chain: 0.0100), ‖M̂ − M‖ ≤ 1 % by t = 3 s (measured
+    0.5 %).
+    """
+    est, plant, res = lookahead_realistic
     a = res.adaptation
-    rule = controller.adaptation.options.margin
-    assert np.all(a["margin"] == rule.low)
-    assert np.all(a["residual"][-1] > rule.trust * est.torque_limit * 0.5)
-    np.testing.assert_array_equal(dynamic_parameters(controller.estimate.model),
-                                  dynamic_parameters(est.model))
+    k = np.flatnonzero(a["t"] <= 3.0 + 1e-9)[-1]
+    assert _spectral_mass_error(est, plant, a["theta"][k]) <= 0.01
+    assert not res.saturated[res.t >= 3.0].any()
+    assert res.metrics(3.0).rms_error <= 0.01, res.metrics(3.0).rms_error
+    assert a["margin"][-1] > 0.9
+
+
+def test_the_identifier_does_not_use_the_velocity_estimate():
+    """The identifier's samples depend on the measured q and the commands only.
+
+    Feeding it garbage velocities changes nothing; its smoothed q̇ of a quantised ramp
+    is the ramp's speed within the quantisation's reach.
+    """
+    from tsctl.identification import Identifier
+
+    r = robot("citedi_2dof")
+    rng = np.random.default_rng(0)
+    t = np.arange(400) * 1e-3
+    q = np.c_[np.sin(3 * t), 0.5 + 2.0 * t]
+    q = np.round(q / (2 * np.pi / 2000)) * (2 * np.pi / 2000)  # 2000 counts/rev
+    u = rng.normal(size=(t.size, 2))
+    outs = []
+    for v in (np.zeros(2), None):
+        ident = Identifier(r, 1e-3)
+        for k in range(t.size):
+            ident.observe(q[k], rng.normal(size=2) * 100 if v is None else v, u[k])
+        outs.append((ident.estimator.info.copy(), ident.estimator.eta.copy()))
+    np.testing.assert_array_equal(outs[0][0], outs[1][0])
+    np.testing.assert_array_equal(outs[0][1], outs[1][1])
+    _, v_fit, _, sigma = ident.fit.sample()
+    assert abs(v_fit[1] - 2.0) < 0.01
+    assert 0.5 < sigma[1] / (2 * np.pi / 2000 / np.sqrt(12)) < 1.5

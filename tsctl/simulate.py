@@ -89,6 +89,9 @@ def simulate(
     q_start = reference.path.evaluate(reference.timing.s_start)[0] if q0 is None else q0
     sim = Simulator(plant, rate=controller.rate, substeps=substeps)
     sim.reset(q_start, np.zeros(plant.dof) if v0 is None else v0)
+    if getattr(controller, "adaptation", None) is not None:  # the identifier's sample times
+        controller.adaptation.identifier.set_timing(
+            0 if sensing is None else int(sensing.delay), 0.5 / substeps)
     controller.reset()
     chain = _Chain(sensing, plant, controller.rate, steps, sim.q, sim.v)
     run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures)

@@ -13,13 +13,13 @@ and so β1, β2 (18)-(19) follow the identified model from the next step on.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..exceptions import ConfigError
-from .constrained import ConstrainedMode
+from .constrained import ConstrainedMode, drain
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
 from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
@@ -101,41 +101,80 @@ class Adaptation:
         self._applied: np.ndarray | None = None  # the identified x in the model, if any
         self._notified: float | None = None  # μ of the last on_update
         self._k = 0
+        self._job: Generator[None, None, None] | None = None  # the update under way
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
                                                       "margin")}
 
     def observe(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
-        """After the step at ``t``: its measurement and the command applied since."""
-        self.identifier.observe(q, v, u_applied)
+        """After the step at ``t``: its measurement and the command applied since.
+
+        A model update due now starts here and runs in parts, one per step on the
+        steps without a part of the identifier's sample (:meth:`phases`), so that no
+        step pays for a whole update.
+        """
+        busy = self.identifier.observe(q, v, u_applied)  # a part of a sample done
         self._k += 1
         if self._k % self.every == 0:
-            self.update(t + self.dt)
+            if self._job is not None:  # the last update is still running: finish it
+                drain(self._job)
+            self._job = self.phases(t + self.dt)
+        if self._job is not None and not busy:
+            try:
+                next(self._job)
+            except StopIteration:
+                self._job = None
 
     def update(self, t: float) -> None:
-        """Solve x̂, take its physical mode, use it if trusted, and log."""
+        """A whole model update at once (:meth:`phases`, drained)."""
+        drain(self.phases(t))
+
+    def phases(self, t: float) -> Generator[None, None, None]:
+        """Solve x̂, take its physical mode, use it if trusted, and log; in parts.
+
+        Yields between the parts: the solve, each trial of the physical mode's iteration
+        (:meth:`.ConstrainedMode.steps`), the evidence, then each part of the
+        controller's update (``on_update`` may return a generator, e.g. a viable set
+        refreshed in parts). The estimate takes the new parameters in the same part as
+        the controller's last one, so that the model and what was computed from it
+        change at the same step.
+        """
         ident, rule = self.identifier, self.options.margin
         est = ident.estimator
         z_hat = (est.solve() - est.x0) / est.scale
-        x = self.mode.solve(z_hat, est.information())  # physical posterior mode
+        yield
+        x = yield from self.mode.steps(z_hat, est.information())  # physical posterior mode
+        yield
         std = ident.prediction_std()
         n, limit = ident.n, self.torque_limit
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
-        self.trusted = rule.trusted(residual, limit, ident.rows_used, n)
-        margin = rule.margin(std, residual, limit, ident.rows_used, n) if self.trusted \
-            else rule.low
+        noise = ident.noise_rms()  # the part of it the measurement noise explains
+        self.trusted = rule.trusted(residual, limit, ident.rows_used, n, noise, std,
+                                    self._applied is not None)
+        margin = rule.margin(std, residual, limit, ident.rows_used, n, noise) \
+            if self.trusted else rule.low
+        margin = min(margin, self.margin + rule.rise * self.options.update_period)
         moved = self.trusted
+        friction = None
         if moved:
             friction = friction_from(x[ident.inertial:]) if ident.known_friction is None \
                 else None
-            self.estimate.set_parameters(x[:ident.inertial], friction)
-            self.theta = np.r_[x[:ident.inertial], friction_parameters(self.estimate.friction)]
+            self.theta = np.r_[x[:ident.inertial],
+                               friction_parameters(friction or self.estimate.friction)]
             self._applied = x
         if self._applied is None:  # no model identified yet: the controller's own
             self.margin = margin
         elif moved or self._notified is None or abs(margin - self._notified) > MARGIN_STEP:
             self.margin = self._notified = margin
             if self.on_update is not None:
-                self.on_update(self.theta, self.margin)
+                parts = self.on_update(self.theta, self.margin)
+                if parts is not None:
+                    yield
+                    yield from _until_last(parts)
+        if moved:
+            self.estimate.set_parameters(x[:ident.inertial], friction)
+        self._log_update(t, residual, std)
+
+    def _log_update(self, t: float, residual: np.ndarray, std: np.ndarray) -> None:
         log = self._log
         log["t"].append(t)
         log["theta"].append(self.theta)
@@ -147,10 +186,23 @@ class Adaptation:
         """History at the update times.
 
         ``t`` (K,) [s], ``theta`` (K, 10·nb + 3n): θ as the model used it (projected)
-        and the friction, ``residual`` and ``std`` (K, n) [N·m], ``margin`` (K,).
+        and the friction, ``residual`` and ``std`` (K, n) [N·m], ``margin`` (K,). An
+        update still under way is finished first.
         """
+        if self._job is not None:
+            drain(self._job)
+            self._job = None
         n, p = self.identifier.n, self.identifier.inertial + 3 * self.identifier.n
         shapes = {"t": (0,), "theta": (0, p), "residual": (0, n), "std": (0, n),
                   "margin": (0,)}
         return {k: np.array(v, dtype=float) if v else np.zeros(shapes[k])
                 for k, v in self._log.items()}
+
+
+def _until_last(parts: Iterator[object]) -> Generator[None, None, None]:
+    """Run ``parts``, yielding between them but not after the last.
+
+    What follows the last part so runs in the same step.
+    """
+    for _ in parts:
+        yield

@@ -25,11 +25,15 @@ the answer.
 
 from __future__ import annotations
 
+from collections.abc import Generator
+from typing import TypeVar
+
 import numpy as np
 
 from .consistency import from_pseudo_inertia, pseudo_inertia
 from .parameters import BODY
 
+T = TypeVar("T")
 _TRIL = np.tril_indices(4)  # the 10 entries of L, row by row
 _RANGE = np.arange(4)
 _UNIT = np.zeros((10, 4, 4))
@@ -107,21 +111,35 @@ class ConstrainedMode:
 
     def solve(self, z_hat: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """X of :math:`z^\\star` for the estimate ``z_hat`` with information ``lam`` (Λ)."""
+        return drain(self.steps(z_hat, lam))
+
+    def steps(self, z_hat: np.ndarray, lam: np.ndarray) -> Generator[None, None, np.ndarray]:
+        """:meth:`solve` in parts; returns x.
+
+        Yields after the physical test, the first evaluation of z(p), and within each
+        trial step of the damped Gauss-Newton iteration between its linear solve and
+        its evaluation of z(p).
+        """
         x_hat = self.x0 + self.scale * z_hat
-        if all(np.linalg.eigvalsh(pseudo_inertia(x_hat[i:i + BODY])).min() > e
-               for i, e in zip(range(0, self.inertial, BODY), self.eps, strict=True)):
+        physical = all(np.linalg.eigvalsh(pseudo_inertia(x_hat[i:i + BODY])).min() > e
+                       for i, e in zip(range(0, self.inertial, BODY), self.eps, strict=True))
+        if physical:
             self._p, self._free = self._parameters(x_hat), z_hat[self.inertial:].copy()
             return x_hat
+        yield
         p, free = self._p, self._free
         z, jac = self._z(p, free)
         cost = (z - z_hat) @ lam @ (z - z_hat)
         damping = 1e-6
+        yield
         for _ in range(self.iterations):
             H = jac.T @ lam @ jac
             g = jac.T @ (lam @ (z - z_hat))
             while True:
+                yield
                 step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), -g)
                 p_new, f_new = p + step[:p.size], free + step[p.size:]
+                yield
                 z_new, jac_new = self._z(p_new, f_new)
                 new = (z_new - z_hat) @ lam @ (z_new - z_hat)
                 if new <= cost or damping > 1e6:  # False for NaN: damp more
@@ -136,3 +154,12 @@ class ConstrainedMode:
                 break
         self._p, self._free = p, free
         return self.x0 + self.scale * z
+
+
+def drain(steps: Generator[None, None, T]) -> T:
+    """Run a generator of parts to its end; its return value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value

@@ -1,17 +1,26 @@
-"""The online identifier: measured q, the velocity estimate and the applied command in, x̂ out.
+"""The online identifier: measured q and the applied command in, x̂ out.
 
-Each control step it is given what a real controller has: the measurement of the step
-(q and the velocity estimate q̇ it was given) and the command the actuator delivered over
-the period that followed, :math:`\\tau = K\\,\\mathrm{sat}(u)` (27) read back from
-the D/A. Every ``decimation`` steps it evaluates the momentum regressors
-(:mod:`.regressor`), adds a filtered row per joint (:mod:`.filter`) to the estimator
-(:mod:`.estimator`), and keeps the last ``WINDOW`` samples' rows, on which
-:meth:`Identifier.residual_rms` tells how well a parameter vector explains the recent
-measurements.
+Each control step it is given what a real controller has: the measured q of the step
+and the command the actuator delivered over the period that followed,
+:math:`\\tau = K\\,\\mathrm{sat}(u)` (27) read back from the D/A. It does not use the
+controller's velocity estimate (lagged by its filter, noisy from the quantised q): not
+being in the control path, it works ``h`` steps in the past, where a centred local
+polynomial fit (Savitzky-Golay, :mod:`.smoothing`) of the measured q over
+:math:`[k - 2h, k]` gives :math:`q` and :math:`\\dot q` at :math:`k - h` without lag.
+The measurement is ``delay`` periods old (:class:`tsctl.simulation.Sensing`), so the
+sample of measurement index :math:`k - h` is the plant at step :math:`k - h - d`, and
+its torques are the commands applied then. Every ``decimation`` steps it evaluates the
+momentum regressors (:mod:`.regressor`) there, adds a filtered row per joint
+(:mod:`.filter`) to the estimator (:mod:`.estimator`), and keeps the last ``WINDOW``
+samples' rows, on which :meth:`Identifier.residual_rms` tells how well a parameter
+vector explains the recent measurements and :meth:`Identifier.noise_rms` how much of
+that the measurement noise explains.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +31,7 @@ from .estimator import ParameterEstimator
 from .filter import MomentumFilter
 from .parameters import dynamic_parameters, friction_parameters, prior_scale
 from .regressor import MomentumRegressor, friction_regressor
+from .smoothing import LocalFit
 
 WINDOW = 50  # samples kept for the residual test (0.25 s at 200 Hz)
 
@@ -44,27 +54,69 @@ class IdentificationOptions:
     prior:
         Prior standard deviation relative to the body's scale (:func:`.prior_scale`).
     noise:
-        Row error standard deviation relative to :math:`\\tau^{max}`.
+        Row error standard deviation relative to :math:`\\tau^{max}`, besides the
+        measurement noise the fit finds (:meth:`Identifier.noise_rms`).
     forgetting:
         Data forgetting ρ per sample (1: none; the prior is never forgotten).
+    smoothing:
+        Half width h of the centred fit of q [s] (:mod:`.smoothing`); the samples are
+        this much (plus the measurement delay) in the past.
+    order:
+        Degree of the fit's polynomial.
     """
 
     sample_rate: float = 200.0
-    cutoff: float = 20.0
+    cutoff: float = 5.0
     stick_velocity: float = 0.05
     friction: bool = True
     prior: float = 1.0
     noise: float = 0.002
     forgetting: float = 1.0
+    smoothing: float = 0.05
+    order: int = 3
 
     def __post_init__(self) -> None:
-        for name in ("sample_rate", "cutoff", "stick_velocity", "prior", "noise"):
+        for name in ("sample_rate", "cutoff", "stick_velocity", "prior", "noise",
+                     "smoothing"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise ConfigError(f"identification {name} must be a finite number > 0, "
                                   f"got {value!r}")
         if not 0.0 < self.forgetting <= 1.0:
             raise ConfigError(f"forgetting must be in (0, 1], got {self.forgetting}")
+        if not (isinstance(self.order, int) and 1 <= self.order <= 5):
+            raise ConfigError(f"identification order must be an integer in [1, 5], got "
+                              f"{self.order!r}")
+
+
+def row_noise_gain(c1: np.ndarray, decimation: int, a: float, period: float
+                   ) -> tuple[float, float]:
+    r"""Noise of a filtered momentum row per unit :math:`\sigma_q` and inertia, and κ.
+
+    The rows hold :math:`F[(p_j - p_{j-1})/T]` (:mod:`.filter`) with
+    :math:`p_j = M\dot{\bar q}_j`, :math:`\dot{\bar q}_j = c_1^T w_j`: for white
+    measurement noise of standard deviation :math:`\sigma_q` the row's noise is
+    :math:`M\,n`, :math:`n = g^T\epsilon`, with g the sum over the filter's memory of
+    :math:`(1 - a)a^m` times the difference of two fits ``decimation`` steps apart,
+    over T. Returns :math:`\|g\|` [1/s²] and
+    :math:`\kappa = 1 + 2\sum_{l \ge 1}\rho_l`, ρ the correlation of rows l samples
+    apart: κ rows count as one in the estimator.
+    """
+    terms = max(1, int(math.ceil(math.log(1e-6) / math.log(a)))) if 0 < a < 1 else 1
+    width = c1.size
+    diff = np.zeros(width + decimation)
+    diff[decimation:] += c1  # the newer fit (index 0 = the oldest measurement)
+    diff[:width] -= c1
+    diff /= period
+    length = diff.size + decimation * (2 * terms + 1)
+    g = np.zeros(length)
+    for m in range(terms):
+        start = length - diff.size - m * decimation
+        g[start:start + diff.size] += (1.0 - a) * a ** m * diff
+    norm2 = float(g @ g)
+    rho = [float(g[:-lag * decimation] @ g[lag * decimation:]) / norm2
+           for lag in range(1, length // decimation)]
+    return math.sqrt(norm2), max(1.0, 1.0 + 2.0 * sum(rho))
 
 
 class Identifier:
@@ -92,41 +144,117 @@ class Identifier:
         if o.friction:
             x0 = np.r_[x0, friction_parameters(robot.friction)]
         self.regressor = MomentumRegressor(robot.model, robot.pin_q)
-        self.filter = MomentumFilter(n, x0.size, self.decimation * dt, o.cutoff)
-        noise = o.noise * robot.torque_limit
+        self._mass = (robot.model, robot.model.createData(), robot.pin_q)
+        period = self.decimation * dt
+        self.filter = MomentumFilter(n, x0.size, period, o.cutoff)
+        half = max(o.order, int(round(o.smoothing / dt)))
+        self.fit = LocalFit(n, half, o.order, dt)
+        self.set_timing(0, 0.5)
+        self.noise_gain, self.correlation = row_noise_gain(self.fit.c1, self.decimation,
+                                                           self.filter.a, period)
+        self.floor = o.noise * np.asarray(robot.torque_limit, dtype=float)
         self.estimator = ParameterEstimator(
             x0, prior_scale(robot.model, robot.torque_limit, o.prior,
-                            robot.friction if o.friction else None), noise,
+                            robot.friction if o.friction else None), self.floor,
             o.forgetting ** self.decimation)
         self.reset()
+
+    def set_timing(self, delay: int, lead: float) -> None:
+        r"""How the measured q is timed; resets the samples.
+
+        ``delay`` d [periods]: the measurement's delay (the sensing chain's). ``lead``
+        δ [periods]: how far the velocity :math:`(q[k+1] - q[k])/\Delta t` that moved
+        the plant over a period is ahead of the period's middle: 0 for a plant in
+        continuous time, :math:`1/(2s)` for semi-implicit Euler on s sub-steps
+        (:class:`tsctl.simulation.Simulator`; 0.5 at the control rate). The torque of a
+        sample's interval is then the mean of its ``decimation`` + 1 commands with the
+        weights :math:`[\tfrac12 - \delta, 1, \dots, 1, \tfrac12 + \delta]`.
+        """
+        if not (isinstance(delay, (int, np.integer)) and delay >= 0):
+            raise ConfigError(f"measurement delay must be a whole number >= 0, got {delay!r}")
+        if not 0.0 <= lead <= 0.5:
+            raise ConfigError(f"velocity lead must be in [0, 0.5] periods, got {lead!r}")
+        self.delay, self.lead = int(delay), float(lead)
+        weights = np.ones(self.decimation + 1)
+        weights[0], weights[-1] = 0.5 - lead, 0.5 + lead
+        self.torque_kernel = np.convolve(self.fit.kernel, weights) / self.decimation
+        if hasattr(self, "_u"):
+            self.reset()
 
     def reset(self) -> None:
         """Back to the prior, no samples."""
         self.estimator.reset()
         self.filter.reset()
-        self._count = 0
-        self._acc = np.zeros(self.n)  # Σ sat(u) over the interval
-        self._vmin = np.full(self.n, np.inf)  # min of sign(q̇_start)·q̇ over the interval
-        self._sign = np.ones(self.n)
+        self.fit.reset()
+        self._u = np.zeros((self.torque_kernel.size + self.delay + 1, self.n))
+        self._last_min = np.full(self.n, -np.inf)  # min of sign·q̇ over the last window
+        self._last_sign = np.ones(self.n)
         self._friction_last = np.zeros(self.n)
         p = self.estimator.x0.size
         self._phi = np.zeros((WINDOW, self.n, p))  # the last WINDOW samples' rows
         self._y = np.zeros((WINDOW, self.n))
         self._rows = np.zeros((WINDOW, self.n), dtype=bool)
+        self._noise = np.zeros((WINDOW, self.n))  # the rows' measurement-noise std [N·m]
         self._slot = 0
         self.rows_used = 0
+        self._stages: Iterator[bool] | None = None  # the sample under way
 
     def observe(self, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> bool:
-        """One control step; returns whether a regression sample was taken."""
-        np.minimum(self._vmin, v * self._sign, out=self._vmin)
-        sampled = self._count == 0
-        if sampled:
-            self._sample(q, v)
-        self._acc += u_applied
-        self._count = (self._count + 1) % self.decimation
-        return sampled
+        """One control step; returns whether it did a part of a regression sample.
 
-    def _sample(self, q: np.ndarray, v: np.ndarray) -> None:
+        A sample is taken in three parts on successive steps (:meth:`_sample`: the
+        fit, the regressors, the rows), so that no step pays for all of it. ``v`` (the
+        controller's velocity estimate) is not used (module doc).
+        """
+        fit = self.fit
+        fit.push(q)
+        self._u[(fit.count - 1) % self._u.shape[0]] = u_applied
+        start = max(fit.size, self._u.shape[0])
+        if fit.count >= start and (fit.count - start) % self.decimation == 0:
+            if self._stages is not None:  # not finished (decimation < 3): finish it now
+                for _ in self._stages:
+                    pass
+            self._stages = self._sample()
+        if self._stages is None:
+            return False
+        if next(self._stages, True):
+            self._stages = None
+        return True
+
+    def _torque(self) -> np.ndarray:
+        r"""The k-smoothed mean command of the sample's interval (:mod:`.smoothing`).
+
+        :math:`\sum_j \kappa_j u_j`, κ the fit's kernel k convolved with the trapezoid
+        of the interval's ``decimation`` periods, over the commands applied while the
+        plant was at the window's states: measured ``delay`` periods later, so the
+        newest is ``delay + 1`` steps old.
+        """
+        size, newest = self._u.shape[0], self.fit.count - 1
+        ages = self.delay + self.torque_kernel.size - np.arange(self.torque_kernel.size)
+        return self.torque_kernel @ self._u[(newest - ages) % size]
+
+    def _valid(self, velocities: np.ndarray) -> np.ndarray:
+        """Rows whose Coulomb term is known.
+
+        One sign, faster than v_stick, over the interval's two windows (the span of the
+        smoothed torque).
+        """
+        sign = np.where(velocities[self.fit.half] >= 0.0, 1.0, -1.0)
+        low = (velocities * sign).min(axis=0)
+        valid = (np.minimum(low, self._last_min) > self.options.stick_velocity) & (
+            sign == self._last_sign)
+        self._last_min, self._last_sign = low, sign
+        return valid
+
+    def _sample(self) -> Iterator[bool]:
+        """The sample at the window's centre, in three parts.
+
+        Yields ``False`` between them, ``True`` at the end.
+        """
+        q, v, velocities, sigma_q = self.fit.sample()
+        valid = self._valid(velocities)
+        torque = self.gain * self._torque()
+        yield False
         y_p, y_h = self.regressor.terms(q, v)
         if self.known_friction is None:
             p, n = self.inertial, self.n
@@ -138,18 +266,33 @@ class Identifier:
             P, G = y_p, y_h
             f = self.known_friction.torque(v)
             friction, self._friction_last = 0.5 * (self._friction_last + f), f
-        valid = self._vmin > self.options.stick_velocity
-        tau = self.gain * self._acc / self.decimation - friction
-        rows = self.filter.sample(P, G, tau, valid)
+        yield False
+        noise = self._row_noise(q, sigma_q)
+        self.estimator.noise = np.sqrt(self.floor ** 2 + self.correlation * noise ** 2)
+        rows = self.filter.sample(P, G, torque - friction, valid)
         if rows.any():
             self.estimator.add(self.filter.phi, self.filter.y, rows)
             self.rows_used += int(rows.sum())
             k = self._slot
             self._phi[k], self._y[k], self._rows[k] = self.filter.phi, self.filter.y, rows
+            self._noise[k] = noise
             self._slot = (k + 1) % WINDOW
-        self._acc[:] = 0.0
-        self._sign = np.where(v >= 0.0, 1.0, -1.0)
-        self._vmin[:] = np.abs(v)
+        yield True
+
+    def _row_noise(self, q: np.ndarray, sigma_q: np.ndarray) -> np.ndarray:
+        r"""Standard deviation of each joint's row from the measurement noise [N·m].
+
+        :math:`\|g\|\sqrt{\sum_j M_{ij}^2\hat\sigma_{q,j}^2}` (:func:`row_noise_gain`),
+        with the estimate's M at the sample.
+        """
+        if not sigma_q.any():
+            return np.zeros(self.n)
+        model, data, pin_q = self._mass
+        import pinocchio as pin
+
+        M = pin.crba(model, data, pin_q(q))
+        M = np.triu(M) + np.triu(M, 1).T
+        return self.noise_gain * np.sqrt((M * M) @ (sigma_q * sigma_q))
 
     def residual_rms(self, x: np.ndarray) -> np.ndarray:
         r"""RMS per joint of :math:`F[y] - F[\Phi]x` on the recent rows [N·m].
@@ -158,6 +301,15 @@ class Identifier:
         how well the parameters ``x`` explain the recent measurements.
         """
         r = np.where(self._rows, self._y - self._phi @ x, 0.0)
+        count = np.maximum(self._rows.sum(axis=0), 1)
+        return np.sqrt((r * r).sum(axis=0) / count)
+
+    def noise_rms(self) -> np.ndarray:
+        """RMS per joint of the recent rows' measurement noise [N·m].
+
+        The part of :meth:`residual_rms` no parameters can explain.
+        """
+        r = np.where(self._rows, self._noise, 0.0)
         count = np.maximum(self._rows.sum(axis=0), 1)
         return np.sqrt((r * r).sum(axis=0) / count)
 

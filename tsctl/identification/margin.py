@@ -20,9 +20,18 @@ per-grid-point ellipsoid bound) because it costs one small solve per update, not
 per grid point, and because the residual also catches what the covariance cannot:
 unmodelled effects.
 
+The residual counts only the part the measurement noise does not explain,
+:math:`\\bar r_i = \\sqrt{\\max(r_i^2 - \\nu_i^2, 0)}`, with :math:`\\nu_i` the RMS noise
+of the rows propagated from the noise of the measured q that the identifier's fit finds
+(:meth:`.Identifier.noise_rms`): quantisation averages out in the least squares, so it
+must not stop a model the data determine, while a structured misfit (a lag, an
+unmodelled effect) still does.
+
 The same evidence decides whether the identified model is used at all
-(:meth:`MarginRule.trusted`): only once every joint has ``adopt_rows`` rows and its
-residual RMS is below ``trust`` × :math:`\\tau^{max}_i`; until then the controller keeps
+(:meth:`MarginRule.trusted`): only once every joint has ``adopt_rows`` rows, its
+unexplained residual is below ``trust`` × :math:`\\tau^{max}_i` and so is ``sigmas``
+× its posterior standard deviation (the covariance's evidence, with the rows weighted by
+their noise); until then the controller keeps
 the last trusted model (at first its own estimate). A measurement the identifier cannot
 explain (a lagging velocity estimate, unmodelled dynamics) so leaves the controller as
 it would be without adaptation, never with a model fitted to the error.
@@ -55,6 +64,13 @@ class MarginRule:
         Largest residual RMS, relative to :math:`\\tau^{max}`, of a model that is used.
     adopt_rows:
         Rows per joint before an identified model is used.
+    release:
+        Once a model is in use, the identified models stay trusted up to ``release`` ×
+        ``trust`` (hysteresis: a noisy residual near the threshold must not switch the
+        model and the margin back and forth).
+    rise:
+        Fastest rise of μ [1/s] (it falls at once): a plan widens towards the limits
+        over a second or so, not at the first update that trusts a model.
     """
 
     low: float = 0.7
@@ -63,6 +79,8 @@ class MarginRule:
     min_rows: int = 200
     trust: float = 0.01
     adopt_rows: int = 50
+    release: float = 2.0
+    rise: float = 0.25
 
     def __post_init__(self) -> None:
         if not 0.0 < self.low <= self.high <= 1.0:
@@ -71,17 +89,37 @@ class MarginRule:
             raise ConfigError("margin sigmas, min_rows and adopt_rows must be >= 0")
         if not self.trust > 0:
             raise ConfigError(f"trust must be > 0, got {self.trust}")
+        if not self.rise > 0:
+            raise ConfigError(f"margin rise must be > 0 per second, got {self.rise}")
+        if not self.release >= 1:
+            raise ConfigError(f"release must be >= 1, got {self.release}")
+
+    @staticmethod
+    def unexplained(residual_rms: np.ndarray, noise_rms: np.ndarray) -> np.ndarray:
+        r"""The residual the measurement noise :math:`\nu` does not explain [N·m].
+
+        :math:`\bar r_i = \sqrt{\max(r_i^2 - \nu_i^2, 0)}` (module doc).
+        """
+        return np.sqrt(np.maximum(residual_rms ** 2 - noise_rms ** 2, 0.0))
 
     def trusted(self, residual_rms: np.ndarray, torque_limit: np.ndarray, rows: int,
-                n: int) -> bool:
-        """Whether an identified model with these residuals may be used (module doc)."""
+                n: int, noise_rms: np.ndarray | float = 0.0,
+                std: np.ndarray | float = 0.0, in_use: bool = False) -> bool:
+        """Whether an identified model with these residuals may be used (module doc).
+
+        ``in_use``: an identified model is already in use (the bound is ``release`` ×
+        ``trust``).
+        """
+        bound = self.trust * torque_limit * (self.release if in_use else 1.0)
         return rows >= self.adopt_rows * n and bool(
-            np.all(residual_rms <= self.trust * torque_limit))
+            np.all(self.unexplained(residual_rms, np.asarray(noise_rms)) <= bound)
+            and np.all(self.sigmas * np.asarray(std) <= bound))
 
     def margin(self, std: np.ndarray, residual_rms: np.ndarray, torque_limit: np.ndarray,
-               rows: int, n: int) -> float:
+               rows: int, n: int, noise_rms: np.ndarray | float = 0.0) -> float:
         """μ for the given evidence (module doc)."""
         if rows < self.min_rows * n:
             return self.low
-        eps = float(np.max((self.sigmas * std + residual_rms) / torque_limit))
+        r = self.unexplained(residual_rms, np.asarray(noise_rms))
+        eps = float(np.max((self.sigmas * std + r) / torque_limit))
         return float(np.clip(self.high - eps, self.low, self.high))
