@@ -49,8 +49,26 @@ def _targets(node: ast.Import | ast.ImportFrom, package: str, known: set[str]) -
     return found
 
 
+def _parents(target: str, importer: str, root: str) -> set[str]:
+    """The packages Python initialises to import ``target`` from ``importer``.
+
+    Every parent package of ``target`` runs its ``__init__`` first, but for the root
+    package and the packages that hold ``importer`` (already initialised when it runs).
+    """
+    parts = target.split(".")
+    parents = {".".join(parts[:k]) for k in range(2, len(parts))}
+    return {p for p in parents if p != root and not (importer == p
+                                                     or importer.startswith(p + "."))}
+
+
 def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
-    """Module → the tsctl modules it imports anywhere in its source."""
+    """Module → the tsctl modules it imports anywhere in its source.
+
+    An import of ``a.b.c`` is an edge to ``a.b.c`` and to its parent package ``a.b``
+    (whose ``__init__`` Python runs first, :func:`_parents`): a lazy import of
+    ``tsctl.control.x`` from ``tsctl.planning`` runs ``tsctl/control/__init__`` and
+    everything it imports.
+    """
     mods = modules(root)
     known = set(mods)
     graph = {}
@@ -60,6 +78,8 @@ def import_graph(root: Path = PACKAGE) -> dict[str, set[str]]:
         for node in ast.walk(ast.parse(file.read_text(), str(file))):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 edges |= _targets(node, package, known)
+        for target in list(edges):
+            edges |= _parents(target, name, root.name) & known
         graph[name] = edges - {name}
     return graph
 
@@ -93,6 +113,16 @@ def test_the_graph_is_read_from_the_source() -> None:
     assert "tsctl.scenario.controllers" in graph["tsctl.scenario.parse"]
     assert "tsctl.viewer.scene" in graph["tsctl.viewer.playback"]  # a lazy import
     assert "tsctl.control" in graph["tsctl.scenario.controllers"]  # a package __init__
+
+
+def test_an_import_of_a_submodule_runs_its_package() -> None:
+    """``from ..control.lookahead import X`` in tsctl.planning is an edge to tsctl.control."""
+    assert _parents("tsctl.control.lookahead", "tsctl.planning.viable", "tsctl") \
+        == {"tsctl.control"}
+    assert _parents("tsctl.planning.torque_model", "tsctl.planning.viable", "tsctl") == set()
+    graph = import_graph()
+    assert "tsctl.planning" in graph["tsctl.control.lookahead_kernels"]  # viable_kernels
+    assert "tsctl.control" not in graph["tsctl.control.lookahead"]  # its own package
 
 
 def test_find_cycle_finds_one() -> None:

@@ -10,6 +10,7 @@ from scenarios import circle_for, paper_reference, robot
 import tsctl
 from tsctl.control import CONTROLLERS, LookaheadController, TrackingGains
 from tsctl.control.lookahead_kernels import lookahead_bound, select_path_acceleration
+from tsctl.exceptions import ConfigError
 from tsctl.paths import PointToPoint
 from tsctl.planning.viable_kernels import interpolate
 from tsctl.timing import RestToRest
@@ -59,6 +60,31 @@ def test_registered_and_exported():
     """`lookahead` is a controller name of the registry and of the public API."""
     assert CONTROLLERS["lookahead"] is LookaheadController
     assert tsctl.LookaheadController is LookaheadController
+
+
+@pytest.mark.parametrize("name", ["classical", "time-scaling", "lookahead"])
+def test_bad_measurements_are_one_line_config_errors(name):
+    """A q of the wrong joint count, or a NaN in q or v: a one-line ConfigError."""
+    r = robot("citedi_2dof")
+    ctl = CONTROLLERS[name](r, paper_reference())
+    good = np.array([0.9, 0.2])
+    for q, v, text in ((np.zeros(3), np.zeros(3), "2 joints"), (good, np.zeros(1), "2 joints"),
+                       (np.array([math.nan, 0.2]), np.zeros(2), "finite"),
+                       (good, np.array([0.0, math.inf]), "finite")):
+        with pytest.raises(ConfigError, match=text) as info:
+            ctl.step(0.1, q, v)
+        assert "\n" not in str(info.value)
+    assert np.all(np.isfinite(ctl.step(0.1, good, np.zeros(2))))
+
+
+def test_bad_velocity_limit_is_a_config_error():
+    """velocity_limit that is no number per joint: a ConfigError, as for time-scaling."""
+    r = robot("citedi_2dof")
+    for spec in ("abc", [1.0, 2.0, 3.0], -1.0):
+        with pytest.raises(ConfigError, match="velocity limit"):
+            LookaheadController(r, paper_reference(), points=50, velocity_limit=spec)
+    ctl = LookaheadController(r, paper_reference(), points=50, velocity_limit=True)
+    np.testing.assert_array_equal(ctl.velocity_limit, r.velocity_limit)
 
 
 def test_selection_keeps_torque_bounds_first():

@@ -7,8 +7,8 @@ import pytest
 
 import tsctl
 from tsctl.control.scaling_bounds import limit_by_velocity, velocity_scaling_bounds
-from tsctl.control.velocity_limit import resolve_velocity_limit
 from tsctl.exceptions import ConfigError
+from tsctl.limits import resolve_velocity_limit
 from tsctl.paths import Circle
 from tsctl.timing import PaperTiming
 

@@ -1,6 +1,7 @@
 """The viable set: its boundary is controllable, it is maximal, and its optimum is toppra's."""
 
 import math
+import warnings
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +14,7 @@ import tsctl
 from tsctl.exceptions import ConfigError
 from tsctl.paths import Circle, PointToPoint
 from tsctl.planning import ViableSet, dynamic_parameters, time_optimum
+from tsctl.planning import viable_kernels as vk
 
 
 def torque_row(r: tsctl.Robot, path, sigma: float, x: float) -> tuple[np.ndarray, np.ndarray]:
@@ -71,10 +73,19 @@ def random_path(draw, r: tsctl.Robot):
     return PointToPoint(start, goal)
 
 
+def viscous_scaled(r: tsctl.Robot, scale: float) -> tsctl.Robot:
+    """``r`` with its viscous friction times ``scale`` (Coulomb unchanged)."""
+    f = r.friction
+    return r.replace(friction=tsctl.Friction(f.viscous * scale, f.coulomb_positive,
+                                             f.coulomb_negative))
+
+
 @st.composite
 def cases(draw):
     r = robot(draw(st.sampled_from(["citedi_2dof", "panda"])))
     model = tsctl.make_plant(r, tsctl.ModelError(mass_scale=draw(st.floats(0.8, 1.3))))
+    if r.name == "citedi_2dof":  # with a viscous term that dominates at speed too
+        model = viscous_scaled(model, draw(st.sampled_from([1.0, 150.0])))
     return model, random_path(draw, r), draw(st.floats(0.5, 1.0))
 
 
@@ -94,6 +105,25 @@ def test_boundary_states_have_an_admissible_step_inside(case):
     assume(vs.feasible)
     excess = boundary_excess(model, path, vs)
     assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
+
+
+@pytest.mark.parametrize("scale", [140.0, 200.0])
+def test_high_viscosity_keeps_every_point_where_rest_is_admissible(scale):
+    """A viscous term far above the paper's (x140, x200) leaves the circle viable.
+
+    Rest is admissible everywhere (the viscous term vanishes there), so no point may be
+    marked infeasible; the boundary is still controllable (exact RNEA check), the
+    controller builds without a warning and the optimum exists.
+    """
+    r = viscous_scaled(robot("citedi_2dof"), scale)
+    path = paper_reference().path
+    vs = ViableSet(r, path, 1.0, points=200)
+    assert vs.feasible and vs.x_max.min() > 0.0
+    assert boundary_excess(r, path, vs).max() <= 1e-9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tsctl.LookaheadController(r, paper_reference(), points=200)
+    assert math.isfinite(time_optimum(r, path, 1.0)[0])
 
 
 def test_boundary_is_maximal_without_friction():
@@ -165,8 +195,42 @@ def test_bad_inputs_are_config_errors():
     vs = ViableSet(r, path, 1.0, points=50)
     with pytest.raises(ConfigError, match="theta"):
         vs.refresh(np.zeros(3))
-    with pytest.raises(ConfigError, match="velocity_limit"):
-        ViableSet(r, path, 1.0, points=50, velocity_limit=[1.0])
+    for spec in ("abc", [1.0, 2.0, 3.0], [0.0, 1.0], [math.nan, 1.0]):
+        with pytest.raises(ConfigError, match="velocity limit"):
+            ViableSet(r, path, 1.0, points=50, velocity_limit=spec)
+
+
+def test_non_finite_inputs_are_config_errors_and_nan_rows_admit_nothing():
+    """NaN or infinite s_start or theta: one-line ConfigError; a NaN row: no feasible x."""
+    r = robot("citedi_2dof")
+    path = paper_reference().path
+    for s0 in (math.nan, math.inf, "one"):
+        with pytest.raises(ConfigError, match="s_start"):
+            ViableSet(r, path, s0, points=50)
+    vs = ViableSet(r, path, 1.0, points=50)
+    for bad in (math.nan, math.inf):
+        theta = dynamic_parameters(r)
+        theta[3] = bad
+        with pytest.raises(ConfigError, match="finite"):
+            vs.refresh(theta)
+    a, work = np.ones(2), np.zeros((vk.WORK_ROWS, 3))
+    work[:4, :2] = [[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [-1.0, -1.0]]  # |u + x| <= 1
+    assert vk._lp(a, work, math.inf, 0.01, 10.0) == 10.0
+    for row in range(4):
+        w = work.copy()
+        w[row, 1] = math.nan
+        assert vk._lp(a, w, math.inf, 0.01, 10.0) == vk.INFEASIBLE, row
+    nan_a = np.array([1.0, math.nan])
+    assert vk._lp(nan_a, work.copy(), math.inf, 0.01, 10.0) == vk.INFEASIBLE
+
+
+def test_path_of_another_robot_is_a_config_error():
+    """A 7-joint path on the 2-joint arm: ConfigError from the set, NaN from the optimum."""
+    r, panda = robot("citedi_2dof"), robot("panda")
+    path = Circle(center=panda.q_initial, radius=0.3, speed=3.0, joints=(1, 3))
+    with pytest.raises(ConfigError, match="joints"):
+        ViableSet(r, path, 1.0, points=50)
+    assert all(math.isnan(x) for x in time_optimum(r, path, 1.0))
 
 
 @pytest.mark.parametrize("task", ["circle", "point-to-point"])

@@ -43,7 +43,7 @@ class ComputedTorque(TrackingGainRows, Controller):
         s, s_dot, s_ddot = self.reference.timing.evaluate(t)
         qd, dqd, ddqd = self.reference.path.evaluate(s)
         m, d = self.estimate, self.diagnostics
-        check_measurement(q, v)
+        check_measurement(q, v, self.dof)
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
         n = q.shape[0]
         u, v_ref = np.empty(n), np.empty(n)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from ..exceptions import ConfigError
 from ..reference import Reference, check_gravity_margin
@@ -76,16 +79,28 @@ class Diagnostics:
         self.values = np.array([0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 1.0, 0.0])
 
 
-def check_measurement(q: np.ndarray, v: np.ndarray) -> None:
-    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are 1-D arrays of one length.
+@njit(cache=True)
+def _all_finite(q: np.ndarray, v: np.ndarray) -> bool:
+    """Whether every entry of ``q`` and ``v`` is finite (compiled: no temporaries)."""
+    for i in range(q.shape[0]):
+        if not (math.isfinite(q[i]) and math.isfinite(v[i])):
+            return False
+    return True
 
-    A cheap guard in front of the compiled steps, which would otherwise fail with a numba
-    typing error.
+
+def check_measurement(q: np.ndarray, v: np.ndarray, n: int) -> None:
+    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are finite (n,) arrays.
+
+    ``n``: the robot's joint count. A cheap guard in front of the compiled steps, which
+    would otherwise fail with a numba typing error or a Pinocchio size error, or turn a
+    NaN into a NaN command.
     """
     if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)
-            and q.ndim == 1 and q.shape == v.shape):
-        raise ConfigError(f"q and v must be 1-D numpy arrays of the robot's joint count, got "
-                          f"{np.shape(q)} and {np.shape(v)}")
+            and q.shape == (n,) and v.shape == (n,)):
+        raise ConfigError(f"q and v must be 1-D numpy arrays of the robot's {n} joints, got "
+                          f"shapes {np.shape(q)} and {np.shape(v)}")
+    if not _all_finite(q, v):
+        raise ConfigError(f"q and v must be finite, got q = {q.tolist()} and v = {v.tolist()}")
 
 
 class Controller(ABC):
@@ -122,6 +137,7 @@ class Controller(ABC):
         reference.check_robot(robot)
         check_gravity_margin(robot, reference)  # (3): warns, naming joint and s
         self.estimate = EstimatedModel(robot)
+        self.dof = robot.dof  # joints of q and v (check_measurement)
         self.reference = reference
         self.rate = float(rate)
         self.dt = 1.0 / self.rate
@@ -142,7 +158,7 @@ class Controller(ABC):
         """
         from ..identification import Adaptation
 
-        self.adaptation = Adaptation(self.estimate, self.dt, options, self.model_updated)
+        self.adaptation = Adaptation(self.estimate, self.dt, options, self.model_update_parts)
 
     def model_updated(self, theta: np.ndarray, margin: float) -> None:
         """Called by the adaptation after it changed :attr:`estimate` (no-op here).
@@ -152,6 +168,15 @@ class Controller(ABC):
         evidence-driven μ (:mod:`tsctl.identification.margin`).
         """
         return None  # the model is read afresh every step; nothing is cached here
+
+    def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None] | None:
+        """:meth:`model_updated` for a real-time loop: its work in parts, or ``None``.
+
+        The adaptation runs one part per control step (the estimate takes ``theta``
+        with the last); here :meth:`model_updated` runs at once and ``None`` says so.
+        """
+        self.model_updated(theta, margin)
+        return None
 
     def read_back(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """Give an adaptive controller the command applied after the step at ``t``.
@@ -175,7 +200,7 @@ class Controller(ABC):
         = 0`; sets the diagnostics' ``q_ref``, ``v_ref``. ``gains``: rows :math:`K_p,
         K_v`; ``work``: an (n,) scratch.
         """
-        check_measurement(q, v)
+        check_measurement(q, v, self.dof)
         m = self.estimate
         qd, dqd, ddqd = self.reference.path.evaluate(s_end)
         nle, M = m.dynamics_terms(q, v)

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..limits import resolve_velocity_limit
 from ..planning.viable import ViableSet, dynamic_parameters
 from ..reference import Reference
 from ..robot import Robot
@@ -94,7 +96,8 @@ class LookaheadController(TrackingGainRows, Controller):
         holds, no step crosses and :math:`\rho = 1`; with an optimistic one, the set
         shrinks to where the limits suffice.
     velocity_limit:
-        Optional joint speed limits [rad/s] of the viable set.
+        Optional joint speed limits [rad/s] of the viable set, as
+        :func:`tsctl.limits.resolve_velocity_limit` reads them (``True``: the robot's).
     horizon:
         Finite path: path length of the receding horizon over which
         :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh
@@ -115,7 +118,8 @@ class LookaheadController(TrackingGainRows, Controller):
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0, margin: float = 0.95, points: int = 400,
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
-                 k_up: float = 0.1, velocity_limit: np.ndarray | None = None,
+                 k_up: float = 0.1,
+                 velocity_limit: bool | float | np.ndarray | None = None,
                  horizon: float | None = None) -> None:
         self._init_gains(gains, robot.dof)
         self._work = np.empty((2, robot.dof))
@@ -126,14 +130,13 @@ class LookaheadController(TrackingGainRows, Controller):
         if self._finite and not self._s_end > reference.timing.s_start:
             raise ConfigError("the task does not advance: s_f <= s_0")
         s0 = reference.timing.s_start
+        self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         self.viable = ViableSet(robot, reference.path, s0,
                                 self._s_end if self._finite else None, margin=margin,
-                                points=points, velocity_limit=velocity_limit)
+                                points=points, velocity_limit=self.velocity_limit)
         if not self.viable.feasible:
             _warn_not_viable(self.viable, robot.name)
         self.margin = float(margin)
-        self.velocity_limit = None if velocity_limit is None else np.asarray(
-            velocity_limit, dtype=float)
         self._initial = (dynamic_parameters(robot), self.margin)  # restored by reset()
         self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
@@ -151,6 +154,17 @@ class LookaheadController(TrackingGainRows, Controller):
         """
         window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
         self.viable.refresh(theta, margin, window)
+        self.margin = float(margin)
+        self._refreshed = True
+
+    def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None]:
+        """:meth:`model_updated` in parts, one per control step.
+
+        The viable set's rows in slices, then its pass
+        (:meth:`~tsctl.planning.ViableSet.refresh_parts`).
+        """
+        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
+        yield from self.viable.refresh_parts(theta, margin, window)
         self.margin = float(margin)
         self._refreshed = True
 
@@ -185,7 +199,7 @@ class LookaheadController(TrackingGainRows, Controller):
         state, s_end = self.state, self._s_end
         if state[LK.SIGMA_STATE] >= s_end - END_TOLERANCE * max(1.0, abs(s_end)):
             return self._hold(q, v, s)
-        check_measurement(q, v)
+        check_measurement(q, v, self.dof)
         d, m = self.diagnostics, self.estimate
         qd, dqd, ddqd = self.reference.path.evaluate(state[LK.SIGMA_STATE])
         nle, M = m.dynamics_terms(q, v)

@@ -8,12 +8,12 @@ from typing import cast
 
 import numpy as np
 
+from ..limits import resolve_velocity_limit
 from ..reference import Reference
 from ..robot import Robot
 from .controller import Controller, check_measurement
 from .gains import ScalingGains, TrackingGainRows, TrackingGains
 from .kernels import time_scaling_command
-from .velocity_limit import resolve_velocity_limit
 
 
 class TimeScalingController(TrackingGainRows, Controller):
@@ -95,7 +95,7 @@ class TimeScalingController(TrackingGainRows, Controller):
         s_end = self._s_end
         if sigma >= s_end:  # finite path done: hold q_d(s_f)
             return self._hold(q, v)
-        check_measurement(q, v)
+        check_measurement(q, v, self.dof)
         qd, dqd, ddqd = self.reference.path.evaluate(sigma)
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
         n = q.shape[0]

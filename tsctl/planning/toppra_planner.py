@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, MissingExtra, PlanningError
+from ..limits import resolve_velocity_limit
 from ..paths import Circle, Path
 from ..robot import Robot
 from .planned_timing import PlannedTiming
@@ -224,7 +225,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
         Joint speed limits :math:`v^{max}` [rad/s or m/s] the plan keeps: ``True`` for
         the robot's (URDF or sidecar), a number or one per joint; ``None`` (default):
         torque limits only, as before. See
-        :func:`tsctl.control.velocity_limit.resolve_velocity_limit`.
+        :func:`tsctl.limits.resolve_velocity_limit`.
 
     Raises
     ------
@@ -237,7 +238,6 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
     if not (isinstance(segments, int) and segments >= 8):
         raise ConfigError(f"segments must be an integer >= 8, got {segments!r}")
     start = time.perf_counter()
-    from ..control.velocity_limit import resolve_velocity_limit  # control imports planning
 
     v_max = resolve_velocity_limit(robot, velocity_limit)
     limit = margin * robot.torque_limit  # μ K u_max [N·m]

@@ -28,6 +28,7 @@ compiled pass, without RNEA calls (an adaptive law can refresh the set during a 
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, PlanningError, TsctlError
+from ..limits import resolve_velocity_limit
 from ..paths import Path
 from ..robot import Robot
 from . import viable_kernels as vk
@@ -104,9 +106,10 @@ class ViableSet:
     points:
         Grid points (segments + 1), at least 9.
     velocity_limit:
-        Optional joint speed limits :math:`v^{max}` (n,) [rad/s]: caps
-        :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none; entries
-        :math:`\le 0` or infinite mean no limit on that joint.
+        Optional joint speed limits :math:`v^{max}` [rad/s]: caps
+        :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none; as
+        :func:`tsctl.limits.resolve_velocity_limit` reads them (``True``: the robot's;
+        a number or one per joint, each > 0, ``inf``: no limit on that joint).
     period:
         Path length of one period (periodic path); default
         :func:`tsctl.planning.path_period`.
@@ -138,6 +141,7 @@ class ViableSet:
                  fixed: bool = False) -> None:
         if not (isinstance(points, int) and points >= 9):
             raise ConfigError(f"viable-set points must be an integer >= 9, got {points!r}")
+        s_start = _finite_number("s_start", s_start)
         self.periodic = path.periodic
         if self.periodic:
             length = path_period(path) if period is None else float(period)
@@ -147,9 +151,14 @@ class ViableSet:
             if not (s_end > s_start >= path.s_start and s_end <= path.s_end):
                 raise ConfigError(f"viable-set window [{s_start:g}, {s_end:g}] is not inside "
                                   f"the path's domain [{path.s_start:g}, {path.s_end:g}]")
+        joints = np.shape(path.evaluate(s_start)[0])
+        if joints != (robot.dof,):
+            raise ConfigError(f"the path has {joints[0] if joints else 0} joints, the robot "
+                              f"{robot.name!r} {robot.dof}")
         self.grid = np.linspace(float(s_start), float(s_end), points)
         self.delta = float(self.grid[1] - self.grid[0])
         self.s_start = float(s_start)
+        v_max = resolve_velocity_limit(robot, velocity_limit)
         self._inv_gain = 1.0 / robot.command_gain
         self._u_max = np.asarray(robot.command_limit, dtype=float)
         self.x_max = np.empty(points)
@@ -160,12 +169,12 @@ class ViableSet:
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
             self._regressor: _Regressor | None = None
             self._rows, dq = _fixed_rows(robot, path, self.grid)
-            self.cap = _velocity_cap(dq, velocity_limit)
+            self.cap = _velocity_cap(dq, v_max)
             self._set_margin(margin)
             self._passes(0, points)
             return
         self._regressor = _regressor(robot, path, self.grid)
-        self.cap = _velocity_cap(self._regressor.dq, velocity_limit)
+        self.cap = _velocity_cap(self._regressor.dq, v_max)
         self._rows = tuple(np.zeros((points, robot.dof)) for _ in range(5))
         self.refresh(theta, margin)
 
@@ -206,13 +215,40 @@ class ViableSet:
         """
         if margin is not None:
             self._set_margin(margin)
+        theta = self._theta(theta)
+        lo, hi = self._window(window)
+        self.rows(theta, lo, hi)
+        return self._passes(lo, hi)
+
+    def refresh_parts(self, theta: np.ndarray, margin: float | None = None,
+                      window: tuple[float, float] | None = None, parts: int = 4
+                      ) -> Generator[None, None, bool]:
+        """:meth:`refresh` in ``parts`` + 1 pieces, for a real-time loop.
+
+        Yields after each of ``parts`` slices of the rows' product; the compiled pass (and
+        the new margin) follow the last, so :attr:`x_max` changes only in the final piece
+        and is never half-refreshed. Returns :attr:`feasible`.
+        """
+        theta = self._theta(theta)
+        lo, hi = self._window(window)
+        edges = np.linspace(lo, hi, max(1, int(parts)) + 1).round().astype(int)
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            self.rows(theta, int(a), int(b))
+            yield
+        if margin is not None:
+            self._set_margin(margin)
+        return self._passes(lo, hi)
+
+    def _theta(self, theta: np.ndarray) -> np.ndarray:
+        """``theta`` as a float array, checked: the shape of :func:`dynamic_parameters`, finite."""
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.parameter_count,):
             raise ConfigError(f"theta must be a 1-D parameter vector as dynamic_parameters() "
                               f"returns, got shape {theta.shape}")
-        lo, hi = self._window(window)
-        self.rows(theta, lo, hi)
-        return self._passes(lo, hi)
+        if not np.all(np.isfinite(theta)):
+            raise ConfigError(f"theta must be finite, got {np.count_nonzero(~np.isfinite(theta))} "
+                              "NaN or infinite entries")
+        return theta
 
     def _set_margin(self, margin: float) -> None:
         if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
@@ -280,6 +316,17 @@ class ViableSet:
         return x, float(time)
 
 
+def _finite_number(name: str, value: Any) -> float:
+    """``value`` as a float, or a :class:`ConfigError` naming ``name`` unless finite."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not math.isfinite(number):
+        raise ConfigError(f"viable-set {name} must be a finite number, got {value!r}")
+    return number
+
+
 def _fixed_rows(robot: Robot, path: Path, grid: np.ndarray
                 ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
     """Rows ``A, B, CU, CL, W`` of the model as it is (the planner's RNEA rows), and q_d'."""
@@ -294,14 +341,14 @@ def _fixed_rows(robot: Robot, path: Path, grid: np.ndarray
     return rows, dq
 
 
-def _velocity_cap(dq: np.ndarray, velocity_limit: np.ndarray | None) -> np.ndarray:
-    r""":math:`\min_i (v^{max}_i/|q_{d,i}'|)^2` per grid point (inf without a limit)."""
-    if velocity_limit is None:
+def _velocity_cap(dq: np.ndarray, v_max: np.ndarray | None) -> np.ndarray:
+    r""":math:`\min_i (v^{max}_i/|q_{d,i}'|)^2` per grid point (inf without a limit).
+
+    ``v_max`` as :func:`tsctl.limits.resolve_velocity_limit` returns it (``inf``: no
+    limit on that joint).
+    """
+    if v_max is None:
         return np.full(dq.shape[0], np.inf)
-    v_max = np.asarray(velocity_limit, dtype=float).reshape(-1)
-    if v_max.size != dq.shape[1] or np.any(np.isnan(v_max)):
-        raise ConfigError(f"velocity_limit needs {dq.shape[1]} numbers, got {v_max}")
-    v_max = np.where(v_max > 0, v_max, np.inf)  # 0 or less: no limit (URDF without one)
     with np.errstate(divide="ignore"):
         ratio = np.where(np.abs(dq) > 0, v_max / np.abs(dq), np.inf)
     return np.min(ratio, axis=1) ** 2

@@ -44,6 +44,7 @@ from .torque_model import TINY_X, viscous_tangent
 INFEASIBLE = -1.0  # X_k of a grid point from which no admissible motion exists
 WORK_ROWS = 10  # rows of the (WORK_ROWS, n + 1) scratch of the passes
 VISCOUS_REFINEMENTS = 1  # tangent bounds of the viscous term per grid point (each conservative)
+TANGENT_RETRIES = 20  # lower tangent points tried where one makes the LP infeasible
 
 
 @njit(cache=True)
@@ -62,13 +63,15 @@ def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float
     upper U and a lower L are compatible iff ``(p_L w_U - p_U w_L) x <= p_L q_U - p_U q_L``
     (cross-multiplied, so a small ``|a|`` loses no precision). ``x_next = inf`` leaves
     out the step to the next point (the maximum velocity curve). Returns
-    :data:`INFEASIBLE` if no x >= 0 is feasible.
+    :data:`INFEASIBLE` if no x >= 0 is feasible, or if a row holds a NaN.
     """
     n = a.shape[0]
     x_lo, x_hi = 0.0, cap
     n_up, n_lo = 0, 0  # upper bounds in rows 4-6, lower bounds in rows 7-9
     for j in range(n):
         aj, bu, hu, bl, hl = a[j], work[0, j], work[1, j], work[2, j], work[3, j]
+        if math.isnan(aj + bu + hu + bl + hl):  # a NaN row admits nothing
+            return INFEASIBLE
         if aj == 0.0:  # rows bound x only: bu x <= hu, bl x >= hl
             if bu > 0.0:
                 x_hi = min(x_hi, hu / bu)
@@ -132,6 +135,15 @@ def _rows(k: int, root: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL:
 
 
 @njit(cache=True)
+def _tangent_lp(k: int, root: float, x_next: float, delta: float, cap: float, A: np.ndarray,
+                B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray,
+                limit: np.ndarray, work: np.ndarray) -> float:
+    """:func:`_lp` of grid point ``k`` with the viscous term's tangent at ``root`` (> 0)."""
+    _rows(k, root, A, B, CU, CL, W, limit, work)
+    return _lp(A[k], work, x_next, delta, cap)
+
+
+@njit(cache=True)
 def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
                 B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray,
                 limit: np.ndarray, viscous: bool, work: np.ndarray) -> float:
@@ -142,23 +154,46 @@ def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
     to the answer on a fine grid: one LP. Where that is far off (the result outside
     :math:`[X_{k+1}/2, 2X_{k+1}]`), or without a next point, the LP is solved without
     the viscous term and then :data:`VISCOUS_REFINEMENTS` times with the tangent at the
-    last solution. ``work`` is a (10, n+1) scratch.
+    last solution. A tangent point far above the answer can make the bound infeasible
+    even where slow motion is admissible: then the tangent point is moved down (÷4,
+    :data:`TANGENT_RETRIES` times), and if none is feasible the answer is rest,
+    :math:`x = 0`, when rest is admissible exactly (the viscous term vanishes there);
+    :data:`INFEASIBLE` only when it is not. ``work`` is a (10, n+1) scratch.
     """
     if viscous and TINY_X < x_next < math.inf:
-        _rows(k, math.sqrt(x_next), A, B, CU, CL, W, limit, work)
-        x = _lp(A[k], work, x_next, delta, cap)
+        x = _tangent_lp(k, math.sqrt(x_next), x_next, delta, cap, A, B, CU, CL, W, limit,
+                        work)
         if 0.5 * x_next <= x <= 2.0 * x_next:
             return x
     _rows(k, 0.0, A, B, CU, CL, W, limit, work)
-    x = _lp(A[k], work, x_next, delta, cap)
+    x = _lp(A[k], work, x_next, delta, cap)  # >= the exact answer; < 0: rest infeasible too
     if not viscous or x < 0.0:
         return x
+    root = math.sqrt(max(x, TINY_X))
     for _ in range(VISCOUS_REFINEMENTS):  # each result is conservative
-        _rows(k, math.sqrt(max(x, TINY_X)), A, B, CU, CL, W, limit, work)
-        x = _lp(A[k], work, x_next, delta, cap)
-        if x < 0.0:
-            return x
+        y = _tangent_lp(k, root, x_next, delta, cap, A, B, CU, CL, W, limit, work)
+        if y < 0.0:
+            return _lower_tangent(k, root, x_next, delta, cap, A, B, CU, CL, W, limit, work)
+        x, root = y, math.sqrt(max(y, TINY_X))
     return x
+
+
+@njit(cache=True)
+def _lower_tangent(k: int, root: float, x_next: float, delta: float, cap: float,
+                   A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
+                   W: np.ndarray, limit: np.ndarray, work: np.ndarray) -> float:
+    """:func:`point_max_x` where the tangent at ``root`` makes the LP infeasible.
+
+    Lower tangent points, then rest exactly (0, or :data:`INFEASIBLE` if not even rest
+    is admissible).
+    """
+    for _ in range(TANGENT_RETRIES):
+        root *= 0.5  # x̂ / 4
+        x = _tangent_lp(k, root, x_next, delta, cap, A, B, CU, CL, W, limit, work)
+        if x >= 0.0:
+            return x
+    _rows(k, 0.0, A, B, CU, CL, W, limit, work)  # at x = 0 the viscous term is 0: exact
+    return _lp(A[k], work, x_next, delta, 0.0)
 
 
 @njit(cache=True)
@@ -215,17 +250,23 @@ def periodic_pass(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
                          limit, has_viscous, out, work):
         # an infeasible point cuts the loop: one more lap from the first one's X_0 is
         # the periodic set (points without admissible motion stay INFEASIBLE)
-        backward_pass(out[0] if out[0] >= 0.0 else math.inf, delta, cap, A, B, CU, CL, W,
-                      limit, has_viscous, out, work)
-        out[N - 1] = out[0]
-        return False
-    for _ in range(laps):
+        if not backward_pass(out[0] if out[0] >= 0.0 else math.inf, delta, cap, A, B, CU,
+                             CL, W, limit, has_viscous, out, work):
+            out[N - 1] = out[0]
+            return False
+    for _ in range(laps):  # every point is feasible here; a lap keeps them so or stops
         if abs(out[0] - out[N - 1]) <= tol * max(1.0, out[N - 1]):
             break
         out[N - 1] = out[0]
         for k in range(N - 2, -1, -1):
             x = point_max_x(k, out[k + 1], delta, cap[k], A, B, CU, CL, W, limit,
                             has_viscous[k], work)
+            if x < 0.0:  # rest at k cannot reach the next set: a cut, as above
+                out[k] = INFEASIBLE
+                backward_pass(out[0] if out[0] >= 0.0 else math.inf, delta, cap, A, B, CU,
+                              CL, W, limit, has_viscous, out, work)
+                out[N - 1] = out[0]
+                return False
             same = abs(x - out[k]) <= tol * max(1.0, out[k])
             out[k] = x
             if same:

@@ -19,8 +19,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..control import CONTROLLERS, Controller, LookaheadController, ScalingGains, TrackingGains
-from ..control.velocity_limit import resolve_velocity_limit
 from ..exceptions import ConfigError
+from ..limits import resolve_velocity_limit
 from ..reference import Reference
 from ..robot import Robot
 from .spec import Scenario
@@ -72,7 +72,7 @@ def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Contro
 
     With ``run.velocity_limits`` (the default) its viable set is capped by the robot's
     joint speed limits, those it has
-    (:func:`~tsctl.control.velocity_limit.resolve_velocity_limit`).
+    (:func:`~tsctl.limits.resolve_velocity_limit`).
     """
     g = scenario.gains
     v_max = resolve_velocity_limit(robot, scenario.velocity_limits)

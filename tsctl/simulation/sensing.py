@@ -43,34 +43,16 @@ through its D/A channels (section 5); ``docs/simulation.md``, ``docs/citedi_arm.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from numba import njit
 
 from ..exceptions import ConfigError
+from ..limits import per_joint
 
 VELOCITY_ESTIMATORS = ("difference", "observer")
 SETTLING_CONSTANTS = 5.0  # [-] time constants per stage counted as settled (e^-5 < 1 %)
-
-
-def _per_joint(value: float | Sequence[float] | None, n: int, what: str) -> np.ndarray | None:
-    """``value`` as ``n`` finite numbers > 0 (one value broadcast), or ``None``."""
-    if value is None:
-        return None
-    try:
-        array = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{what} must be a number or one number per joint, got "
-                          f"{value!r}") from None
-    if array.size == 1:
-        array = np.full(n, array[0])
-    if array.size != n:
-        raise ConfigError(f"{what} needs 1 or {n} entries (one per joint), got {array.size}")
-    if not np.all(np.isfinite(array) & (array > 0)):
-        raise ConfigError(f"{what} must be finite and > 0, got {array.tolist()}")
-    return array
 
 
 @dataclass(frozen=True)
@@ -184,7 +166,7 @@ def count_size(sensing: Sensing, robot) -> np.ndarray:  # type: ignore[no-untype
 
     Zero where positions are not quantised.
     """
-    counts = _per_joint(sensing.encoder_counts, robot.dof, "encoder counts")
+    counts = per_joint(sensing.encoder_counts, robot.dof, "encoder counts")
     if counts is None:
         return np.zeros(robot.dof)
     model = robot.model
@@ -314,7 +296,7 @@ class Drive:
     def __init__(self, sensing: Sensing, robot, rate: float) -> None:  # type: ignore[no-untyped-def]
         n, dt = robot.dof, 1.0 / rate
         limit = np.asarray(robot.command_limit, dtype=float)
-        span = _per_joint(sensing.dac_range, n, "D/A range")
+        span = per_joint(sensing.dac_range, n, "D/A range")
         span = limit.copy() if span is None else span
         self.lsb = (2.0 * span / 2.0**sensing.dac_bits if sensing.dac_bits is not None
                     else np.zeros(n))
