@@ -7,8 +7,10 @@ the start-up (expansion, kernel warm-up, cluster start) and the rate of the runs
 it; parallel efficiency is rate(2 workers) / (2 rate(1 worker)). The per-run overhead
 is the sweep's time per run on one worker minus a bare :func:`tsctl.simulate` call of
 the same runs, split into what a worker spends around ``simulate`` (scenario parsing,
-robot loading, reference checks, metrics: ``wall_s`` of the table against the bare
-call) and the rest (Dask scheduling, transfer, the table).
+robot loading, reference checks, metrics: the median ``wall_s`` of the table's first
+runs against the median bare call of the same runs) and the rest (Dask scheduling,
+transfer, the table). On a shared machine the split is only as good as the load is
+steady between the bare calls and the sweep.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from .parse import parse_sweep
 from .spec import Run, SweepSpec
 from .table import TABLE_NAME, read_rows
 
-BARE_RUNS = 10  # runs timed as bare simulate calls (the first ones of the sweep)
+BARE_RUNS = 20  # runs timed as bare simulate calls (the first ones of the sweep)
 
 
 def paper_sweep(runs: int, duration: float = 10.0) -> SweepSpec:
@@ -40,7 +42,7 @@ def paper_sweep(runs: int, duration: float = 10.0) -> SweepSpec:
 
 
 def bare_seconds(runs: list[Run]) -> float:
-    """Mean wall time [s] of :func:`tsctl.simulate` alone on these runs (built untimed)."""
+    """Median wall time [s] of :func:`tsctl.simulate` alone on these runs (built untimed)."""
     walls = []
     for run in runs:
         scenario = from_dict(run.scenario)
@@ -52,7 +54,7 @@ def bare_seconds(runs: list[Run]) -> float:
         start = time.perf_counter()
         simulate(controller, plant, duration=resolved.duration, substeps=resolved.substeps)
         walls.append(time.perf_counter() - start)
-    return statistics.mean(walls)
+    return statistics.median(walls)
 
 
 def bench_sweep(runs: int = 200, workers: tuple[int, ...] = (1, 2),
@@ -73,7 +75,7 @@ def bench_sweep(runs: int = 200, workers: tuple[int, ...] = (1, 2),
             "wall_s": outcome.wall_s, "startup_s": outcome.startup_s,
             "runs_per_s": len(planned) / running, "runs_per_s_with_startup":
                 len(planned) / outcome.wall_s,
-            "worker_run_s": statistics.mean(walls)}
+            "worker_run_s": statistics.median(walls[:BARE_RUNS])}
     if 1 in out["by_workers"]:
         one = out["by_workers"][1]
         per_run = 1.0 / one["runs_per_s"]
