@@ -9,7 +9,11 @@ from scenarios import circle_for, paper_reference, robot
 
 import tsctl
 from tsctl.control import CONTROLLERS, LookaheadController, TrackingGains
-from tsctl.control.lookahead_kernels import lookahead_bound, select_path_acceleration
+from tsctl.control.lookahead_kernels import (
+    forward_floor,
+    lookahead_bound,
+    select_path_acceleration,
+)
 from tsctl.exceptions import ConfigError
 from tsctl.paths import PointToPoint
 from tsctl.planning.viable_kernels import interpolate
@@ -98,6 +102,33 @@ def test_selection_keeps_torque_bounds_first():
     assert select_path_acceleration(0.5, 1.0, -1.0, 3.0) == (0.5, True, False)
 
 
+def test_forward_floor_flags_a_step_above_the_torque_bound():
+    """sigma_dot stays >= 0; where that needs more than the upper bound, the step is flagged."""
+    assert forward_floor(-5.0, 1e-3, 1e-3, 10.0) == (-1.0, False)  # floor -1 within bounds
+    assert forward_floor(-5.0, 1e-3, 1e-3, -2.0) == (-1.0, True)  # floor -1 above max -2
+    assert forward_floor(3.0, 1e-3, 1e-3, -2.0) == (3.0, False)  # no floor: as selected
+
+
+def test_receding_horizon_slides_when_updates_stop():
+    """One windowed model update, then none: sigma still reaches s_f (the window slides)."""
+    r = robot("citedi_2dof")
+    ref = saturating_point_to_point()
+    ctl = LookaheadController(r, ref, horizon=0.3)
+    ctl.reset()
+    ctl.model_updated(tsctl.planning.model_parameters(r), 0.95)  # window [1, 1.3], X = 0 there
+    assert ctl.viable.window_end == pytest.approx(1.3, abs=0.01)
+    states = []
+    for k in range(1500):  # the arm on the reference: q = q_d(sigma), v = q_d' sigma_dot
+        qd, dqd, _ = ref.path.evaluate(ctl.state[3])
+        ctl.step(k * ctl.dt, qd, dqd * ctl.state[4])
+        states.append(ctl.state[3:5].copy())
+    sigma, sigma_dot = np.array(states).T
+    assert ctl.finished, ctl.state[3]
+    # no braking to rest at the first window's end: the run without any update keeps
+    # sigma_dot >= 1.97 there; a window that never slides brings it to 0.03
+    assert sigma_dot[(sigma > 1.1) & (sigma < 1.9)].min() > 1.0
+
+
 @pytest.mark.parametrize("sigma_dot", [0.0, 0.3, 2.0])
 def test_lookahead_bound_puts_the_next_state_on_the_boundary(sigma_dot):
     """With the bound held one period, the next state lies in the set; a bit more leaves it."""
@@ -131,7 +162,9 @@ def test_command_is_computed_torque_with_the_chosen_path_acceleration():
     a = (dqd * sigma_ddot + ddqd * 0.8**2 + 3.5 * (dqd * 0.8 - v) + 70.0 * (qd - q))
     tau = pin.rnea(r.model, r.model.createData(), q, v, a) + r.friction.torque(v)
     np.testing.assert_allclose(u, tau / r.command_gain, rtol=1e-10)
-    assert d.c == pytest.approx(1.3 / s) and d.sigma == 1.3 and d.sigma_dot == 0.8
+    dt = ctl.dt  # the state advanced with that sigma_ddot held over the period
+    assert ctl.state[3] == pytest.approx(1.3 + 0.8 * dt + 0.5 * sigma_ddot * dt**2, rel=1e-14)
+    assert ctl.state[4] == pytest.approx(0.8 + sigma_ddot * dt, rel=1e-14)
     assert d.c_ddot_min <= d.c_ddot <= d.c_ddot_max
     assert np.all(np.abs(u) <= r.command_limit * (1 + 1e-12))
 
@@ -142,7 +175,7 @@ def test_model_update_refreshes_the_viable_set():
     ctl = LookaheadController(r, paper_reference())
     before = ctl.viable.x_max.copy()
     heavy = tsctl.make_plant(r, PAPER_PLANT_ERROR)
-    ctl.model_updated(tsctl.planning.dynamic_parameters(heavy), 0.8)
+    ctl.model_updated(tsctl.planning.model_parameters(heavy), 0.8)
     assert ctl.margin == 0.8 and np.all(ctl.viable.x_max < before)
     ctl.reset()  # a new run starts from the model the controller was built with
     assert ctl.margin == 0.95
@@ -157,8 +190,25 @@ def test_paper_circle_exact_model(paper_exact):
     assert m.conflict_steps == 0
     assert m.rms_error <= 0.005, m.rms_error
     assert m.optimum_ratio >= 0.95, m.optimum_ratio
-    assert np.allclose(paper_exact.c * np.array([
-        tsctl.timing.PaperTiming().evaluate(t)[0] for t in paper_exact.t]), paper_exact.sigma)
+    assert_reported_coordinates_integrate(paper_exact)
+
+
+def assert_reported_coordinates_integrate(res):
+    """sigma, sigma_dot, c, c_dot, c_ddot of a run agree with each other step to step.
+
+    sigma_ddot from the reported c_ddot by (13) must advance sigma and sigma_dot exactly
+    as the step integrates them (held over the period), and c_{k+1} - c_k must be the
+    trapezoid of the reported c_dot (O(dt^3)).
+    """
+    dt, timing = res.t[1] - res.t[0], tsctl.timing.PaperTiming()
+    s, s_dot, s_ddot = np.array([timing.evaluate(t) for t in res.t]).T
+    sigma_ddot = res.c_ddot * s + 2 * res.c_dot * s_dot + res.c * s_ddot  # (13)
+    np.testing.assert_allclose(res.sigma[1:], res.sigma[:-1] + dt * res.sigma_dot[:-1]
+                               + 0.5 * dt**2 * sigma_ddot[:-1], rtol=1e-12)
+    np.testing.assert_allclose(res.sigma_dot[1:], res.sigma_dot[:-1] + dt * sigma_ddot[:-1],
+                               rtol=1e-9, atol=1e-12)
+    trapezoid = 0.5 * dt * (res.c_dot[1:] + res.c_dot[:-1])
+    assert np.abs(np.diff(res.c) - trapezoid).max() <= 1e-8
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ from scenarios import paper_reference, robot
 import tsctl
 from tsctl.exceptions import ConfigError
 from tsctl.paths import Circle, PointToPoint
-from tsctl.planning import ViableSet, dynamic_parameters, time_optimum
+from tsctl.planning import ViableSet, model_parameters, time_optimum
 from tsctl.planning import viable_kernels as vk
 
 
@@ -145,7 +145,9 @@ def test_finite_set_ends_at_rest_and_periodic_set_closes():
     finite = ViableSet(r, PointToPoint([1.0, 0.0], [-1.0, 1.5]), 1.0, 2.0, points=100)
     assert finite.x_max[-1] == 0.0 and finite.x_max[:-1].min() > 0.0
     periodic = ViableSet(r, paper_reference().path, 1.0, points=100)
-    assert periodic.x_max[0] == periodic.x_max[-1]
+    lap = np.empty_like(periodic.x_max)  # one more lap around the loop from X_0
+    vk.backward_pass(periodic.x_max[0], *periodic._pass_args, lap, np.zeros((vk.WORK_ROWS, 3)))
+    np.testing.assert_allclose(lap, periodic.x_max, rtol=1e-10)  # the fixed point
     assert np.all(periodic.x_max <= periodic.x_mvc * (1 + 1e-12))
     assert periodic.x_max.min() < 0.9 * periodic.x_mvc.max()  # the pass did something
 
@@ -158,7 +160,7 @@ def test_refresh_equals_a_new_set_and_calls_no_dynamics(monkeypatch):
     heavy = heavy.replace(friction=heavy.friction.scaled(3.0))
     expected = ViableSet(heavy, path, 1.0, margin=0.8, points=150).x_max
     vs = ViableSet(r, path, 1.0, margin=0.95, points=150)
-    theta = dynamic_parameters(heavy)
+    theta = model_parameters(heavy)
 
     def forbidden(*args, **kwargs):
         raise AssertionError("refresh called Pinocchio")
@@ -209,7 +211,7 @@ def test_non_finite_inputs_are_config_errors_and_nan_rows_admit_nothing():
             ViableSet(r, path, s0, points=50)
     vs = ViableSet(r, path, 1.0, points=50)
     for bad in (math.nan, math.inf):
-        theta = dynamic_parameters(r)
+        theta = model_parameters(r)
         theta[3] = bad
         with pytest.raises(ConfigError, match="finite"):
             vs.refresh(theta)
@@ -258,7 +260,7 @@ def test_receding_horizon_refreshes_only_its_window():
     path = PointToPoint([1.0, 0.0], [-1.0, 1.5])
     vs = ViableSet(r, path, 1.0, 2.0, points=201)
     full = vs.x_max.copy()
-    heavy = dynamic_parameters(tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2)))
+    heavy = model_parameters(tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2)))
     vs.refresh(heavy, window=(1.3, 0.2))
     k0, k1 = 60, 60 + 2 + 40  # sigma_k = 1 + k / 200
     np.testing.assert_array_equal(vs.x_max[:k0], full[:k0])
@@ -271,6 +273,24 @@ def test_receding_horizon_refreshes_only_its_window():
     np.testing.assert_allclose(vs.x_max[k0:], whole[k0:], rtol=1e-12)
 
 
+@pytest.mark.filterwarnings("ignore:assumption \\(3\\) fails")
+def test_rest_at_the_end_only_where_admissible():
+    """A finite path that ends where gravity alone exceeds a limit: X = -1 there, not 0."""
+    r = robot("panda")
+    start = np.array(r.q_initial, dtype=float)
+    goal = start + np.eye(7)[1] * 0.8  # shoulder forward: more gravity torque
+    model, data, zero = r.model, r.model.createData(), np.zeros(7)
+    g0, g1 = (np.abs(pin.rnea(model, data, q, zero, zero)) for q in (start, goal))
+    fc = np.maximum(r.friction.coulomb_positive, r.friction.coulomb_negative)
+    limit = 2.0 * np.maximum(g0, g1) + fc + 1.0
+    limit[1] = 0.5 * (g0[1] + g1[1]) + fc[1]  # enough at the start, not at the goal
+    assert g1[1] > g0[1]
+    weak = r.replace(command_limit=limit / r.command_gain)
+    vs = ViableSet(weak, PointToPoint(start, goal), 1.0, 2.0, margin=1.0, points=100)
+    assert vs.x_max[-1] == vk.INFEASIBLE and not vs.feasible
+    assert vs.x_max[0] > 0.0
+
+
 def test_fixed_set_from_rnea_equals_the_regressor_set():
     """fixed=True (RNEA rows, no regressor) gives the same set; it takes no new parameters."""
     r = robot("panda")
@@ -279,7 +299,7 @@ def test_fixed_set_from_rnea_equals_the_regressor_set():
     b = ViableSet(r, path, 1.0, margin=0.9, points=120, fixed=True)
     np.testing.assert_allclose(b.x_max, a.x_max, rtol=1e-10)
     with pytest.raises(ConfigError, match="fixed"):
-        b.refresh(dynamic_parameters(r))
+        b.refresh(model_parameters(r))
 
 
 @pytest.mark.filterwarnings("ignore:assumption \\(3\\) fails", "ignore:joint .* left its range")

@@ -41,7 +41,7 @@ from .control import (
 from .model_error import ModelError, make_plant
 from .paths import Circle
 from .planning import viable_kernels
-from .planning.viable import ViableSet, dynamic_parameters
+from .planning.viable import ViableSet, model_parameters
 from .reference import Reference
 from .robot import Robot, load_robot
 from .simulate import simulate
@@ -303,7 +303,7 @@ def bench_viable(settings: Settings) -> dict[str, Any]:
     start = time.perf_counter_ns()
     vs = ViableSet(robot, reference.path, reference.timing.s_start, points=VIABLE_POINTS)
     build_ns = time.perf_counter_ns() - start
-    theta = dynamic_parameters(plant)
+    theta = model_parameters(plant)
     x, args = vs.x_max.copy(), vs._pass_args
     work = np.zeros((viable_kernels.WORK_ROWS, robot.dof + 1))
     number = max(settings.number // 20, 1)

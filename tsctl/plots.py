@@ -31,6 +31,7 @@ import numpy as np
 from .colors import RGB
 from .colors import controller_colors as shared_colors
 from .exceptions import ConfigError, MissingExtra
+from .planning.viable import DEFAULT_POINTS
 from .reference import Reference
 from .result import Result
 from .units import REVOLUTE, label, units
@@ -281,7 +282,7 @@ def _mass(model: Any, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def viable_sets(robot: Any, reference: Reference, margin: float,
-                points: int = 400) -> dict[str, Any]:
+                points: int = DEFAULT_POINTS) -> dict[str, Any]:
     r"""The viable sets of ``reference``'s path for ``robot`` at :math:`\mu = 1` and ``margin``.
 
     For :func:`plot_phase_plane`; empty if the path is not viable at the full limits.

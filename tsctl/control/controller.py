@@ -164,7 +164,7 @@ class Controller(ABC):
         """Called by the adaptation after it changed :attr:`estimate` (no-op here).
 
         ``theta``: the parameters now in the model (layout of
-        :func:`tsctl.planning.viable.dynamic_parameters`); ``margin``: the
+        :func:`tsctl.planning.model_parameters`); ``margin``: the
         evidence-driven μ (:mod:`tsctl.identification.margin`).
         """
         return None  # the model is read afresh every step; nothing is cached here

@@ -13,12 +13,13 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Iterator
+from typing import cast
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from ..limits import resolve_velocity_limit
-from ..planning.viable import ViableSet, dynamic_parameters
+from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS, ViableSet, model_parameters
 from ..reference import Reference
 from ..robot import Robot
 from . import lookahead_kernels as LK
@@ -82,7 +83,8 @@ class LookaheadController(TrackingGainRows, Controller):
     robot, reference, gains, rate:
         As :class:`~tsctl.TimeScalingController`.
     margin:
-        :math:`\mu`, fraction of the limits the viable set may use (default 0.95): the
+        :math:`\mu`, fraction of the limits the viable set may use (default
+        :data:`~tsctl.planning.viable.DEFAULT_MARGIN`, 0.95): the
         rest is kept for the feedback terms.
     points:
         Grid points of the viable set, over one period or :math:`[s_0, s_f]`.
@@ -101,7 +103,9 @@ class LookaheadController(TrackingGainRows, Controller):
     horizon:
         Finite path: path length of the receding horizon over which
         :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh
-        costs the same on a long path as on a short one; ``None``: the whole path.
+        costs the same on a long path as on a short one; ``None``: the whole path. Once
+        :math:`\sigma` is within :math:`h/2` of such a window's end, :meth:`step`
+        refreshes the window ahead with the same parameters.
 
     Attributes
     ----------
@@ -116,7 +120,8 @@ class LookaheadController(TrackingGainRows, Controller):
     diagnostics: LookaheadDiagnostics
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
-                 rate: float = 1000.0, margin: float = 0.95, points: int = 400,
+                 rate: float = 1000.0, margin: float = DEFAULT_MARGIN,
+                 points: int = DEFAULT_POINTS,
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
                  k_up: float = 0.1,
                  velocity_limit: bool | float | np.ndarray | None = None,
@@ -137,7 +142,8 @@ class LookaheadController(TrackingGainRows, Controller):
         if not self.viable.feasible:
             _warn_not_viable(self.viable, robot.name)
         self.margin = float(margin)
-        self._initial = (dynamic_parameters(robot), self.margin)  # restored by reset()
+        self._initial = (model_parameters(robot), self.margin)  # restored by reset()
+        self._theta = self._initial[0]  # the parameters of the last refresh
         self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
@@ -154,7 +160,7 @@ class LookaheadController(TrackingGainRows, Controller):
         """
         window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
         self.viable.refresh(theta, margin, window)
-        self.margin = float(margin)
+        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
         self._refreshed = True
 
     def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None]:
@@ -165,7 +171,7 @@ class LookaheadController(TrackingGainRows, Controller):
         """
         window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
         yield from self.viable.refresh_parts(theta, margin, window)
-        self.margin = float(margin)
+        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
         self._refreshed = True
 
     def reset(self) -> None:
@@ -178,7 +184,7 @@ class LookaheadController(TrackingGainRows, Controller):
         if getattr(self, "_refreshed", False):
             theta, margin = self._initial
             self.viable.refresh(theta, margin)
-            self.margin, self._refreshed = margin, False
+            self.margin, self._refreshed, self._theta = margin, False, theta
         s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
         self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0])
         self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
@@ -200,6 +206,9 @@ class LookaheadController(TrackingGainRows, Controller):
         if state[LK.SIGMA_STATE] >= s_end - END_TOLERANCE * max(1.0, abs(s_end)):
             return self._hold(q, v, s)
         check_measurement(q, v, self.dof)
+        if self.horizon is not None and self.viable.window_end < s_end and \
+                state[LK.SIGMA_STATE] > self.viable.window_end - 0.5 * self.horizon:
+            self._slide_window()
         d, m = self.diagnostics, self.estimate
         qd, dqd, ddqd = self.reference.path.evaluate(state[LK.SIGMA_STATE])
         nle, M = m.dynamics_terms(q, v)
@@ -211,6 +220,16 @@ class LookaheadController(TrackingGainRows, Controller):
                              self.viable.x_max, state, u, v_ref, d.values, self._work)
         d.q_ref, d.v_ref = qd, v_ref
         return u
+
+    def _slide_window(self) -> None:
+        r"""Refresh :math:`[\sigma, \sigma + h]` with the last parameters and margin.
+
+        Called by :meth:`step` once :math:`\sigma` is within :math:`h/2` of the window's
+        end, where the set is 0 (at rest): without it the reference would brake to rest
+        there whenever model updates stop. It costs one refresh of the window.
+        """
+        window = (self.state[LK.SIGMA_STATE], cast(float, self.horizon))
+        self.viable.refresh(self._theta, None, window)
 
     def _hold(self, q: np.ndarray, v: np.ndarray, s: float) -> np.ndarray:
         """At :math:`s_f`: computed torque on :math:`q_d(s_f)` at rest."""

@@ -105,6 +105,20 @@ def select_path_acceleration(target: float, lo: float, hi: float,
 
 
 @njit(cache=True)
+def forward_floor(a: float, sigma_dot: float, dt: float, hi: float) -> tuple[float, bool]:
+    r""":math:`\max(\ddot\sigma, -\dot\sigma/\Delta t)`: never backwards along the path.
+
+    Returns the :math:`\ddot\sigma` and whether the floor raised it above the torque
+    upper bound ``hi`` :math:`= \ddot\sigma^{max}` (a step beyond the limits, counted as
+    crossed, as the forward floor of time-scaling is).
+    """
+    floor = -sigma_dot / dt
+    if a < floor:
+        return floor, floor > hi
+    return a, False
+
+
+@njit(cache=True)
 def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
                       ddqd: np.ndarray, s: float, s_dot: float, s_ddot: float, finite: bool,
                       arrive: bool,
@@ -122,7 +136,9 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndar
     [+ k_{p\sigma}(s - \sigma)` on a finite path]; ``arrive`` (a finite timing law has
     ended): :math:`\ddot\sigma^* = +\infty`, the look-ahead bound alone brings
     :math:`\sigma` to rest at :math:`s_f`; :func:`lookahead_bound`,
-    :func:`select_path_acceleration`; :math:`\dot\sigma \ge 0`. Reported in the
+    :func:`select_path_acceleration`; :math:`\dot\sigma \ge 0` (the floor
+    :math:`\ddot\sigma \ge -\dot\sigma/\Delta t`, which counts as crossed where it
+    lies above :math:`\ddot\sigma^{max}`, as in time-scaling). Reported in the
     paper's coordinates: :math:`c = \sigma/s`, :math:`\dot c = (\dot\sigma - c\dot s)/s`,
     :math:`\ddot c = (\ddot\sigma - \gamma)/s` with :math:`\gamma` of (14), (13).
     """
@@ -145,7 +161,8 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndar
     elif finite:
         target += law[KP_SIGMA] * (s - sigma)
     a, crossed, conflict = select_path_acceleration(target, lo, hi, bound)
-    a = max(a, -sigma_dot / dt)  # never backwards along the path
+    a, floored = forward_floor(a, sigma_dot, dt, hi)
+    crossed = crossed or floored
     for i in range(n):
         u[i] += beta1[i] * a
     state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a

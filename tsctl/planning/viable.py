@@ -36,27 +36,29 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, PlanningError, TsctlError
+from ..identification.parameters import BODY, dynamic_parameters, friction_parameters
 from ..limits import resolve_velocity_limit
 from ..paths import Path
 from ..robot import Robot
 from . import viable_kernels as vk
-from .toppra_planner import path_period
+from .toppra_planner import path_period, torque_rows
 from .torque_model import coulomb_directions
 
-INERTIAL_PARAMETERS = 10  # per body: m, m c (3), I about the joint frame (6), Pinocchio order
+DEFAULT_MARGIN = 0.95  # μ of the look-ahead's viable set: the rest of the limits is feedback's
+DEFAULT_POINTS = 400  # grid points of a viable set (over one period or [s_0, s_f])
 
 
-def dynamic_parameters(robot: Robot) -> np.ndarray:
-    r"""The parameter vector :math:`\theta` of ``robot`` as :meth:`ViableSet.refresh` takes it.
+def model_parameters(robot: Robot) -> np.ndarray:
+    r"""The parameter vector of ``robot`` as :meth:`ViableSet.refresh` takes it.
 
-    :math:`\theta = [\pi_1, \dots, \pi_{n_b}, F_v, f_c^+, f_c^-]`: per body the 10 values of
-    ``model.inertias[b].toDynamicParameters()`` (:math:`m, mc, I`), then the viscous
-    [N·m·s/rad] and Coulomb [N·m] coefficients of every joint. Length
-    :math:`10 n_b + 3n`.
+    :math:`[\theta; \theta_f]`: the inertial :math:`\theta` of
+    :func:`tsctl.identification.dynamic_parameters` (per body the 10 values of
+    ``model.inertias[b].toDynamicParameters()``, :math:`m, mc, I`), then
+    :math:`\theta_f` of :func:`tsctl.identification.friction_parameters`, the viscous
+    [N·m·s/rad] and Coulomb [N·m] coefficients :math:`F_v, f_c^+, f_c^-` of every joint:
+    the identification's layout. Length :math:`10 n_b + 3n`.
     """
-    model, fr = robot.model, robot.friction
-    inertial = [model.inertias[b].toDynamicParameters() for b in range(1, model.njoints)]
-    return np.concatenate(inertial + [fr.viscous, fr.coulomb_positive, fr.coulomb_negative])
+    return np.concatenate([dynamic_parameters(robot.model), friction_parameters(robot.friction)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +77,7 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
     model, data = robot.model, robot.model.createData()
     q, dq, ddq = path.derivatives(grid)
     zero = np.zeros(robot.dof)
-    Y = np.empty((len(grid), 3, robot.dof, INERTIAL_PARAMETERS * (model.njoints - 1)))
+    Y = np.empty((len(grid), 3, robot.dof, BODY * (model.njoints - 1)))
     for k in range(len(grid)):
         pq = robot.pin_q(q[k])
         Yg = pin.computeJointTorqueRegressor(model, data, pq, zero, zero).copy()
@@ -133,10 +135,13 @@ class ViableSet:
         when first read after a refresh.
     feasible:
         Whether the whole path is viable (rest admissible everywhere).
+    window_end:
+        :math:`\sigma` of the last grid point of the last refresh: :math:`X = 0` there
+        after a receding-horizon refresh (the end of the grid otherwise).
     """
 
     def __init__(self, robot: Robot, path: Path, s_start: float, s_end: float | None = None,
-                 *, margin: float = 0.95, points: int = 400,
+                 *, margin: float = DEFAULT_MARGIN, points: int = DEFAULT_POINTS,
                  velocity_limit: np.ndarray | None = None, period: float | None = None,
                  fixed: bool = False) -> None:
         if not (isinstance(points, int) and points >= 9):
@@ -157,6 +162,7 @@ class ViableSet:
                               f"{robot.name!r} {robot.dof}")
         self.grid = np.linspace(float(s_start), float(s_end), points)
         self.delta = float(self.grid[1] - self.grid[0])
+        self.window_end = float(self.grid[-1])
         self.s_start = float(s_start)
         v_max = resolve_velocity_limit(robot, velocity_limit)
         self._inv_gain = 1.0 / robot.command_gain
@@ -164,7 +170,7 @@ class ViableSet:
         self.x_max = np.empty(points)
         self._x_mvc = np.empty(points)
         self._work = np.zeros((vk.WORK_ROWS, robot.dof + 1))
-        theta = dynamic_parameters(robot)
+        theta = model_parameters(robot)
         self.parameter_count = theta.size
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
             self._regressor: _Regressor | None = None
@@ -203,7 +209,7 @@ class ViableSet:
                 window: tuple[float, float] | None = None) -> bool:
         r"""Recompute :attr:`x_max` for parameters :math:`\theta`, in place.
 
-        ``theta`` as :func:`dynamic_parameters` returns it; ``margin`` :math:`\mu`
+        ``theta`` as :func:`model_parameters` returns it; ``margin`` :math:`\mu`
         (default: the last one). One product with the stored regressor slices and one
         compiled pass; returns :attr:`feasible`.
 
@@ -218,6 +224,7 @@ class ViableSet:
         theta = self._theta(theta)
         lo, hi = self._window(window)
         self.rows(theta, lo, hi)
+        self.window_end = float(self.grid[hi - 1])
         return self._passes(lo, hi)
 
     def refresh_parts(self, theta: np.ndarray, margin: float | None = None,
@@ -237,13 +244,14 @@ class ViableSet:
             yield
         if margin is not None:
             self._set_margin(margin)
+        self.window_end = float(self.grid[hi - 1])
         return self._passes(lo, hi)
 
     def _theta(self, theta: np.ndarray) -> np.ndarray:
-        """``theta`` as a float array, checked: the shape of :func:`dynamic_parameters`, finite."""
+        """``theta`` as a float array, checked: the shape of :func:`model_parameters`, finite."""
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.parameter_count,):
-            raise ConfigError(f"theta must be a 1-D parameter vector as dynamic_parameters() "
+            raise ConfigError(f"theta must be a 1-D parameter vector as model_parameters() "
                               f"returns, got shape {theta.shape}")
         if not np.all(np.isfinite(theta)):
             raise ConfigError(f"theta must be finite, got {np.count_nonzero(~np.isfinite(theta))} "
@@ -330,8 +338,6 @@ def _finite_number(name: str, value: Any) -> float:
 def _fixed_rows(robot: Robot, path: Path, grid: np.ndarray
                 ) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
     """Rows ``A, B, CU, CL, W`` of the model as it is (the planner's RNEA rows), and q_d'."""
-    from .toppra_planner import torque_rows
-
     n = robot.dof
     a, b, c, _ = torque_rows(robot, path, grid, robot.torque_limit)  # viscous left out
     k_inv = 1.0 / robot.command_gain
@@ -355,7 +361,7 @@ def _velocity_cap(dq: np.ndarray, v_max: np.ndarray | None) -> np.ndarray:
 
 
 def viable_set(robot: Robot, path: Path, s_start: float, s_end: float | None = None, *,
-               margin: float = 0.95, points: int = 400,
+               margin: float = DEFAULT_MARGIN, points: int = DEFAULT_POINTS,
                velocity_limit: np.ndarray | None = None) -> ViableSet:
     """The :class:`ViableSet` of ``path`` for ``robot`` (the constructor's arguments)."""
     return ViableSet(robot, path, s_start, s_end, margin=margin, points=points,
@@ -363,7 +369,7 @@ def viable_set(robot: Robot, path: Path, s_start: float, s_end: float | None = N
 
 
 def time_optimum(robot: Robot, path: Path, s_start: float, s_end: float = math.inf, *,
-                 points: int = 400, velocity_limit: np.ndarray | None = None
+                 points: int = DEFAULT_POINTS, velocity_limit: np.ndarray | None = None
                  ) -> tuple[float, float]:
     r"""The time-optimal traversal of ``path`` for ``robot`` at the full limits (:math:`\mu = 1`).
 

@@ -215,10 +215,15 @@ def backward_pass(x_end: float, delta: float, cap: np.ndarray, A: np.ndarray, B:
     Returns ``False`` if some point has no admissible motion, not even at rest: that
     point gets :data:`INFEASIBLE`, and the one before it is computed without a next set
     (nothing after an infeasible point can be guaranteed; :func:`interpolate` reads
-    such a point as "no bound").
+    such a point as "no bound"). ``x_end = 0`` (held at rest at the end) holds only where
+    rest is admissible at the last point (:math:`x = 0`, :math:`u_\sigma = 0`); else
+    that point is :data:`INFEASIBLE` too.
     """
     N = A.shape[0]
     out[N - 1] = min(x_end, cap[N - 1]) if x_end >= 0.0 else INFEASIBLE
+    if x_end == 0.0:  # held at rest at the end: x = 0 and u = 0 admissible (exact rows)
+        _rows(N - 1, 0.0, A, B, CU, CL, W, limit, work)
+        out[N - 1] = _lp(A[N - 1], work, 0.0, delta, 0.0)
     feasible = out[N - 1] >= 0.0
     for k in range(N - 2, -1, -1):
         x_next = out[k + 1] if out[k + 1] >= 0.0 else math.inf

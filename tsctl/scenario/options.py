@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
+from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS
 from .parse import from_dict
 from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 
@@ -108,10 +109,12 @@ OPTIONS: tuple[Option, ...] = (
     Option("--toppra-margin", "gains.margin", "float", "fraction of the limits the toppra "
            "baseline plans for, in (0, 1] (default 0.9)", "M", group="gains"),
     Option("--lookahead-margin", "gains.lookahead_margin", "float", "fraction of the limits "
-           "the lookahead controller's viable set keeps, in (0, 1] (default 0.95)", "M",
+           f"the lookahead controller's viable set keeps, in (0, 1] (default {DEFAULT_MARGIN:g})",
+           "M",
            group="gains"),
     Option("--lookahead-points", "gains.lookahead_points", "int", "grid points of the "
-           "lookahead controller's viable set (default 400)", "N", group="gains"),
+           f"lookahead controller's viable set (default {DEFAULT_POINTS})", "N",
+           group="gains"),
     Option("--plant-mass-scale", "model_error.mass_scale", "float", "plant masses and "
            "inertias = estimate x this (default 1.2)", "X", group="model error"),
     Option("--payload-mass", "model_error.payload_mass", "float", "unmodelled payload [kg]",

@@ -23,6 +23,7 @@ from typing import Any
 from ..control.gains import ScalingGains, TrackingGains
 from ..exceptions import ConfigError
 from ..model_error import ModelError
+from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS
 from .toml import PerJoint, dumps
 
 PATH_KINDS: dict[str, tuple[str, ...]] = {
@@ -124,8 +125,8 @@ class GainSpec:
     kvc: float | None = None
     kr: float | None = None
     margin: float = 0.9
-    lookahead_margin: float = 0.95
-    lookahead_points: int = 400
+    lookahead_margin: float = DEFAULT_MARGIN
+    lookahead_points: int = DEFAULT_POINTS
 
 
 @dataclass(frozen=True)
