@@ -38,9 +38,11 @@ from pathlib import Path
 import numpy as np
 
 import tsctl
-from tsctl.paths import Circle
+from tsctl.control import TrackingGains
+from tsctl.paths import Circle, PointToPoint
+from tsctl.planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS
 from tsctl.simulation import Sensing, sensing_preset
-from tsctl.timing import PaperTiming
+from tsctl.timing import PaperTiming, RestToRest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC_PATH = ROOT / "docs" / "results.md"
@@ -79,6 +81,9 @@ class Study:
         As ``main``, with the realistic measurement chain.
     lookahead:
         ``plant error label -> Result`` of the look-ahead controller, as ``main``.
+    acceptance:
+        ``case -> Result`` of the look-ahead controller on the other tasks of its
+        acceptance (:data:`ACCEPTANCE`), exact model.
     """
 
     main: Mapping[tuple[str, str], tsctl.Result]
@@ -87,6 +92,52 @@ class Study:
     long: tsctl.Result
     sensed: Mapping[tuple[str, str], tsctl.Result]
     lookahead: Mapping[str, tsctl.Result]
+    acceptance: Mapping[str, tsctl.Result]
+
+
+P2P_GOAL = (-1.0, 1.5)  # [rad] the point-to-point move of tests/test_finite_task.py, from (1, 0)
+P2P_GAINS = TrackingGains(200.0, 20.0)  # K_p, K_v of the fast move's acceptance run
+TIGHT_JOINTS = {"panda": (1, 3), "ur5": (1, 2)}  # loaded joints of the tight circles
+TIGHT_DURATION = 4.0  # [s]
+
+
+def point_to_point(duration: float) -> tsctl.Reference:
+    """The paper's arm from (1, 0) to (-1, 1.5) rad, rest to rest in ``duration`` [s].
+
+    Its time optimum takes 0.443 s: 0.4 s saturates the classical controller; a 0.5-s
+    timing (whose quintic saturates only at its peaks) caps the optimum ratio of any
+    controller that keeps to it at 0.887.
+    """
+    return tsctl.Reference(PointToPoint([1.0, 0.0], list(P2P_GOAL)),
+                           RestToRest(1.0, 2.0, duration))
+
+
+def tight_circle(robot: tsctl.Robot) -> tuple[tsctl.Robot, tsctl.Reference]:
+    """A circle in two loaded joints of ``robot`` whose limits are cut to 60 % of its peak.
+
+    The construction of ``tests/test_other_robots.py``: radius 0.4 rad, speed 6, the
+    command limit min(u_max, max(0.6 peak, 1.2 |u(0)|, 0.3 u_max)) of a 4-s classical
+    run, so that the nominal timing is torque-limited.
+    """
+    ref = tsctl.Reference(Circle(center=robot.q_initial, radius=0.4, speed=6.0,
+                                 joints=TIGHT_JOINTS[robot.name]), PaperTiming())
+    nominal = tsctl.simulate(tsctl.ComputedTorque(robot, ref), duration=TIGHT_DURATION)
+    peak = np.abs(nominal.u).max(axis=0)
+    floor = np.maximum(1.2 * np.abs(nominal.u[0]), 0.3 * robot.command_limit)
+    limit = np.minimum(robot.command_limit, np.maximum(0.6 * peak, floor))
+    return robot.replace(command_limit=limit), ref
+
+
+def run_acceptance(robot: tsctl.Robot) -> dict[str, tsctl.Result]:
+    """The look-ahead runs of the acceptance beyond the paper's circle (exact model)."""
+    out = {"p2p 0.4 s": tsctl.simulate(tsctl.LookaheadController(
+               robot, point_to_point(0.4), gains=P2P_GAINS)),
+           "p2p 0.5 s": tsctl.simulate(tsctl.LookaheadController(robot, point_to_point(0.5)))}
+    for name in TIGHT_JOINTS:
+        tight, ref = tight_circle(tsctl.load_robot(name))
+        out[name] = tsctl.simulate(tsctl.LookaheadController(tight, ref),
+                                   duration=TIGHT_DURATION)
+    return out
 
 
 def reference() -> tsctl.Reference:
@@ -123,7 +174,7 @@ def run_study() -> Study:
             raised[u_max, name] = run(strong, plant, name)
     plant = tsctl.make_plant(robot, tsctl.ModelError(mass_scale=1.2))
     long = run(robot, plant, "time-scaling", LONG_DURATION)
-    return Study(main, ideal, raised, long, sensed, lookahead)
+    return Study(main, ideal, raised, long, sensed, lookahead, run_acceptance(robot))
 
 
 def sig(x: float, digits: int = 3) -> str:
@@ -285,6 +336,51 @@ def lookahead_table(study: Study) -> list[str]:
     return lines
 
 
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**missed**"
+
+
+def acceptance_table(study: Study) -> list[str]:
+    """Rows of the look-ahead acceptance table: each target, its setting, measured, met."""
+    rows = ["| target (issue 12) | setting | measured | met |", "|---|---|---|---|"]
+    exact, la20 = study.lookahead["0 %"], study.lookahead["+20 %"]
+    ts20 = study.main["+20 %", "time-scaling"]
+    m = exact.metrics(last=WINDOW)
+    ok = (m.crossed_steps == 0 and not exact.saturated.any() and m.rms_error <= 0.005
+          and m.optimum_ratio >= 0.95)
+    rows.append(f"| paper's circle, exact: 0 crossed, 0 saturated, RMS (last {WINDOW:g} s) "
+                f"≤ 0.005 rad, optimum ratio ≥ 0.95 | defaults, {DURATION:g} s | "
+                f"{m.crossed_steps} crossed, {int(exact.saturated.any(axis=1).sum())} "
+                f"saturated, RMS {sig(m.rms_error)}, ratio {sig(m.optimum_ratio)} | "
+                f"{_verdict(ok)} |")
+    ml, mt = la20.metrics(), ts20.metrics()
+    sl, st = (float(r.saturated.any(axis=1).mean()) for r in (la20, ts20))
+    ok = ml.rms_error <= 1.25 * mt.rms_error and sl <= 1.25 * st
+    rows.append(f"| paper's circle, plant +20 %: RMS and saturated ≤ 1.25× time-scaling's "
+                f"| defaults, {DURATION:g} s, whole run | RMS {sig(ml.rms_error)} "
+                f"({sig(mt.rms_error)}), saturated {pct(sl)} % ({pct(st)} %) | "
+                f"{_verdict(ok)} |")
+    for case, setting in (("p2p 0.4 s", "timing 0.4 s, K_p = 200, K_v = 20"),
+                          ("p2p 0.5 s", "timing 0.5 s, the paper's gains 70 / 3.5")):
+        res = study.acceptance[case]
+        err = float(np.abs(res.q[-1] - np.array(P2P_GOAL)).max())
+        ratio = res.metrics().optimum_ratio
+        ok = (res.finished and err <= 1e-3 and not res.saturated.any() and ratio >= 0.9)
+        rows.append(f"| point-to-point, exact: at s_f within 1e-3 rad, 0 saturated, "
+                    f"optimum ratio ≥ 0.9 | {setting} | final error {err:.2g} rad, "
+                    f"{int(res.saturated.any(axis=1).sum())} saturated, ratio {sig(ratio)} "
+                    f"| {_verdict(ok)} |")
+    for name in TIGHT_JOINTS:
+        res = study.acceptance[name]
+        rms = res.metrics().rms_error
+        ok = not res.saturated.any() and rms <= 0.005
+        rows.append(f"| {name} tight circle, exact: 0 saturated, RMS ≤ 0.005 rad | "
+                    f"defaults, {TIGHT_DURATION:g} s, whole run | "
+                    f"{int(res.saturated.any(axis=1).sum())} saturated, RMS {sig(rms)} | "
+                    f"{_verdict(ok)} |")
+    return rows
+
+
 def drift_line(study: Study) -> str:
     """Report c of the long +20 % time-scaling run every 10 s."""
     res = study.long
@@ -328,12 +424,22 @@ def render_block(study: Study) -> str:
         *sensing_lines(study),
         "",
         "Table 5. The look-ahead controller (not in the paper; docs/method.md) on the "
-        f"plants of Table 1, defaults (margin 0.95, 400 grid points). RMS ‖e‖, mean σ̇ "
+        f"plants of Table 1, defaults (margin {DEFAULT_MARGIN:g}, {DEFAULT_POINTS} grid "
+        "points). RMS ‖e‖, mean σ̇ "
         f"and the optimum ratio (mean σ̇ over the true plant's time-optimal mean ṡ) over "
         f"the last {WINDOW:g} s; saturated (any joint), crossings and conflicts over the "
         "whole run.",
         "",
         *lookahead_table(study),
+        "",
+        "Table 5b. The look-ahead controller's acceptance targets (issue 12), met or "
+        "missed, with the settings used. The point-to-point move (from (1, 0) to "
+        "(-1, 1.5) rad) and the Panda and UR5 circles (radius 0.4 rad, speed 6, command "
+        "limits cut to 60 % of the classical run's peak) are point_to_point and "
+        "tight_circle of scripts/reproduce_paper.py; tests/test_lookahead.py asserts "
+        "the rows marked met.",
+        "",
+        *acceptance_table(study),
         "",
         END,
     ]

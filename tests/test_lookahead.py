@@ -1,6 +1,10 @@
 """The look-ahead controller: never crosses the bounds, at near-optimal speed."""
 
+import importlib.util
 import math
+import sys
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -8,42 +12,40 @@ import pytest
 from scenarios import circle_for, paper_reference, robot
 
 import tsctl
-from tsctl.control import CONTROLLERS, LookaheadController, TrackingGains
+from tsctl.control import CONTROLLERS, LookaheadController
 from tsctl.control.lookahead_kernels import (
     forward_floor,
     lookahead_bound,
     select_path_acceleration,
 )
 from tsctl.exceptions import ConfigError
-from tsctl.paths import PointToPoint
 from tsctl.planning.viable_kernels import interpolate
-from tsctl.timing import RestToRest
 
 PAPER_PLANT_ERROR = tsctl.ModelError(mass_scale=1.2)
 
 
-def saturating_point_to_point() -> tsctl.Reference:
-    """The paper's arm, a move whose nominal 0.4 s timing saturates the classical controller.
+def _reproduction() -> ModuleType:
+    """scripts/reproduce_paper.py as a module: the acceptance tasks are defined there."""
+    spec = importlib.util.spec_from_file_location("reproduce_paper", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(spec.name, module)  # dataclasses resolve the module by name
+    spec.loader.exec_module(module)
+    return module
 
-    The move of ``tests/test_finite_task.py`` with 0.4 s instead of 0.5 s: its optimum
-    takes 0.443 s, so a 0.5-s timing (whose quintic saturates only at its peaks) would cap
-    the optimum ratio of any controller that keeps to it at 0.887.
-    """
-    return tsctl.Reference(PointToPoint([1.0, 0.0], [-1.0, 1.5]), RestToRest(1.0, 2.0, 0.4))
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_paper.py"
+REPRODUCTION = _reproduction()
+
+
+def saturating_point_to_point() -> tsctl.Reference:
+    """The paper's arm, the 0.4-s move that saturates the classical controller."""
+    return REPRODUCTION.point_to_point(0.4)
 
 
 def tight_circle(name: str) -> tuple[tsctl.Robot, tsctl.Reference]:
-    """A circle in two loaded joints whose limits are cut to 60 % of the nominal peak.
-
-    The construction of ``tests/test_other_robots.py``: the nominal timing is torque-limited.
-    """
-    r = robot(name)
-    ref = circle_for(r, {"panda": (1, 3), "ur5": (1, 2)}[name], radius=0.4, speed=6.0)
-    nominal = tsctl.simulate(tsctl.ComputedTorque(r, ref), duration=4.0)
-    peak = np.abs(nominal.u).max(axis=0)
-    floor = np.maximum(1.2 * np.abs(nominal.u[0]), 0.3 * r.command_limit)
-    limit = np.minimum(r.command_limit, np.maximum(0.6 * peak, floor))
-    return r.replace(command_limit=limit), ref
+    """A torque-limited circle of ``name`` (the reproduction script's construction)."""
+    return REPRODUCTION.tight_circle(robot(name))
 
 
 @pytest.fixture(scope="module")
@@ -232,7 +234,7 @@ def test_saturating_point_to_point_finishes_at_rest():
     r = robot("citedi_2dof")
     ref = saturating_point_to_point()
     assert tsctl.simulate(tsctl.ComputedTorque(r, ref), duration=1.0).saturated.any()
-    res = tsctl.simulate(LookaheadController(r, ref, gains=TrackingGains(200.0, 20.0)))
+    res = tsctl.simulate(LookaheadController(r, ref, gains=REPRODUCTION.P2P_GAINS))
     m = res.metrics()
     assert res.finished and res.sigma[-1] == ref.s_end
     assert np.abs(res.q[-1] - np.array([-1.0, 1.5])).max() <= 1e-3
