@@ -224,11 +224,94 @@ def test_margin_rule_follows_the_evidence():
     rule = MarginRule(low=0.7, high=0.95, sigmas=3.0, min_rows=200, trust=0.01, adopt_rows=50)
     limit = np.array([4.0, 1.0])
     small, zero = np.array([0.004, 0.001]), np.zeros(2)
-    assert rule.margin(small, zero, limit, 399, 2) == 0.7
-    assert rule.margin(small, zero, limit, 400, 2) == pytest.approx(0.95 - 0.003)
-    assert rule.margin(small, np.array([0.0, 0.5]), limit, 400, 2) == 0.7  # clipped
-    assert rule.trusted(np.array([0.039, 0.009]), limit, 100, 2)
-    assert not rule.trusted(np.array([0.039, 0.011]), limit, 100, 2)
-    assert not rule.trusted(zero, limit, 99, 2)
+    enough, few = np.array([200, 200]), np.array([200, 199])
+    assert rule.margin(small, zero, limit, few) == 0.7
+    assert rule.margin(small, zero, limit, enough) == pytest.approx(0.95 - 0.003)
+    assert rule.margin(small, np.array([0.0, 0.5]), limit, enough) == 0.7  # clipped
+    assert rule.trusted(np.array([0.039, 0.009]), limit, np.array([50, 50]))
+    assert not rule.trusted(np.array([0.039, 0.011]), limit, np.array([50, 50]))
+    assert not rule.trusted(zero, limit, np.array([50, 49]))
+    assert rule.trusted(zero, limit, np.array([90, 10]))  # counted in total by default
+    assert not rule.trusted(zero, limit, np.array([0, 0]))
+    # rows counted per joint: 300 rows on one joint and 10 on the other are not enough
+    per = MarginRule(adopt_rows=50, per_joint=True)
+    assert not per.trusted(zero, limit, np.array([300, 10]))
+    assert per.trusted(zero, limit, np.array([300, 0]))  # a joint that never moved
+    assert not per.trusted(zero, limit, np.array([0, 0]))
+    # one that moved a little long ago is not asked for rows; one moving now is
+    assert per.trusted(zero, limit, np.array([300, 12]), moving=np.array([True, False]))
+    assert not per.trusted(zero, limit, np.array([300, 12]), moving=np.array([True, True]))
+    # the noise the fit measures is discounted: 0.05 residual of which 0.049 is noise
+    assert rule.trusted(np.array([0.05, 0.0]), limit, np.array([50, 50]),
+                        noise_rms=np.array([0.049, 0.0]))
+    assert not rule.trusted(np.array([0.05, 0.0]), limit, np.array([50, 50]))
+    assert not rule.trusted(zero, limit, np.array([50, 50]), std=np.array([0.02, 0.0]))
     with pytest.raises(tsctl_errors.ConfigError):
         MarginRule(low=0.96)
+
+
+@pytest.mark.parametrize("make", [
+    lambda m: m.AdaptationOptions(update_period="x"),
+    lambda m: m.AdaptationOptions(identification={"cutoff": 5.0}),
+    lambda m: m.IdentificationOptions(forgetting="a"),
+    lambda m: m.IdentificationOptions(order=2.5),
+    lambda m: m.MarginRule(low="a"),
+    lambda m: m.MarginRule(min_rows=1.5),
+    lambda m: m.MarginRule(rise=0.0),
+])
+def test_option_records_refuse_bad_values(make):
+    """Every option record refuses a bad value with a one-line ConfigError."""
+    import tsctl.identification as m
+
+    with pytest.raises(tsctl_errors.ConfigError):
+        make(m)
+
+
+def test_adapt_refuses_a_dict():
+    """``controller.adapt({...})`` is a ConfigError, not an AttributeError."""
+    from scenarios import paper_reference
+
+    import tsctl
+
+    controller = tsctl.TimeScalingController(robot("citedi_2dof"), paper_reference())
+    with pytest.raises(tsctl_errors.ConfigError, match="AdaptationOptions"):
+        controller.adapt({"update_period": 0.1})
+
+
+POINT_MASS = """<?xml version="1.0"?>
+<robot name="pm">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>
+    <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit effort="20" velocity="10" lower="-3" upper="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
+    <limit effort="10" velocity="10" lower="-3" upper="3"/></joint>
+</robot>
+"""
+
+
+def test_adapt_on_a_point_mass_link(tmp_path):
+    """A link that is a point mass (a rank-1 pseudo-inertia) adapts without error.
+
+    The physical mode starts from the nearest pseudo-inertia above its floor; every
+    model it uses is physical.
+    """
+    import tsctl
+    from tsctl.paths import Circle
+    from tsctl.timing import PaperTiming
+
+    path = tmp_path / "pm.urdf"
+    path.write_text(POINT_MASS)
+    r = tsctl.load_robot(str(path))
+    controller = tsctl.TimeScalingController(
+        r, tsctl.Reference(Circle(center=np.zeros(2), radius=0.5, speed=2.0), PaperTiming()))
+    controller.adapt()
+    res = tsctl.simulate(controller, duration=0.5)
+    assert res.adaptation["theta"].shape[0] == 10
+    for theta in res.adaptation["theta"]:  # physical: J ⪰ 0 (the prior's is singular)
+        for b in range(2):
+            assert np.linalg.eigvalsh(pseudo_inertia(theta[10 * b:10 * b + 10])).min() > -1e-12

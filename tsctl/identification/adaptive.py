@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ConfigError
+from .checks import number
 from .constrained import ConstrainedMode, drain
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
@@ -46,8 +47,12 @@ class AdaptationOptions:
     margin: MarginRule = field(default_factory=MarginRule)
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.update_period) and self.update_period > 0):
-            raise ConfigError(f"update_period must be > 0 s, got {self.update_period}")
+        number("update_period [s]", self.update_period, 0.0, low_open=True)
+        if not isinstance(self.identification, IdentificationOptions):
+            raise ConfigError(f"identification must be an IdentificationOptions, got "
+                              f"{type(self.identification).__name__}")
+        if not isinstance(self.margin, MarginRule):
+            raise ConfigError(f"margin must be a MarginRule, got {type(self.margin).__name__}")
 
 
 class Adaptation:
@@ -75,6 +80,9 @@ class Adaptation:
     def __init__(self, estimate, dt: float,  # type: ignore[no-untyped-def]
                  options: AdaptationOptions | None = None,
                  on_update: Callable[[np.ndarray, float], None] | None = None) -> None:
+        if options is not None and not isinstance(options, AdaptationOptions):
+            raise ConfigError(f"adaptation options must be an AdaptationOptions, got "
+                              f"{type(options).__name__}")
         self.options = o = options or AdaptationOptions()
         estimate.own_model()
         self.estimate, self.dt, self.on_update = estimate, dt, on_update
@@ -101,28 +109,41 @@ class Adaptation:
         self._applied: np.ndarray | None = None  # the identified x in the model, if any
         self._notified: float | None = None  # μ of the last on_update
         self._k = 0
-        self._job: Generator[None, None, None] | None = None  # the update under way
+        # the update under way; at first: the controller told the low margin
+        self._job: Generator[None, None, None] | None = self._start()
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
                                                       "margin")}
 
     def observe(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """After the step at ``t``: its measurement and the command applied since.
 
-        A model update due now starts here and runs in parts, one per step on the
-        steps without a part of the identifier's sample (:meth:`phases`), so that no
-        step pays for a whole update.
+        A model update due now starts here and runs in parts, one per step
+        (:meth:`phases`), so that no step pays for a whole update.
         """
-        busy = self.identifier.observe(q, v, u_applied)  # a part of a sample done
+        self.identifier.observe(q, v, u_applied)  # at most a part of a sample
         self._k += 1
         if self._k % self.every == 0:
             if self._job is not None:  # the last update is still running: finish it
                 drain(self._job)
             self._job = self.phases(t + self.dt)
-        if self._job is not None and not busy:
+        if self._job is not None:
             try:
                 next(self._job)
             except StopIteration:
                 self._job = None
+
+    def _start(self) -> Generator[None, None, None]:
+        """Tell the controller its model and the low margin :math:`\\mu_{min}` (in parts).
+
+        So that a plan made from the controller's own estimate (a look-ahead
+        controller's viable set, built at its own margin) uses the margin of a model
+        without evidence from the first steps on, as the records say.
+        """
+        if self.on_update is not None:
+            parts = self.on_update(self.theta, self.margin)
+            if parts is not None:
+                yield
+                yield from _until_last(parts)
 
     def update(self, t: float) -> None:
         """A whole model update at once (:meth:`phases`, drained)."""
@@ -145,12 +166,13 @@ class Adaptation:
         x = yield from self.mode.steps(z_hat, est.information())  # physical posterior mode
         yield
         std = ident.prediction_std()
-        n, limit = ident.n, self.torque_limit
+        limit = self.torque_limit
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
         noise = ident.noise_rms()  # the part of it the measurement noise explains
-        self.trusted = rule.trusted(residual, limit, ident.rows_used, n, noise, std,
-                                    self._applied is not None)
-        margin = rule.margin(std, residual, limit, ident.rows_used, n, noise) \
+        rows, moving = ident.rows_per_joint, ident.recent_rows() > 0
+        self.trusted = rule.trusted(residual, limit, rows, noise, std,
+                                    self._applied is not None, moving)
+        margin = rule.margin(std, residual, limit, rows, noise, moving) \
             if self.trusted else rule.low
         margin = min(margin, self.margin + rule.rise * self.options.update_period)
         moved = self.trusted

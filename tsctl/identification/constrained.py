@@ -40,9 +40,19 @@ _UNIT = np.zeros((10, 4, 4))
 _UNIT[np.arange(10), _TRIL[0], _TRIL[1]] = 1.0
 
 
-def cholesky_parameters(J: np.ndarray) -> np.ndarray:
-    """The 10 entries of the Cholesky factor L of a positive-definite J, row by row."""
-    return np.linalg.cholesky(J)[_TRIL].copy()
+def cholesky_parameters(J: np.ndarray, floor: float = 0.0) -> np.ndarray:
+    """The 10 entries of the Cholesky factor L of J, row by row.
+
+    A J that is not positive definite (a point mass, a rod: :math:`J - \\varepsilon I`
+    of a rank-deficient pseudo-inertia) has its eigenvalues raised to ``floor`` (> 0)
+    first: the nearest such matrix.
+    """
+    try:
+        return np.linalg.cholesky(J)[_TRIL].copy()
+    except np.linalg.LinAlgError:
+        w, V = np.linalg.eigh(0.5 * (J + J.T))
+        w = np.maximum(w, max(floor, 1e-12 * max(float(w.max()), 1e-12)))
+        return np.linalg.cholesky((V * w) @ V.T)[_TRIL].copy()
 
 
 def body_theta(p: np.ndarray, eps: np.ndarray | float = 0.0
@@ -96,7 +106,7 @@ class ConstrainedMode:
 
     def _parameters(self, x: np.ndarray) -> np.ndarray:
         return np.concatenate([
-            cholesky_parameters(pseudo_inertia(x[BODY * b:BODY * b + BODY]) - e * np.eye(4))
+            cholesky_parameters(pseudo_inertia(x[BODY * b:BODY * b + BODY]) - e * np.eye(4), e)
             for b, e in enumerate(self.eps)])
 
     def _z(self, p: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

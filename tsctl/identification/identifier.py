@@ -27,6 +27,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..robot import Robot
+from .checks import number
 from .estimator import ParameterEstimator
 from .filter import MomentumFilter
 from .parameters import dynamic_parameters, friction_parameters, prior_scale
@@ -78,15 +79,12 @@ class IdentificationOptions:
     def __post_init__(self) -> None:
         for name in ("sample_rate", "cutoff", "stick_velocity", "prior", "noise",
                      "smoothing"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise ConfigError(f"identification {name} must be a finite number > 0, "
-                                  f"got {value!r}")
-        if not 0.0 < self.forgetting <= 1.0:
-            raise ConfigError(f"forgetting must be in (0, 1], got {self.forgetting}")
-        if not (isinstance(self.order, int) and 1 <= self.order <= 5):
-            raise ConfigError(f"identification order must be an integer in [1, 5], got "
-                              f"{self.order!r}")
+            number(f"identification {name}", getattr(self, name), 0.0, low_open=True)
+        number("identification forgetting", self.forgetting, 0.0, 1.0, low_open=True)
+        number("identification order", self.order, 1, 5, integer=True)
+        if not isinstance(self.friction, bool):
+            raise ConfigError(f"identification friction must be true or false, got "
+                              f"{self.friction!r}")
 
 
 def row_noise_gain(c1: np.ndarray, decimation: int, a: float, period: float
@@ -197,7 +195,11 @@ class Identifier:
         self._noise = np.zeros((WINDOW, self.n))  # the rows' measurement-noise std [N·m]
         self._slot = 0
         self.rows_used = 0
+        self.rows_per_joint = np.zeros(self.n, dtype=int)
         self._stages: Iterator[bool] | None = None  # the sample under way
+        shape = (self.n, p)  # rows (P, G) written in place, two pairs in turn
+        self._buffers = [(np.zeros(shape), np.zeros(shape)) for _ in range(2)]
+        self._flip = 0
 
     def observe(self, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> bool:
         """One control step; returns whether it did a part of a regression sample.
@@ -257,9 +259,9 @@ class Identifier:
         yield False
         y_p, y_h = self.regressor.terms(q, v)
         if self.known_friction is None:
-            p, n = self.inertial, self.n
-            P = np.zeros((n, p + 3 * n))
-            G = np.empty((n, p + 3 * n))
+            p = self.inertial
+            P, G = self._buffers[self._flip]  # the filter keeps the other pair
+            self._flip ^= 1
             P[:, :p], G[:, :p], G[:, p:] = y_p, y_h, friction_regressor(v)
             friction = 0.0
         else:
@@ -273,6 +275,7 @@ class Identifier:
         if rows.any():
             self.estimator.add(self.filter.phi, self.filter.y, rows)
             self.rows_used += int(rows.sum())
+            self.rows_per_joint += rows
             k = self._slot
             self._phi[k], self._y[k], self._rows[k] = self.filter.phi, self.filter.y, rows
             self._noise[k] = noise
@@ -303,6 +306,10 @@ class Identifier:
         r = np.where(self._rows, self._y - self._phi @ x, 0.0)
         count = np.maximum(self._rows.sum(axis=0), 1)
         return np.sqrt((r * r).sum(axis=0) / count)
+
+    def recent_rows(self) -> np.ndarray:
+        """Rows per joint among the last ``WINDOW`` samples (n,)."""
+        return self._rows.sum(axis=0)
 
     def noise_rms(self) -> np.ndarray:
         """RMS per joint of the recent rows' measurement noise [N·m].

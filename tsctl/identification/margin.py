@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from .checks import number
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,8 @@ class MarginRule:
     sigmas:
         k, standard deviations of the torque prediction charged against the margin.
     min_rows:
-        Rows per joint before the evidence counts.
+        Rows per joint before the evidence counts (:meth:`MarginRule.enough`: every
+        joint that moved; one that never left a Coulomb stick has no rows).
     trust:
         Largest residual RMS, relative to :math:`\\tau^{max}`, of a model that is used.
     adopt_rows:
@@ -68,6 +69,10 @@ class MarginRule:
         Once a model is in use, the identified models stay trusted up to ``release`` ×
         ``trust`` (hysteresis: a noisy residual near the threshold must not switch the
         model and the margin back and forth).
+    per_joint:
+        Count the rows per moving joint (:meth:`enough`) instead of in total. Off by
+        default: on the Panda payload case it keeps the model untrusted while a joint
+        the motion barely shakes gathers rows (optimum ratio 0.65 against 0.92).
     rise:
         Fastest rise of μ [1/s] (it falls at once): a plan widens towards the limits
         over a second or so, not at the first update that trusts a model.
@@ -81,18 +86,17 @@ class MarginRule:
     adopt_rows: int = 50
     release: float = 2.0
     rise: float = 0.25
+    per_joint: bool = False
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.low <= self.high <= 1.0:
-            raise ConfigError(f"margins need 0 < low <= high <= 1, got {self.low}, {self.high}")
-        if not self.sigmas >= 0 or self.min_rows < 0 or self.adopt_rows < 0:
-            raise ConfigError("margin sigmas, min_rows and adopt_rows must be >= 0")
-        if not self.trust > 0:
-            raise ConfigError(f"trust must be > 0, got {self.trust}")
-        if not self.rise > 0:
-            raise ConfigError(f"margin rise must be > 0 per second, got {self.rise}")
-        if not self.release >= 1:
-            raise ConfigError(f"release must be >= 1, got {self.release}")
+        number("margin low", self.low, 0.0, 1.0, low_open=True)
+        number("margin high", self.high, self.low, 1.0)
+        number("margin sigmas", self.sigmas, 0.0)
+        number("margin min_rows", self.min_rows, 0.0, integer=True)
+        number("margin adopt_rows", self.adopt_rows, 0.0, integer=True)
+        number("margin trust", self.trust, 0.0, low_open=True)
+        number("margin release", self.release, 1.0)
+        number("margin rise [1/s]", self.rise, 0.0, low_open=True)
 
     @staticmethod
     def unexplained(residual_rms: np.ndarray, noise_rms: np.ndarray) -> np.ndarray:
@@ -102,23 +106,39 @@ class MarginRule:
         """
         return np.sqrt(np.maximum(residual_rms ** 2 - noise_rms ** 2, 0.0))
 
-    def trusted(self, residual_rms: np.ndarray, torque_limit: np.ndarray, rows: int,
-                n: int, noise_rms: np.ndarray | float = 0.0,
-                std: np.ndarray | float = 0.0, in_use: bool = False) -> bool:
+    def enough(self, rows: np.ndarray, needed: int, moving: np.ndarray | None = None) -> bool:
+        """Whether the rows so far are ``needed`` per joint.
+
+        ``rows`` (n,): rows per joint so far. With :attr:`per_joint`, every moving joint
+        needs ``needed`` (``moving`` (n,) bool: the joints with rows among the recent
+        samples, default those with any; a joint at a Coulomb stick has no rows and is
+        not asked for any); else their total needs ``needed`` × n.
+        """
+        rows = np.asarray(rows)
+        if not self.per_joint:
+            return bool(rows.sum() >= needed * rows.size)
+        moving = rows > 0 if moving is None else np.asarray(moving, dtype=bool)
+        return bool(moving.any() and np.all(rows[moving] >= needed))
+
+    def trusted(self, residual_rms: np.ndarray, torque_limit: np.ndarray, rows: np.ndarray,
+                noise_rms: np.ndarray | float = 0.0, std: np.ndarray | float = 0.0,
+                in_use: bool = False, moving: np.ndarray | None = None) -> bool:
         """Whether an identified model with these residuals may be used (module doc).
 
-        ``in_use``: an identified model is already in use (the bound is ``release`` ×
-        ``trust``).
+        ``rows`` (n,): rows per joint, ``moving`` the joints with recent rows
+        (:meth:`enough` of ``adopt_rows``); ``in_use``: an identified model is already
+        in use (the bound is ``release`` × ``trust``).
         """
         bound = self.trust * torque_limit * (self.release if in_use else 1.0)
-        return rows >= self.adopt_rows * n and bool(
+        return self.enough(rows, self.adopt_rows, moving) and bool(
             np.all(self.unexplained(residual_rms, np.asarray(noise_rms)) <= bound)
             and np.all(self.sigmas * np.asarray(std) <= bound))
 
     def margin(self, std: np.ndarray, residual_rms: np.ndarray, torque_limit: np.ndarray,
-               rows: int, n: int, noise_rms: np.ndarray | float = 0.0) -> float:
-        """μ for the given evidence (module doc)."""
-        if rows < self.min_rows * n:
+               rows: np.ndarray, noise_rms: np.ndarray | float = 0.0,
+               moving: np.ndarray | None = None) -> float:
+        """μ for the given evidence (module doc); ``rows``, ``moving`` as :meth:`trusted`."""
+        if not self.enough(rows, self.min_rows, moving):
             return self.low
         r = self.unexplained(residual_rms, np.asarray(noise_rms))
         eps = float(np.max((self.sigmas * std + r) / torque_limit))

@@ -10,7 +10,8 @@ uses :math:`\\ddot q`: it works with the generalised momentum :math:`p = M(q)\\d
     p = Y_p(q,\\dot q)\\,\\theta, \\quad g - C^T\\dot q = Y_h(q,\\dot q)\\,\\theta,
 
 from :math:`\\dot M = C + C^T`. With :math:`Y(q, 0, w) - Y(q, 0, 0)` the regressor of
-:math:`M(q)w`, :math:`Y_p = Y(q,0,\\dot q) - Y(q,0,0)` and
+:math:`M(q)w` (one call on a copy of the model without gravity),
+:math:`Y_p = Y(q,0,\\dot q) - Y(q,0,0)` and
 :math:`Y_h = Y(q,\\dot q,0) - \\dot Y_p`, where :math:`\\dot Y_p = \\partial_q Y_p\\cdot
 \\dot q` (:math:`\\dot M\\dot q`) is a central difference of the *model* function
 :math:`Y_p(\\cdot, \\dot q)` along :math:`\\dot q` (step ``EPS`` s), not of any measurement.
@@ -61,19 +62,20 @@ class MomentumRegressor:
 
     def __init__(self, model: pin.Model, pin_q: Callable[[np.ndarray], np.ndarray]) -> None:
         self.model, self.data, self.pin_q = model, model.createData(), pin_q
+        # the regressor does not read the inertias: a copy without gravity stays valid
+        # and gives Y(q, 0, w) of M(q)w alone, in one call
+        self.flat = model.copy()
+        self.flat.gravity.setZero()
+        self._flat_data = self.flat.createData()
         self._zero = np.zeros(model.nv)
-
-    def _y(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        return torque_regressor(self.model, self.data, self.pin_q(q), v, a)
 
     def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """:math:`Y_p` with :math:`Y_p\\theta = M(q)\\dot q` [kg·m²/s per parameter unit]."""
-        z = self._zero
-        return self._y(q, z, v) - self._y(q, z, z)
+        return torque_regressor(self.flat, self._flat_data, self.pin_q(q), self._zero, v)
 
     def terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:math:`(Y_p, Y_h)` at the measured state; seven regressor calls."""
-        z = self._zero
+        """:math:`(Y_p, Y_h)` at the measured state; four regressor calls."""
         y_p = self.momentum(q, v)
         y_dot = (self.momentum(q + EPS * v, v) - self.momentum(q - EPS * v, v)) / (2 * EPS)
-        return y_p, self._y(q, v, z) - y_dot
+        y = torque_regressor(self.model, self.data, self.pin_q(q), v, self._zero)
+        return y_p, y - y_dot
