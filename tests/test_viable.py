@@ -107,6 +107,28 @@ def test_boundary_states_have_an_admissible_step_inside(case):
     assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
 
 
+@st.composite
+def high_viscosity_cases(draw):
+    """The paper's arm with 100-200 times its viscous friction, random path and margin."""
+    r = robot("citedi_2dof")
+    model = tsctl.make_plant(r, tsctl.ModelError(mass_scale=draw(st.floats(0.8, 1.3))))
+    model = viscous_scaled(model, draw(st.floats(100.0, 200.0)))
+    return model, random_path(draw, r), draw(st.floats(0.5, 1.0))
+
+
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(high_viscosity_cases())
+def test_boundary_states_have_an_admissible_step_inside_at_high_viscosity(case):
+    """As above where the viscous term dominates: the tangent bound stays conservative."""
+    model, path, mu = case
+    vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
+                   points=200)
+    assume(vs.feasible)
+    excess = boundary_excess(model, path, vs)
+    assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
+
+
 @pytest.mark.parametrize("scale", [140.0, 200.0])
 def test_high_viscosity_keeps_every_point_where_rest_is_admissible(scale):
     """A viscous term far above the paper's (x140, x200) leaves the circle viable.
