@@ -83,6 +83,16 @@ def test_bad_measurements_are_one_line_config_errors(name):
     assert np.all(np.isfinite(ctl.step(0.1, good, np.zeros(2))))
 
 
+def test_not_viable_warning_without_infeasible_points():
+    """The warning of a set that is not viable names no range when no point is -1."""
+    from tsctl.control.lookahead import _warn_not_viable
+
+    vs = tsctl.planning.ViableSet(robot("citedi_2dof"), paper_reference().path, 1.0,
+                                  points=50)
+    with pytest.warns(UserWarning, match="on 0 of 50 grid points: not even rest"):
+        _warn_not_viable(vs, "arm")
+
+
 def test_bad_velocity_limit_is_a_config_error():
     """velocity_limit that is no number per joint: a ConfigError, as for time-scaling."""
     r = robot("citedi_2dof")

@@ -32,11 +32,11 @@ END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have
 def _warn_not_viable(viable: ViableSet, name: str) -> None:
     """Warn where no motion, not even rest, is admissible (the set gives no bound there)."""
     bad = viable.grid[viable.x_max < 0.0]
+    where = f" (sigma {bad.min():.4g} to {bad.max():.4g})" if bad.size else ""
     warnings.warn(f"the path is not viable for {name} within {viable.margin:g} of the limits "
-                  f"on {bad.size} of {viable.grid.size} grid points (sigma {bad.min():.4g} to "
-                  f"{bad.max():.4g}): not even rest is admissible there, so the look-ahead "
-                  "bound is left out near them and the actuators will saturate",
-                  stacklevel=3)
+                  f"on {bad.size} of {viable.grid.size} grid points{where}: not even rest is "
+                  "admissible there, so the look-ahead bound is left out near them and the "
+                  "actuators will saturate", stacklevel=3)
 
 
 class LookaheadDiagnostics(Diagnostics):
