@@ -376,7 +376,8 @@ def time_optimum(robot: Robot, path: Path, s_start: float, s_end: float = math.i
     Returns ``(mean_speed [1/s], time [s])``: on a periodic path (``s_end`` infinite)
     the periodic optimum's mean :math:`\dot s` and period time; on a finite path from
     rest at ``s_start`` to rest at ``s_end``. ``(nan, nan)`` if the path is not viable
-    (e.g. gravity alone exceeds a limit) or a periodic path has no known period.
+    (e.g. gravity alone exceeds a limit), a periodic path has no known period, or the
+    path's joint count is not the robot's.
     ``velocity_limit``: joint speed limits [rad/s] the optimum must keep too (default none).
     """
     try:
