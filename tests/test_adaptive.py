@@ -358,3 +358,17 @@ def test_model_updates_run_in_parts():
     # one is cut by the end of the replay)
     assert runs[:-1].min() >= 2 and runs.max() < controller.adaptation.every, runs
     assert runs.max() >= 10, runs  # a physical-mode update: some ten parts
+
+
+def test_adaptive_bench_block():
+    """The benchmark's docs block carries its markers, the load and every figure."""
+    from tsctl.bench import ADAPTIVE_BEGIN, ADAPTIVE_END, adaptive_block
+
+    call = {"median_ns": 1000.0, "p99_ns": 2000.0, "max_ns": 3000.0, "calls": 10}
+    report = {"step": call, "floor": call, "update": call, "mean_ns": 1500.0,
+              "machine": {"loadavg_start": [1.5, 1.0, 1.0], "cpu_count": 2}}
+    block = adaptive_block(report)
+    assert block.startswith(ADAPTIVE_BEGIN) and block.endswith(ADAPTIVE_END)
+    assert "load average 1.50" in block and "2 CPUs" in block
+    assert block.count("\n|---") == 1 and block.count("\n| ") == 5
+    assert "| 1.00 | 2.00 | 3.00 |" in block

@@ -36,6 +36,21 @@ def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
     return J
 
 
+def pseudo_inertias(theta: np.ndarray) -> np.ndarray:
+    """:func:`pseudo_inertia` of every body of θ (10·nb,) at once, shape (nb, 4, 4)."""
+    t = np.asarray(theta, dtype=float).reshape(-1, BODY)
+    ixx, ixy, iyy, ixz, iyz, izz = (t[:, k] for k in range(4, 10))
+    half = 0.5 * (ixx + iyy + izz)
+    J = np.empty((t.shape[0], 4, 4))
+    J[:, 0, 0], J[:, 1, 1], J[:, 2, 2] = half - ixx, half - iyy, half - izz
+    J[:, 0, 1] = J[:, 1, 0] = -ixy
+    J[:, 0, 2] = J[:, 2, 0] = -ixz
+    J[:, 1, 2] = J[:, 2, 1] = -iyz
+    J[:, :3, 3] = J[:, 3, :3] = t[:, 1:4]
+    J[:, 3, 3] = t[:, 0]
+    return J
+
+
 def from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
     """One body's θ from its pseudo-inertia J (inverse of :func:`pseudo_inertia`).
 

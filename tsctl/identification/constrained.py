@@ -30,7 +30,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from .consistency import from_pseudo_inertia, pseudo_inertia
+from .consistency import from_pseudo_inertia, pseudo_inertia, pseudo_inertias
 from .parameters import BODY
 
 T = TypeVar("T")
@@ -131,10 +131,11 @@ class ConstrainedMode:
         its evaluation of z(p).
         """
         x_hat = self.x0 + self.scale * z_hat
-        physical = all(np.linalg.eigvalsh(pseudo_inertia(x_hat[i:i + BODY])).min() > e
-                       for i, e in zip(range(0, self.inertial, BODY), self.eps, strict=True))
-        if physical:
-            self._p, self._free = self._parameters(x_hat), z_hat[self.inertial:].copy()
+        J = pseudo_inertias(x_hat[:self.inertial])
+        if np.all(np.linalg.eigvalsh(J)[:, 0] > self.eps):  # physical: the answer
+            L = np.linalg.cholesky(J - self.eps[:, None, None] * np.eye(4))
+            self._p = L[:, _TRIL[0], _TRIL[1]].reshape(-1)
+            self._free = z_hat[self.inertial:].copy()
             return x_hat
         yield
         p, free = self._p, self._free

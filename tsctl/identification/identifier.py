@@ -241,7 +241,7 @@ class Identifier:
         One sign, faster than v_stick, over the interval's two windows (the span of the
         smoothed torque).
         """
-        sign = np.where(velocities[self.fit.half] >= 0.0, 1.0, -1.0)
+        sign = np.where(velocities[self.fit.centre_row] >= 0.0, 1.0, -1.0)
         low = (velocities * sign).min(axis=0)
         valid = (np.minimum(low, self._last_min) > self.options.stick_velocity) & (
             sign == self._last_sign)

@@ -60,9 +60,12 @@ class LocalFit:
         self.half, self.width, self.order = half, width, order
         self.c0 = savgol_coeffs(width, order, deriv=0, use="dot")
         self.c1 = savgol_coeffs(width, order, deriv=1, delta=dt, use="dot")
-        # q̇ of the window's polynomial at each of its points (row r: point r)
-        self.D = np.array([savgol_coeffs(width, order, deriv=1, delta=dt, pos=r, use="dot")
-                           for r in range(width)])
+        # q̇ of the window's polynomial at 9 points h/4 apart, the centre in row 4 (the
+        # sign test: a cubic's q̇ is a quadratic, its extremes at the ends or its vertex)
+        self.points = np.unique(np.linspace(0, width - 1, 9).round().astype(int))
+        self.centre_row = int(np.flatnonzero(self.points == half)[0])
+        self.D = np.array([savgol_coeffs(width, order, deriv=1, delta=dt, pos=int(r),
+                                         use="dot") for r in self.points])
         self.kernel = -dt * np.cumsum(self.c1)[:-1]  # k (module doc), sums to 1
         x = np.arange(width, dtype=float) - half
         self.basis = np.linalg.qr(np.vander(x, order + 1))[0]  # B, (W, o + 1)
@@ -91,14 +94,15 @@ class LocalFit:
         return np.concatenate([self.buffer[k:], self.buffer[:k]])
 
     def sample(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(q̄, q̇̄, q̇ at every point, σ̂_q)`` of the window (module doc).
+        """``(q̄, q̇̄, q̇ across the window, σ̂_q)`` (module doc).
 
-        q̄, q̇̄ at the centre (n,); the polynomial's q̇ at the window's points, oldest
-        first, (2h + 1, n); σ̂_q per joint [rad].
+        q̄, q̇̄ at the centre (n,); the polynomial's q̇ at :attr:`points` of the window,
+        oldest first, (9, n), the centre's in row :attr:`centre_row`; σ̂_q per joint
+        [rad].
         """
         window = self._last()
         centred = window - window[self.half]
         rss = (centred * centred).sum(axis=0) - ((self.basis.T @ centred) ** 2).sum(axis=0)
         noise = np.sqrt(np.maximum(rss, 0.0) / (self.width - self.order - 1))
         velocities = self.D @ window
-        return self.c0 @ window, velocities[self.half], velocities, noise
+        return self.c0 @ window, velocities[self.centre_row], velocities, noise
