@@ -21,7 +21,7 @@ FIXED_BASE_ARMS = frozenset({"so100", "so101"})
 """Names whose example-robot-data loader adds a free-flyer root to a fixed-base arm."""
 
 
-def robots() -> dict[str, type]:
+def robots() -> dict[str, type[Any]]:
     """example-robot-data's name table (empty if it is not installed)."""
     try:
         from example_robot_data.robots_loader import ROBOTS
@@ -41,7 +41,7 @@ def _owns(name: str, cls: type) -> bool:
     return stem in (name, f"{name}_robot")
 
 
-def _all_loaders() -> list[type]:
+def _all_loaders() -> list[type[Any]]:
     from example_robot_data import robots_loader
     from example_robot_data.utils import RobotLoader
 
@@ -49,7 +49,7 @@ def _all_loaders() -> list[type]:
             if isinstance(c, type) and issubclass(c, RobotLoader)]
 
 
-def loader_class(name: str) -> type:
+def loader_class(name: str) -> type[Any]:
     """The loader class that loads the robot called ``name``.
 
     Raises

@@ -77,7 +77,7 @@ def use_user_cache() -> str:
     if numba is not None:
         config = sys.modules.get("numba.core.config")
         if config is not None and not getattr(config, "CACHE_DIR", ""):
-            config.CACHE_DIR = folder
+            config.CACHE_DIR = folder  # type: ignore[attr-defined]  # read when a kernel compiles
     return folder
 
 
