@@ -315,3 +315,23 @@ def test_adapt_on_a_point_mass_link(tmp_path):
     for theta in res.adaptation["theta"]:  # physical: J ⪰ 0 (the prior's is singular)
         for b in range(2):
             assert np.linalg.eigvalsh(pseudo_inertia(theta[10 * b:10 * b + 10])).min() > -1e-12
+
+
+def test_momentum_terms_take_four_regressor_calls(monkeypatch):
+    """(Y_p, Y_h) need four regressor calls (a gravity-free copy gives M(q)w in one).
+
+    And they still match the definitions: Y_p θ = M(q) q̇ from CRBA.
+    """
+    import tsctl.identification.regressor as reg
+
+    r = robot("panda")
+    calls = []
+    original = reg.torque_regressor
+    monkeypatch.setattr(reg, "torque_regressor", lambda *a: calls.append(1) or original(*a))
+    terms = reg.MomentumRegressor(r.model, r.pin_q)
+    q, v = r.q_initial + 0.1, np.linspace(-1.0, 1.0, r.dof)
+    y_p, _ = terms.terms(q, v)
+    assert len(calls) == 4
+    M = pin.crba(r.model, r.model.createData(), r.pin_q(q))
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(y_p @ dynamic_parameters(r.model), M @ v, atol=1e-9)
