@@ -27,10 +27,15 @@ import numpy as np
 
 from ..exceptions import SimulationDiverged, TsctlError
 from ..result import Result, jsonable
-from ..scenario import from_dict, run_scenario
+from ..robot import Robot
+from ..scenario import Scenario, from_dict, run_scenario
+from ..scenario import run as scenario_run
 from .spec import Run, Success
 
 REASON_LENGTH = 300  # characters of a failure's reason kept in the table
+ROBOT_CACHE = 8  # loaded robots kept per process
+_ROBOTS: dict[tuple[Any, Any], Robot] = {}
+_load_estimate = scenario_run.load_estimate
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,7 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
     try:
         base = Path(task.base_dir) if task.base_dir is not None else None
         scenario = from_dict(run.scenario, base_dir=base)
-        with warnings.catch_warnings(), _quiet():
+        with warnings.catch_warnings(), _quiet(), _cached_robots():
             warnings.simplefilter("ignore")  # assumption (3) warnings: the same each run
             result = run_scenario(scenario, figures=False)[run.controller]
         row.update(outcome(result, scenario.metrics_window, task.success))
@@ -72,6 +77,38 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
                    success=False)
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+@contextlib.contextmanager
+def _cached_robots() -> Iterator[None]:
+    """Runs of one process share each loaded estimate robot (keyed by the robot section).
+
+    Loading is the costly part of a short run (example-robot-data builds the meshes of
+    Panda in about a second, the run itself takes a tenth of that), and a run does not
+    change the robot it loads: the plant is a new model (:func:`tsctl.make_plant`) and an
+    adapting estimate works on its own copy (``EstimatedModel.own_model``). The runner's
+    loader is swapped for the cached one during the run and restored after it.
+    """
+    original = scenario_run.load_estimate
+    if original is _load_cached:  # nested, or another thread of this worker
+        yield
+        return
+    scenario_run.load_estimate = _load_cached
+    try:
+        yield
+    finally:
+        scenario_run.load_estimate = original
+
+
+def _load_cached(scenario: Scenario) -> Robot:
+    key = (scenario.robot, scenario.base_dir)
+    robot = _ROBOTS.pop(key, None)
+    if robot is None:
+        robot = _load_estimate(scenario)
+    _ROBOTS[key] = robot  # most recently used last
+    while len(_ROBOTS) > ROBOT_CACHE:
+        _ROBOTS.pop(next(iter(_ROBOTS)))
+    return robot
 
 
 @contextlib.contextmanager
