@@ -170,9 +170,11 @@ def test_tracking_a_finite_plan_finishes_at_the_planned_time(citedi):
 
 
 def test_bad_inputs_raise_tsctl_errors(citedi):
-    """A margin outside (0, 1] is a ConfigError; a limit below friction is a PathError."""
+    """Bad margin, segments or path joint count: ConfigError; a weak limit: PathError."""
     with pytest.raises(ConfigError, match="margin"):
         plan_toppra(citedi, Circle(), 1.0, margin=1.5)
+    with pytest.raises(ConfigError, match="path has 3 joints but citedi_2dof controls 2"):
+        plan_toppra(citedi, Circle(center=np.zeros(3), joints=(0, 1)), 1.0)
     with pytest.raises(ConfigError, match="segments"):
         plan_toppra(citedi, Circle(), 1.0, segments=2)
     weak = citedi.replace(command_limit=np.array([0.01, 2.0]))  # below Coulomb f_c+

@@ -118,11 +118,7 @@ class Reference:
 
     def check_robot(self, robot: Robot) -> None:
         """Check that the path has one coordinate per controlled joint of ``robot``."""
-        if self.path.dim != robot.dof:
-            raise ConfigError(
-                f"the path has {self.path.dim} joints but {robot.name} controls {robot.dof} "
-                f"({', '.join(robot.joint_names)}); give a path of dimension {robot.dof}"
-            )
+        check_path_joints(self.path, robot)
 
     def __repr__(self) -> str:
         return f"Reference({self.path!r}, {self.timing!r})"
@@ -166,3 +162,12 @@ def check_gravity_margin(robot: Robot, reference: Reference, samples: int = 201)
             warnings.warn(text, AssumptionWarning, stacklevel=2)
             messages.append(text)
     return messages
+
+
+def check_path_joints(path: Path, robot: Robot) -> None:
+    """Raise :class:`~tsctl.ConfigError` unless ``path`` has one coordinate per joint."""
+    if path.dim != robot.dof:
+        raise ConfigError(
+            f"the path has {path.dim} joints but {robot.name} controls {robot.dof} "
+            f"({', '.join(robot.joint_names)}); give a path of dimension {robot.dof}"
+        )

@@ -44,6 +44,7 @@ import pinocchio as pin
 from ..exceptions import ConfigError, MissingExtra, PlanningError
 from ..limits import resolve_velocity_limit
 from ..paths import Circle, Path
+from ..reference import check_path_joints
 from ..robot import Robot
 from .planned_timing import PlannedTiming
 from .torque_model import TINY_X, coulomb_directions, coulomb_terms, viscous_tangent
@@ -237,6 +238,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
         raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
     if not (isinstance(segments, int) and segments >= 8):
         raise ConfigError(f"segments must be an integer >= 8, got {segments!r}")
+    check_path_joints(path, robot)
     start = time.perf_counter()
 
     v_max = resolve_velocity_limit(robot, velocity_limit)

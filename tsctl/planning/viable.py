@@ -39,6 +39,7 @@ from ..exceptions import ConfigError, PlanningError, TsctlError
 from ..identification.parameters import BODY, dynamic_parameters, friction_parameters
 from ..limits import resolve_velocity_limit
 from ..paths import Path
+from ..reference import check_path_joints
 from ..robot import Robot
 from . import viable_kernels as vk
 from .toppra_planner import path_period, torque_rows
@@ -156,10 +157,7 @@ class ViableSet:
             if not (s_end > s_start >= path.s_start and s_end <= path.s_end):
                 raise ConfigError(f"viable-set window [{s_start:g}, {s_end:g}] is not inside "
                                   f"the path's domain [{path.s_start:g}, {path.s_end:g}]")
-        joints = np.shape(path.evaluate(s_start)[0])
-        if joints != (robot.dof,):
-            raise ConfigError(f"the path has {joints[0] if joints else 0} joints, the robot "
-                              f"{robot.name!r} {robot.dof}")
+        check_path_joints(path, robot)
         self.grid = np.linspace(float(s_start), float(s_end), points)
         self.delta = float(self.grid[1] - self.grid[0])
         self.window_end = float(self.grid[-1])
