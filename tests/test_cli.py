@@ -502,3 +502,23 @@ def test_missing_plots_extra_names_the_extra_and_the_way_around(
     assert "pip install 'tsctl[plots]'" in err and "--no-figures" in err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_option_help_takes_its_defaults_from_the_default_scenario():
+    """Each option's help states the default scenario's value, never a literal of its own."""
+    import re
+
+    from tsctl.scenario import OPTIONS, Scenario, help_text
+
+    values = Scenario.paper().to_dict()
+    shown = 0
+    for option in OPTIONS:
+        assert not re.search(r"default \d+(\.\d+)?\)?$", option.help), option.flag  # typed
+        value = values
+        for part in option.key.split("."):
+            value = value.get(part) if isinstance(value, dict) else None
+        if option.show_default and value is not None:
+            text = f"{value:g}" if isinstance(value, float) else str(value)
+            assert help_text(option).endswith(f"(default {text})"), option.flag
+            shown += 1
+    assert shown >= 15

@@ -49,6 +49,7 @@ from .scenario import (
     format_description,
     format_robots,
     format_summary,
+    help_text,
     list_robots,
     load_estimate,
     load_scenario,
@@ -104,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_option(group: Any, option: Option) -> None:
     """One scenario option of :data:`tsctl.scenario.OPTIONS` as an argparse option."""
-    kwargs: dict[str, Any] = {"metavar": option.metavar, "help": option.help,
+    kwargs: dict[str, Any] = {"metavar": option.metavar, "help": help_text(option),
                               "dest": option.key, "default": argparse.SUPPRESS}
     if option.choices:
         kwargs["choices"] = option.choices

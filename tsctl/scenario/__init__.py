@@ -30,7 +30,7 @@ from .controllers import (
 )
 from .defaults import resolve
 from .folder import results_folder
-from .options import LABELS, OPTIONS, Option, apply_overrides, parse_value
+from .options import LABELS, OPTIONS, Option, apply_overrides, help_text, parse_value
 from .parse import from_dict, from_toml, load_scenario
 from .robots import describe_robot, format_description, format_robots, list_robots
 from .run import load_estimate, plane_joints, run_scenario
@@ -87,6 +87,7 @@ __all__ = [
     "format_summary",
     "from_dict",
     "from_toml",
+    "help_text",
     "list_robots",
     "load_estimate",
     "load_scenario",

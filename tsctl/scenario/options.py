@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS
 from .parse import from_dict
 from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 
@@ -39,12 +38,13 @@ class Option:
     metavar: str | None = None
     choices: tuple[str, ...] | None = None
     group: str = "scenario"
+    show_default: bool = False  # help ends with the value of the default scenario
 
 
 OPTIONS: tuple[Option, ...] = (
     Option("--name", "name", "str", "scenario name (default folder name)", group="run"),
     Option("--robot", "robot.spec", "str", "preset name, example-robot-data name or "
-           "FILE.urdf (default citedi_2dof)", "NAME|FILE", group="robot"),
+           "FILE.urdf", "NAME|FILE", group="robot", show_default=True),
     Option("--joints", "robot.joints", "names", "controlled joints, comma-separated; the "
            "others are locked", "J1,J2,...", group="robot"),
     Option("--torque-limit", "robot.torque_limits", "joints", "tau_max [N·m] for all "
@@ -57,8 +57,8 @@ OPTIONS: tuple[Option, ...] = (
     Option("--velocity-limit", "robot.velocity_limits", "joints", "v_max [rad/s] for all "
            "joints, or JOINT=VALUE (repeatable); overrides <limit velocity>", "[J=]V",
            group="robot"),
-    Option("--path", "path.kind", "str", "path kind (default circle)", "KIND",
-           tuple(PATH_KINDS), group="path"),
+    Option("--path", "path.kind", "str", "path kind", "KIND", tuple(PATH_KINDS),
+           group="path", show_default=True),
     Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
            "waypoints)", "FILE", group="path"),
     Option("--circle-joints", "path.joints", "names", "the circle's two joints", "J1,J2",
@@ -76,55 +76,55 @@ OPTIONS: tuple[Option, ...] = (
            group="path"),
     Option("--timing", "timing.kind", "str", "timing law (default paper on a circle, else "
            "rest-to-rest)", "KIND", tuple(TIMING_KINDS), group="timing"),
-    Option("--s0", "timing.s_start", "float", "s0 > 0 (6), default 1", "S0",
-           group="timing"),
+    Option("--s0", "timing.s_start", "float", "s0 > 0 (6)", "S0", group="timing",
+           show_default=True),
     Option("--ramp-time", "timing.ramp_time", "float", "ramp time T of (39) [s]", "T",
            group="timing"),
     Option("--path-speed", "timing.speed", "float", "final path speed [1/s] (paper, "
            "constant)", "SDOT", group="timing"),
     Option("--move-time", "timing.move_time", "float", "rest-to-rest duration [s]", "T",
            group="timing"),
-    Option("--duration", "run.duration", "float", "run length [s] (default 10)", "S",
-           group="run"),
-    Option("--rate", "run.rate", "float", "control rate [Hz] (default 1000)", "HZ",
-           group="run"),
+    Option("--duration", "run.duration", "float", "run length [s]", "S", group="run",
+           show_default=True),
+    Option("--rate", "run.rate", "float", "control rate [Hz]", "HZ", group="run",
+           show_default=True),
     Option("--substeps", "run.substeps", "int", "plant steps per control period", "N",
-           group="run"),
+           group="run", show_default=True),
     Option("--adapt", "run.adapt", "flag", "identify the plant online and update every "
            "controller's model from it (docs/method.md)", group="run"),
     Option("--no-velocity-limits", "run.velocity_limits", "off", "do not keep joint speeds "
            "within the velocity limits (by default time-scaling, lookahead and toppra do; "
            "docs/simulation.md)", group="run"),
     Option("--metrics-window", "run.metrics_window", "float", "error metrics over the last "
-           "S seconds (0: whole run; default 3)", "S", group="run"),
+           "S seconds (0: whole run)", "S", group="run", show_default=True),
     Option("--kp", "gains.kp", "gain", "Kp [1/s²] (41), one value or one per joint", "KP",
-           group="gains"),
-    Option("--kv", "gains.kv", "gain", "Kv [1/s] (42)", "KV", group="gains"),
-    Option("--kpc", "gains.kpc", "float", "k_pc [1/s²] of (24), default 10", "K",
-           group="gains"),
+           group="gains", show_default=True),
+    Option("--kv", "gains.kv", "gain", "Kv [1/s] (42)", "KV", group="gains",
+           show_default=True),
+    Option("--kpc", "gains.kpc", "float", "k_pc [1/s²] of (24)", "K", group="gains",
+           show_default=True),
     Option("--kvc", "gains.kvc", "float", "k_vc [1/s] of (24), default 2 sqrt(k_pc)", "K",
            group="gains"),
     Option("--kr", "gains.kr", "float", "k_r [1/s] of (25), default k_pc / 2", "K",
            group="gains"),
     Option("--toppra-margin", "gains.margin", "float", "fraction of the limits the toppra "
-           "baseline plans for, in (0, 1] (default 0.9)", "M", group="gains"),
+           "baseline plans for, in (0, 1]", "M", group="gains", show_default=True),
     Option("--lookahead-margin", "gains.lookahead_margin", "float", "fraction of the limits "
-           f"the lookahead controller's viable set keeps, in (0, 1] (default {DEFAULT_MARGIN:g})",
-           "M",
-           group="gains"),
+           "the lookahead controller's viable set keeps, in (0, 1]", "M", group="gains",
+           show_default=True),
     Option("--lookahead-points", "gains.lookahead_points", "int", "grid points of the "
-           f"lookahead controller's viable set (default {DEFAULT_POINTS})", "N",
-           group="gains"),
+           "lookahead controller's viable set", "N", group="gains", show_default=True),
     Option("--plant-mass-scale", "model_error.mass_scale", "float", "plant masses and "
-           "inertias = estimate x this (default 1.2)", "X", group="model error"),
+           "inertias = estimate x this", "X", group="model error", show_default=True),
     Option("--payload-mass", "model_error.payload_mass", "float", "unmodelled payload [kg]",
-           "KG", group="model error"),
+           "KG", group="model error", show_default=True),
     Option("--payload-frame", "model_error.payload_frame", "str", "frame carrying it "
            "(default the tool frame)", "FRAME", group="model error"),
     Option("--payload-offset", "model_error.payload_offset", "list", "its position in "
            "that frame [m]", "X,Y,Z", group="model error"),
     Option("--friction-scale", "model_error.friction_scale", "float", "estimated friction "
-           "= plant's x this (0: left out)", "X", group="model error"),
+           "= plant's x this (0: left out)", "X", group="model error",
+           show_default=True),
     Option("--plant-urdf", "model_error.plant_urdf", "file", "a second URDF as the true "
            "plant", "FILE", group="model error"),
 )
@@ -158,6 +158,24 @@ SENSING_OPTIONS: tuple[Option, ...] = (
 OPTIONS = OPTIONS + SENSING_OPTIONS
 
 LABELS: dict[str, str] = {o.key: o.flag for o in OPTIONS}
+
+
+def help_text(option: Option) -> str:
+    """``option.help``, ending with the default scenario's value where ``show_default``.
+
+    The values come from :meth:`Scenario.paper` (what ``tsctl run`` runs without a
+    scenario file), so no default is written twice.
+    """
+    if not option.show_default:
+        return option.help
+    value: Any = Scenario.paper().to_dict()
+    for part in option.key.split("."):
+        value = value.get(part) if isinstance(value, Mapping) else None
+    if value is None:
+        return option.help
+    if isinstance(value, float):
+        value = f"{value:g}"
+    return f"{option.help} (default {value})"
 _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
                               "velocity_limits"),
                     "model_error": ("payload_frame", "plant_urdf")}
