@@ -10,6 +10,8 @@ row too, with its status and a one-line reason:
 - ``diverged``: the plant or controller diverged (:class:`~tsctl.SimulationDiverged`);
 - ``invalid``: the combination of values is not a valid scenario (a tsctl error);
 - ``error``: anything else (the exception's type and message).
+
+The runs of one worker process share each robot they load (:func:`_cached_robots`).
 """
 
 from __future__ import annotations
