@@ -65,6 +65,16 @@ def _error(path: Path, what: str, kind: str, detail: str, usage: bool) -> InputF
     return cls(path, kind, message)
 
 
+def _syntax_error(path: str | os.PathLike[str], what: str, usage: bool, language: str,
+                  ended: bool, line: int, column: int, reason: str) -> InputFileError:
+    """A parse failure of a text file: ``truncated`` if it ``ended`` early, else ``corrupt``."""
+    if ended:
+        return _error(Path(path), what, "truncated", f"its {language} ends early ({reason})",
+                      usage)
+    return _error(Path(path), what, "corrupt", f"not valid {language} at line {line}, "
+                  f"column {column} ({reason})", usage)
+
+
 def read_bytes(path: str | os.PathLike[str], what: str, usage: bool = False) -> bytes:
     """The content of ``path``; ``what`` names the file in errors (``"URDF file"``)."""
     path = Path(path)
@@ -112,11 +122,9 @@ def parse_toml(path: str | os.PathLike[str], what: str, usage: bool = True) -> d
         where = _TOML_AT.search(message)
         reason = _TOML_AT.sub("", message).replace("(at end of document)", "").strip()
         reason = reason[:1].lower() + reason[1:]
-        if where is None or _at_end(text, int(where[1]), int(where[2]) - 1):
-            raise _error(Path(path), what, "truncated", f"its TOML ends early ({reason})",
-                         usage) from None
-        raise _error(Path(path), what, "corrupt", f"not valid TOML at line {where[1]}, "
-                     f"column {where[2]} ({reason})", usage) from None
+        ended = where is None or _at_end(text, int(where[1]), int(where[2]) - 1)
+        line, column = (0, 0) if where is None else (int(where[1]), int(where[2]))
+        raise _syntax_error(path, what, usage, "TOML", ended, line, column, reason) from None
 
 
 def parse_json(path: str | os.PathLike[str], what: str, usage: bool = False) -> Any:
@@ -127,12 +135,10 @@ def parse_json(path: str | os.PathLike[str], what: str, usage: bool = False) -> 
     except json.JSONDecodeError as error:
         reason = error.msg[:1].lower() + error.msg[1:]
         opened = sum(text.count(c) for c in "[{") - sum(text.count(c) for c in "]}")
-        if error.pos >= len(text.rstrip()) or (opened > 0 and not set("]}") & set(
-                text[error.pos:])):  # cut off: brackets left open, none closed after
-            raise _error(Path(path), what, "truncated", f"its JSON ends early ({reason})",
-                         usage) from None
-        raise _error(Path(path), what, "corrupt", f"not valid JSON at line {error.lineno}, "
-                     f"column {error.colno} ({reason})", usage) from None
+        ended = error.pos >= len(text.rstrip()) or (opened > 0 and not set("]}") & set(
+            text[error.pos:]))  # cut off: brackets left open, none closed after
+        raise _syntax_error(path, what, usage, "JSON", ended, error.lineno, error.colno,
+                            reason) from None
 
 
 def check_xml(path: str | os.PathLike[str], what: str, usage: bool = False) -> None:
@@ -146,8 +152,6 @@ def check_xml(path: str | os.PathLike[str], what: str, usage: bool = False) -> N
         line, column = error.position
         reason = str(error).split(":")[0]
         closed = re.search(r"(</\s*[\w:.-]+\s*>|/>)\s*$", text)  # ends with an end tag
-        if _at_end(text, line, column) or not closed:
-            raise _error(Path(path), what, "truncated", f"its XML ends early ({reason})",
-                         usage) from None
-        raise _error(Path(path), what, "corrupt", f"not valid XML at line {line}, column "
-                     f"{column + 1} ({reason})", usage) from None
+        ended = _at_end(text, line, column) or not closed
+        raise _syntax_error(path, what, usage, "XML", ended, line, column + 1,
+                            reason) from None
