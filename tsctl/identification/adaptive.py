@@ -79,7 +79,8 @@ class Adaptation:
 
     def __init__(self, estimate, dt: float,  # type: ignore[no-untyped-def]
                  options: AdaptationOptions | None = None,
-                 on_update: Callable[[np.ndarray, float], None] | None = None) -> None:
+                 on_update: Callable[[np.ndarray, float], Iterator[None] | None] | None = None
+                 ) -> None:
         if options is not None and not isinstance(options, AdaptationOptions):
             raise ConfigError(f"adaptation options must be an AdaptationOptions, got "
                               f"{type(options).__name__}")

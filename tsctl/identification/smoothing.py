@@ -70,7 +70,8 @@ class LocalFit:
         x = np.arange(width, dtype=float) - half
         self.basis = np.linalg.qr(np.vander(x, order + 1))[0]  # B, (W, o + 1)
         self.size = width
-        self.reset(n)
+        self.buffer: np.ndarray = np.zeros((width, n))
+        self.count = 0
 
     def reset(self, n: int | None = None) -> None:
         """Forget every value."""
