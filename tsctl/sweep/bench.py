@@ -7,8 +7,8 @@ the start-up (expansion, kernel warm-up, cluster start) and the rate of the runs
 it; parallel efficiency is rate(2 workers) / (2 rate(1 worker)). The per-run overhead
 is the sweep's time per run on one worker minus a bare :func:`tsctl.simulate` call of
 the same runs, split into what a worker spends around ``simulate`` (scenario parsing,
-robot loading, reference checks, metrics: the median ``wall_s`` of the table's first
-runs against the median bare call of the same runs) and the rest (Dask scheduling,
+robot loading, reference checks, metrics: the median ``wall_s`` of the table against
+the median bare call of its first runs) and the rest (Dask scheduling,
 transfer, the table). On a shared machine the split is only as good as the load is
 steady between the bare calls and the sweep.
 """
@@ -75,7 +75,7 @@ def bench_sweep(runs: int = 200, workers: tuple[int, ...] = (1, 2),
             "wall_s": outcome.wall_s, "startup_s": outcome.startup_s,
             "runs_per_s": len(planned) / running, "runs_per_s_with_startup":
                 len(planned) / outcome.wall_s,
-            "worker_run_s": statistics.median(walls[:BARE_RUNS])}
+            "worker_run_s": statistics.median(walls)}
     if 1 in out["by_workers"]:
         one = out["by_workers"][1]
         per_run = 1.0 / one["runs_per_s"]
