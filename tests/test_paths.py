@@ -49,6 +49,17 @@ def test_circle_holds_other_joints():
     assert q[0] == 0.1 and q[2] == 0.3 and dq[0] == dq[2] == ddq[0] == ddq[2] == 0.0
 
 
+def test_compiled_spline_step_matches_scipy():
+    """The compiled Spline.evaluate equals scipy's spline and derivatives, even outside."""
+    rng = np.random.default_rng(3)
+    spline = Spline(rng.normal(size=(6, 3)), 1.0, 3.0)
+    scipy_spline = spline._q
+    for s in np.concatenate([rng.uniform(0.5, 3.5, 300), spline.knots]):
+        for order, value in enumerate(spline.evaluate(float(s))):
+            expected = scipy_spline(s, order)
+            assert np.allclose(value, expected, rtol=1e-12, atol=1e-12), (s, order)
+
+
 def test_spline_passes_through_waypoints():
     """The spline interpolates its waypoints at its knots."""
     pts = np.array([[0.0, 0.0], [1.0, 0.5], [1.5, -0.5], [2.0, 0.0]])
