@@ -740,6 +740,13 @@ def _sweep_lines(r: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _write_json(path: str, report: dict[str, Any]) -> None:
+    """Write ``report`` as indented JSON to ``path``."""
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(report, f, indent=2)
+        f.write("\n")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: ``python scripts/bench.py [--quick] [--json FILE]``."""
     parser = argparse.ArgumentParser(description="Benchmark tsctl's control and plant steps.")
@@ -770,24 +777,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return 2
         if args.json:
-            with open(args.json, "w", encoding="utf-8") as f:
-                json.dump(adaptive, f, indent=2)
-                f.write("\n")
+            _write_json(args.json, adaptive)
         return 0
     if args.lookahead_only:
         look = lookahead_report(settings)
         print(format_lookahead(look))
         if args.json:
-            with open(args.json, "w", encoding="utf-8") as f:
-                json.dump(look, f, indent=2)
-                f.write("\n")
+            _write_json(args.json, look)
         return 0
     report = run(settings, long_chains=not args.no_long_chain,
                  progress=lambda msg: print(f"... {msg}", file=sys.stderr, flush=True),
                  sweeps=args.sweeps)
     print(format_report(report))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(report, f, indent=2)
-            f.write("\n")
+        _write_json(args.json, report)
     return 0

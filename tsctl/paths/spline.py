@@ -96,7 +96,7 @@ def cubic_at(c: np.ndarray, breaks: np.ndarray, s: float, q: np.ndarray, dq: np.
     :math:`q = c_0 h^3 + c_1 h^2 + c_2 h + c_3`, :math:`q' = 3c_0 h^2 + 2c_1 h + c_2`,
     :math:`q'' = 6c_0 h + 2c_1`, ``c`` of shape (4, intervals, n) as scipy stores it.
     """
-    k = np.searchsorted(breaks, s, side="right") - 1
+    k = int(np.searchsorted(breaks, s, side="right")) - 1
     k = min(max(k, 0), breaks.shape[0] - 2)
     h = s - breaks[k]
     for j in range(q.shape[0]):
