@@ -8,7 +8,6 @@ missing browser is a failure. Set ``TSCTL_SCREENSHOTS=DIR`` to keep the screensh
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -25,6 +24,7 @@ from PIL import Image  # noqa: E402  (a meshcat dependency)
 from test_viewer import paper_run  # noqa: E402
 
 from tsctl import viewer  # noqa: E402
+from tsctl.viewer import browser  # noqa: E402
 
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 SIZE = (800, 600)  # [px] window of the screenshots
@@ -68,14 +68,7 @@ def screenshot(chromium: str, html: Path, query: str, out: Path) -> np.ndarray:
 
 def page_status(chromium: str, html: Path, tmp: Path) -> tuple[str, str]:
     """``("ready" | "error" | "", error text)`` of the page after it has loaded."""
-    cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu",
-           "--enable-unsafe-swiftshader", "--no-first-run", f"--user-data-dir={tmp}/dom",
-           f"--window-size={SIZE[0]},{SIZE[1]}", "--virtual-time-budget=15000",
-           "--dump-dom", html.resolve().as_uri()]
-    dom = subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=False).stdout
-    status = re.search(r'<body[^>]*data-tsctl="(\w+)"', dom)
-    errors = re.search(r'<pre id="tsctl-errors"[^>]*>(.*?)</pre>', dom, re.S)
-    return (status[1] if status else ""), (errors[1].strip() if errors else "")
+    return browser.page_status(html, chromium, SIZE)
 
 
 def changed(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -121,3 +114,30 @@ def test_panda_meshes_render_and_move(chromium: str, tmp_path: Path) -> None:
     check_page(chromium, html, (0.0, 1.4), tmp_path, "panda", min_robot=0.03)
     ghost = viewer.write_html(results, robot, tmp_path / "ghost.html", fps=20.0, ghost=True)
     check_page(chromium, ghost, (0.0, 1.4), tmp_path, "ghost", min_robot=0.03)
+
+
+def test_play_html_checks_the_page_and_fails_one_that_cannot_render(
+        chromium: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """'play --html' says the page renders; for a page that throws it exits 1, file kept."""
+    from tsctl.cli import main
+
+    folder = tmp_path / "paper"
+    assert main(["run", "--duration", "0.5", "--no-figures", "-q", "--out", str(folder)]) == 0
+    monkeypatch.setenv(browser.ENV, chromium)
+    assert main(["play", str(folder), "--html", str(tmp_path / "ok.html")]) == 0
+    assert "renders in" in capsys.readouterr().out
+    write = viewer.write_run_html
+
+    def broken(*args, **kwargs):  # the real export, then a script error in the page
+        path = write(*args, **kwargs)
+        path.write_text(path.read_text().replace(
+            "</body>", '<script>throw new Error("deliberate");</script></body>'))
+        return path
+
+    monkeypatch.setattr(viewer, "write_run_html", broken)
+    page = tmp_path / "broken.html"
+    assert main(["play", str(folder), "--html", str(page)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not render" in err[0] and "deliberate" in err[0], err
+    assert page.is_file()

@@ -263,6 +263,7 @@ def test_play_calls_the_viewer(tmp_path: Path, monkeypatch: MP, capsys: Cap) -> 
     fake.write_run_html = lambda d, h, fps, controllers, force: calls.append(
         ("html", d, h, fps, force)) or h
     fake.play_run = lambda d, speed, ghost, controllers: calls.append(("play", d, speed, ghost))
+    fake.check_page = lambda page: calls.append(("check", page)) and None
     monkeypatch.setitem(sys.modules, "tsctl.viewer", fake)
     code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
     assert code == 0, err
@@ -272,7 +273,22 @@ def test_play_calls_the_viewer(tmp_path: Path, monkeypatch: MP, capsys: Cap) -> 
     code, _, err = run(capsys, "play", str(tmp_path / "r"), "--speed", "2", "--ghost")
     assert code == 0, err
     assert calls == [("html", tmp_path / "r", tmp_path / "x.html", 12.0, False),
-                     ("play", tmp_path / "r", 2.0, True)]
+                     ("check", tmp_path / "x.html"), ("play", tmp_path / "r", 2.0, True)]
+
+
+def test_html_without_a_browser_is_written_and_said_unchecked(
+        tmp_path: Path, monkeypatch: MP, capsys: Cap) -> None:
+    """With no browser, 'play --html' writes the page and says it was not checked."""
+    pytest.importorskip("meshcat")
+    monkeypatch.setenv("TSCTL_BROWSER", "no-such-browser-tsctl")
+    code, _, err = run(capsys, "run", *QUICK, "--out", str(tmp_path / "r"), "-q")
+    assert code == 0, err
+    code, out, err = run(capsys, "play", str(tmp_path / "r"), "--html", str(tmp_path / "x.html"))
+    assert code == 0, err
+    assert "not checked: no Chromium" in out and (tmp_path / "x.html").stat().st_size > 10_000
+    code, out, err = run(capsys, "play", str(tmp_path / "r"), "--html", str(tmp_path / "y.html"),
+                         "--no-page-check")
+    assert code == 0 and "--no-page-check" in out, err
 
 
 def test_an_existing_html_file_is_kept_unless_forced(tmp_path: Path, capsys: Cap) -> None:

@@ -58,6 +58,8 @@ from .scenario import (
 )
 from .viewer.playback import check_html_target  # no meshcat needed
 
+PAGE_CHECK_HELP = ("do not load the written --html page in headless Chromium to check "
+                   "that it renders (checked by default when a browser is found)")
 ROBOT_OPTIONS = tuple(o for o in OPTIONS if o.group == "robot" and o.flag != "--robot")
 """The options that change how a robot loads: taken by every command that loads one."""
 
@@ -142,6 +144,7 @@ def _add_run(sub: Any, common: _Parser) -> None:
     out.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     out.add_argument("--view", action="store_true", help="play the run in Meshcat afterwards")
     out.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
+    out.add_argument("--no-page-check", action="store_true", help=PAGE_CHECK_HELP)
     run.set_defaults(func=cmd_run)
 
 
@@ -171,6 +174,7 @@ def _add_play(sub: Any, common: _Parser) -> None:
     play.add_argument("--ghost", action="store_true", help="show the reference as a ghost arm")
     play.add_argument("--html", metavar="FILE", help="write an HTML animation instead")
     play.add_argument("--force", action="store_true", help="overwrite an existing --html file")
+    play.add_argument("--no-page-check", action="store_true", help=PAGE_CHECK_HELP)
     play.add_argument("--fps", type=float, default=30.0, help="HTML frame rate (default 30)")
     play.add_argument("--controller", action="append", metavar="NAME",
                       help="only this controller (repeatable)")
@@ -300,18 +304,38 @@ def cmd_run(args: argparse.Namespace) -> int:
                  figures=not args.no_figures)
     summary = json.loads((out / "summary.json").read_text())
     summary["out"] = str(out)
+    note = None
     if args.view or args.html:
         viewer = _viewer()
         if args.html:
-            summary["html"] = str(viewer.write_run_html(out, Path(args.html),
-                                                        force=args.force))
+            path, note = _write_html(viewer, out, args, force=args.force)
+            summary["html"] = str(path)
         if args.view:
             viewer.play_run(out)
     if args.json:
         print(json.dumps(summary, indent=2))
     elif not args.quiet:
         print(format_summary(summary))
+        if note:
+            print(note)
     return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
+
+
+def _write_html(viewer: Any, folder: Path, args: argparse.Namespace, **options: Any
+                ) -> tuple[Path, str]:
+    """Write the HTML animation of ``folder`` to ``--html`` and check it in a browser.
+
+    Returns the file and a line saying whether it was checked; a page that does not
+    render raises :class:`~tsctl.exceptions.ViewerError` (exit 1).
+    """
+    path = viewer.write_run_html(folder, Path(args.html), **options)
+    if args.no_page_check:
+        return path, f"wrote {path} (not checked in a browser: --no-page-check)"
+    browser = viewer.check_page(path)
+    if browser is None:
+        return path, (f"wrote {path} (not checked: no Chromium on PATH; set "
+                      "TSCTL_BROWSER or install it with scripts/install_chromium.sh)")
+    return path, f"wrote {path} (it renders in {Path(browser).name})"
 
 
 def _default_out(name: str) -> Path:
@@ -367,10 +391,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     viewer = _viewer()
     if args.html:
         extra = {"ghost": True} if args.ghost else {}
-        path = viewer.write_run_html(folder, Path(args.html), fps=args.fps,
-                                     controllers=args.controller, force=args.force, **extra)
+        _, note = _write_html(viewer, folder, args, fps=args.fps,
+                              controllers=args.controller, force=args.force, **extra)
         if not args.quiet:
-            print(f"wrote {path}")
+            print(note)
     else:
         viewer.play_run(folder, speed=args.speed, ghost=args.ghost,
                         controllers=args.controller)

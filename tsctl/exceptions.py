@@ -130,6 +130,10 @@ class MissingExtra(TsctlError, ImportError):
         )
 
 
+class ViewerError(TsctlError):
+    """A written HTML animation does not render in a browser (see ``tsctl.viewer.browser``)."""
+
+
 class SweepInterrupted(TsctlError):
     """A sweep stopped by Ctrl-C or SIGTERM; its finished rows are on disk.
 

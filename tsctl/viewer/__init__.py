@@ -7,11 +7,13 @@ imports without it: Meshcat is imported only when a scene is built. The modules:
 - :mod:`~tsctl.viewer.geometry`: the robot's visual parts (meshes or simple shapes);
 - :mod:`~tsctl.viewer.objects`: the Meshcat objects of those parts and of the traces;
 - :mod:`~tsctl.viewer.scene`: the scene of one or several runs, frame by frame;
-- :mod:`~tsctl.viewer.html`: the self-contained HTML animation.
+- :mod:`~tsctl.viewer.html`: the self-contained HTML animation;
+- :mod:`~tsctl.viewer.browser`: the check of a written animation in headless Chromium.
 
 This package only re-exports the entry points.
 """
 
+from .browser import check_page, find_browser
 from .playback import (
     CONTROLLER_ORDER,
     check_html_target,
@@ -25,6 +27,8 @@ from .playback import (
 __all__ = [
     "CONTROLLER_ORDER",
     "check_html_target",
+    "check_page",
+    "find_browser",
     "load_run",
     "play",
     "play_run",
