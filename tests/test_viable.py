@@ -89,6 +89,16 @@ def cases(draw):
     return model, random_path(draw, r), draw(st.floats(0.5, 1.0))
 
 
+def check_boundary(case) -> None:
+    """The worst torque excess of the best inside step from the set's boundary is <= 1e-9."""
+    model, path, mu = case
+    vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
+                   points=200)
+    assume(vs.feasible)
+    excess = boundary_excess(model, path, vs)
+    assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
+
+
 @settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(cases())
@@ -99,12 +109,7 @@ def test_boundary_states_have_an_admissible_step_inside(case):
     Coulomb term), not the regressor rows the set was computed from: the best step that
     stays inside exceeds no torque limit by more than 1e-9 of it.
     """
-    model, path, mu = case
-    vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
-                   points=200)
-    assume(vs.feasible)
-    excess = boundary_excess(model, path, vs)
-    assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
+    check_boundary(case)
 
 
 @st.composite
@@ -121,12 +126,7 @@ def high_viscosity_cases(draw):
 @given(high_viscosity_cases())
 def test_boundary_states_have_an_admissible_step_inside_at_high_viscosity(case):
     """As above where the viscous term dominates: the tangent bound stays conservative."""
-    model, path, mu = case
-    vs = ViableSet(model, path, 1.0, 2.0 if not path.periodic else None, margin=mu,
-                   points=200)
-    assume(vs.feasible)
-    excess = boundary_excess(model, path, vs)
-    assert excess.max() <= 1e-9, (path, mu, excess.max(), int(excess.argmax()))
+    check_boundary(case)
 
 
 @pytest.mark.parametrize("scale", [140.0, 200.0])
