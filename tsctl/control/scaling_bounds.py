@@ -62,6 +62,24 @@ def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     return c_min, c_max
 
 
+@njit(cache=True)
+def next_path_speed(s: float, s_dot: float, s_ddot: float, c: float, c_dot: float,
+                    dt: float) -> tuple[float, float]:
+    """``(A, κ)`` of the next step's path speed :math:`\\dot\\sigma^+ = A + \\kappa\\ddot c`.
+
+    With :math:`\\ddot c` and :math:`\\ddot s` held over the period (22)-(23):
+    :math:`s^+ = s + \\Delta t\\dot s + \\tfrac12\\Delta t^2\\ddot s`,
+    :math:`\\dot s^+ = \\dot s + \\Delta t\\ddot s`,
+    :math:`A = \\dot c s^+ + (c + \\Delta t\\dot c)\\dot s^+`,
+    :math:`\\kappa = \\Delta t\\,(s^+ + \\tfrac12\\Delta t\\dot s^+)`.
+    """
+    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
+    s_dot_next = s_dot + dt * s_ddot
+    kappa = dt * (s_next + 0.5 * dt * s_dot_next)
+    a = c_dot * s_next + (c + dt * c_dot) * s_dot_next
+    return a, kappa
+
+
 @njit(cache=True, error_model="numpy")
 def velocity_scaling_bounds(dqd: np.ndarray, v_max: np.ndarray, s: float, s_dot: float,
                             s_ddot: float, c: float, c_dot: float, dt: float
@@ -94,12 +112,9 @@ def velocity_scaling_bounds(dqd: np.ndarray, v_max: np.ndarray, s: float, s_dot:
         d = abs(dqd[i])
         if d > 0.0 and v_max[i] > 0.0 and v_max[i] < math.inf:
             w = min(w, v_max[i] / d)
-    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
-    s_dot_next = s_dot + dt * s_ddot
-    kappa = dt * (s_next + 0.5 * dt * s_dot_next)
+    a, kappa = next_path_speed(s, s_dot, s_ddot, c, c_dot, dt)
     if not (w < math.inf and kappa > 0.0):
         return -math.inf, math.inf
-    a = c_dot * s_next + (c + dt * c_dot) * s_dot_next
     return (-w - a) / kappa, (w - a) / kappa
 
 
@@ -131,7 +146,7 @@ def forward_floor(s: float, s_dot: float, s_ddot: float, c: float, c_dot: float,
 
     Why it is needed. Nothing in (20)-(26) keeps :math:`\\dot\\sigma \\ge 0`. When the
     torque bound of a joint is active, :math:`\\ddot\\sigma` must cancel the
-    :math:`q_d''\\dot\\sigma^2` term of (15): :math:`\\ddot\\sigma \approx
+    :math:`q_d''\\dot\\sigma^2` term of (15): :math:`\\ddot\\sigma \\approx
     -(q_{d,i}''/q_{d,i}')\\,\\dot\\sigma^2 + \\ldots` Once the reference runs backwards
     (:math:`\\dot\\sigma < 0`) with :math:`q_{d,i}''/q_{d,i}' > 0`, this Riccati equation
     blows up in finite time: :math:`c` reached :math:`-10^{32}` within 0.1 s on an arm
@@ -139,12 +154,9 @@ def forward_floor(s: float, s_dot: float, s_ddot: float, c: float, c_dot: float,
     :math:`\\dot\\sigma \\ge 0` keeps the reference on the path: it stops where no
     admissible motion exists, and the actuators saturate. Compiled (numba).
     """
-    s_next = s + dt * s_dot + 0.5 * dt * dt * s_ddot
-    s_dot_next = s_dot + dt * s_ddot
-    kappa = dt * (s_next + 0.5 * dt * s_dot_next)
+    a, kappa = next_path_speed(s, s_dot, s_ddot, c, c_dot, dt)
     if not kappa > 0.0:
         return -math.inf
-    a = c_dot * s_next + (c + dt * c_dot) * s_dot_next
     return -a / kappa
 
 
