@@ -49,9 +49,9 @@ def prior_scale(model: pin.Model, torque_limit: np.ndarray, relative: float,
                 friction: Friction | None) -> np.ndarray:
     """Prior standard deviation s of every entry of x.
 
-    Per body, with :math:`\bar m = \\max(m, 0.1\\,\\mathrm{mean}(m))` and the body's own
+    Per body, with :math:`\\bar m = \\max(m, 0.1\\,\\mathrm{mean}(m))` and the body's own
     length :math:`\\ell = \\max(\\|c\\|, 0.05\\,\\mathrm{m})` (centre of mass from the
-    joint): ``relative`` × (:math:`\bar m`, :math:`\bar m \\ell`, :math:`\bar m \\ell^2`)
+    joint): ``relative`` × (:math:`\\bar m`, :math:`\\bar m \\ell`, :math:`\\bar m \\ell^2`)
     for the mass, first-moment and inertia entries [kg, kg·m, kg·m²], so that a small
     distal body's inertia, which a motion may hardly excite, cannot wander by more than
     its own size without evidence. ``friction``: the estimate's, when identified; each
