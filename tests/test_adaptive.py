@@ -257,7 +257,7 @@ def test_lookahead_adapt_through_the_realistic_chain(lookahead_realistic):
     so the model is trusted and right: ‖M̂ − M‖ ≤ 1 % by t = 3 s (measured 0.2 %), no
     saturated step after 3 s (measured 0), the margin high at the end, and the error
     a tenth of the fixed estimate's (measured 0.0106 against 0.116 rad; the RMS target
-    is the next test).
+    of 0.01 rad is met with the state observer, the next test).
     """
     est, plant, res = lookahead_realistic
     a = res.adaptation
@@ -268,14 +268,33 @@ def test_lookahead_adapt_through_the_realistic_chain(lookahead_realistic):
     assert a["margin"][-1] > 0.9
 
 
+@pytest.fixture(scope="module")
+def lookahead_realistic_observed():
+    """The same run with the state observer (--observer): delay compensation on the model."""
+    from tsctl.control import CONTROLLERS
+    from tsctl.estimation import ObserverOptions, observed
+    from tsctl.simulation import sensing_preset
+
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    controller = CONTROLLERS["lookahead"](est, paper_reference())
+    controller.adapt()
+    controller = observed(controller, ObserverOptions(delay=1))
+    return tsctl.simulate(controller, plant, duration=10.0,
+                          sensing=sensing_preset("realistic", plant))
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="missed: RMS 0.0106 rad > 0.01 through the realistic "
-                   "chain (0.008-0.012 over small variants of the update schedule); the "
-                   "plant's own model through the same chain gives 0.0100, the period of "
-                   "delay alone 0.009: the chain sets the floor at the target")
-def test_lookahead_adapt_realistic_chain_rms_target(lookahead_realistic):
-    """The issue's target with sensing: RMS over the last 3 s ≤ 0.01 rad."""
-    _, _, res = lookahead_realistic
+def test_lookahead_adapt_realistic_chain_rms_target(lookahead_realistic_observed):
+    """The issue's target with sensing, met by the state observer (``--observer``).
+
+    Quantised encoders, one period of delay, a 50 Hz filtered velocity, a 14-bit D/A;
+    the controller reads them through the model-based observer predicting across the
+    delay (:mod:`tsctl.estimation`): no saturated step after 3 s and RMS over the last
+    3 s ≤ 0.01 rad (measured 0 and 0.0044 rad; without the observer 0.0106, the
+    previous test).
+    """
+    res = lookahead_realistic_observed
+    assert not res.saturated[res.t >= 3.0].any()
     assert res.metrics(3.0).rms_error <= 0.01, res.metrics(3.0).rms_error
 
 

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 from ..control import CONTROLLERS, Controller, LookaheadController, ScalingGains, TrackingGains
+from ..estimation import DEFAULT_BANDWIDTH, ObserverOptions, observed
 from ..exceptions import ConfigError
 from ..limits import resolve_velocity_limit
 from ..reference import Reference
@@ -64,7 +65,27 @@ def make_controller(name: str, robot: Robot, reference: Reference,
     controller = _build(name, robot, reference, scenario)
     if scenario.adapt:
         controller.adapt()  # tsctl.identification, default options
+    if scenario.observer:
+        controller = observed(controller, observer_options(scenario))
     return controller
+
+
+def observer_options(scenario: Scenario) -> ObserverOptions:
+    """The state observer of ``scenario``: its bandwidth, and its delay or the sensing chain's.
+
+    The chain's delay is ``sensing.delay`` if set, else its preset's (one period for
+    ``realistic``), else none.
+    """
+    from ..simulation.sensing import REALISTIC
+
+    delay: float | None = scenario.observer_delay
+    sensing = scenario.sensing
+    if delay is None:
+        delay = sensing.delay
+    if delay is None:
+        delay = cast(float, REALISTIC["delay"]) if sensing.preset == "realistic" else 0.0
+    bandwidth = scenario.observer_bandwidth
+    return ObserverOptions(DEFAULT_BANDWIDTH if bandwidth is None else bandwidth, int(delay))
 
 
 def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Controller:

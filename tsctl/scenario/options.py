@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..estimation import DEFAULT_BANDWIDTH
 from ..exceptions import ConfigError
 from .parse import from_dict
 from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
@@ -39,6 +40,7 @@ class Option:
     choices: tuple[str, ...] | None = None
     group: str = "scenario"
     show_default: bool = False  # help ends with the value of the default scenario
+    unset: Any = None  # shown instead where the default scenario leaves the key unset
 
 
 OPTIONS: tuple[Option, ...] = (
@@ -92,6 +94,15 @@ OPTIONS: tuple[Option, ...] = (
            group="run", show_default=True),
     Option("--adapt", "run.adapt", "flag", "identify the plant online and update every "
            "controller's model from it (docs/method.md)", group="run"),
+    Option("--observer", "run.observer", "flag", "every controller reads the measurement "
+           "through a state observer on its own model that predicts across the delay "
+           "(docs/method.md)", group="run"),
+    Option("--observer-bandwidth", "run.observer_bandwidth", "float", "the observer's "
+           "bandwidth [Hz], below rate / 2", "HZ", group="run", show_default=True,
+           unset=DEFAULT_BANDWIDTH),
+    Option("--observer-delay", "run.observer_delay", "int", "measurement delay the "
+           "observer predicts across [control periods] (default the sensing chain's)", "N",
+           group="run"),
     Option("--no-velocity-limits", "run.velocity_limits", "off", "do not keep joint speeds "
            "within the velocity limits (by default time-scaling, lookahead and toppra do; "
            "docs/simulation.md)", group="run"),
@@ -164,13 +175,16 @@ def help_text(option: Option) -> str:
     """``option.help``, ending with the default scenario's value where ``show_default``.
 
     The values come from :meth:`Scenario.paper` (what ``tsctl run`` runs without a
-    scenario file), so no default is written twice.
+    scenario file), or, for a key it leaves unset, from the constant in
+    ``option.unset``, so no default is written twice.
     """
     if not option.show_default:
         return option.help
     value: Any = Scenario.paper().to_dict()
     for part in option.key.split("."):
         value = value.get(part) if isinstance(value, Mapping) else None
+    if value is None:
+        value = option.unset
     if value is None:
         return option.help
     if isinstance(value, float):

@@ -255,19 +255,50 @@ def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
     default = Scenario()
     window = number(lab("run.metrics_window"), raw.get("metrics_window",
                                                       default.metrics_window), strict=False)
+    rate = number(lab("run.rate"), raw.get("rate", default.rate))
     return {
         "controllers": expand_controllers(
             names(lab("run.controllers"), raw.get("controllers", default.controllers)),
             lab("run.controllers")),
         "duration": number(lab("run.duration"), raw.get("duration", default.duration)),
-        "rate": number(lab("run.rate"), raw.get("rate", default.rate)),
+        "rate": rate,
         "substeps": int(number(lab("run.substeps"), raw.get("substeps", default.substeps),
                                integer=True)),
         "metrics_window": window or None,
         "adapt": _flag(lab("run.adapt"), raw.get("adapt", default.adapt)),
         "velocity_limits": _flag(lab("run.velocity_limits"),
                                  raw.get("velocity_limits", default.velocity_limits)),
+        **parse_observer(raw, rate, lab),
     }
+
+
+def parse_observer(raw: dict[str, Any], rate: float, lab: Label) -> dict[str, Any]:
+    """The ``[run]`` keys of the state observer, checked against the control ``rate`` [Hz]."""
+    from ..estimation import DEFAULT_BANDWIDTH, ObserverOptions
+
+    on = _flag(lab("run.observer"), raw.get("observer", Scenario().observer))
+    out: dict[str, Any] = {"observer": on, "observer_bandwidth": None, "observer_delay": None}
+    for key, check in (("observer_bandwidth", number),
+                       ("observer_delay", lambda key, value: int(
+                           number(key, value, integer=True, strict=False)))):
+        if key in raw:
+            if not on:
+                raise ConfigError(f"{lab('run.' + key)} sets the state observer, which is "
+                                  f"off: add {_switch(lab('run.observer'))}")
+            out[key] = check(lab(f"run.{key}"), raw[key])
+    if on:
+        bandwidth = out["observer_bandwidth"]
+        options = ObserverOptions(DEFAULT_BANDWIDTH if bandwidth is None else bandwidth)
+        try:
+            options.check_rate(rate)
+        except ConfigError as error:
+            raise ConfigError(f"{lab('run.observer_bandwidth')}: {error}") from None
+    return out
+
+
+def _switch(label: str) -> str:
+    """How to turn a flag on where ``label`` was read: ``--flag`` or ``key = true``."""
+    return label if label.startswith("-") else f"{label} = true"
 
 
 def _flag(key: str, value: Any) -> bool:

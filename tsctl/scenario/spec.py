@@ -50,7 +50,7 @@ TIMING_ROLES: dict[str, str] = {
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits",
               "velocity_limits")
 RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt",
-            "velocity_limits")
+            "velocity_limits", "observer", "observer_bandwidth", "observer_delay")
 GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin", "lookahead_margin", "lookahead_points")
 ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
               "plant_urdf")
@@ -181,6 +181,13 @@ class Scenario:
         joint speeds within the robot's velocity limits, and their optimum
         (``optimum_ratio``) keeps them too (``run.velocity_limits``; default true;
         ``false`` or ``--no-velocity-limits``: torque limits only, as in the paper).
+    observer:
+        Every controller reads the measurement through a model-based state observer
+        with delay compensation (:func:`tsctl.estimation.observed`).
+    observer_bandwidth:
+        Its bandwidth [Hz]; ``None``: :data:`tsctl.estimation.DEFAULT_BANDWIDTH`.
+    observer_delay:
+        The delay [control periods] it predicts across; ``None``: the sensing chain's.
     sensing:
         The measurement chain between plant and controllers (``[sensing]``).
     base_dir:
@@ -200,6 +207,9 @@ class Scenario:
     metrics_window: float | None = 3.0
     adapt: bool = False
     velocity_limits: bool = True
+    observer: bool = False
+    observer_bandwidth: float | None = None
+    observer_delay: int | None = None
     sensing: SensingSpec = field(default_factory=SensingSpec)
     base_dir: Path | None = field(default=None, compare=False)
 
@@ -240,6 +250,8 @@ class Scenario:
             del run["adapt"]  # written only when set
         if self.velocity_limits:
             del run["velocity_limits"]  # written only when off
+        if not self.observer:
+            del run["observer"]  # written only when set
         sensing = table(self.sensing, SENSING_KEYS)
         return {
             "name": self.name,

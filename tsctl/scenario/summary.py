@@ -103,6 +103,8 @@ def _head(summary: dict[str, Any], finite: bool) -> str:
         parts.append("model identified online (--adapt)")
     if scn.get("sensing"):
         parts.append(f"sensing {scn['sensing'].get('preset', 'custom')}")
+    if run.get("observer"):
+        parts.append("state observer (--observer)")
     if run.get("velocity_limits") is False:  # written only when off (default on)
         parts.append("velocity limits off")
     return ", ".join(parts)

@@ -1,0 +1,205 @@
+r"""A model-based state observer with delay compensation, on the controller's side.
+
+A controller on real hardware receives :math:`q_m[k]`, the encoder count of
+:math:`q(t_{k-d})` (:mod:`tsctl.simulation.sensing`: :math:`d` whole periods of delay,
+a quantisation step :math:`\Delta`), and a velocity estimate that lags. It also knows
+the commands it sent, and its estimated model. The observer uses all three:
+
+.. math::
+
+    \hat a(\hat q, \hat v, u) &= \hat M(\hat q)^{-1}\big(K u - \hat C(\hat q, \hat v)\hat v
+        - \hat g(\hat q) - \hat F_v \hat v - \hat f_c(\hat v)\big) + \hat d \\
+    \hat q^- &= \hat q + \Delta t\,\hat v + \tfrac{1}{2}\Delta t^2\,\hat a, \qquad
+    \hat v^- = \hat v + \Delta t\,\hat a, \qquad \hat d^- = \hat d \\
+    \rho &= q_m[k] - \hat q^-, \qquad
+    (\hat q, \hat v, \hat d) = (\hat q^-, \hat v^-, \hat d^-) + (\ell_1, \ell_2, \ell_3)\,\rho
+
+per joint, with :math:`\hat a` one forward-dynamics call (Pinocchio's ABA) of the
+estimated model and :math:`u` the command applied over the period (the controller's
+own, clipped to :math:`u^{max}`, or the one read back from the D/A). The state
+:math:`\hat d` [rad/s²] is the acceleration the model misses (model error, an
+actuator lag), held constant between samples: it gives the observer integral action,
+so a wrong model does not bias :math:`\hat v`. That estimate is of the state at
+:math:`t_{k-d}`, the time of the sample; the observer then predicts it :math:`d`
+periods forward with the same model and the :math:`d` commands sent since, which gives
+the controller :math:`\hat q(t_k), \hat v(t_k)`.
+
+The gains :math:`\ell` place the three eigenvalues of the error dynamics
+:math:`e^+ = (I - \ell H)A\,e` (:math:`A` the constant-acceleration transition over
+:math:`\Delta t`, :math:`H = [1, 0, 0]`) at :math:`p = e^{-2\pi f_o\Delta t}`,
+:math:`f_o` the observer's bandwidth [Hz] (:func:`observer_gains`). Since the model
+carries the motion, the innovation only corrects the model's error: the bandwidth can
+sit well below a filter's that must follow the motion itself, and the quantisation
+noise reaches :math:`\hat v` attenuated.
+
+What it assumes: the delay :math:`d` is known (a property of the hardware), the model
+is the controller's (the identified one with ``--adapt``). What it never uses: the
+plant's model or state. Sources: Luenberger observers with a disturbance state
+(extended-state observers) and Smith-predictor delay compensation; ``docs/method.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..control.model import EstimatedModel
+from ..exceptions import ConfigError
+
+DEFAULT_BANDWIDTH = 20.0  # [Hz] f_o of the observer's error dynamics (three poles)
+
+
+@dataclass(frozen=True)
+class ObserverOptions:
+    """The observer's settings.
+
+    Attributes
+    ----------
+    bandwidth:
+        :math:`f_o` [Hz]: the three poles of the estimation error sit at
+        :math:`e^{-2\\pi f_o \\Delta t}`. Below the Nyquist rate of the control loop.
+    delay:
+        The measurement delay :math:`d` [control periods] the observer predicts across,
+        a whole number >= 0 (that of the hardware; ``tsctl run`` takes the sensing
+        chain's unless ``--observer-delay`` is given).
+    """
+
+    bandwidth: float = DEFAULT_BANDWIDTH
+    delay: int = 0
+
+    def __post_init__(self) -> None:
+        """One-line errors for values no rate can accept."""
+        if isinstance(self.bandwidth, bool) or not (
+                isinstance(self.bandwidth, (int, float)) and math.isfinite(self.bandwidth)
+                and self.bandwidth > 0):
+            raise ConfigError(f"observer bandwidth must be a finite number > 0 Hz, got "
+                              f"{self.bandwidth!r}")
+        if isinstance(self.delay, bool) or not (
+                isinstance(self.delay, (int, float)) and math.isfinite(self.delay)
+                and self.delay >= 0 and float(self.delay).is_integer()):
+            raise ConfigError(f"observer delay must be a whole number of periods >= 0, got "
+                              f"{self.delay!r}")
+
+    def check_rate(self, rate: float) -> None:
+        """Raise :class:`~tsctl.ConfigError` unless the bandwidth is below ``rate / 2`` [Hz]."""
+        if self.bandwidth >= rate / 2.0:
+            raise ConfigError(f"observer bandwidth {self.bandwidth:g} Hz is not below the "
+                              f"Nyquist rate {rate / 2.0:g} Hz of the {rate:g} Hz control loop")
+
+    def to_dict(self) -> dict[str, float | int]:
+        """JSON-ready dictionary of the fields."""
+        return {"bandwidth": float(self.bandwidth), "delay": int(self.delay)}
+
+
+def transition(dt: float) -> np.ndarray:
+    """:math:`A` (3, 3): constant acceleration over ``dt`` [s] for the state (q, v, d)."""
+    return np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+
+
+def observer_gains(bandwidth: float, dt: float) -> np.ndarray:
+    """Gains :math:`\\ell` (3,) placing the eigenvalues of :math:`(I - \\ell H)A` at ``p``.
+
+    :math:`p = e^{-2\\pi f_o \\Delta t}`, a triple pole; ``bandwidth`` :math:`f_o` [Hz],
+    ``dt`` [s]. :math:`\\det(zI - A + \\ell HA)` is affine in :math:`\\ell` (a rank-one
+    change), so its coefficients at :math:`\\ell = 0` and at the unit vectors give a
+    3 × 3 linear system for those of :math:`(z - p)^3`.
+    """
+    A, H = transition(dt), np.array([[1.0, 0.0, 0.0]])
+    p = math.exp(-2.0 * math.pi * bandwidth * dt)
+    want = np.poly([p, p, p])[1:]
+
+    def coefficients(gain: np.ndarray) -> np.ndarray:
+        return np.real(np.poly(A - np.outer(gain, H @ A)))[1:]
+
+    base = coefficients(np.zeros(3))
+    columns = np.column_stack([coefficients(e) - base for e in np.eye(3)])
+    return np.linalg.solve(columns, want - base)
+
+
+class StateObserver:
+    """The observer of one run (module docstring): ``update`` once per period.
+
+    Parameters
+    ----------
+    estimate:
+        The controller's model (read afresh every call: an adaptive controller's model
+        changes during the run).
+    dt:
+        Control period [s].
+    options:
+        See :class:`ObserverOptions`.
+    """
+
+    def __init__(self, estimate: EstimatedModel, dt: float,
+                 options: ObserverOptions | None = None) -> None:
+        self.options = options = ObserverOptions() if options is None else options
+        options.check_rate(1.0 / dt)
+        self.estimate = estimate
+        self.dt = dt
+        self.delay = int(options.delay)
+        self.gains = observer_gains(options.bandwidth, dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state: the next :meth:`update` starts from its measurement."""
+        n = self.estimate.robot.dof
+        self.q, self.v, self.d = np.zeros(n), np.zeros(n), np.zeros(n)
+        # the commands of the last d + 1 periods, oldest first: u_{k-d-1}, ..., u_{k-1}
+        self.commands = np.zeros((self.delay + 1, n))
+        self.k = 0  # periods seen
+        self._data = None
+        self._model = None
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """:math:`\\hat M^{-1}(K u - \\hat C\\hat v - \\hat g - \\hat F_v\\hat v - \\hat f_c)`.
+
+        One ABA call of the estimated model [rad/s²], the disturbance not included.
+        """
+        m = self.estimate
+        if m.model is not self._model:  # a new robot or model (adaptation): new data
+            self._model, self._data = m.model, m.model.createData()
+        tau = m.robot.command_gain * u - m.friction_torque(v)
+        return pin.aba(m.model, self._data, m.pin_q(q), v, tau)
+
+    def _advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The state one period on under the model, the disturbance and command ``u``."""
+        a = self.acceleration(q, v, u) + self.d
+        dt = self.dt
+        return q + dt * v + (0.5 * dt * dt) * a, v + dt * a
+
+    def update(self, q_m: np.ndarray, v_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The estimate of :math:`q(t_k), \\dot q(t_k)` from this period's measurement.
+
+        ``q_m`` [rad or m], the (delayed) measured position; ``v_m``, the chain's
+        velocity estimate, used only to start (the first call). Call :meth:`sent`
+        with the command of this period before the next call. Returns new arrays.
+        """
+        if self.k == 0:  # start at the measurement
+            self.q, self.v = np.array(q_m, dtype=float), np.array(v_m, dtype=float)
+            self.d[:] = 0.0
+        elif self.k > self.delay:  # the sample is of t_{k-d}, after the start
+            q, v = self._advance(self.q, self.v, self.commands[0])
+            rho = q_m - q  # innovation
+            l1, l2, l3 = self.gains
+            self.q, self.v, self.d = q + l1 * rho, v + l2 * rho, self.d + l3 * rho
+        # else: samples of t <= 0, the arm held at the start: nothing new to correct
+        ahead = min(self.k, self.delay)  # commands sent since the sample's time
+        q, v = self.q, self.v
+        for j in range(self.delay + 1 - ahead, self.delay + 1):
+            q, v = self._advance(q, v, self.commands[j])
+        return q.copy(), v.copy()
+
+    def sent(self, u: np.ndarray) -> None:
+        """Record the command of this period [command unit] (clipped to :math:`u^{max}`)."""
+        limit = self.estimate.robot.command_limit
+        self.commands[:-1] = self.commands[1:]
+        self.commands[-1] = np.clip(u, -limit, limit)
+        self.k += 1
+
+    def applied(self, u_applied: np.ndarray) -> None:
+        """Replace the last command by the one the actuator delivered (read back)."""
+        self.commands[-1] = u_applied
