@@ -6,13 +6,13 @@ inertias are the estimate's times 1.2, 0.7 and 1.5 (the estimate is not told), t
 time-scaling controller with ``--adapt`` on the +20 % plant, the Panda on a
 torque-limited circle with an unknown 3 kg payload at the tool, and the +20 % case
 with the realistic measurement chain (with the fixed estimate, with the plant's
-own model: what the chain leaves to any model, and with ``--adapt``). It prints the
-generated Markdown block of ``docs/results.md`` (between its own markers) and writes
-``docs/figures/identification.png``, and the table of identifiable parameter
-combinations of every shipped robot in ``docs/method.md``; ``--write-docs`` rewrites
-both blocks in place,
-``--check`` runs everything, writes nothing and exits 1 with a diff if the committed
-block differs from a fresh run.
+own model: what the chain leaves to any model, and with ``--adapt``; the last two
+also through the state observer, ``--observer``, :mod:`tsctl.estimation`). It
+prints the generated Markdown block of ``docs/results.md`` (between its own
+markers) and writes ``docs/figures/identification.png``, and the table of
+identifiable parameter combinations of every shipped robot in ``docs/method.md``;
+``--write-docs`` rewrites both blocks in place, ``--check`` runs everything, writes
+nothing and exits 1 with a diff if the committed block differs from a fresh run.
 
     python scripts/reproduce_identification.py --write-docs
     python scripts/reproduce_identification.py --check
@@ -30,10 +30,11 @@ import numpy as np
 import pinocchio as pin
 
 import tsctl
-from tsctl.control import CONTROLLERS
+from tsctl.control import CONTROLLERS, Controller
+from tsctl.estimation import DEFAULT_BANDWIDTH, ObserverOptions, observed
 from tsctl.identification import dynamic_parameters, model_with
 from tsctl.paths import Circle
-from tsctl.simulation import sensing_preset
+from tsctl.simulation import Sensing, sensing_preset
 from tsctl.timing import PaperTiming
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,6 +61,7 @@ class Case:
     sensing: str | None = None
     settle: float = 3.0  # [s], saturated steps are counted after this time
     told: bool = False  # the controller is given the plant's own model (a reference row)
+    observer: bool = False  # the controller reads the chain through the state observer
 
 
 CASES = (
@@ -78,6 +80,10 @@ CASES = (
          adapt=False, sensing="realistic", told=True),
     Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
          sensing="realistic"),
+    Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         adapt=False, sensing="realistic", told=True, observer=True),
+    Case("paper, +20 %, realistic sensing", "citedi_2dof", tsctl.ModelError(mass_scale=1.2),
+         sensing="realistic", observer=True),
     Case("Panda, 3 kg payload", "panda", tsctl.ModelError(payload_mass=3.0), adapt=False),
     Case("Panda, 3 kg payload", "panda", tsctl.ModelError(payload_mass=3.0)),
 )
@@ -105,6 +111,9 @@ def run(case: Case) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Robot]:
     if case.adapt:
         controller.adapt()
     sensing = sensing_preset(case.sensing, plant) if case.sensing else None
+    if case.observer:  # across the chain's own delay, default bandwidth
+        controller = observed(controller, ObserverOptions(
+            delay=int(sensing.delay) if sensing is not None else 0))
     return tsctl.simulate(controller, plant, duration=DURATION, sensing=sensing), estimate, plant
 
 
@@ -132,7 +141,7 @@ def row(case: Case, result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Ro
     late = int(result.saturated[result.t >= case.settle].any(axis=1).sum())
     margin = f"{result.adaptation['margin'][-1]:.3f}" if result.adaptation else "—"
     name = case.controller + (" --adapt" if case.adapt else "") + (
-        " (plant's model)" if case.told else "")
+        " --observer" if case.observer else "") + (" (plant's model)" if case.told else "")
     ratio = f"{m.optimum_ratio:.3f}" if m.optimum_ratio is not None else "—"
     return (f"| {case.label} | {name} | {late} (t ≥ {case.settle:g} s) | "
             f"{100 * result.saturated.any(axis=1).mean():.1f} | {m.rms_error:.4f} | {ratio} | "
@@ -149,7 +158,8 @@ def render_block(rows: list[str]) -> str:
         f"over the last {WINDOW:g} s; saturated steps (any joint) after the time shown and "
         f"over the whole run; ‖M̂ − M‖/‖M‖ of the model in use at t = {IDENTIFIED_BY:g} s, "
         f"the largest over {CONFIGURATIONS} random configurations; μ the margin in use at "
-        "the end.",
+        "the end. --observer: the controller reads the measurement through the state "
+        f"observer of tsctl.estimation ({DEFAULT_BANDWIDTH:g} Hz, across the chain's delay).",
         "",
         "| case | controller | saturated steps | saturated [%] | RMS e [rad] | "
         "optimum ratio | M̂ error [%] | μ |",
@@ -158,6 +168,56 @@ def render_block(rows: list[str]) -> str:
         "",
         END,
     ])
+
+
+CHAIN_BEGIN, CHAIN_END = "<!-- BEGIN sensing-error -->", "<!-- END sensing-error -->"
+CHAIN_SPEED = 3.0  # [rad per unit of s], v0 of the slow circle: nothing saturates
+CHAINS: tuple[tuple[str, dict[str, object] | None], ...] = (
+    ("none (the plant's q, q̇)", None),
+    ("one period of delay (exact q, raw difference)", {"delay": 1}),
+    ("2000-count encoders (raw difference)", {"encoder_counts": 2000.0}),
+    ("50 Hz low-pass (exact q)", {"cutoff": 50.0}),
+    ("14-bit D/A over ±10 V", {"dac_bits": 14, "dac_range": 10.0}),
+    ("encoders and low-pass", {"encoder_counts": 2000.0, "cutoff": 50.0}),
+    ("realistic (all of them)", {}),
+)
+"""The measurement chains of the error breakdown: each element alone, then together."""
+
+
+def chain_block() -> str:
+    """Where the chain's error comes from: each element alone, without and with the observer.
+
+    The paper's arm with its exact model under the classical controller on a slow
+    circle (v0 = 3, no step saturates, so every controller computes the same command
+    and the speed does not change with the chain), RMS over the last 3 s of 10 s.
+    """
+    robot = tsctl.load_robot("citedi_2dof")
+    ref = tsctl.Reference(Circle(speed=CHAIN_SPEED), PaperTiming())
+    lines = [CHAIN_BEGIN,
+             "<!-- Generated by scripts/reproduce_identification.py --write-docs; do not edit."
+             " -->", "",
+             f"Table 6b. What the measurement chain costs, element by element: the paper's "
+             f"arm with its exact model, classical controller, circle v0 = {CHAIN_SPEED:g} "
+             f"(no step saturates), RMS ‖e‖ over the last {WINDOW:g} s of {DURATION:g} s, "
+             "without and with the state observer (--observer, across the chain's delay).",
+             "", "| measurement chain | RMS e [rad] | with --observer [rad] |",
+             "|---|---:|---:|"]
+    for label, fields in CHAINS:
+        sensing = None if fields is None else (
+            sensing_preset("realistic", robot) if not fields
+            else Sensing(**fields))  # type: ignore[arg-type]
+        rms = []
+        for observer in (False, True):
+            controller: Controller = CONTROLLERS["classical"](robot, ref)
+            if observer:
+                controller = observed(controller, ObserverOptions(
+                    delay=int(sensing.delay) if sensing is not None else 0))
+            result = tsctl.simulate(controller, robot, duration=DURATION, sensing=sensing)
+            if result.saturated.any():  # the breakdown assumes an unsaturated run
+                raise SystemExit(f"the slow circle saturates with the chain '{label}'")
+            rms.append(result.metrics(WINDOW).rms_error)
+        lines.append(f"| {label} | {rms[0]:.4f} | {rms[1]:.4f} |")
+    return "\n".join(lines + ["", CHAIN_END])
 
 
 def identifiability_block() -> str:
@@ -216,12 +276,12 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row(case, result, estimate, plant))
         if case.label == "paper, +20 %" and case.adapt:
             figure_runs[case.controller] = (result, estimate, plant)
-    block, ident = render_block(rows), identifiability_block()
+    block, ident, chains = render_block(rows), identifiability_block(), chain_block()
     doc, method = (path.read_text(encoding="utf-8") for path in (DOC_PATH, METHOD_PATH))
     if args.check:
-        stale = [(old, new) for old, new in ((current_block(doc), block),
-                                             (current_block(method, ID_BEGIN, ID_END), ident))
-                 if old != new]
+        stale = [(old, new) for old, new in (
+            (current_block(doc), block), (current_block(doc, CHAIN_BEGIN, CHAIN_END), chains),
+            (current_block(method, ID_BEGIN, ID_END), ident)) if old != new]
         for old, new in stale:
             sys.stdout.writelines(difflib.unified_diff(
                 (old + "\n").splitlines(keepends=True), (new + "\n").splitlines(keepends=True),
@@ -230,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
             print("docs/results.md and docs/method.md (identification) are up to date")
         return 1 if stale else 0
     print(block)
+    print(chains)
     print(ident)
     if args.write_docs:
         from tsctl.plots import plot_identification
@@ -237,7 +298,8 @@ def main(argv: list[str] | None = None) -> int:
         _, estimate, plant = figure_runs["lookahead"]
         plot_identification({k: r for k, (r, _, _) in figure_runs.items()}, estimate, plant,
                             FIGURE)
-        DOC_PATH.write_text(splice(doc, block), encoding="utf-8")
+        DOC_PATH.write_text(splice(splice(doc, block), chains, CHAIN_BEGIN, CHAIN_END),
+                            encoding="utf-8")
         METHOD_PATH.write_text(splice(method, ident, ID_BEGIN, ID_END), encoding="utf-8")
         print(f"wrote {DOC_PATH}, {METHOD_PATH} and {FIGURE}")
     return 0

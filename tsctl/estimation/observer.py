@@ -11,8 +11,8 @@ the commands it sent, and its estimated model. The observer uses all three:
         - \hat g(\hat q) - \hat F_v \hat v - \hat f_c(\hat v)\big) + \hat d \\
     \hat q^- &= \hat q + \Delta t\,\hat v + \tfrac{1}{2}\Delta t^2\,\hat a, \qquad
     \hat v^- = \hat v + \Delta t\,\hat a, \qquad \hat d^- = \hat d \\
-    \rho &= q_m[k] - \hat q^-, \qquad
-    (\hat q, \hat v, \hat d) = (\hat q^-, \hat v^-, \hat d^-) + (\ell_1, \ell_2, \ell_3)\,\rho
+    \tilde e &= q_m[k] - \hat q^-, \qquad
+    (\hat q, \hat v, \hat d) = (\hat q^-, \hat v^-, \hat d^-) + (\ell_1, \ell_2, \ell_3)\,\tilde e
 
 per joint, with :math:`\hat a` one forward-dynamics call (Pinocchio's ABA) of the
 estimated model and :math:`u` the command applied over the period (the controller's
@@ -183,9 +183,10 @@ class StateObserver:
             self.d[:] = 0.0
         elif self.k > self.delay:  # the sample is of t_{k-d}, after the start
             q, v = self._advance(self.q, self.v, self.commands[0])
-            rho = q_m - q  # innovation
+            innovation = q_m - q  # ẽ
             l1, l2, l3 = self.gains
-            self.q, self.v, self.d = q + l1 * rho, v + l2 * rho, self.d + l3 * rho
+            self.q, self.v = q + l1 * innovation, v + l2 * innovation
+            self.d = self.d + l3 * innovation
         # else: samples of t <= 0, the arm held at the start: nothing new to correct
         ahead = min(self.k, self.delay)  # commands sent since the sample's time
         q, v = self.q, self.v
