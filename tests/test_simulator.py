@@ -162,16 +162,16 @@ def test_compiled_actuation_matches_the_actuator():
     act = Actuator(gain, limit)
     for coulomb in (False, True):
         fr = Friction(viscous, *(rng.uniform(0, 1, (2, 5)) * coulomb))
-        constants = np.array([limit, gain, viscous, fr.coulomb_positive,
-                              fr.coulomb_negative, np.full(5, 50.0)])
+        plant = np.array([limit, gain, viscous, fr.coulomb_positive, fr.coulomb_negative,
+                          np.full(5, 50.0), np.empty(5), np.empty(5)])  # + rows TAU, TAU_NET
         u = rng.normal(0, 2.0, 5)
         u[0] = np.nan
-        u_applied, work = np.empty(5), np.empty((2, 5))
-        actuate(u, v, constants, u_applied, work)
+        u_applied = np.empty(5)
+        actuate(u, v, plant, u_applied)
         sat = act.saturate(u)
         np.testing.assert_array_equal(u_applied, sat)  # NaN compares equal to NaN here
-        np.testing.assert_array_equal(work[TAU], act.torque(sat))
-        np.testing.assert_allclose(work[TAU_NET], act.torque(sat) - fr.torque(v), rtol=1e-15)
+        np.testing.assert_array_equal(plant[TAU], act.torque(sat))
+        np.testing.assert_allclose(plant[TAU_NET], act.torque(sat) - fr.torque(v), rtol=1e-15)
         assert np.isnan(u_applied[0]) and np.all(np.abs(u_applied[1:]) <= limit[1:])
 
 

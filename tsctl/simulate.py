@@ -24,6 +24,7 @@ from .result import Result
 from .robot import Robot
 from .run_size import check_run_size
 from .simulation import Simulator
+from .simulation.kernels import below
 from .simulation.sensing import Drive, Measurement, Sensing
 from .units import joint_kinds
 
@@ -138,7 +139,9 @@ class _Run:
     SIGNALS = ("q", "v", "q_ref", "v_ref", "u", "u_applied")
 
     def __init__(self, n: int, steps: int, scalars: int, measured: bool) -> None:
-        self.rows = {name: np.empty((steps, n)) for name in self.SIGNALS}
+        # q and v have a row more: the plant writes the state after the last step there
+        self.rows = {name: np.empty((steps + 1 if name in ("q", "v") else steps, n))
+                     for name in self.SIGNALS}
         self.measured = ({name: np.empty((steps, n)) for name in ("q_measured", "v_measured")}
                          if measured else {})
         self.S = np.empty((steps, scalars))  # the scalar diagnostics, one row per step
@@ -160,37 +163,41 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     vel_tol, settle_steps = settle
     at_rest = 0
     bar = _progress(steps, progress)
-    q, v = sim.q, sim.v
+    Q[0], V[0] = sim.q, sim.v
+    q, v = Q[0], V[0]
+    sim.q, sim.v = q, v
     finished = False
     k = 0
-    control, advance = controller.step, sim.step  # bound once, called every step
+    # bound once, called every step; both write into the rows of the record
+    control, advance = controller.step_into, sim.step_into
     # an adaptive controller reads back the applied command (tsctl.identification)
     read_back = controller.read_back if getattr(controller, "adaptation", None) is not None \
         else None
-    for k in range(steps):
+    # the rows of step k, and the plant's state after it (iterating makes the views fastest)
+    rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], strict=True)
+    for k, u, q_ref, v_ref, u_applied, q_next, v_next in rows:
         t = k * dt
         if measure is None:
-            u = control(t, q, v)
+            control(t, q, v, u, q_ref, v_ref)
         else:  # the controller sees the measured q and the estimated velocity
             q_m, v_m = measure(q)
             QM[k], VM[k] = q_m, v_m
-            u = control(t, q_m, v_m)
-        Q[k], V[k], U[k] = q, v, u
-        QR[k], VR[k], S[k] = d.q_ref, d.v_ref, row
+            control(t, q_m, v_m, u, q_ref, v_ref)
+        S[k] = row
         if not -C_BOUND < row[c_index] < C_BOUND:  # NaN fails too: caught where it happens
             raise ControllerDiverged(controller.name, t, _state_text(d))
         try:
-            q, v = advance(u if drive is None else drive(u))
+            advance(u if drive is None else drive(u), q_next, v_next, u_applied)
         except SimulationDiverged as diverged:  # the controller's fault, if its u was
             raise _blame(controller, U[:k + 1], dt, diverged) from diverged
-        UA[k] = sim.u_applied
         if read_back is not None:  # with the measurement the step used
-            read_back(t, Q[k] if measure is None else QM[k],
-                      V[k] if measure is None else VM[k], UA[k])
+            read_back(t, q if measure is None else QM[k], v if measure is None else VM[k],
+                      u_applied)
+        q, v = q_next, v_next
         if bar is not None and k % 500 == 0:
             bar.update(min(500, steps - bar.n))
         if finite and row[0] >= s_end and t >= t_nominal:
-            at_rest = at_rest + 1 if np.max(np.abs(v)) < vel_tol else 0
+            at_rest = at_rest + 1 if below(v, vel_tol) else 0
             if at_rest > settle_steps:
                 finished = True
                 break

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..paths.kernels import PYTHON
 from ..reference import Reference
 from ..robot import Robot
-from .controller import Controller, check_measurement
+from .controller import CompiledController, check_shapes, not_finite, path_into
 from .gains import TrackingGainRows, TrackingGains
-from .kernels import tracking_command
+from .kernels import BAD_MEASUREMENT, classical_command
 
 
-class ComputedTorque(TrackingGainRows, Controller):
+class ComputedTorque(TrackingGainRows, CompiledController):
     """Computed torque (9) on the nominal trajectory :math:`q_r(t) = q_d(s(t))` (7).
 
     .. math::
@@ -30,26 +31,28 @@ class ComputedTorque(TrackingGainRows, Controller):
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0) -> None:
         self._init_gains(gains, robot.dof)
-        self._work = np.empty(robot.dof)  # scratch of the compiled step
         super().__init__(robot, reference, rate)
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` of (9)-(10) [command unit].
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """Command :math:`u` of (9)-(10) [command unit] into ``u``.
 
-        Python evaluates the timing law and the path, Pinocchio
-        :math:`\\hat C\\dot q + \\hat g` and :math:`\\hat M`; one compiled call,
-        :func:`tsctl.control.kernels.tracking_command`, does the rest.
+        Python evaluates the timing law, Pinocchio :math:`\\hat C\\dot q + \\hat g` and
+        :math:`\\hat M`; one compiled call,
+        :func:`tsctl.control.kernels.classical_command`, does the rest, the path included:
+        :math:`\\ddot q_0 = q_d'' \\dot s^2 + q_d' \\ddot s + K_v \\dot e_p + K_p e_p`
+        (10) and :math:`u = K^{-1}\\tau` of (9), (27)-(28).
         """
+        path, work = self.reference.path, self._work
         s, s_dot, s_ddot = self.reference.timing.evaluate(t)
-        qd, dqd, ddqd = self.reference.path.evaluate(s)
+        check_shapes(q, v, self.dof)
+        kind = path.kernel_kind
+        if kind == PYTHON:  # a path the compiled step cannot evaluate
+            path_into(path, s, q_ref, work)
         m, d = self.estimate, self.diagnostics
-        check_measurement(q, v, self.dof)
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
-        # q̈_0 = q_d'' ṡ² + q_d' s̈ + K_v ė_p + K_p e_p (10); u = K⁻¹ τ of (9), (27)-(28)
-        tracking_command(q, v, qd, dqd, ddqd, s_dot, s_ddot, nle, M, self._gains,
-                         m.kernel_model, u, v_ref, self._work)
-        d.q_ref, d.v_ref = qd, v_ref
-        d.sigma, d.sigma_dot = s, s_dot
-        return u
+        if classical_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, nle, M,
+                             m.kernel_model, self._rows, u, q_ref, v_ref,
+                             d.values) == BAD_MEASUREMENT:
+            raise not_finite(q, v)
+        d.q_ref, d.v_ref = q_ref, v_ref

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from ..exceptions import ConfigError
+from ..paths import Path
 from ..reference import Reference, check_gravity_margin
 from ..robot import Robot
 from . import kernels as K
@@ -79,28 +78,38 @@ class Diagnostics:
         self.values = np.array([0.0, 0.0, 1.0, 0.0, 0.0, -np.inf, np.inf, 1.0, 0.0])
 
 
-@njit(cache=True)
-def _all_finite(q: np.ndarray, v: np.ndarray) -> bool:
-    """Whether every entry of ``q`` and ``v`` is finite (compiled: no temporaries)."""
-    for i in range(q.shape[0]):
-        if not (math.isfinite(q[i]) and math.isfinite(v[i])):
-            return False
-    return True
+def check_shapes(q: np.ndarray, v: np.ndarray, n: int) -> None:
+    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are (n,) numpy arrays.
+
+    ``n``: the robot's joint count. A cheap guard in front of the compiled steps, which
+    would otherwise fail with a numba typing error or a Pinocchio size error; the steps
+    check finiteness themselves (:data:`~tsctl.control.kernels.BAD_MEASUREMENT`).
+    """
+    if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)
+            and q.shape == v.shape == (n,)):
+        raise ConfigError(f"q and v must be 1-D numpy arrays of the robot's {n} joints, got "
+                          f"shapes {np.shape(q)} and {np.shape(v)}")
+
+
+def not_finite(q: np.ndarray, v: np.ndarray) -> ConfigError:
+    """The error of a measurement with a NaN or inf entry."""
+    return ConfigError(f"q and v must be finite, got q = {q.tolist()} and v = {v.tolist()}")
 
 
 def check_measurement(q: np.ndarray, v: np.ndarray, n: int) -> None:
-    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are finite (n,) arrays.
+    """Raise :class:`~tsctl.ConfigError` unless ``q`` and ``v`` are finite (n,) arrays."""
+    check_shapes(q, v, n)
+    if not K.all_finite(q, v):
+        raise not_finite(q, v)
 
-    ``n``: the robot's joint count. A cheap guard in front of the compiled steps, which
-    would otherwise fail with a numba typing error or a Pinocchio size error, or turn a
-    NaN into a NaN command.
+
+def path_into(path: Path, s: float, q_ref: np.ndarray, work: np.ndarray) -> None:
+    """Evaluate a :data:`~tsctl.paths.kernels.PYTHON` path at ``s`` for a compiled step.
+
+    :math:`q_d` into ``q_ref``, :math:`q_d', q_d''` into the rows
+    :data:`~tsctl.control.kernels.DQD`, :data:`~tsctl.control.kernels.DDQD` of ``work``.
     """
-    if not (isinstance(q, np.ndarray) and isinstance(v, np.ndarray)
-            and q.shape == (n,) and v.shape == (n,)):
-        raise ConfigError(f"q and v must be 1-D numpy arrays of the robot's {n} joints, got "
-                          f"shapes {np.shape(q)} and {np.shape(v)}")
-    if not _all_finite(q, v):
-        raise ConfigError(f"q and v must be finite, got q = {q.tolist()} and v = {v.tolist()}")
+    q_ref[:], work[K.DQD], work[K.DDQD] = path.evaluate(s)
 
 
 class Controller(ABC):
@@ -192,25 +201,61 @@ class Controller(ABC):
         """Whether the reference has reached the end :math:`s_f` of a finite path."""
         return self.diagnostics.sigma >= self.reference.s_end
 
-    def _hold_command(self, q: np.ndarray, v: np.ndarray, s_end: float, gains: np.ndarray,
-                      work: np.ndarray) -> np.ndarray:
-        """Computed torque on :math:`q_d(s_f)` at rest, the end of a finite path [command unit].
+    def _hold_into(self, q: np.ndarray, v: np.ndarray, s_end: float, gains: np.ndarray,
+                   work: np.ndarray, u: np.ndarray, q_ref: np.ndarray,
+                   v_ref: np.ndarray) -> None:
+        """Computed torque on :math:`q_d(s_f)` at rest, the end of a finite path, into ``u``.
 
         :func:`tsctl.control.kernels.tracking_command` with :math:`\\dot\\sigma = \\gamma
-        = 0`; sets the diagnostics' ``q_ref``, ``v_ref``. ``gains``: rows :math:`K_p,
-        K_v`; ``work``: an (n,) scratch.
+        = 0`; writes ``q_ref``, ``v_ref`` and makes them the diagnostics' ``q_ref``,
+        ``v_ref``. ``gains``: rows :math:`K_p, K_v`; ``work``: an (n,) scratch.
         """
         check_measurement(q, v, self.dof)
         m = self.estimate
         qd, dqd, ddqd = self.reference.path.evaluate(s_end)
         nle, M = m.dynamics_terms(q, v)
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
-        K.tracking_command(q, v, qd, dqd, ddqd, 0.0, 0.0, nle, M, gains, m.kernel_model, u,
+        q_ref[:] = qd
+        K.tracking_command(q, v, q_ref, dqd, ddqd, 0.0, 0.0, nle, M, gains, m.kernel_model, u,
                            v_ref, work)
-        self.diagnostics.q_ref, self.diagnostics.v_ref = qd, v_ref
-        return u
+        self.diagnostics.q_ref, self.diagnostics.v_ref = q_ref, v_ref
 
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
+
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """:meth:`step`, writing :math:`u, q_r, \\dot q_r` to the (n,) arrays given.
+
+        :func:`tsctl.simulate` calls this with the rows of its record, so that nothing is
+        allocated or copied per step. The shipped controllers compute into the arrays
+        directly (then ``diagnostics.q_ref`` and ``v_ref`` are these arrays); this
+        default, for a controller that implements :meth:`step` only, copies its result.
+        """
+        command = self.step(t, q, v)
+        try:
+            u[:] = command
+        except (TypeError, ValueError):
+            raise ConfigError(f"the {self.name} controller's command must be {u.shape[0]} "
+                              f"numbers, got {command!r}") from None
+        q_ref[:], v_ref[:] = self.diagnostics.q_ref, self.diagnostics.v_ref
+
+
+class CompiledController(Controller):
+    """A controller whose step computes into given arrays (:meth:`step_into`).
+
+    :meth:`step` is :meth:`step_into` on new arrays, so each call returns a new ``u``
+    and the diagnostics new ``q_ref``, ``v_ref``.
+    """
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
+        n = self.dof
+        u, q_ref, v_ref = np.empty(n), np.empty(n), np.empty(n)
+        self.step_into(t, q, v, u, q_ref, v_ref)
+        return u
+
+    @abstractmethod
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """:meth:`step`, writing :math:`u, q_r, \\dot q_r` to the (n,) arrays given."""

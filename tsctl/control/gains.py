@@ -100,10 +100,17 @@ class TrackingGainRows:
     gains: TrackingGains
     _gains: np.ndarray
 
-    def _init_gains(self, gains: TrackingGains | None, dof: int) -> None:
-        """Keep ``gains`` (default :class:`TrackingGains`) and its rows for ``dof`` joints."""
+    def _init_gains(self, gains: TrackingGains | None, dof: int, scratch: int = 4) -> None:
+        """Keep ``gains`` (default :class:`TrackingGains`) and its rows for ``dof`` joints.
+
+        The compiled steps take one ``(2 + scratch, dof)`` array, ``_rows``: :math:`K_p`,
+        :math:`K_v`, then ``scratch`` rows of work space; ``_gains`` and ``_work`` are
+        views of it.
+        """
         self.gains = gains or TrackingGains()
-        self._gains = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
+        self._rows = np.empty((2 + scratch, dof))
+        self._rows[:2] = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
+        self._gains, self._work = self._rows[:2], self._rows[2:]
 
 
 @dataclass(frozen=True)

@@ -16,25 +16,42 @@ Array layouts (all float64, C-contiguous):
     :data:`COULOMB_NEGATIVE`, :data:`INV_GAIN`, :data:`LIMIT`: :math:`\\hat F_v`,
     :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
     estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
-``gains``
-    ``(2, n)``, rows :math:`K_p, K_v` of (10), (16).
+``rows``
+    ``(6, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
+    K_v` of (10), (16); ``gains`` below), then from :data:`WORK` on the ``work``
+    rows. One array, since each array argument of a kernel call costs about 0.07 µs.
 ``state``
     ``[c, ċ, r]``, advanced in place by :func:`time_scaling_command`.
 ``scaling``
-    ``[k_pc, k_vc, k_r, Δt, r*, limited, v_1^max, ..., v_n^max]``, see
+    ``[k_pc, k_vc, k_r, Δt, r*, limited, s_f, v_1^max, ..., v_n^max]``, see
     :class:`tsctl.control.ScalingGains`; ``limited`` 1.0 when the joint speed limits
     :math:`v^{max}` [rad/s] that follow are enforced, 0.0 otherwise (then :math:`n`
-    entries of ``inf``).
+    entries of ``inf``); :math:`s_f` the end of the path (``inf``: periodic).
+``path_kind``, ``path_data``
+    The reference path as :mod:`tsctl.paths.kernels` describes it
+    (:attr:`tsctl.paths.Path.kernel_kind`, :attr:`~tsctl.paths.Path.kernel_data`): the
+    steps evaluate :math:`q_d, q_d', q_d''` themselves, into ``q_ref`` and the rows
+    :data:`DQD`, :data:`DDQD` of ``work``. For a path of kind
+    :data:`~tsctl.paths.kernels.PYTHON` the caller has written them there.
+``work``
+    ``(4, n)`` scratch, rows :data:`ACC` (the acceleration :math:`a`), :data:`BETA1`,
+    :data:`DQD`, :data:`DDQD`.
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
+
+Each step first checks that the measurement is finite and returns :data:`BAD_MEASUREMENT`
+(having changed nothing) if not, :data:`STEP_DONE` otherwise.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
+from ..paths.kernels import path_at
 from .scaling_bounds import (
     forward_floor,
     limit_by_velocity,
@@ -44,11 +61,43 @@ from .scaling_bounds import (
 )
 
 VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
-KP, KV = range(2)
+KP, KV, WORK = range(3)  # rows of ``rows``; the work rows start at WORK
 C, C_DOT, R = range(3)
-KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, V_MAX = range(7)  # V_MAX: first of n
+KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, V_MAX = range(8)  # V_MAX: first of n
+ACC, BETA1, DQD, DDQD = range(4)
+STEP_DONE, BAD_MEASUREMENT = range(2)
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
  CROSSED) = range(9)
+
+
+@njit(cache=True)
+def all_finite(q: np.ndarray, v: np.ndarray) -> bool:
+    """Whether every entry of ``q`` and ``v`` is finite (compiled: no temporaries)."""
+    for i in range(q.shape[0]):
+        if not (math.isfinite(q[i]) and math.isfinite(v[i])):
+            return False
+    return True
+
+
+@njit(cache=True)
+def classical_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: np.ndarray,
+                      s: float, s_dot: float, s_ddot: float, nle: np.ndarray, M: np.ndarray,
+                      model: np.ndarray, rows: np.ndarray, u: np.ndarray, q_ref: np.ndarray,
+                      v_ref: np.ndarray, diag: np.ndarray) -> int:
+    r"""One classical step (9)-(10): :func:`tracking_command` on :math:`q_d(s(t))`.
+
+    ``s, s_dot, s_ddot``: the timing law at :math:`t`; writes ``u``, ``q_ref``,
+    ``v_ref`` and :math:`\sigma = s, \dot\sigma = \dot s` to ``diag``.
+    """
+    if not all_finite(q, v):
+        return BAD_MEASUREMENT
+    gains, work = rows[:WORK], rows[WORK:]
+    dqd, ddqd = work[DQD], work[DDQD]
+    path_at(path_kind, path_data, s, q_ref, dqd, ddqd)
+    tracking_command(q, v, q_ref, dqd, ddqd, s_dot, s_ddot, nle, M, gains, model, u, v_ref,
+                     work[ACC])
+    diag[SIGMA], diag[SIGMA_DOT] = s, s_dot
+    return STEP_DONE
 
 
 @njit(cache=True)
@@ -94,33 +143,43 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
 
 
 @njit(cache=True)
-def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
-                         ddqd: np.ndarray, s: float, s_dot: float, s_ddot: float,
-                         homing: bool, ceiling: bool, nle: np.ndarray, M: np.ndarray,
-                         gains: np.ndarray, model: np.ndarray, scaling: np.ndarray,
-                         state: np.ndarray, u: np.ndarray, v_ref: np.ndarray,
-                         diag: np.ndarray, work: np.ndarray) -> None:
-    """One step of (11)-(26): ``u`` of (17), ``state`` advanced, ``diag`` written.
+def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: np.ndarray,
+                         s: float, s_dot: float, s_ddot: float, homing: bool, ceiling: bool,
+                         nle: np.ndarray, M: np.ndarray, model: np.ndarray, rows: np.ndarray,
+                         scaling: np.ndarray, state: np.ndarray, u: np.ndarray,
+                         q_ref: np.ndarray, v_ref: np.ndarray, diag: np.ndarray) -> int:
+    r"""One step of (11)-(26): ``u`` of (17), ``state`` advanced, ``diag`` written.
 
-    ``qd, dqd, ddqd`` are :math:`q_d, q_d', q_d''` at :math:`\\sigma = c s` (11);
-    ``s, s_dot, s_ddot`` the timing law at :math:`t`. ``homing``: a finite timing law
-    has ended, :math:`r` relaxes to :math:`r^*` instead of following (25). ``ceiling``:
-    a finite timing law is running, :math:`c \\le 1`. See
-    :class:`tsctl.control.TimeScalingController` for both. ``work`` is a ``(2, n)``
-    scratch array. With ``scaling[VELOCITY_LIMITED]`` set, the bounds (20)-(21) are
-    narrowed so that the next step's reference speeds stay within
-    :math:`v^{max}` (``scaling[V_MAX:]``) [rad/s]
-    (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`).
+    The path is evaluated at :math:`\sigma = c s` (11); ``s, s_dot, s_ddot`` are the
+    timing law at :math:`t`. ``homing``: a finite timing law has ended, :math:`r`
+    relaxes to :math:`r^*` instead of following (25). ``ceiling``: a finite timing law is
+    running, :math:`c \le 1`. See :class:`tsctl.control.TimeScalingController` for both.
+    With ``scaling[VELOCITY_LIMITED]`` set, the bounds (20)-(21) are narrowed so that the
+    next step's reference speeds stay within :math:`v^{max}` (``scaling[V_MAX:]``)
+    [rad/s] (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`). Once
+    :math:`\sigma \ge s_f` (``scaling[S_END]``) the step holds :math:`q_d(s_f)` at rest
+    (:func:`hold_command`).
     """
+    if not all_finite(q, v):
+        return BAD_MEASUREMENT
     n = q.shape[0]
+    gains, work = rows[:WORK], rows[WORK:]
     c, c_dot, r = state[C], state[C_DOT], state[R]
+    sigma, s_end = c * s, scaling[S_END]  # (11)
+    dqd, ddqd = work[DQD], work[DDQD]
+    if sigma >= s_end:  # finite path done
+        path_at(path_kind, path_data, s_end, q_ref, dqd, ddqd)
+        state[C_DOT] = 0.0
+        hold_command(q, v, s_end, c, r, nle, M, gains, model, u, q_ref, v_ref, diag, work)
+        return STEP_DONE
+    path_at(path_kind, path_data, sigma, q_ref, dqd, ddqd)
     kpc, kvc, kr, dt = scaling[KPC], scaling[KVC], scaling[KR], scaling[DT]
     sigma_dot = c_dot * s + c * s_dot  # below (11)
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
-    tracking_command(q, v, qd, dqd, ddqd, sigma_dot, gamma, nle, M, gains, model, u, v_ref,
-                     work[0])
+    tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, gamma, nle, M, gains, model, u, v_ref,
+                     work[ACC])
     beta2 = u  # (19), in command space; u = beta1 c̈ + beta2 is completed below
-    beta1 = work[1]
+    beta1 = work[BETA1]
     for i in range(n):
         m_dqd = 0.0
         for j in range(n):
@@ -151,6 +210,26 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.n
     state[C] = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period
     state[C_DOT] = c_dot + dt * c_ddot  # (23)
     state[R] = r + dt * r_dot  # (25)
-    diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = c * s, sigma_dot, c, c_dot
+    diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = sigma, sigma_dot, c, c_dot
     diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = c_ddot, c_min, c_max
     diag[DIAG_R], diag[CROSSED] = r, 1.0 if crossed else 0.0
+    return STEP_DONE
+
+
+@njit(cache=True)
+def hold_command(q: np.ndarray, v: np.ndarray, s_end: float, c: float, r: float,
+                 nle: np.ndarray, M: np.ndarray, gains: np.ndarray, model: np.ndarray,
+                 u: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray, diag: np.ndarray,
+                 work: np.ndarray) -> None:
+    r"""At the end :math:`s_f` of a finite path: computed torque on :math:`q_d(s_f)` at rest.
+
+    ``q_ref`` and the rows :data:`DQD`, :data:`DDQD` of ``work`` hold the path at
+    :math:`s_f`; :func:`tracking_command` with :math:`\dot\sigma = \gamma = 0`. The
+    diagnostics: :math:`\sigma = s_f`, :math:`c, r` as given, :math:`\dot\sigma =
+    \dot c = \ddot c = 0`, unbounded, not crossed.
+    """
+    tracking_command(q, v, q_ref, work[DQD], work[DDQD], 0.0, 0.0, nle, M, gains, model, u,
+                     v_ref, work[ACC])
+    diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = s_end, 0.0, c, 0.0
+    diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = 0.0, -math.inf, math.inf
+    diag[DIAG_R], diag[CROSSED] = r, 0.0

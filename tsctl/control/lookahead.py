@@ -19,12 +19,21 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..limits import resolve_velocity_limit
+from ..paths.kernels import PYTHON
 from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS, ViableSet, model_parameters
 from ..reference import Reference
 from ..robot import Robot
 from . import lookahead_kernels as LK
-from .controller import Controller, Diagnostics, _Flag, check_measurement
+from .controller import (
+    CompiledController,
+    Diagnostics,
+    _Flag,
+    check_shapes,
+    not_finite,
+    path_into,
+)
 from .gains import TrackingGainRows, TrackingGains, _positive
+from .kernels import BAD_MEASUREMENT
 
 END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
 
@@ -55,7 +64,7 @@ class LookaheadDiagnostics(Diagnostics):
         self.values = np.append(self.values, 0.0)
 
 
-class LookaheadController(TrackingGainRows, Controller):
+class LookaheadController(TrackingGainRows, CompiledController):
     r"""Computed torque on :math:`q_d(\sigma)`, :math:`\ddot\sigma` within torque and viable set.
 
     :math:`\sigma` and :math:`\dot\sigma` are the controller's states, integrated with
@@ -127,7 +136,6 @@ class LookaheadController(TrackingGainRows, Controller):
                  velocity_limit: bool | float | np.ndarray | None = None,
                  horizon: float | None = None) -> None:
         self._init_gains(gains, robot.dof)
-        self._work = np.empty((2, robot.dof))
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end
         self._finite = reference.finite
@@ -194,32 +202,35 @@ class LookaheadController(TrackingGainRows, Controller):
         """Whether :math:`\\sigma` has reached the end :math:`s_f` of a finite path."""
         return self.state[LK.SIGMA_STATE] >= self._s_end
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` [command unit]; advances :math:`\\sigma, \\dot\\sigma`.
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """Command :math:`u` [command unit] into ``u``; advances :math:`\\sigma, \\dot\\sigma`.
 
-        Python evaluates the timing law and the path, Pinocchio :math:`\\hat C\\dot q +
-        \\hat g` and :math:`\\hat M`; the rest is one compiled call,
+        Python evaluates the timing law, Pinocchio :math:`\\hat C\\dot q +
+        \\hat g` and :math:`\\hat M`; the rest, the path included, is one compiled call,
         :func:`tsctl.control.lookahead_kernels.lookahead_command`.
         """
         s, s_dot, s_ddot = self.reference.timing.evaluate(t)
         state, s_end = self.state, self._s_end
         if state[LK.SIGMA_STATE] >= s_end - END_TOLERANCE * max(1.0, abs(s_end)):
-            return self._hold(q, v, s)
-        check_measurement(q, v, self.dof)
+            self._hold(q, v, s, u, q_ref, v_ref)
+            return
+        check_shapes(q, v, self.dof)
         if self.horizon is not None and self.viable.window_end < s_end and \
                 state[LK.SIGMA_STATE] > self.viable.window_end - 0.5 * self.horizon:
             self._slide_window()
+        path, work = self.reference.path, self._work
+        kind = path.kernel_kind
+        if kind == PYTHON:  # a path the compiled step cannot evaluate
+            path_into(path, state[LK.SIGMA_STATE], q_ref, work)
         d, m = self.diagnostics, self.estimate
-        qd, dqd, ddqd = self.reference.path.evaluate(state[LK.SIGMA_STATE])
         nle, M = m.dynamics_terms(q, v)
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
-        LK.lookahead_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, self._finite,
-                             self._finite and t >= self._t_end, nle, M,
-                             self._gains, m.kernel_model, self._law, self._grid,
-                             self.viable.x_max, state, u, v_ref, d.values, self._work)
-        d.q_ref, d.v_ref = qd, v_ref
-        return u
+        if LK.lookahead_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, self._finite,
+                                self._finite and t >= self._t_end, nle, M, m.kernel_model,
+                                self._rows, self._law, self._grid, self.viable.x_max,
+                                state, u, q_ref, v_ref, d.values) == BAD_MEASUREMENT:
+            raise not_finite(q, v)
+        d.q_ref, d.v_ref = q_ref, v_ref
 
     def _slide_window(self) -> None:
         r"""Refresh :math:`[\sigma, \sigma + h]` with the last parameters and margin.
@@ -231,7 +242,8 @@ class LookaheadController(TrackingGainRows, Controller):
         window = (self.state[LK.SIGMA_STATE], cast(float, self.horizon))
         self.viable.refresh(self._theta, None, window)
 
-    def _hold(self, q: np.ndarray, v: np.ndarray, s: float) -> np.ndarray:
+    def _hold(self, q: np.ndarray, v: np.ndarray, s: float, u: np.ndarray, q_ref: np.ndarray,
+              v_ref: np.ndarray) -> None:
         """At :math:`s_f`: computed torque on :math:`q_d(s_f)` at rest."""
         d, s_end = self.diagnostics, self._s_end
         self.state[LK.SIGMA_STATE], self.state[LK.SIGMA_DOT_STATE] = s_end, 0.0
@@ -240,4 +252,4 @@ class LookaheadController(TrackingGainRows, Controller):
         self.state[:3] = c, 0.0, rho
         d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot, d.r = s_end, 0.0, c, 0.0, 0.0, rho
         d.c_ddot_min, d.c_ddot_max, d.crossed, d.conflict = -math.inf, math.inf, False, False
-        return self._hold_command(q, v, s_end, self._gains, self._work[0])
+        self._hold_into(q, v, s_end, self._gains, self._work[LK.ACC], u, q_ref, v_ref)

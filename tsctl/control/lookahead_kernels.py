@@ -24,19 +24,28 @@ import math
 import numpy as np
 from numba import njit
 
+from ..paths.kernels import path_at
 from ..planning.viable_kernels import interpolate
 from .kernels import (
+    ACC,
+    BAD_MEASUREMENT,
+    BETA1,
     C_DDOT,
     C_DDOT_MAX,
     C_DDOT_MIN,
     CROSSED,
+    DDQD,
     DIAG_C,
     DIAG_C_DOT,
     DIAG_R,
+    DQD,
     INV_GAIN,
     LIMIT,
     SIGMA,
     SIGMA_DOT,
+    STEP_DONE,
+    WORK,
+    all_finite,
     tracking_command,
 )
 from .scaling_bounds import scaling_bounds
@@ -119,13 +128,12 @@ def forward_floor(a: float, sigma_dot: float, dt: float, hi: float) -> tuple[flo
 
 
 @njit(cache=True)
-def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
-                      ddqd: np.ndarray, s: float, s_dot: float, s_ddot: float, finite: bool,
-                      arrive: bool,
-                      nle: np.ndarray, M: np.ndarray, gains: np.ndarray, model: np.ndarray,
+def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: np.ndarray,
+                      s: float, s_dot: float, s_ddot: float, finite: bool, arrive: bool,
+                      nle: np.ndarray, M: np.ndarray, model: np.ndarray, rows: np.ndarray,
                       law: np.ndarray, viable: np.ndarray, X: np.ndarray, state: np.ndarray,
-                      u: np.ndarray, v_ref: np.ndarray, diag: np.ndarray,
-                      work: np.ndarray) -> None:
+                      u: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray,
+                      diag: np.ndarray) -> int:
     r"""One look-ahead step: ``u`` of (17) in :math:`\ddot\sigma`, ``state`` advanced, ``diag``.
 
     :math:`u = \beta_{1\sigma}\ddot\sigma + \beta_{2\sigma}` with
@@ -141,12 +149,19 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndar
     lies above :math:`\ddot\sigma^{max}`, as in time-scaling). Reported in the
     paper's coordinates: :math:`c = \sigma/s`, :math:`\dot c = (\dot\sigma - c\dot s)/s`,
     :math:`\ddot c = (\ddot\sigma - \gamma)/s` with :math:`\gamma` of (14), (13).
+    The path at :math:`\sigma`, the finiteness check and ``work`` as in
+    :func:`tsctl.control.kernels.time_scaling_command`.
     """
+    if not all_finite(q, v):
+        return BAD_MEASUREMENT
     n = q.shape[0]
+    gains, work = rows[:WORK], rows[WORK:]
     sigma, sigma_dot, dt = state[SIGMA_STATE], state[SIGMA_DOT_STATE], law[LAW_DT]
-    tracking_command(q, v, qd, dqd, ddqd, sigma_dot, 0.0, nle, M, gains, model, u, v_ref,
-                     work[0])  # u = beta2 (19) with gamma = 0
-    beta1 = work[1]
+    dqd, ddqd = work[DQD], work[DDQD]
+    path_at(path_kind, path_data, sigma, q_ref, dqd, ddqd)
+    tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, 0.0, nle, M, gains, model, u, v_ref,
+                     work[ACC])  # u = beta2 (19) with gamma = 0
+    beta1 = work[BETA1]
     for i in range(n):
         m_dqd = 0.0
         for j in range(n):
@@ -180,3 +195,4 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndar
         (hi - gamma) / s
     diag[DIAG_R], diag[CROSSED] = rho, 1.0 if crossed else 0.0
     diag[CONFLICT] = 1.0 if conflict else 0.0
+    return STEP_DONE

@@ -42,6 +42,7 @@ class EstimatedModel:
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
         self.friction = fr = robot.friction
         self.pin_q = robot.pin_q
+        self._continuous = robot.model.nq != robot.dof  # q needs Robot.pin_q for Pinocchio
         # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
         # compiled steps (tsctl.control.kernels).
         self.kernel_model = np.ascontiguousarray(np.vstack([
@@ -83,9 +84,9 @@ class EstimatedModel:
         Pinocchio's ``nonLinearEffects`` and ``crba``; both arrays are views of the
         model's data, overwritten by the next call.
         """
-        pq = self.pin_q(q)
-        return (pin.nonLinearEffects(self.model, self.data, pq, v),
-                pin.crba(self.model, self.data, pq))
+        pq = self.pin_q(q) if self._continuous else q
+        model, data = self.model, self.data
+        return pin.nonLinearEffects(model, data, pq, v), pin.crba(model, data, pq)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""

@@ -9,14 +9,15 @@ from typing import cast
 import numpy as np
 
 from ..limits import resolve_velocity_limit
+from ..paths.kernels import PYTHON
 from ..reference import Reference
 from ..robot import Robot
-from .controller import Controller, check_measurement
+from .controller import CompiledController, check_shapes, not_finite, path_into
 from .gains import ScalingGains, TrackingGainRows, TrackingGains
-from .kernels import time_scaling_command
+from .kernels import BAD_MEASUREMENT, time_scaling_command
 
 
-class TimeScalingController(TrackingGainRows, Controller):
+class TimeScalingController(TrackingGainRows, CompiledController):
     """Computed torque (15) on :math:`q_d(c(t)s(t))`, with :math:`\\ddot c` limited online.
 
     Each step, with :math:`\\sigma = c s` (11), :math:`\\dot\\sigma = \\dot c s + c \\dot s`,
@@ -69,50 +70,38 @@ class TimeScalingController(TrackingGainRows, Controller):
         self.scaling = scaling or ScalingGains()
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
-        self._work = np.empty((2, robot.dof))  # scratch of the compiled step
         super().__init__(robot, reference, rate)
         self._s_end = reference.s_end  # s_f, read once (a property chain)
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         limited = self.velocity_limit is not None
         v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
             else self.velocity_limit
-        # [k_pc, k_vc, k_r, Δt, r*, limited, v_max...] for the compiled step (kernels)
+        # [k_pc, k_vc, k_r, Δt, r*, limited, s_f, v_max...] for the compiled step (kernels)
         head = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target,
-                         1.0 if limited else 0.0])
+                         1.0 if limited else 0.0, self._s_end])
         self._scaling: np.ndarray = np.concatenate((head, v_max))
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` of (17) [command unit]; advances :math:`c, \\dot c, r`.
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """Command :math:`u` of (17) [command unit] into ``u``; advances :math:`c, \\dot c, r`.
 
-        Python evaluates the timing law and the path at :math:`\\sigma = c s` (11) and
-        Pinocchio :math:`\\hat C\\dot q + \\hat g` and :math:`\\hat M`; the rest of
-        (11)-(26) is one compiled call, :func:`tsctl.control.kernels.time_scaling_command`.
+        Python evaluates the timing law and Pinocchio :math:`\\hat C\\dot q + \\hat g`
+        and :math:`\\hat M`; the rest of (11)-(26), the path at :math:`\\sigma = c s` (11)
+        included, is one compiled call, :func:`tsctl.control.kernels.time_scaling_command`
+        (at the end :math:`s_f` of a finite path it holds :math:`q_d(s_f)` at rest).
         """
-        d, m = self.diagnostics, self.estimate
-        timing = self.reference.timing
+        timing, path, work = self.reference.timing, self.reference.path, self._work
         s, s_dot, s_ddot = timing.evaluate(t)
-        sigma = self.state[0] * s  # (11)
-        s_end = self._s_end
-        if sigma >= s_end:  # finite path done: hold q_d(s_f)
-            return self._hold(q, v)
-        check_measurement(q, v, self.dof)
-        qd, dqd, ddqd = self.reference.path.evaluate(sigma)
+        check_shapes(q, v, self.dof)
+        kind, s_end = path.kernel_kind, self._s_end
+        if kind == PYTHON:  # a path the compiled step cannot evaluate
+            path_into(path, min(self.state[0] * s, s_end), q_ref, work)
+        m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        n = q.shape[0]
-        u, v_ref = np.empty(n), np.empty(n)
         t_end = timing.t_end
-        time_scaling_command(q, v, qd, dqd, ddqd, s, s_dot, s_ddot, t >= t_end,
-                             s_end < math.inf and t < t_end, nle, M, self._gains,
-                             m.kernel_model, self._scaling, self.state, u, v_ref, d.values,
-                             self._work)
-        d.q_ref, d.v_ref = qd, v_ref
-        return u
-
-    def _hold(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """At the end :math:`s_f` of a finite path: computed torque on :math:`q_d(s_f)` at rest."""
-        d, s_end = self.diagnostics, self._s_end
-        self.c_dot = 0.0
-        d.c, d.r = self.c, self.r
-        d.sigma, d.sigma_dot, d.c_dot, d.c_ddot = s_end, 0.0, 0.0, 0.0
-        d.c_ddot_min, d.c_ddot_max, d.crossed = -np.inf, np.inf, False
-        return self._hold_command(q, v, s_end, self._gains, self._work[0])
+        if time_scaling_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, t >= t_end,
+                                s_end < math.inf and t < t_end, nle, M, m.kernel_model,
+                                self._rows, self._scaling, self.state, u, q_ref, v_ref,
+                                d.values) == BAD_MEASUREMENT:
+            raise not_finite(q, v)
+        d.q_ref, d.v_ref = q_ref, v_ref

@@ -8,10 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..exceptions import PathError
-from .path import Path
+from .kernels import CIRCLE, circle_data
+from .path import CompiledPath
 
 
-class Circle(Path):
+class Circle(CompiledPath):
     """A circle of radius :math:`r_0` in joints ``(i, j)``, the other joints held.
 
     .. math::
@@ -52,21 +53,5 @@ class Circle(Path):
         self.radius, self.speed, self.joints, self.s_ref = (float(radius), float(speed),
                                                             (i, j), s_ref)
         self.s_start, self.s_end = 0.0, math.inf
-        self._zero = np.zeros(self.dim)
-
-    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`."""
-        i, j = self.joints
-        r, v = self.radius, self.speed
-        angle = v * (s - self.s_ref)
-        cos, sin = math.cos(angle), math.sin(angle)
-        q = self.center.copy()
-        q[i] += r * cos
-        q[j] += r * sin
-        dq = self._zero.copy()
-        dq[i] = -r * v * sin
-        dq[j] = r * v * cos
-        ddq = self._zero.copy()
-        ddq[i] = -r * v * v * cos
-        ddq[j] = -r * v * v * sin
-        return q, dq, ddq
+        self.kernel_kind = CIRCLE
+        self.kernel_data = circle_data(self.radius, self.speed, self.s_ref, (i, j), self.center)

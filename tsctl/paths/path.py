@@ -6,6 +6,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from .kernels import PYTHON, path_at, path_on_grid
+
 
 class Path(ABC):
     """A twice-differentiable joint-space path :math:`q_d : [s_0, s_f] \\to \\mathbb{R}^n`.
@@ -17,6 +19,11 @@ class Path(ABC):
     dim: int
     s_start: float
     s_end: float
+    kernel_kind: int = PYTHON
+    """How the controllers' compiled steps evaluate the path (:mod:`tsctl.paths.kernels`);
+    :data:`~tsctl.paths.kernels.PYTHON`: through :meth:`evaluate`."""
+    kernel_data: np.ndarray = np.empty(0)
+    """The path's numbers in the layout of its :attr:`kernel_kind`."""
 
     @property
     def periodic(self) -> bool:
@@ -38,3 +45,29 @@ class Path(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(dim={self.dim}, s=[{self.s_start:g}, {self.s_end:g}])"
+
+
+class CompiledPath(Path):
+    """A path that the compiled steps evaluate: :meth:`evaluate` is the same compiled call.
+
+    Subclasses set :attr:`kernel_kind` and :attr:`kernel_data` when built
+    (:mod:`tsctl.paths.kernels`) and do not change them afterwards.
+    """
+
+    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2` (one compiled call)."""
+        n = self.dim
+        q, dq, ddq = np.empty(n), np.empty(n), np.empty(n)
+        path_at(self.kernel_kind, self.kernel_data, float(s), q, dq, ddq)
+        return q, dq, ddq
+
+    def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n)."""
+        s = np.ascontiguousarray(s, dtype=float).ravel()
+        q, dq, ddq = (np.empty((s.size, self.dim)) for _ in range(3))
+        path_on_grid(self.kernel_kind, self.kernel_data, s, q, dq, ddq)
+        return q, dq, ddq
+
+    def positions(self, s: np.ndarray) -> np.ndarray:
+        """:math:`q_d` at each of the values ``s``, shape (len(s), n)."""
+        return self.derivatives(s)[0]

@@ -8,10 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..exceptions import PathError
-from .path import Path
+from .kernels import SEGMENT, segment_data
+from .path import CompiledPath
 
 
-class PointToPoint(Path):
+class PointToPoint(CompiledPath):
     """The segment :math:`q_d(s) = q_a + \\frac{s - s_0}{s_f - s_0}(q_b - q_a)`.
 
     Its speed along the segment comes from the timing law: pair it with
@@ -40,9 +41,5 @@ class PointToPoint(Path):
         self.dim = self.q_start.size
         self.s_start, self.s_end = float(s_start), float(s_end)
         self._slope = (self.q_goal - self.q_start) / (self.s_end - self.s_start)
-        self._zero = np.zeros(self.dim)
-
-    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`."""
-        return self.q_start + (s - self.s_start) * self._slope, self._slope.copy(), \
-            self._zero.copy()
+        self.kernel_kind = SEGMENT
+        self.kernel_data = segment_data(self.s_start, self.q_start, self._slope)

@@ -6,14 +6,14 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
 from scipy.interpolate import CubicSpline
 
 from ..exceptions import PathError
-from .path import Path
+from .kernels import CUBIC, cubic_data
+from .path import CompiledPath
 
 
-class Spline(Path):
+class Spline(CompiledPath):
     """A :math:`C^2` cubic spline (scipy ``CubicSpline``) through waypoints.
 
     The knots are placed along :math:`[s_0, s_f]` in proportion to the chord length
@@ -62,19 +62,10 @@ class Spline(Path):
         self._dq = self._q.derivative(1)
         self._ddq = self._q.derivative(2)
         # scipy's piecewise-polynomial coefficients, for the compiled per-step evaluation
-        self._breaks = np.ascontiguousarray(self._q.x, dtype=float)
-        self._coefficients = np.ascontiguousarray(self._q.c, dtype=float)  # (4, m - 1, n)
-
-    def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`.
-
-        One compiled call on the coefficients of the scipy spline (a control step calls
-        this once; scipy's three calls cost about 10 µs).
-        """
-        n = self.dim
-        q, dq, ddq = np.empty(n), np.empty(n), np.empty(n)
-        cubic_at(self._coefficients, self._breaks, float(s), q, dq, ddq)
-        return q, dq, ddq
+        # (scipy's three calls cost about 10 µs; the compiled one under 1 µs)
+        self.kernel_kind = CUBIC
+        self.kernel_data = cubic_data(np.asarray(self._q.x, dtype=float),
+                                      np.asarray(self._q.c, dtype=float))
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised :meth:`evaluate`."""
@@ -85,22 +76,3 @@ class Spline(Path):
         """Vectorised :math:`q_d`."""
         return self._q(np.asarray(s, dtype=float).ravel())
 
-
-@njit(cache=True)
-def cubic_at(c: np.ndarray, breaks: np.ndarray, s: float, q: np.ndarray, dq: np.ndarray,
-             ddq: np.ndarray) -> None:
-    """A piecewise cubic and its first two derivatives at ``s``, written to ``q, dq, ddq``.
-
-    On interval :math:`k` (:math:`x_k \\le s < x_{k+1}`, the first or last one outside
-    the breaks, as scipy's ``PPoly`` extrapolates), with :math:`h = s - x_k`:
-    :math:`q = c_0 h^3 + c_1 h^2 + c_2 h + c_3`, :math:`q' = 3c_0 h^2 + 2c_1 h + c_2`,
-    :math:`q'' = 6c_0 h + 2c_1`, ``c`` of shape (4, intervals, n) as scipy stores it.
-    """
-    k = int(np.searchsorted(breaks, s, side="right")) - 1
-    k = min(max(k, 0), breaks.shape[0] - 2)
-    h = s - breaks[k]
-    for j in range(q.shape[0]):
-        c0, c1, c2, c3 = c[0, k, j], c[1, k, j], c[2, k, j], c[3, k, j]
-        q[j] = ((c0 * h + c1) * h + c2) * h + c3
-        dq[j] = (3.0 * c0 * h + 2.0 * c1) * h + c2
-        ddq[j] = 6.0 * c0 * h + 2.0 * c1

@@ -19,11 +19,11 @@ STEP_OK = 0  # the state at the end of the substep is finite and below the bound
 STEP_BAD = 1  # not finite, or a speed above the bound: the caller raises with details
 STEP_REST = 2  # a Coulomb joint reaches or leaves rest: finish with implicit_advance
 
-# Rows of the plant's constants, one (6, n) array (each array argument of a kernel costs
-# about 0.1 µs of dispatch, so the constants travel as one).
-LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND = range(6)  # u_max, K, F_v, f_c+, f_c-, |q̇| bound
-# Rows of the step's work array, one (2, n) array: τ = K sat(u) and the net torque.
-TAU, TAU_NET = range(2)
+# Rows of the plant's array, one (8, n) array (each array argument of a kernel costs about
+# 0.07 µs of dispatch, so constants and work rows travel as one): the constants u_max, K,
+# F_v, f_c+, f_c-, the |q̇| bound, then the step's work rows τ = K sat(u) and the net torque.
+LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND, TAU, TAU_NET = range(8)
+PLANT_ROWS = 8
 
 
 @njit(cache=True)
@@ -42,18 +42,17 @@ def has_coulomb(plant: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def actuate(u: np.ndarray, v: np.ndarray, plant: np.ndarray, u_applied: np.ndarray,
-            work: np.ndarray) -> None:
+def actuate(u: np.ndarray, v: np.ndarray, plant: np.ndarray, u_applied: np.ndarray) -> None:
     """Saturation (34), command gain (27) and friction (1), in one pass.
 
     :math:`\\mathrm{sat}(u)`, :math:`\\tau = K\\,\\mathrm{sat}(u)` and
     :math:`\\tau - F_v\\dot q - f_c(\\dot q)` (the Coulomb term only on a plant with
-    Coulomb friction), written to ``u_applied``, ``work[TAU]`` and ``work[TAU_NET]``.
+    Coulomb friction), written to ``u_applied``, ``plant[TAU]`` and ``plant[TAU_NET]``.
     ``plant`` holds the constants by rows :data:`LIMIT` ... :data:`BOUND`. A NaN
     command stays NaN, so that the divergence screen sees it.
     """
     coulomb = has_coulomb(plant)
-    tau, tau_net = work[TAU], work[TAU_NET]
+    tau, tau_net = plant[TAU], plant[TAU_NET]
     limit, gain, viscous = plant[LIMIT], plant[GAIN], plant[VISCOUS]
     for i in range(u.shape[0]):
         x = u[i]
@@ -70,10 +69,10 @@ def actuate(u: np.ndarray, v: np.ndarray, plant: np.ndarray, u_applied: np.ndarr
 
 @njit(cache=True)
 def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, plant: np.ndarray,
-            q_next: np.ndarray, v_next: np.ndarray, work: np.ndarray) -> int:
+            q_next: np.ndarray, v_next: np.ndarray) -> int:
     """Semi-implicit Euler: :math:`\\dot q^+ = \\dot q + h\\ddot q`, :math:`q^+ = q + h\\dot q^+`.
 
-    Writes ``q_next``, ``v_next`` and ``work[TAU_NET]`` :math:`= \\tau - F_v\\dot q^+ -
+    Writes ``q_next``, ``v_next`` and ``plant[TAU_NET]`` :math:`= \\tau - F_v\\dot q^+ -
     f_c(\\dot q^+)` for the next substep; returns :data:`STEP_OK` or :data:`STEP_BAD`.
     On a plant with Coulomb friction, if a joint's velocity does not keep its sign over
     the step the explicit Coulomb term is wrong: only ``v_next`` (the trial velocity) is
@@ -91,13 +90,13 @@ def advance(q: np.ndarray, v: np.ndarray, dv: np.ndarray, h: float, plant: np.nd
             for i in range(n):
                 if not v_next[i] * v[i] > 0.0:
                     return STEP_REST
-    return _finish(q, v_next, h, plant, coulomb, q_next, work)
+    return _finish(q, v_next, h, plant, coulomb, q_next)
 
 
 @njit(cache=True)
 def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float,
                      plant: np.ndarray, f_warm: np.ndarray, q_next: np.ndarray,
-                     v_next: np.ndarray, work: np.ndarray) -> int:
+                     v_next: np.ndarray) -> int:
     """Finish a substep with Coulomb friction implicit in :math:`\\dot q^+` (Moreau-Jean).
 
     On entry ``v_next`` holds the trial velocity :math:`v^{try}` of the explicit
@@ -115,15 +114,15 @@ def implicit_advance(W: np.ndarray, q: np.ndarray, v: np.ndarray, h: float,
     f, v_plus = coulomb_forces(W, v_free, -f_neg, f_pos, f_warm, True)
     f_warm[:] = f
     v_next[:] = v_plus
-    return _finish(q, v_next, h, plant, True, q_next, work)
+    return _finish(q, v_next, h, plant, True, q_next)
 
 
 @njit(cache=True)
 def _finish(q: np.ndarray, v_next: np.ndarray, h: float, plant: np.ndarray, coulomb: bool,
-            q_next: np.ndarray, work: np.ndarray) -> int:
+            q_next: np.ndarray) -> int:
     """:math:`q^+ = q + h\\dot q^+`, the next substep's net torque, the divergence screen."""
     state = STEP_OK
-    tau, tau_net = work[TAU], work[TAU_NET]
+    tau, tau_net = plant[TAU], plant[TAU_NET]
     for i in range(q.shape[0]):
         vi = v_next[i]
         qi = q[i] + h * vi
@@ -134,3 +133,12 @@ def _finish(q: np.ndarray, v_next: np.ndarray, h: float, plant: np.ndarray, coul
         if not (abs(vi) <= plant[BOUND, i] and abs(qi) < np.inf):  # False for NaN too
             state = STEP_BAD
     return state
+
+
+@njit(cache=True)
+def below(v: np.ndarray, bound: float) -> bool:
+    """Whether every :math:`|v_i|` is below ``bound`` (False if one is NaN)."""
+    for i in range(v.shape[0]):
+        if not abs(v[i]) < bound:
+            return False
+    return True

@@ -39,6 +39,7 @@ from .kernels import (
     F_POS,
     GAIN,
     LIMIT,
+    PLANT_ROWS,
     STEP_OK,
     STEP_REST,
     TAU_NET,
@@ -90,16 +91,18 @@ class Simulator:
             velocity_bound = np.maximum(limit, DEFAULT_VELOCITY_BOUND)
         n = plant.dof
         # The kernels' constants, rows LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND.
-        self._constants = np.empty((6, n))
+        self._constants = np.empty((PLANT_ROWS, n))  # constants, then the work rows
         self._constants[LIMIT], self._constants[GAIN] = self.actuator.limit, self.actuator.gain
         self._constants[VISCOUS], self._constants[F_POS] = fr.viscous, fr.coulomb_positive
         self._constants[F_NEG] = fr.coulomb_negative
         self._constants[BOUND] = np.broadcast_to(np.asarray(velocity_bound, dtype=float), (n,))
         self.velocity_bound = self._constants[BOUND]  # a view: edits reach the kernels
-        self._work = np.empty((2, n))  # rows TAU, TAU_NET, rewritten every step
-        self._tau_net = self._work[TAU_NET]  # ABA's torque (a view of the work array)
+        self._tau_net = self._constants[TAU_NET]  # ABA's torque (a view), rewritten every step
         self._pin_q = plant.pin_q if plant.model.nq != n else None  # continuous joints
+        self._substep = np.empty((2, 2, n))  # the states between substeps, two alternating
         self._n, self._shape = n, (n,)
+        self._step_constants = (self.model, self.data, self._pin_q, self._constants,
+                                self._tau_net)  # read by every step at once
         self.reset(plant.q_initial, np.zeros(plant.dof))
 
     def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
@@ -122,28 +125,52 @@ class Simulator:
         The applied command :math:`\\mathrm{sat}(u)` is available as
         :attr:`u_applied` afterwards. Each call returns new arrays.
         """
+        n = self._n
+        q_next, v_next = np.empty(n), np.empty(n)
+        self.step_into(u, q_next, v_next, np.empty(n))
+        return q_next, v_next
+
+    def step_into(self, u: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
+                  u_applied: np.ndarray) -> None:
+        """:meth:`step`, writing the new ``q, v`` and :math:`\\mathrm{sat}(u)` to the arrays given.
+
+        ``q_next``, ``v_next``, ``u_applied``: (n,) float arrays, other than the current
+        state's (:func:`tsctl.simulate` passes the rows of its record); afterwards
+        :attr:`q`, :attr:`v` and :attr:`u_applied` are these arrays.
+        """
         if not (type(u) is np.ndarray and u.shape == self._shape):
             u = self._as_command(u)
-        n, q, v, h, plant, work = self._n, self.q, self.v, self.h, self._constants, self._work
-        u_applied = np.empty(n)
-        actuate(u, v, plant, u_applied, work)
+        q, v, h = self.q, self.v, self.h
+        model, data, pin_q, plant, tau_net = self._step_constants
+        actuate(u, v, plant, u_applied)
         self.u_applied = u_applied
-        model, data, pin_q, tau_net = self.model, self.data, self._pin_q, self._tau_net
-        for _ in range(self.substeps):
+        if self.substeps == 1:  # the common case, without the loop over substeps
             pq = q if pin_q is None else pin_q(q)
-            dv = pin.aba(model, data, pq, v, tau_net)
-            q_next, v_next = np.empty(n), np.empty(n)
-            state = advance(q, v, dv, h, plant, q_next, v_next, work)
+            state = advance(q, v, pin.aba(model, data, pq, v, tau_net), h, plant, q_next, v_next)
             if state == STEP_REST:  # a joint reaches or leaves rest: Coulomb implicit
-                W = h * pin.computeMinverse(model, data, pq)
-                state = implicit_advance(W, q, v, h, plant, self._f_warm, q_next, v_next,
-                                         work)
-            q, v = q_next, v_next
+                state = self._implicit(pq, q, v, q_next, v_next)
+        else:
+            for left in range(self.substeps - 1, -1, -1):  # substeps left after this one
+                if left == 0:
+                    q_out, v_out = q_next, v_next
+                else:
+                    q_out, v_out = self._substep[left % 2]
+                pq = q if pin_q is None else pin_q(q)
+                state = advance(q, v, pin.aba(model, data, pq, v, tau_net), h, plant, q_out,
+                                v_out)
+                if state == STEP_REST:
+                    state = self._implicit(pq, q, v, q_out, v_out)
+                q, v = q_out, v_out
         self.t += self.dt
         if state != STEP_OK:  # the state at the end of the period
-            self._check_state(q, v, self.t)
-        self.q, self.v = q, v
-        return q, v
+            self._check_state(q_next, v_next, self.t)
+        self.q, self.v = q_next, v_next
+
+    def _implicit(self, pq: np.ndarray, q: np.ndarray, v: np.ndarray, q_next: np.ndarray,
+                  v_next: np.ndarray) -> int:
+        """Finish a substep with Coulomb friction implicit (``implicit_advance``)."""
+        W = self.h * pin.computeMinverse(self.model, self.data, pq)
+        return implicit_advance(W, q, v, self.h, self._constants, self._f_warm, q_next, v_next)
 
     def _as_command(self, u: object) -> np.ndarray:
         """``u`` as a float array of one command per joint; a scalar applies to every joint."""
