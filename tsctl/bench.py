@@ -234,6 +234,9 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
 
     out: dict[str, Any] = {"dof": robot.dof, "spec": robot.spec or bench.spec,
                            "joint_names": list(robot.joint_names)}
+    # the steps write into preallocated arrays, as tsctl.simulate (and a real-time loop) calls
+    # them: Controller.step_into, Simulator.step_into
+    out_rows = np.empty((3, robot.dof))
     out["floor_controller"] = time_per_call(floor_controller, number, repeat)
     out["floor_plant"] = time_per_call(floor_plant, number, repeat)
 
@@ -242,19 +245,22 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
                      ("lookahead_step", LookaheadController)):
         controller = cls(robot, reference)
 
-        def controller_loop(n: int, step: Callable[..., np.ndarray] = controller.step) -> None:
+        def controller_loop(n: int, step: Callable[..., None] = controller.step_into) -> None:
+            u, q_ref, v_ref = out_rows
             for k in range(n):
                 j = k % n_states
-                step(ts[j], qs[j], vs[j])
+                step(ts[j], qs[j], vs[j], u, q_ref, v_ref)
 
         out[key] = time_per_call(controller_loop, number, repeat, setup=controller.reset)
 
     sim = Simulator(plant, rate=1000.0)
+    states = np.empty((2, 2, robot.dof))  # the next state, alternating (not the current one)
 
     def plant_loop(n: int) -> None:
-        step = sim.step
+        step, u_applied = sim.step_into, out_rows[0]
         for k in range(n):
-            step(us[k % n_states])
+            q_next, v_next = states[k % 2]
+            step(us[k % n_states], q_next, v_next, u_applied)
 
     out["plant_step"] = time_per_call(plant_loop, number, repeat,
                                       setup=lambda: sim.reset(qs[0], vs[0]))
@@ -275,12 +281,13 @@ def _lookahead_calls(robot: Robot, reference: Reference, ts: list[float],
     controller = LookaheadController(robot, reference)
     model, data = robot.model, robot.model.createData()
     zero, n_states = np.zeros(robot.dof), len(ts)
+    u, q_ref, v_ref = np.empty((3, robot.dof))
 
     def step(k: int) -> None:
         j = k % n_states
         if j == 0:
             controller.reset()
-        controller.step(ts[j], qs[j], vs[j])
+        controller.step_into(ts[j], qs[j], vs[j], u, q_ref, v_ref)
 
     def floor(k: int) -> None:
         j = k % n_states
@@ -515,7 +522,7 @@ def adaptive_report(settings: Settings) -> dict[str, Any]:
 
     The states, and the commands the actuator applied, of a closed-loop run of
     ``lookahead --adapt`` on a torque-limited circle with an unknown 3 kg payload are
-    replayed: each call is ``step(t, q, v)`` then ``read_back(t, q, v, u_applied)``, so
+    replayed: each call is ``step_into(t, q, v, ...)`` then ``read_back(t, q, v, u_applied)``, so
     the identifier's sample (every 5th call) and its model update with the viable-set
     refresh (every 50th) fall on the calls they fell on in the run. Reported: median,
     p99 and max of the calls, their mean (the cost amortised), the floor (RNEA + CRBA at
@@ -539,12 +546,13 @@ def adaptive_report(settings: Settings) -> dict[str, Any]:
     ts, qs, vs, ua = list(result.t), list(result.q), list(result.v), list(result.u_applied)
     controller, pqs = make(), [robot.pin_q(q) for q in qs]
     model, data, zero = robot.model, robot.model.createData(), np.zeros(robot.dof)
+    u, q_ref, v_ref = np.empty((3, robot.dof))
 
     def step(k: int) -> None:
         j = k % steps
         if j == 0:
             controller.reset()
-        controller.step(ts[j], qs[j], vs[j])
+        controller.step_into(ts[j], qs[j], vs[j], u, q_ref, v_ref)
         controller.read_back(ts[j], qs[j], vs[j], ua[j])
 
     def floor(k: int) -> None:

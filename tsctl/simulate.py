@@ -96,8 +96,12 @@ def simulate(
     controller.reset()
     chain = _Chain(sensing, plant, controller.rate, steps, sim.q, sim.v)
     run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures)
-    m, finished = _loop(controller, sim, run, chain, steps,
-                        (vel_tol, int(round(settle_time * controller.rate))), progress)
+    try:
+        m, finished = _loop(controller, sim, run, chain, steps,
+                            (vel_tol, int(round(settle_time * controller.rate))), progress)
+    finally:  # the last step's scalars, detached from the record (the loop wrote into it)
+        diagnostics = controller.diagnostics
+        diagnostics.values = diagnostics.values.copy()
     result = _result(controller, plant, run, m, finished, substeps, sensing)
     _warn_position_limits(result)
     return result
@@ -158,7 +162,7 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     QM, VM = run.measured.get("q_measured", none), run.measured.get("v_measured", none)
     measure, drive = chain.measure, chain.drive
     d = controller.diagnostics  # after reset(): the object every step overwrites
-    S, row = run.S, d.values
+    S = run.S
     c_index = d.SCALARS.index("c")
     vel_tol, settle_steps = settle
     at_rest = 0
@@ -173,17 +177,19 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     # an adaptive controller reads back the applied command (tsctl.identification)
     read_back = controller.read_back if getattr(controller, "adaptation", None) is not None \
         else None
-    # the rows of step k, and the plant's state after it (iterating makes the views fastest)
-    rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], strict=True)
-    for k, u, q_ref, v_ref, u_applied, q_next, v_next in rows:
+    # the rows of step k, and the plant's state after it (iterating makes the views fastest);
+    # the diagnostics' scalars are written straight into the record's row of the step
+    S[:] = d.values  # what a step does not write keeps its value after reset()
+    rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], S, strict=True)
+    for k, u, q_ref, v_ref, u_applied, q_next, v_next, row in rows:
         t = k * dt
+        d.values = row
         if measure is None:
             control(t, q, v, u, q_ref, v_ref)
         else:  # the controller sees the measured q and the estimated velocity
             q_m, v_m = measure(q)
             QM[k], VM[k] = q_m, v_m
             control(t, q_m, v_m, u, q_ref, v_ref)
-        S[k] = row
         if not -C_BOUND < row[c_index] < C_BOUND:  # NaN fails too: caught where it happens
             raise ControllerDiverged(controller.name, t, _state_text(d))
         try:
@@ -226,6 +232,9 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
             "joint_kinds": list(joint_kinds(estimate.model))}  # units: rad or m (tsctl.units)
     if sensing is not None:
         info["sensing"] = sensing.to_dict()
+    observer = getattr(controller, "observer", None)  # tsctl.estimation.ObservedController
+    if observer is not None:
+        info["observer"] = observer.options.to_dict()
     return Result(
         t=np.arange(m) * controller.dt,
         saturated=saturated,

@@ -32,9 +32,10 @@ class ComputedTorque(TrackingGainRows, CompiledController):
                  rate: float = 1000.0) -> None:
         self._init_gains(gains, robot.dof)
         super().__init__(robot, reference, rate)
+        self._timing, self._path = reference.timing, reference.path  # read once
 
-    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+    def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                   q_ref: np.ndarray, v_ref: np.ndarray) -> None:
         """Command :math:`u` of (9)-(10) [command unit] into ``u``.
 
         Python evaluates the timing law, Pinocchio :math:`\\hat C\\dot q + \\hat g` and
@@ -43,12 +44,12 @@ class ComputedTorque(TrackingGainRows, CompiledController):
         :math:`\\ddot q_0 = q_d'' \\dot s^2 + q_d' \\ddot s + K_v \\dot e_p + K_p e_p`
         (10) and :math:`u = K^{-1}\\tau` of (9), (27)-(28).
         """
-        path, work = self.reference.path, self._work
-        s, s_dot, s_ddot = self.reference.timing.evaluate(t)
+        s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)
+        path = self._path
         kind = path.kernel_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(path, s, q_ref, work)
+            path_into(path, s, q_ref, self._work)
         m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
         if classical_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, nle, M,

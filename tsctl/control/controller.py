@@ -49,11 +49,14 @@ class Diagnostics:
     Attributes mirror the recorded signals of :class:`tsctl.Result`: ``q_ref``,
     ``v_ref`` (arrays), ``sigma``, ``sigma_dot``, ``c``, ``c_dot``, ``c_ddot``,
     ``c_ddot_min``, ``c_ddot_max``, ``r`` (floats) and ``crossed`` (bool), each the
-    value used to compute the last command. ``q_ref`` and ``v_ref`` are new arrays each
-    step. The scalars live in one float array, :attr:`values`, in the order of
-    :attr:`SCALARS`, which the compiled step overwrites in place
-    (:mod:`tsctl.control.kernels`) and :func:`tsctl.simulate` records as one row: copy
-    it (``values.copy()``) to keep a step's scalars.
+    value used to compute the last command. ``q_ref`` and ``v_ref`` are the arrays the
+    last step wrote (new ones from :meth:`Controller.step`). The scalars live in one float
+    array, :attr:`values`, in the order of :attr:`SCALARS`, which the compiled step
+    overwrites in place (:mod:`tsctl.control.kernels`): copy it (``values.copy()``) to
+    keep a step's scalars. During a run :func:`tsctl.simulate` makes :attr:`values` the
+    row of its record for each step (a row starts as :attr:`values` after ``reset()``),
+    so a step's scalars are recorded where they are written; afterwards :attr:`values`
+    holds the last step's.
     """
 
     SCALARS = ("sigma", "sigma_dot", "c", "c_dot", "c_ddot", "c_ddot_min", "c_ddot_max", "r",
@@ -242,20 +245,33 @@ class Controller(ABC):
 
 
 class CompiledController(Controller):
-    """A controller whose step computes into given arrays (:meth:`step_into`).
+    """A controller whose step computes into given arrays.
 
-    :meth:`step` is :meth:`step_into` on new arrays, so each call returns a new ``u``
-    and the diagnostics new ``q_ref``, ``v_ref``.
+    Subclasses implement ``_step_into(t, q, v, u, q_ref, v_ref)``; it is their
+    :meth:`step_into`, and :meth:`step` is it on new arrays, so each call of
+    :meth:`step` returns a new ``u`` and the diagnostics new ``q_ref``, ``v_ref``. A
+    subclass that redefines :meth:`step` (and not :meth:`step_into`) gets
+    :meth:`Controller.step_into`, which calls its :meth:`step`: the override is what
+    :func:`tsctl.simulate` runs.
     """
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "step_into" in cls.__dict__:
+            return
+        if "step" in cls.__dict__:  # honour the redefined step()
+            cls.step_into = Controller.step_into  # type: ignore[method-assign]
+        elif "_step_into" in cls.__dict__:
+            cls.step_into = cls.__dict__["_step_into"]  # type: ignore[method-assign]
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
         n = self.dof
         u, q_ref, v_ref = np.empty(n), np.empty(n), np.empty(n)
-        self.step_into(t, q, v, u, q_ref, v_ref)
+        self._step_into(t, q, v, u, q_ref, v_ref)
         return u
 
     @abstractmethod
-    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
-        """:meth:`step`, writing :math:`u, q_r, \\dot q_r` to the (n,) arrays given."""
+    def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                   q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """The step, writing :math:`u, q_r, \\dot q_r` to the (n,) arrays given."""

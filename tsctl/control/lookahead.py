@@ -202,8 +202,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
         """Whether :math:`\\sigma` has reached the end :math:`s_f` of a finite path."""
         return self.state[LK.SIGMA_STATE] >= self._s_end
 
-    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+    def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                   q_ref: np.ndarray, v_ref: np.ndarray) -> None:
         """Command :math:`u` [command unit] into ``u``; advances :math:`\\sigma, \\dot\\sigma`.
 
         Python evaluates the timing law, Pinocchio :math:`\\hat C\\dot q +

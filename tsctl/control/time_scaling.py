@@ -71,7 +71,9 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
         super().__init__(robot, reference, rate)
-        self._s_end = reference.s_end  # s_f, read once (a property chain)
+        # read once: the reference does not change (s_f is a property chain)
+        self._timing, self._path, self._s_end = reference.timing, reference.path, reference.s_end
+        self._t_end, self._finite = reference.timing.t_end, reference.s_end < math.inf
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         limited = self.velocity_limit is not None
         v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
@@ -81,8 +83,8 @@ class TimeScalingController(TrackingGainRows, CompiledController):
                          1.0 if limited else 0.0, self._s_end])
         self._scaling: np.ndarray = np.concatenate((head, v_max))
 
-    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+    def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                   q_ref: np.ndarray, v_ref: np.ndarray) -> None:
         """Command :math:`u` of (17) [command unit] into ``u``; advances :math:`c, \\dot c, r`.
 
         Python evaluates the timing law and Pinocchio :math:`\\hat C\\dot q + \\hat g`
@@ -90,17 +92,17 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         included, is one compiled call, :func:`tsctl.control.kernels.time_scaling_command`
         (at the end :math:`s_f` of a finite path it holds :math:`q_d(s_f)` at rest).
         """
-        timing, path, work = self.reference.timing, self.reference.path, self._work
-        s, s_dot, s_ddot = timing.evaluate(t)
+        s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)
-        kind, s_end = path.kernel_kind, self._s_end
+        path = self._path
+        kind = path.kernel_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(path, min(self.state[0] * s, s_end), q_ref, work)
+            path_into(path, min(self.state[0] * s, self._s_end), q_ref, self._work)
         m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        t_end = timing.t_end
+        t_end = self._t_end
         if time_scaling_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, t >= t_end,
-                                s_end < math.inf and t < t_end, nle, M, m.kernel_model,
+                                self._finite and t < t_end, nle, M, m.kernel_model,
                                 self._rows, self._scaling, self.state, u, q_ref, v_ref,
                                 d.values) == BAD_MEASUREMENT:
             raise not_finite(q, v)

@@ -108,6 +108,14 @@ class ObservedController(Controller):
         self.observer.sent(u)
         return u
 
+    def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                  q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """:meth:`step` into the arrays given (the wrapped controller's ``step_into``)."""
+        check_measurement(q, v, self.inner.dof)
+        q_hat, v_hat = self.observer.update(q, v)
+        self.inner.step_into(t, q_hat, v_hat, u, q_ref, v_ref)
+        self.observer.sent(u)
+
 
 def observed(controller: Controller, options: ObserverOptions | None = None
              ) -> ObservedController:
