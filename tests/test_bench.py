@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from tsctl import bench
+from tsctl.exceptions import ConfigError
 
 STEP_KEYS = {"median_ns", "q1_ns", "q3_ns", "min_ns", "max_ns", "samples"}
 
@@ -46,6 +49,30 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert set(report["targets"]) == {"panda_step_median_ns", "panda_step_floor_ratio",
                                       "panda_real_time_factor",
                                       "scenario_real_time_factor_min"}
+    for r in report["scenarios"].values():
+        assert r["best_real_time_factor"] >= r["real_time_factor"]
+    block = bench.results_block(report)  # the generated tables of docs/performance.md
+    assert block.startswith(bench.RESULTS_BEGIN) and block.endswith(bench.RESULTS_END)
+    slowest = min(r["real_time_factor"] for r in report["scenarios"].values())
+    assert f"| {slowest:.3g}× |" in block  # the target row states the measured figure
+    rows = [line for line in block.splitlines() if line.startswith("| panda | 7 |")]
+    assert [line.split(" | ")[2] for line in rows] == ["classical", "time-scaling",
+                                                        "lookahead", "plant"]
+
+
+def test_write_docs_replaces_only_the_generated_block(tmp_path, monkeypatch):
+    """The splice keeps the text around the markers and refuses a page without them."""
+    page = tmp_path / "docs" / "performance.md"
+    page.parent.mkdir()
+    page.write_text(f"intro\n{bench.RESULTS_BEGIN}\nold\n{bench.RESULTS_END}\noutro\n")
+    monkeypatch.setattr(bench, "__file__", str(tmp_path / "tsctl" / "bench.py"))
+    bench._splice_doc(f"{bench.RESULTS_BEGIN}\nnew\n{bench.RESULTS_END}", bench.RESULTS_BEGIN,
+                      bench.RESULTS_END)
+    assert page.read_text() == (f"intro\n{bench.RESULTS_BEGIN}\nnew\n{bench.RESULTS_END}"
+                                "\noutro\n")
+    page.write_text("no markers\n")
+    with pytest.raises(ConfigError, match="has no"):
+        bench._splice_doc("x", bench.RESULTS_BEGIN, bench.RESULTS_END)
 
 
 def test_stats_of_known_samples():
