@@ -117,21 +117,21 @@ class Row:
 
 
 def _timed(controller: tsctl.control.Controller) -> list[float]:
-    """Wrap ``controller.step`` to record the wall-clock time of each call [s].
+    """Wrap ``controller.step_into`` (what ``simulate`` calls) to time each call [s].
 
     The median is reported: the first call of a process also loads (or compiles) the
     step's numba kernel, which is no part of a step's cost.
     """
     acc: list[float] = []
-    inner = controller.step
+    inner = controller.step_into
 
-    def step(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def step_into(t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray, q_ref: np.ndarray,
+                  v_ref: np.ndarray) -> None:
         start = time.perf_counter()
-        u = inner(t, q, v)
+        inner(t, q, v, u, q_ref, v_ref)
         acc.append(time.perf_counter() - start)
-        return u
 
-    controller.step = step  # type: ignore[method-assign]
+    controller.step_into = step_into  # type: ignore[method-assign]
     return acc
 
 

@@ -60,8 +60,11 @@ def test_simulate_records_what_step_computes():
         np.testing.assert_array_equal(res.u[k], u)
         np.testing.assert_array_equal(res.q_ref[k], d.q_ref)
         assert (res.c[k], res.c_ddot_min[k], res.crossed[k]) == (d.c, d.c_ddot_min, d.crossed)
-    assert ctl.diagnostics.c == tsctl.simulate(ctl, r, duration=0.4).c[-1]  # the last step's
-    assert not np.shares_memory(ctl.diagnostics.values, res.c)
+    again = tsctl.simulate(ctl, r, duration=0.4)
+    d = ctl.diagnostics
+    assert d.c == again.c[-1]  # the last step's, in arrays of their own (not the record's)
+    np.testing.assert_array_equal(d.q_ref, again.q_ref[-1])
+    assert d.values.base is None and d.q_ref.base is None and d.v_ref.base is None
 
 
 class _Slower(tsctl.TimeScalingController):
@@ -87,6 +90,61 @@ class _StepOnly(tsctl.control.Controller):
         d.q_ref, d.v_ref = q + 1.0, v - 1.0
         d.sigma = t
         return np.full(self.dof, 0.1) if self.out is None else self.out
+
+
+class _Halve:
+    """A mixin that halves the command of the controller after it in the MRO."""
+
+    def step(self, t, q, v):  # type: ignore[no-untyped-def]
+        return 0.5 * super().step(t, q, v)  # type: ignore[misc]
+
+
+class _HalvedTimeScaling(_Halve, tsctl.TimeScalingController):
+    name = "halved"
+
+
+class _QuarterInto(tsctl.TimeScalingController):
+    """A step_into of its own: a quarter of the command."""
+
+    def step_into(self, t, q, v, u, q_ref, v_ref):  # type: ignore[no-untyped-def]
+        super().step_into(t, q, v, u, q_ref, v_ref)
+        u *= 0.25
+
+
+class _DoubledQuarter(_QuarterInto):
+    def step(self, t, q, v):  # type: ignore[no-untyped-def]
+        return 2.0 * super().step(t, q, v)
+
+
+class _Counting(tsctl.control.Controller):
+    """A controller that keeps a count in its diagnostics from step to step."""
+
+    name = "counting"
+
+    def step(self, t, q, v):  # type: ignore[no-untyped-def]
+        d = self.diagnostics
+        d.r += 1.0  # reads the previous step's r
+        d.q_ref, d.v_ref = q.copy(), v.copy()
+        return np.zeros(self.dof)
+
+
+def test_every_way_of_redefining_the_step_reaches_simulate():
+    """A mixin's step, a step_into of one's own, and a step over that: simulate and step agree."""
+    r = robot("citedi_2dof")
+    base = tsctl.simulate(tsctl.TimeScalingController(r, paper_reference()), r, duration=0.01)
+    q0, v0 = base.q[0], base.v[0]
+    for cls, factor in ((_HalvedTimeScaling, 0.5), (_QuarterInto, 0.25), (_DoubledQuarter, 0.5)):
+        res = tsctl.simulate(cls(r, paper_reference()), r, duration=0.01)
+        np.testing.assert_allclose(res.u[0], factor * base.u[0], rtol=1e-15, err_msg=cls.__name__)
+        np.testing.assert_allclose(cls(r, paper_reference()).step(0.0, q0, v0),
+                                   factor * base.u[0], rtol=1e-15, err_msg=cls.__name__)
+
+
+def test_a_step_run_through_step_finds_the_last_steps_scalars():
+    """As outside simulate: d.r counts 2, 3, 4, ... (r starts at 1 after reset())."""
+    r = robot("citedi_2dof")
+    res = tsctl.simulate(_Counting(r, paper_reference()), r, duration=0.005)
+    np.testing.assert_array_equal(res.r, [2.0, 3.0, 4.0, 5.0, 6.0])
 
 
 def test_a_redefined_step_is_what_simulate_runs():
@@ -200,3 +258,71 @@ def test_the_hold_at_the_end_of_a_finite_path_is_at_rest_on_q_d_s_f():
     np.testing.assert_array_equal(res.v_ref[held], 0.0)
     assert np.all(res.c_ddot[held] == 0.0) and not res.crossed[held].any()
     assert np.all(np.isinf(res.c_ddot_min[held]))
+
+
+class _ShiftedCircle(Circle):
+    """A circle subclass with an evaluate of its own: 0.1 rad added to q_d."""
+
+    def evaluate(self, s: float):  # type: ignore[no-untyped-def]
+        q, dq, ddq = super().evaluate(s)
+        return q + 0.1, dq, ddq
+
+
+def test_a_path_subclass_with_its_own_evaluate_is_evaluated_in_python():
+    path = _ShiftedCircle()
+    assert path.kernel_kind == PYTHON and Circle().kernel_kind == CIRCLE
+    q, _, _ = path.derivatives(np.array([1.0, 1.5]))
+    np.testing.assert_allclose(q, Circle().derivatives(np.array([1.0, 1.5]))[0] + 0.1)
+    r = robot("citedi_2dof")
+    res = tsctl.simulate(tsctl.ComputedTorque(r, tsctl.Reference(path, PaperTiming())), r,
+                         duration=0.01)
+    np.testing.assert_allclose(res.q_ref[0], [1.1, 0.1])
+
+
+def test_an_unknown_path_kind_is_refused():
+    path = Circle()
+    reference = tsctl.Reference(path, PaperTiming())
+    path._kind = 9  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="kernel_kind 9"):
+        tsctl.TimeScalingController(robot("citedi_2dof"), reference)
+    with pytest.raises(ValueError, match="unknown path kind"):
+        path.evaluate(1.0)  # never uninitialised numbers
+
+
+def test_a_finite_custom_path_holds_its_end_as_the_compiled_one():
+    """The hold at s_f through a path evaluated in Python (min(c s, s_f))."""
+    r = robot("citedi_2dof")
+    seg = PointToPoint([0.0, 0.0], [0.6, -0.4], 1.0, 2.0)
+    custom = CustomPath(lambda s: seg.evaluate(s)[0], lambda s: seg.evaluate(s)[1],
+                        lambda s: seg.evaluate(s)[2], 1.0, 2.0)
+    runs = [tsctl.simulate(tsctl.TimeScalingController(r, tsctl.Reference(p, RestToRest(
+        1.0, 2.0, 0.6))), r, duration=1.5) for p in (seg, custom)]
+    assert (runs[0].sigma >= 2.0).any()
+    for key in ("u", "q_ref", "v_ref", "c", "c_ddot_min"):
+        np.testing.assert_array_equal(getattr(runs[0], key), getattr(runs[1], key))
+
+
+def test_the_observed_controller_steps_into_as_it_steps():
+    from tsctl.estimation import ObserverOptions, observed
+
+    r = robot("citedi_2dof")
+    a = observed(tsctl.TimeScalingController(r, paper_reference()), ObserverOptions())
+    b = observed(tsctl.TimeScalingController(r, paper_reference()), ObserverOptions())
+    ts, qs, vs = _replay(tsctl.TimeScalingController, r, paper_reference(), 100)
+    u = np.empty(2)
+    for t, q, v in zip(ts, qs, vs, strict=True):
+        expected = a.step(t, q, v)
+        b.step_into(t, q, v, u, np.empty(2), np.empty(2))
+        np.testing.assert_array_equal(u, expected)
+
+
+@pytest.mark.parametrize("cls", CONTROLLERS)
+def test_an_infinite_angle_of_a_continuous_joint_is_a_config_error(cls):
+    """Pinocchio's (cos q, sin q) of an infinite q is NaN, and the step refuses it."""
+    r = robot("kinova")
+    assert r.model.nq != r.dof  # continuous joints
+    ctl = cls(r, circle_for(r, (1, 2)))
+    q = r.q_initial.copy()
+    q[0] = np.inf
+    with pytest.raises(ConfigError, match="q and v must be finite"):
+        ctl.step(0.1, q, np.zeros(r.dof))

@@ -159,8 +159,9 @@ class Robot:
             joint = self.model.joints[i]
             if joint.nq == 2:
                 angle = q[joint.idx_v]
-                out[joint.idx_q] = math.cos(angle)
-                out[joint.idx_q + 1] = math.sin(angle)
+                finite = math.isfinite(angle)  # an infinite angle is NaN, never an exception
+                out[joint.idx_q] = math.cos(angle) if finite else math.nan
+                out[joint.idx_q + 1] = math.sin(angle) if finite else math.nan
             else:
                 out[joint.idx_q] = q[joint.idx_v]
         return out

@@ -99,9 +99,9 @@ def simulate(
     try:
         m, finished = _loop(controller, sim, run, chain, steps,
                             (vel_tol, int(round(settle_time * controller.rate))), progress)
-    finally:  # the last step's scalars, detached from the record (the loop wrote into it)
-        diagnostics = controller.diagnostics
-        diagnostics.values = diagnostics.values.copy()
+    finally:  # the last step's diagnostics, detached from the record (the loop wrote into it)
+        d = controller.diagnostics
+        d.values, d.q_ref, d.v_ref = d.values.copy(), d.q_ref.copy(), d.v_ref.copy()
     result = _result(controller, plant, run, m, finished, substeps, sensing)
     _warn_position_limits(result)
     return result
@@ -180,9 +180,14 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     # the rows of step k, and the plant's state after it (iterating makes the views fastest);
     # the diagnostics' scalars are written straight into the record's row of the step
     S[:] = d.values  # what a step does not write keeps its value after reset()
+    # A controller run through its own step() (Controller.step_into) may read the last
+    # step's scalars: its row starts as the one before. The compiled ones write them all.
+    carry = type(controller).step_into is Controller.step_into
     rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], S, strict=True)
     for k, u, q_ref, v_ref, u_applied, q_next, v_next, row in rows:
         t = k * dt
+        if carry and k:
+            row[:] = S[k - 1]
         d.values = row
         if measure is None:
             control(t, q, v, u, q_ref, v_ref)

@@ -32,7 +32,6 @@ class ComputedTorque(TrackingGainRows, CompiledController):
                  rate: float = 1000.0) -> None:
         self._init_gains(gains, robot.dof)
         super().__init__(robot, reference, rate)
-        self._timing, self._path = reference.timing, reference.path  # read once
 
     def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                    q_ref: np.ndarray, v_ref: np.ndarray) -> None:
@@ -46,13 +45,12 @@ class ComputedTorque(TrackingGainRows, CompiledController):
         """
         s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)
-        path = self._path
-        kind = path.kernel_kind
+        kind = self._path_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(path, s, q_ref, self._work)
+            path_into(self._path, s, q_ref, self._work)
         m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
-        if classical_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, nle, M,
+        if classical_command(q, v, kind, self._path_data, s, s_dot, s_ddot, nle, M,
                              m.kernel_model, self._rows, u, q_ref, v_ref,
                              d.values) == BAD_MEASUREMENT:
             raise not_finite(q, v)

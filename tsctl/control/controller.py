@@ -10,6 +10,7 @@ import numpy as np
 
 from ..exceptions import ConfigError
 from ..paths import Path
+from ..paths.kernels import PATH_KINDS, PYTHON
 from ..reference import Reference, check_gravity_margin
 from ..robot import Robot
 from . import kernels as K
@@ -106,6 +107,17 @@ def check_measurement(q: np.ndarray, v: np.ndarray, n: int) -> None:
         raise not_finite(q, v)
 
 
+def path_kernel(path: Path) -> tuple[int, np.ndarray]:
+    """``(kind, data)`` of ``path`` for the compiled steps (:mod:`tsctl.paths.kernels`)."""
+    kind = path.kernel_kind
+    if kind not in PATH_KINDS:
+        raise ConfigError(f"{type(path).__name__} has kernel_kind {kind!r}, not one of "
+                          f"tsctl.paths.kernels' kinds {PATH_KINDS}; leave it to the path class")
+    if kind == PYTHON:
+        return kind, np.empty(0)
+    return kind, np.ascontiguousarray(path.kernel_data, dtype=float)
+
+
 def path_into(path: Path, s: float, q_ref: np.ndarray, work: np.ndarray) -> None:
     """Evaluate a :data:`~tsctl.paths.kernels.PYTHON` path at ``s`` for a compiled step.
 
@@ -147,6 +159,9 @@ class Controller(ABC):
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"control rate must be a finite number > 0 Hz, got {rate}")
         reference.check_robot(robot)
+        # the reference is read once: timing law, path and how the compiled steps evaluate it
+        self._path_kind, self._path_data = path_kernel(reference.path)
+        self._timing, self._path = reference.timing, reference.path
         check_gravity_margin(robot, reference)  # (3): warns, naming joint and s
         self.estimate = EstimatedModel(robot)
         self.dof = robot.dof  # joints of q and v (check_measurement)
@@ -249,29 +264,53 @@ class CompiledController(Controller):
 
     Subclasses implement ``_step_into(t, q, v, u, q_ref, v_ref)``; it is their
     :meth:`step_into`, and :meth:`step` is it on new arrays, so each call of
-    :meth:`step` returns a new ``u`` and the diagnostics new ``q_ref``, ``v_ref``. A
-    subclass that redefines :meth:`step` (and not :meth:`step_into`) gets
-    :meth:`Controller.step_into`, which calls its :meth:`step`: the override is what
-    :func:`tsctl.simulate` runs.
+    :meth:`step` returns a new ``u`` and the diagnostics new ``q_ref``, ``v_ref``.
+    Along a subclass's method resolution order (mixins included), whichever of
+    :meth:`step`, :meth:`step_into` and ``_step_into`` is redefined nearest to it decides
+    what :func:`tsctl.simulate` runs: a redefined :meth:`step` is run through
+    :meth:`Controller.step_into` (which calls it and copies its result), a redefined
+    :meth:`step_into` as it is; and :meth:`step` calls the nearest ``step_into`` or
+    ``_step_into`` that is not the copying one.
     """
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if "step_into" in cls.__dict__:
-            return
-        if "step" in cls.__dict__:  # honour the redefined step()
-            cls.step_into = Controller.step_into  # type: ignore[method-assign]
-        elif "_step_into" in cls.__dict__:
-            cls.step_into = cls.__dict__["_step_into"]  # type: ignore[method-assign]
+        mro, own = cls.__mro__, "step_into" in cls.__dict__
+
+        def nearest(name: str, skip: set[type]) -> int:
+            return next((i for i, k in enumerate(mro) if name in k.__dict__ and k not in skip),
+                        len(mro))
+
+        written = nearest("step_into", _CHOSEN | {Controller})
+        impl = nearest("_step_into", set())
+        if written < impl:
+            work = mro[written].__dict__["step_into"]
+        else:
+            work = mro[impl].__dict__["_step_into"] if impl < len(mro) else \
+                CompiledController._step_into
+        cls._compiled_into = work  # type: ignore[method-assign]
+        if not own:
+            step_redefined = nearest("step", {CompiledController, Controller}) < min(written, impl)
+            cls.step_into = Controller.step_into if step_redefined else work  # type: ignore
+            _CHOSEN.add(cls)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
         n = self.dof
         u, q_ref, v_ref = np.empty(n), np.empty(n), np.empty(n)
-        self._step_into(t, q, v, u, q_ref, v_ref)
+        self._compiled_into(t, q, v, u, q_ref, v_ref)
         return u
 
-    @abstractmethod
+    def _compiled_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                       q_ref: np.ndarray, v_ref: np.ndarray) -> None:
+        """The step's work into given arrays (set per subclass; see the class)."""
+        self._step_into(t, q, v, u, q_ref, v_ref)
+
     def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                    q_ref: np.ndarray, v_ref: np.ndarray) -> None:
         """The step, writing :math:`u, q_r, \\dot q_r` to the (n,) arrays given."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither _step_into "
+                                  "nor step_into")
+
+
+_CHOSEN: set[type] = set()  # classes whose step_into was set by CompiledController

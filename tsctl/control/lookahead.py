@@ -210,7 +210,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         \\hat g` and :math:`\\hat M`; the rest, the path included, is one compiled call,
         :func:`tsctl.control.lookahead_kernels.lookahead_command`.
         """
-        s, s_dot, s_ddot = self.reference.timing.evaluate(t)
+        s, s_dot, s_ddot = self._timing.evaluate(t)
         state, s_end = self.state, self._s_end
         if state[LK.SIGMA_STATE] >= s_end - END_TOLERANCE * max(1.0, abs(s_end)):
             self._hold(q, v, s, u, q_ref, v_ref)
@@ -219,13 +219,12 @@ class LookaheadController(TrackingGainRows, CompiledController):
         if self.horizon is not None and self.viable.window_end < s_end and \
                 state[LK.SIGMA_STATE] > self.viable.window_end - 0.5 * self.horizon:
             self._slide_window()
-        path, work = self.reference.path, self._work
-        kind = path.kernel_kind
+        kind = self._path_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(path, state[LK.SIGMA_STATE], q_ref, work)
+            path_into(self._path, state[LK.SIGMA_STATE], q_ref, self._work)
         d, m = self.diagnostics, self.estimate
         nle, M = m.dynamics_terms(q, v)
-        if LK.lookahead_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, self._finite,
+        if LK.lookahead_command(q, v, kind, self._path_data, s, s_dot, s_ddot, self._finite,
                                 self._finite and t >= self._t_end, nle, M, m.kernel_model,
                                 self._rows, self._law, self._grid, self.viable.x_max,
                                 state, u, q_ref, v_ref, d.values) == BAD_MEASUREMENT:
@@ -235,7 +234,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
     def _slide_window(self) -> None:
         r"""Refresh :math:`[\sigma, \sigma + h]` with the last parameters and margin.
 
-        Called by :meth:`step` once :math:`\sigma` is within :math:`h/2` of the window's
+        Called by :meth:`step_into` once :math:`\sigma` is within :math:`h/2` of the window's
         end, where the set is 0 (at rest): without it the reference would brake to rest
         there whenever model updates stop. It costs one refresh of the window.
         """

@@ -72,7 +72,7 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
         super().__init__(robot, reference, rate)
         # read once: the reference does not change (s_f is a property chain)
-        self._timing, self._path, self._s_end = reference.timing, reference.path, reference.s_end
+        self._s_end = reference.s_end
         self._t_end, self._finite = reference.timing.t_end, reference.s_end < math.inf
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         limited = self.velocity_limit is not None
@@ -94,14 +94,13 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         """
         s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)
-        path = self._path
-        kind = path.kernel_kind
+        kind = self._path_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(path, min(self.state[0] * s, self._s_end), q_ref, self._work)
+            path_into(self._path, min(self.state[0] * s, self._s_end), q_ref, self._work)
         m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
         t_end = self._t_end
-        if time_scaling_command(q, v, kind, path.kernel_data, s, s_dot, s_ddot, t >= t_end,
+        if time_scaling_command(q, v, kind, self._path_data, s, s_dot, s_ddot, t >= t_end,
                                 self._finite and t < t_end, nle, M, m.kernel_model,
                                 self._rows, self._scaling, self.state, u, q_ref, v_ref,
                                 d.values) == BAD_MEASUREMENT:

@@ -53,5 +53,5 @@ class Circle(CompiledPath):
         self.radius, self.speed, self.joints, self.s_ref = (float(radius), float(speed),
                                                             (i, j), s_ref)
         self.s_start, self.s_end = 0.0, math.inf
-        self.kernel_kind = CIRCLE
+        self._kind = CIRCLE
         self.kernel_data = circle_data(self.radius, self.speed, self.s_ref, (i, j), self.center)

@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 PYTHON, CIRCLE, SEGMENT, CUBIC = range(4)
+PATH_KINDS = (PYTHON, CIRCLE, SEGMENT, CUBIC)
 CIRCLE_HEAD = 5  # r_0, v_0, s_r, i, j; the centre follows
 
 
@@ -53,7 +54,8 @@ def path_at(kind: int, data: np.ndarray, s: float, q: np.ndarray, dq: np.ndarray
             ddq: np.ndarray) -> None:
     """:math:`q_d(s), q_d'(s), q_d''(s)` of the path ``(kind, data)``, written to ``q, dq, ddq``.
 
-    Does nothing for :data:`PYTHON` (the caller has filled them).
+    Does nothing for :data:`PYTHON` (the caller has filled them); raises ``ValueError``
+    for a kind not in :data:`PATH_KINDS`.
     """
     n = q.shape[0]
     if kind == CIRCLE:
@@ -83,6 +85,8 @@ def path_at(kind: int, data: np.ndarray, s: float, q: np.ndarray, dq: np.ndarray
         breaks = data[1:1 + m]
         c = data[1 + m:].reshape((4, m - 1, n))
         cubic_at(c, breaks, s, q, dq, ddq)
+    elif kind != PYTHON:
+        raise ValueError("unknown path kind")
 
 
 @njit(cache=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
 
@@ -50,22 +51,39 @@ class Path(ABC):
 class CompiledPath(Path):
     """A path that the compiled steps evaluate: :meth:`evaluate` is the same compiled call.
 
-    Subclasses set :attr:`kernel_kind` and :attr:`kernel_data` when built
-    (:mod:`tsctl.paths.kernels`) and do not change them afterwards.
+    Subclasses set their kind (``_kind``, :mod:`tsctl.paths.kernels`) and
+    :attr:`kernel_data` when built; a path does not change once built. A subclass that
+    redefines :meth:`evaluate` (say, a circle with an offset) is of kind
+    :data:`~tsctl.paths.kernels.PYTHON`: the controllers call its :meth:`evaluate`, and
+    :meth:`derivatives` loops over it.
     """
+
+    _kind: int = PYTHON
+    _python_evaluate = False  # set per subclass: whether evaluate() is redefined
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._python_evaluate = cls.evaluate is not CompiledPath.evaluate
+
+    @property
+    def kernel_kind(self) -> int:  # type: ignore[override]
+        """The path's kind for the compiled steps (:mod:`tsctl.paths.kernels`)."""
+        return PYTHON if self._python_evaluate else self._kind
 
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2` (one compiled call)."""
         n = self.dim
         q, dq, ddq = np.empty(n), np.empty(n), np.empty(n)
-        path_at(self.kernel_kind, self.kernel_data, float(s), q, dq, ddq)
+        path_at(self._kind, self.kernel_data, float(s), q, dq, ddq)
         return q, dq, ddq
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n)."""
+        if self._python_evaluate:
+            return super().derivatives(s)
         s = np.ascontiguousarray(s, dtype=float).ravel()
         q, dq, ddq = (np.empty((s.size, self.dim)) for _ in range(3))
-        path_on_grid(self.kernel_kind, self.kernel_data, s, q, dq, ddq)
+        path_on_grid(self._kind, self.kernel_data, s, q, dq, ddq)
         return q, dq, ddq
 
     def positions(self, s: np.ndarray) -> np.ndarray:

@@ -41,5 +41,5 @@ class PointToPoint(CompiledPath):
         self.dim = self.q_start.size
         self.s_start, self.s_end = float(s_start), float(s_end)
         self._slope = (self.q_goal - self.q_start) / (self.s_end - self.s_start)
-        self.kernel_kind = SEGMENT
+        self._kind = SEGMENT
         self.kernel_data = segment_data(self.s_start, self.q_start, self._slope)

@@ -63,7 +63,7 @@ class Spline(CompiledPath):
         self._ddq = self._q.derivative(2)
         # scipy's piecewise-polynomial coefficients, for the compiled per-step evaluation
         # (scipy's three calls cost about 10 µs; the compiled one under 1 µs)
-        self.kernel_kind = CUBIC
+        self._kind = CUBIC
         self.kernel_data = cubic_data(np.asarray(self._q.x, dtype=float),
                                       np.asarray(self._q.c, dtype=float))
 
