@@ -22,7 +22,10 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert "time-scaling" in capsys.readouterr().out
     report = json.loads(out.read_text())
     assert set(report) == {"machine", "settings", "robots", "runs", "targets", "viable",
-                           "scenarios"}
+                           "scenarios", "observer"}
+    for label, r in report["observer"].items():
+        assert r["plain"] > 0 and r["observer"] > 0, label
+        assert r["added_ns"] == r["observer"] - r["plain"]
     assert {"paper/classical", "paper/time-scaling"} <= set(report["scenarios"])
     for label, r in report["scenarios"].items():
         assert r["real_time_factor"] > 0 and r["steps"] > 0, label

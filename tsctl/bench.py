@@ -372,6 +372,37 @@ def bench_run(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     return out
 
 
+def bench_observer(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
+    """The closed loop with and without the state observer (``--observer``, one period).
+
+    Per step [ns]: the time-scaling controller's closed loop through an encoder chain with
+    one period of delay, plain and behind :func:`tsctl.estimation.observed`, in rounds of
+    one run each, the median; ``added_ns`` is the difference.
+    """
+    from .estimation import ObserverOptions, observed
+    from .simulation.sensing import Sensing
+
+    robot, reference, plant = load(bench)
+    sensing = Sensing(encoder_counts=(4096,) * robot.dof, delay=1)
+    duration = min(settings.duration, 4.0)
+    cases = {"plain": TimeScalingController(robot, reference),
+             "observer": observed(TimeScalingController(robot, reference),
+                                  ObserverOptions(delay=1))}
+    walls: dict[str, list[int]] = {name: [] for name in cases}
+    steps = 1
+    for controller in cases.values():
+        simulate(controller, plant, duration=min(duration, 0.5), sensing=sensing)  # warm-up
+    for _ in range(settings.run_repeat):
+        for name, controller in cases.items():
+            start = time.perf_counter_ns()
+            steps = len(simulate(controller, plant, duration=duration, sensing=sensing).t)
+            walls[name].append(time.perf_counter_ns() - start)
+    out: dict[str, Any] = {name: stats(w)["median_ns"] / steps for name, w in walls.items()}
+    out["added_ns"] = out["observer"] - out["plain"]
+    out["duration_s"] = duration
+    return out
+
+
 def bench_scenarios(settings: Settings) -> dict[str, Any]:
     """Closed loop of every shipped scenario and controller: real-time factor of simulate.
 
@@ -466,6 +497,9 @@ def run(settings: Settings = FULL, long_chains: bool = True,
         report["runs"][bench.label] = bench_run(bench, settings)
     say("viable set: panda")
     report["viable"] = bench_viable(settings)
+    say("closed loop: the state observer")
+    report["observer"] = {bench.label: bench_observer(bench, settings)
+                          for bench in ROBOTS if bench.label in ("citedi_2dof", "panda")}
     say("closed loop: shipped scenarios")
     report["scenarios"] = bench_scenarios(settings)
     if sweeps:
@@ -691,6 +725,13 @@ def results_block(report: dict[str, Any]) -> str:
                           for row in r["by_duration"])
         lines.append(f"- {label}: {cells}")
     runs = report["settings"]["run_repeat"]
+    if "observer" in report:
+        lines += ["", "The state observer (`--observer`, one period of delay): the time-scaling "
+                  "closed loop through an encoder chain, µs per step:", "",
+                  "| robot | without | with the observer | added |", "|---|---:|---:|---:|"]
+        for label, r in report["observer"].items():
+            lines.append(f"| {label} | {r['plain'] / 1000:.1f} | {r['observer'] / 1000:.1f} | "
+                         f"{r['added_ns'] / 1000:.1f} |")
     lines += ["", f"Every shipped scenario's closed loop (`simulate`, {runs} rounds of one run "
               "of each; median, and the fastest run):", "",
               "| scenario / controller | simulated s | wall s | × real time | best × | "

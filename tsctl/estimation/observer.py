@@ -45,7 +45,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from ..control.kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
 from ..control.model import EstimatedModel
 from ..exceptions import ConfigError
 
@@ -152,24 +154,29 @@ class StateObserver:
         self.k = 0  # periods seen
         self._data = None
         self._model = None
+        self._tau = np.empty(n)  # the torque of each prediction
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
         """:math:`\\hat M^{-1}(K u - \\hat C\\hat v - \\hat g - \\hat F_v\\hat v - \\hat f_c)`.
 
-        One ABA call of the estimated model [rad/s²], the disturbance not included.
+        One ABA call of the estimated model [rad/s²], the disturbance not included; the
+        torque :math:`K u - \\hat F_v\\hat v - \\hat f_c` is one compiled call
+        (:func:`observer_torque`).
         """
         m = self.estimate
         if m.model is not self._model:  # a new robot or model (adaptation): new data
             self._model, self._data = m.model, m.model.createData()
-        tau = m.robot.command_gain * u - m.friction_torque(v)
+        tau = self._tau
+        observer_torque(u, v, m.robot.command_gain, m.kernel_model, tau)
         return pin.aba(m.model, self._data, m.pin_q(q), v, tau)
 
     def _advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
         """The state one period on under the model, the disturbance and command ``u``."""
-        a = self.acceleration(q, v, u) + self.d
-        dt = self.dt
-        return q + dt * v + (0.5 * dt * dt) * a, v + dt * a
+        n = q.shape[0]
+        q_next, v_next = np.empty(n), np.empty(n)
+        observer_advance(q, v, self.acceleration(q, v, u), self.d, self.dt, q_next, v_next)
+        return q_next, v_next
 
     def update(self, q_m: np.ndarray, v_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The estimate of :math:`q(t_k), \\dot q(t_k)` from this period's measurement.
@@ -183,10 +190,8 @@ class StateObserver:
             self.d[:] = 0.0
         elif self.k > self.delay:  # the sample is of t_{k-d}, after the start
             q, v = self._advance(self.q, self.v, self.commands[0])
-            innovation = q_m - q  # ẽ
-            l1, l2, l3 = self.gains
-            self.q, self.v = q + l1 * innovation, v + l2 * innovation
-            self.d = self.d + l3 * innovation
+            observer_correct(q, v, np.asarray(q_m, dtype=float), self.gains, self.d)
+            self.q, self.v = q, v
         # else: samples of t <= 0, the arm held at the start: nothing new to correct
         ahead = min(self.k, self.delay)  # commands sent since the sample's time
         q, v = self.q, self.v
@@ -196,11 +201,76 @@ class StateObserver:
 
     def sent(self, u: np.ndarray) -> None:
         """Record the command of this period [command unit] (clipped to :math:`u^{max}`)."""
-        limit = self.estimate.robot.command_limit
-        self.commands[:-1] = self.commands[1:]
-        self.commands[-1] = np.clip(u, -limit, limit)
+        observer_sent(self.commands, np.asarray(u, dtype=float),
+                      self.estimate.robot.command_limit)
         self.k += 1
 
     def applied(self, u_applied: np.ndarray) -> None:
         """Replace the last command by the one the actuator delivered (read back)."""
         self.commands[-1] = u_applied
+
+
+@njit(cache=True)
+def observer_torque(u: np.ndarray, v: np.ndarray, gain: np.ndarray, model: np.ndarray,
+                    tau: np.ndarray) -> None:
+    """:math:`K u - \\hat F_v v - \\hat f_c(v)` into ``tau`` [N·m], as ``Friction.torque``.
+
+    ``model``: the estimate's kernel rows (:attr:`tsctl.control.EstimatedModel.kernel_model`);
+    the Coulomb term only when the estimate has one, :math:`\\hat f_c(0) = \\hat f_c^+`.
+    """
+    n = u.shape[0]
+    coulomb = False
+    for i in range(n):
+        coulomb = coulomb or model[COULOMB_POSITIVE, i] != 0.0 or model[COULOMB_NEGATIVE, i] != 0.0
+    for i in range(n):
+        vi = v[i]
+        f = model[VISCOUS, i] * vi
+        if coulomb:
+            f = f + (model[COULOMB_POSITIVE, i] if vi >= 0.0 else -model[COULOMB_NEGATIVE, i])
+        tau[i] = gain[i] * u[i] - f
+
+
+@njit(cache=True)
+def observer_advance(q: np.ndarray, v: np.ndarray, a: np.ndarray, d: np.ndarray, dt: float,
+                     q_next: np.ndarray, v_next: np.ndarray) -> None:
+    """One period of constant acceleration :math:`a + \\hat d` into ``q_next, v_next``."""
+    h = 0.5 * dt * dt
+    for i in range(q.shape[0]):
+        ai = a[i] + d[i]
+        q_next[i] = q[i] + dt * v[i] + h * ai
+        v_next[i] = v[i] + dt * ai
+
+
+@njit(cache=True)
+def observer_correct(q: np.ndarray, v: np.ndarray, q_m: np.ndarray, gains: np.ndarray,
+                     d: np.ndarray) -> None:
+    """The correction by the innovation :math:`\\tilde e = q_m - \\hat q^-`, in place.
+
+    :math:`\\hat q = \\hat q^- + \\ell_1\\tilde e`, :math:`\\hat v = \\hat v^- +
+    \\ell_2\\tilde e`, :math:`\\hat d = \\hat d + \\ell_3\\tilde e` (``q``, ``v`` hold the
+    prediction on entry).
+    """
+    l1, l2, l3 = gains[0], gains[1], gains[2]
+    for i in range(q.shape[0]):
+        innovation = q_m[i] - q[i]  # ẽ
+        q[i] = q[i] + l1 * innovation
+        v[i] = v[i] + l2 * innovation
+        d[i] = d[i] + l3 * innovation
+
+
+@njit(cache=True)
+def observer_sent(commands: np.ndarray, u: np.ndarray, limit: np.ndarray) -> None:
+    """Shift the command history one period and append ``u`` clipped to ``±limit``.
+
+    A NaN command stays NaN, as ``np.clip`` keeps it.
+    """
+    for j in range(commands.shape[0] - 1):
+        commands[j] = commands[j + 1]
+    last = commands.shape[0] - 1
+    for i in range(u.shape[0]):
+        x = u[i]
+        if x > limit[i]:
+            x = limit[i]
+        elif x < -limit[i]:
+            x = -limit[i]
+        commands[last, i] = x
