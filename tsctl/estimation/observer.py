@@ -50,6 +50,7 @@ from numba import njit
 from ..control.kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
 from ..control.model import EstimatedModel
 from ..exceptions import ConfigError
+from ..simulation.kernels import saturate
 
 DEFAULT_BANDWIDTH = 20.0  # [Hz] f_o of the observer's error dynamics (three poles)
 
@@ -268,9 +269,4 @@ def observer_sent(commands: np.ndarray, u: np.ndarray, limit: np.ndarray) -> Non
         commands[j] = commands[j + 1]
     last = commands.shape[0] - 1
     for i in range(u.shape[0]):
-        x = u[i]
-        if x > limit[i]:
-            x = limit[i]
-        elif x < -limit[i]:
-            x = -limit[i]
-        commands[last, i] = x
+        commands[last, i] = saturate(u[i], limit[i])

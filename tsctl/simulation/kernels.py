@@ -33,6 +33,16 @@ def coulomb_term(v: float, f_pos: float, f_neg: float) -> float:
 
 
 @njit(cache=True)
+def saturate(x: float, limit: float) -> float:
+    """Saturation (34) of one command: ``x`` clipped to ``[-limit, limit]``; NaN stays NaN."""
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
+
+
+@njit(cache=True)
 def has_coulomb(plant: np.ndarray) -> bool:
     """Whether any joint of the constants ``plant`` has Coulomb friction."""
     for i in range(plant.shape[1]):
@@ -55,11 +65,7 @@ def actuate(u: np.ndarray, v: np.ndarray, plant: np.ndarray, u_applied: np.ndarr
     tau, tau_net = plant[TAU], plant[TAU_NET]
     limit, gain, viscous = plant[LIMIT], plant[GAIN], plant[VISCOUS]
     for i in range(u.shape[0]):
-        x = u[i]
-        if x > limit[i]:
-            x = limit[i]
-        elif x < -limit[i]:
-            x = -limit[i]
+        x = saturate(u[i], limit[i])
         u_applied[i] = x
         tau[i] = gain[i] * x
         tau_net[i] = tau[i] - viscous[i] * v[i]
