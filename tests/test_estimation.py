@@ -268,3 +268,35 @@ def test_cli_run_with_the_observer(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert code == 2 and err.strip().count("\n") == 0, err
     assert "--observer-delay sets the state observer, which is off: add --observer" in err
+
+
+class _CountingStep(tsctl.control.Controller):
+    """A controller written with step() alone that counts its steps in its diagnostics."""
+
+    name = "counting"
+
+    def step(self, t, q, v):  # type: ignore[no-untyped-def]
+        d = self.diagnostics
+        d.sigma += 1.0  # the last step's value, as outside simulate
+        d.q_ref, d.v_ref = q.copy(), v.copy()
+        return np.zeros(self.dof)
+
+
+def test_a_step_only_controller_behind_the_observer_keeps_its_diagnostics():
+    r = robot("citedi_2dof")
+    res = tsctl.simulate(observed(_CountingStep(r, paper_reference())), r, duration=0.004)
+    np.testing.assert_array_equal(res.sigma, [1.0, 2.0, 3.0, 4.0])
+
+
+@pytest.mark.parametrize("adapt", [False, True])
+def test_the_observer_predicts_with_the_command_read_back(adapt):
+    """With or without --adapt, the observer's last command is the D/A's output, not u."""
+    r = robot("citedi_2dof")
+    c = observed(tsctl.TimeScalingController(r, paper_reference()), ObserverOptions(delay=1))
+    if adapt:
+        c.adapt()
+    sensing = Sensing(encoder_counts=2000, delay=1, dac_bits=6)
+    res = tsctl.simulate(c, r, duration=0.3, sensing=sensing)
+    np.testing.assert_array_equal(c.observer.commands[-1], res.u_applied[-1])
+    assert not np.allclose(res.u_applied[-1], np.clip(res.u[-1], -r.command_limit,
+                                                      r.command_limit), rtol=0, atol=1e-6)
