@@ -184,7 +184,8 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     S[:] = d.values  # what a step does not write keeps its value after reset()
     # A controller run through its own step() (Controller.step_into) may read the last
     # step's scalars: its row starts as the one before. The compiled ones write them all.
-    carry = type(getattr(controller, "inner", controller)).step_into is Controller.step_into
+    stepped: Controller = getattr(controller, "inner", controller)  # behind an observer
+    carry = type(stepped).step_into is Controller.step_into
     rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], S, strict=True)
     for k, u, q_ref, v_ref, u_applied, q_next, v_next, row in rows:
         t = k * dt
