@@ -7,6 +7,7 @@ from scenarios import paper_reference, robot
 import tsctl
 from tsctl.control import CONTROLLERS, EstimatedModel
 from tsctl.estimation import (
+    DEFAULT_BANDWIDTH,
     ObservedController,
     ObserverOptions,
     StateObserver,
@@ -300,3 +301,16 @@ def test_the_observer_predicts_with_the_command_read_back(adapt):
     np.testing.assert_array_equal(c.observer.commands[-1], res.u_applied[-1])
     assert not np.allclose(res.u_applied[-1], np.clip(res.u[-1], -r.command_limit,
                                                       r.command_limit), rtol=0, atol=1e-6)
+
+
+def test_the_resolved_scenario_records_the_observer_in_use():
+    """scenario.toml of a run holds the bandwidth and the delay used, not only the switch."""
+    from tsctl.scenario import apply_overrides, resolve
+    from tsctl.scenario.spec import Scenario
+
+    r = robot("citedi_2dof")
+    on = apply_overrides(Scenario.paper(), {"run.observer": True, "sensing.preset": "realistic"})
+    resolved = resolve(on, r)
+    assert (resolved.observer_bandwidth, resolved.observer_delay) == (DEFAULT_BANDWIDTH, 1)
+    off = resolve(Scenario.paper(), r)
+    assert (off.observer_bandwidth, off.observer_delay) == (None, None)

@@ -39,6 +39,7 @@ from ..exceptions import ConfigError, DefaultPathWarning, JointError
 from ..reference import gravity_torque, static_margin  # noqa: F401  (robots.py reads it here)
 from ..robot import Robot
 from .build import order_columns, read_waypoints
+from .controllers import observer_options
 from .spec import PathSpec, Scenario, TimingSpec, check_timing_keys, default_timing
 
 TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
@@ -131,8 +132,13 @@ def resolve(scenario: Scenario, robot: Robot) -> Scenario:
         path = _resolve_point_to_point(path, robot, s_end)
     else:
         path = _resolve_waypoints(path, robot, s_end)
+    observer: dict[str, float | int] = {}
+    if scenario.observer:  # the bandwidth and delay in use, written out like every default
+        options = observer_options(scenario)
+        observer = {"observer_bandwidth": float(options.bandwidth),
+                    "observer_delay": int(options.delay)}
     return scenario.replace(robot=dataclasses.replace(scenario.robot, joints=robot.joint_names),
-                            path=path, timing=timing)
+                            path=path, timing=timing, **observer)
 
 
 def resolve_timing(timing: TimingSpec, path_kind: str) -> TimingSpec:
