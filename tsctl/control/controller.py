@@ -162,6 +162,7 @@ class Controller(ABC):
         # the reference is read once: timing law, path and how the compiled steps evaluate it
         self._path_kind, self._path_data = path_kernel(reference.path)
         self._timing, self._path = reference.timing, reference.path
+        self._s_end, self._t_end = reference.s_end, reference.timing.t_end  # s_f, its time
         check_gravity_margin(robot, reference)  # (3): warns, naming joint and s
         self.estimate = EstimatedModel(robot)
         self.dof = robot.dof  # joints of q and v (check_measurement)
@@ -217,7 +218,7 @@ class Controller(ABC):
     @property
     def finished(self) -> bool:
         """Whether the reference has reached the end :math:`s_f` of a finite path."""
-        return self.diagnostics.sigma >= self.reference.s_end
+        return self.diagnostics.sigma >= self._s_end
 
     def _hold_into(self, q: np.ndarray, v: np.ndarray, s_end: float, gains: np.ndarray,
                    work: np.ndarray, u: np.ndarray, q_ref: np.ndarray,

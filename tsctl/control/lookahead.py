@@ -137,9 +137,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
                  horizon: float | None = None) -> None:
         self._init_gains(gains, robot.dof)
         super().__init__(robot, reference, rate)
-        self._s_end = reference.s_end
         self._finite = reference.finite
-        self._t_end = reference.timing.t_end
         if self._finite and not self._s_end > reference.timing.s_start:
             raise ConfigError("the task does not advance: s_f <= s_0")
         s0 = reference.timing.s_start

@@ -71,9 +71,7 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
         super().__init__(robot, reference, rate)
-        # read once: the reference does not change (s_f is a property chain)
-        self._s_end = reference.s_end
-        self._t_end, self._finite = reference.timing.t_end, reference.s_end < math.inf
+        self._finite = self._s_end < math.inf  # the timing law reaches an end s_f
         self.velocity_limit = resolve_velocity_limit(robot, velocity_limit)
         limited = self.velocity_limit is not None
         v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
