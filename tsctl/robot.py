@@ -150,6 +150,11 @@ class Robot:
         """
         return np.array(self.model.velocityLimit, dtype=float)
 
+    @property
+    def continuous_joints(self) -> bool:
+        """Whether a joint is continuous: Pinocchio's q is not the joint values (:meth:`pin_q`)."""
+        return self._continuous  # type: ignore[attr-defined, no-any-return]
+
     def pin_q(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio configuration vector of joint values ``q``."""
         if not self._continuous:  # type: ignore[attr-defined]

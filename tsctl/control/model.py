@@ -42,7 +42,7 @@ class EstimatedModel:
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
         self.friction = fr = robot.friction
         self.pin_q = robot.pin_q
-        self._continuous = robot.model.nq != robot.dof  # q needs Robot.pin_q for Pinocchio
+        self._continuous = robot.continuous_joints  # q needs Robot.pin_q for Pinocchio
         # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
         # compiled steps (tsctl.control.kernels).
         self.kernel_model = np.ascontiguousarray(np.vstack([

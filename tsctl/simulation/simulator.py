@@ -98,7 +98,7 @@ class Simulator:
         self._constants[BOUND] = np.broadcast_to(np.asarray(velocity_bound, dtype=float), (n,))
         self.velocity_bound = self._constants[BOUND]  # a view: edits reach the kernels
         self._tau_net = self._constants[TAU_NET]  # ABA's torque (a view), rewritten every step
-        self._pin_q = plant.pin_q if plant.model.nq != n else None  # continuous joints
+        self._pin_q = plant.pin_q if plant.continuous_joints else None
         self._substep = np.empty((2, 2, n))  # the states between substeps, two alternating
         self._n, self._shape = n, (n,)
         self._step_constants = (self.model, self.data, self._pin_q, self._constants,
