@@ -25,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -275,13 +276,29 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     return out
 
 
+def controller_floor(robot: Robot, pqs: list[np.ndarray], vs: list[np.ndarray]
+                     ) -> Callable[[int], None]:
+    """Call ``k`` of the controller floor: RNEA + CRBA of ``robot`` at replayed state ``k``.
+
+    ``pqs``: Pinocchio configurations, ``vs``: velocities, cycled through.
+    """
+    model, data = robot.model, robot.model.createData()
+    zero, count = np.zeros(robot.dof), len(pqs)
+
+    def floor(k: int) -> None:
+        j = k % count
+        pin.rnea(model, data, pqs[j], vs[j], zero)
+        pin.crba(model, data, pqs[j])
+
+    return floor
+
+
 def _lookahead_calls(robot: Robot, reference: Reference, ts: list[float],
                      qs: list[np.ndarray], vs: list[np.ndarray], pqs: list[np.ndarray],
                      count: int) -> dict[str, Any]:
     """The look-ahead step and its floor timed call by call: median, p99, max [ns]."""
     controller = LookaheadController(robot, reference)
-    model, data = robot.model, robot.model.createData()
-    zero, n_states = np.zeros(robot.dof), len(ts)
+    n_states = len(ts)
     u, q_ref, v_ref = np.empty((3, robot.dof))
 
     def step(k: int) -> None:
@@ -290,13 +307,8 @@ def _lookahead_calls(robot: Robot, reference: Reference, ts: list[float],
             controller.reset()
         controller.step_into(ts[j], qs[j], vs[j], u, q_ref, v_ref)
 
-    def floor(k: int) -> None:
-        j = k % n_states
-        pin.rnea(model, data, pqs[j], vs[j], zero)
-        pin.crba(model, data, pqs[j])
-
     out: dict[str, Any] = {"step": time_each_call(step, count),
-                           "floor": time_each_call(floor, count)}
+                           "floor": time_each_call(controller_floor(robot, pqs, vs), count)}
     out["floor_ratio"] = out["step"]["median_ns"] / out["floor"]["median_ns"]
     return out
 
@@ -372,12 +384,34 @@ def bench_run(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     return out
 
 
+def _steps(controller: Controller, plant: Robot, duration: float, **options: Any) -> int:
+    """Run ``simulate`` once (a warm-up or a timed run); the steps it recorded."""
+    return len(simulate(controller, plant, duration=duration, **options).t)
+
+
+def time_in_rounds(runs: dict[str, Callable[[], int]], rounds: int
+                   ) -> tuple[dict[str, list[int]], dict[str, int]]:
+    """Wall time [ns] of each run of ``runs``, in ``rounds`` rounds of one run of each.
+
+    So that a slow spell of the shared machine falls on all of them alike rather than on
+    the repeats of one. Returns the wall times per label and the steps each run returns.
+    """
+    walls: dict[str, list[int]] = {label: [] for label in runs}
+    steps: dict[str, int] = {}
+    for _ in range(rounds):
+        for label, run in runs.items():
+            start = time.perf_counter_ns()
+            steps[label] = run()
+            walls[label].append(time.perf_counter_ns() - start)
+    return walls, steps
+
+
 def bench_observer(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     """The closed loop with and without the state observer (``--observer``, one period).
 
     Per step [ns]: the time-scaling controller's closed loop through an encoder chain with
     one period of delay, plain and behind :func:`tsctl.estimation.observed`, in rounds of
-    one run each, the median; ``added_ns`` is the difference.
+    one run each (:func:`time_in_rounds`), the median; ``added_ns`` is the difference.
     """
     from .estimation import ObserverOptions, observed
     from .simulation.sensing import Sensing
@@ -388,16 +422,13 @@ def bench_observer(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     cases = {"plain": TimeScalingController(robot, reference),
              "observer": observed(TimeScalingController(robot, reference),
                                   ObserverOptions(delay=1))}
-    walls: dict[str, list[int]] = {name: [] for name in cases}
-    steps = 1
     for controller in cases.values():
-        simulate(controller, plant, duration=min(duration, 0.5), sensing=sensing)  # warm-up
-    for _ in range(settings.run_repeat):
-        for name, controller in cases.items():
-            start = time.perf_counter_ns()
-            steps = len(simulate(controller, plant, duration=duration, sensing=sensing).t)
-            walls[name].append(time.perf_counter_ns() - start)
-    out: dict[str, Any] = {name: stats(w)["median_ns"] / steps for name, w in walls.items()}
+        _steps(controller, plant, min(duration, 0.5), sensing=sensing)  # warm-up
+    walls, steps = time_in_rounds({name: partial(_steps, controller, plant, duration,
+                                                 sensing=sensing)
+                                   for name, controller in cases.items()}, settings.run_repeat)
+    out: dict[str, Any] = {name: stats(w)["median_ns"] / steps[name]
+                           for name, w in walls.items()}
     out["added_ns"] = out["observer"] - out["plain"]
     out["duration_s"] = duration
     return out
@@ -407,15 +438,15 @@ def bench_scenarios(settings: Settings) -> dict[str, Any]:
     """Closed loop of every shipped scenario and controller: real-time factor of simulate.
 
     The scenario is built as ``tsctl run`` builds it (untimed). The runs are timed in
-    ``settings.run_repeat`` rounds, each round one run of every scenario and controller,
-    so that a slow spell of the shared machine falls on all of them alike rather than on
-    the repeats of one; the figure is the simulated time over the median wall time, and
-    ``best_real_time_factor`` the same over the fastest run.
+    ``settings.run_repeat`` rounds of one run of every scenario and controller
+    (:func:`time_in_rounds`); the figure is the simulated time over the median wall
+    time, and ``best_real_time_factor`` the same over the fastest run.
     """
     from .model_error import estimate_and_plant
     from .scenario import build_reference, from_toml, load_estimate, make_controller, resolve
 
-    cases = []
+    runs: dict[str, Callable[[], int]] = {}
+    rates: dict[str, float] = {}
     for path in sorted(SCENARIOS.glob("*.toml")):
         scenario = from_toml(path)
         robot = load_estimate(scenario)
@@ -425,20 +456,16 @@ def bench_scenarios(settings: Settings) -> dict[str, Any]:
         duration = min(resolved.duration, max(settings.duration, 0.05))
         for name in resolved.controllers:
             controller = make_controller(name, estimate, reference, resolved)
-            simulate(controller, plant, duration=min(duration, 0.5))  # warm-up
-            cases.append((f"{path.stem}/{name}", controller, plant, duration, resolved))
-    walls: dict[str, list[int]] = {label: [] for label, *_ in cases}
-    steps: dict[str, int] = {}
-    for _ in range(settings.run_repeat):
-        for label, controller, plant, duration, resolved in cases:
-            start = time.perf_counter_ns()
-            steps[label] = len(simulate(controller, plant, duration=duration,
-                                        substeps=resolved.substeps).t)
-            walls[label].append(time.perf_counter_ns() - start)
+            _steps(controller, plant, min(duration, 0.5))  # warm-up
+            label = f"{path.stem}/{name}"
+            runs[label] = partial(_steps, controller, plant, duration,
+                                  substeps=resolved.substeps)
+            rates[label] = resolved.rate
+    walls, steps = time_in_rounds(runs, settings.run_repeat)
     out: dict[str, Any] = {}
-    for label, _, _, _, resolved in cases:
+    for label in runs:
         wall = stats(walls[label])
-        simulated = steps[label] / resolved.rate
+        simulated = steps[label] / rates[label]
         out[label] = {
             "simulated_s": simulated, "steps": steps[label], "wall": wall,
             "real_time_factor": simulated / (wall["median_ns"] * 1e-9),
@@ -589,7 +616,6 @@ def adaptive_report(settings: Settings) -> dict[str, Any]:
     result = simulate(make(), plant, duration=steps / 1000.0)
     ts, qs, vs, ua = list(result.t), list(result.q), list(result.v), list(result.u_applied)
     controller, pqs = make(), [robot.pin_q(q) for q in qs]
-    model, data, zero = robot.model, robot.model.createData(), np.zeros(robot.dof)
     u, q_ref, v_ref = np.empty((3, robot.dof))
 
     def step(k: int) -> None:
@@ -599,17 +625,12 @@ def adaptive_report(settings: Settings) -> dict[str, Any]:
         controller.step_into(ts[j], qs[j], vs[j], u, q_ref, v_ref)
         controller.read_back(ts[j], qs[j], vs[j], ua[j])
 
-    def floor(k: int) -> None:
-        j = k % steps
-        pin.rnea(model, data, pqs[j], vs[j], zero)
-        pin.crba(model, data, pqs[j])
-
     def update(k: int) -> None:
         controller.adaptation.update(ts[-1])
 
     calls = time_each_call(step, steps - 1)
     out: dict[str, Any] = {"machine": machine(), "steps": steps, "step": calls,
-                           "floor": time_each_call(floor, steps - 1),
+                           "floor": time_each_call(controller_floor(robot, pqs, vs), steps - 1),
                            "update": time_each_call(update, 50)}
     clock = time.perf_counter_ns
     controller.reset()
