@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +10,7 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 import pytest
+from scenarios import load_script
 
 from tsctl._tomllib import tomllib  # the standard library one on Python >= 3.11
 
@@ -23,11 +23,7 @@ SIDECAR = ROOT / "tsctl" / "robots" / "citedi_2dof.tsctl.toml"
 @pytest.fixture(scope="module")
 def script() -> ModuleType:
     """Import the fit script as a module."""
-    spec = importlib.util.spec_from_file_location("fit_citedi_arm", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("fit_citedi_arm")
 
 
 @pytest.fixture(scope="module")

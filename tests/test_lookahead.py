@@ -1,15 +1,12 @@
 """The look-ahead controller: never crosses the bounds, at near-optimal speed."""
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 import pytest
-from scenarios import circle_for, paper_reference, robot
+from scenarios import circle_for, load_script, paper_reference, robot
 
 import tsctl
 from tsctl.control import CONTROLLERS, LookaheadController
@@ -26,15 +23,9 @@ PAPER_PLANT_ERROR = tsctl.ModelError(mass_scale=1.2)
 
 def _reproduction() -> ModuleType:
     """scripts/reproduce_paper.py as a module: the acceptance tasks are defined there."""
-    spec = importlib.util.spec_from_file_location("reproduce_paper", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(spec.name, module)  # dataclasses resolve the module by name
-    spec.loader.exec_module(module)
-    return module
+    return load_script("reproduce_paper")
 
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_paper.py"
 REPRODUCTION = _reproduction()
 
 

@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from types import ModuleType
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "update_paper_refs.py"
+from scenarios import load_script
 
 
 @pytest.fixture(scope="module")
 def refs() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("update_paper_refs", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("update_paper_refs")
 
 
 def test_references_follow_a_moved_module(refs: ModuleType, tmp_path: Path,

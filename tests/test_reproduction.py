@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
+from scenarios import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "scripts" / "reproduce_paper.py"
 RESULTS_DOC = ROOT / "docs" / "results.md"
 PAPER_DOC = ROOT / "docs" / "paper.md"
 # `path:N` optionally followed by a code excerpt in backticks.
@@ -23,12 +21,7 @@ NAME_REF = re.compile(r"`((?:tsctl|scripts)/[\w/]+\.py)::([\w.]+)`")
 @pytest.fixture(scope="module")
 def script() -> ModuleType:
     """Import the reproduction script as a module."""
-    spec = importlib.util.spec_from_file_location("reproduce_paper", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses resolve the module by name
-    spec.loader.exec_module(module)
-    return module
+    return load_script("reproduce_paper")
 
 
 @pytest.fixture(scope="module")
