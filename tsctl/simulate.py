@@ -175,17 +175,11 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     # bound once, called every step; both write into the rows of the record
     control, advance = controller.step_into, sim.step_into
     # an adaptive controller, and the state observer, read back the applied command
-    # (tsctl.identification, tsctl.estimation)
-    reads_back = getattr(controller, "adaptation", None) is not None or \
-        getattr(controller, "observer", None) is not None
-    read_back = controller.read_back if reads_back else None
+    read_back = controller.read_back if controller.reads_back else None
     # the rows of step k, and the plant's state after it (iterating makes the views fastest);
     # the diagnostics' scalars are written straight into the record's row of the step
     S[:] = d.values  # what a step does not write keeps its value after reset()
-    # A controller run through its own step() (Controller.step_into) may read the last
-    # step's scalars: its row starts as the one before. The compiled ones write them all.
-    stepped: Controller = getattr(controller, "inner", controller)  # behind an observer
-    carry = type(stepped).step_into is Controller.step_into
+    carry = controller.reads_last_scalars  # then a row starts as the one before
     rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], S, strict=True)
     for k, u, q_ref, v_ref, u_applied, q_next, v_next, row in rows:
         t = k * dt

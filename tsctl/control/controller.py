@@ -216,6 +216,24 @@ class Controller(ABC):
             self.adaptation.observe(t, q, v, u_applied)
 
     @property
+    def reads_back(self) -> bool:
+        """Whether :meth:`read_back` does anything: an adaptive controller's does.
+
+        :func:`tsctl.simulate` calls :meth:`read_back` after each step when it does.
+        """
+        return self.adaptation is not None
+
+    @property
+    def reads_last_scalars(self) -> bool:
+        """Whether a step may read the last step's scalars from ``diagnostics.values``.
+
+        True for a controller run through its own :meth:`step` (its :meth:`step_into` is
+        :meth:`Controller.step_into`): :func:`tsctl.simulate` then starts each record row
+        as the one before. The compiled steps write every scalar.
+        """
+        return type(self).step_into is Controller.step_into
+
+    @property
     def finished(self) -> bool:
         """Whether the reference has reached the end :math:`s_f` of a finite path."""
         return self.diagnostics.sigma >= self._s_end
@@ -231,7 +249,7 @@ class Controller(ABC):
         """
         check_measurement(q, v, self.dof)
         m = self.estimate
-        qd, dqd, ddqd = self.reference.path.evaluate(s_end)
+        qd, dqd, ddqd = self._path.evaluate(s_end)
         nle, M = m.dynamics_terms(q, v)
         q_ref[:] = qd
         K.tracking_command(q, v, q_ref, dqd, ddqd, 0.0, 0.0, nle, M, gains, m.kernel_model, u,

@@ -72,6 +72,16 @@ class ObservedController(Controller):
         return self.inner.velocity_limit
 
     @property
+    def reads_back(self) -> bool:
+        """True: the observer predicts with the command the actuator delivered."""
+        return True
+
+    @property
+    def reads_last_scalars(self) -> bool:
+        """The wrapped controller's (its step writes the diagnostics)."""
+        return self.inner.reads_last_scalars
+
+    @property
     def options(self) -> ObserverOptions:
         """The observer's settings."""
         return self.observer.options
