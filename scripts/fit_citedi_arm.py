@@ -13,8 +13,8 @@ with it the link masses, centres of mass and inertias are solved from composed r
 bodies (aluminium bars, motor and payload cylinders) so the URDF reproduces ``x``
 exactly. Friction (theta7..theta12) and the 2 V limit (40) are scaled by k_i.
 
-Run without arguments to write ``tsctl/robots/citedi_2dof.urdf``, the sidecar
-``tsctl/robots/citedi_2dof.tsctl.toml`` and the generated block of ``docs/citedi_arm.md``;
+Run without arguments to write ``tsctl/robot/shipped/citedi_2dof.urdf``, the sidecar
+``tsctl/robot/shipped/citedi_2dof.tsctl.toml`` and the generated block of ``docs/citedi_arm.md``;
 ``--check`` regenerates in memory and exits 1 if any of them differs.
 """
 
@@ -28,8 +28,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 ROOT = Path(__file__).resolve().parents[1]
-URDF_PATH = ROOT / "tsctl" / "robots" / "citedi_2dof.urdf"
-SIDECAR_PATH = ROOT / "tsctl" / "robots" / "citedi_2dof.tsctl.toml"
+URDF_PATH = ROOT / "tsctl" / "robot" / "shipped" / "citedi_2dof.urdf"
+SIDECAR_PATH = ROOT / "tsctl" / "robot" / "shipped" / "citedi_2dof.tsctl.toml"
 DOC_PATH = ROOT / "docs" / "citedi_arm.md"
 BEGIN, END = "<!-- BEGIN fit_citedi_arm.py -->", "<!-- END fit_citedi_arm.py -->"
 
@@ -165,7 +165,7 @@ def visual(xyz: tuple[float, float, float], geometry: str, material: str) -> str
 
 
 def render_urdf(x: np.ndarray, bodies: dict[str, dict[str, object]]) -> str:
-    """Render ``tsctl/robots/citedi_2dof.urdf``."""
+    """Render ``tsctl/robot/shipped/citedi_2dof.urdf``."""
     k, t2 = gains(x), bodies["parts"]["t2"]
     th = THETA_TABLE
 
@@ -203,7 +203,7 @@ def render_urdf(x: np.ndarray, bodies: dict[str, dict[str, object]]) -> str:
 
 
 def render_sidecar(x: np.ndarray) -> str:
-    """Render ``tsctl/robots/citedi_2dof.tsctl.toml``."""
+    """Render ``tsctl/robot/shipped/citedi_2dof.tsctl.toml``."""
     k, th = gains(x), THETA_TABLE
     text = ("# tsctl robot sidecar: values that URDF cannot hold. Read by tsctl.load_robot.\n"
             "[robot]\n"

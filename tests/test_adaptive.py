@@ -381,7 +381,7 @@ def test_model_updates_run_in_parts():
 
 def test_adaptive_bench_block():
     """The benchmark's docs block carries its markers, the load and every figure."""
-    from tsctl.bench import ADAPTIVE_BEGIN, ADAPTIVE_END, adaptive_block
+    from benchmarks.report import ADAPTIVE_BEGIN, ADAPTIVE_END, adaptive_block
 
     call = {"median_ns": 1000.0, "p99_ns": 2000.0, "max_ns": 3000.0, "calls": 10}
     report = {"step": call, "floor": call, "update": call, "mean_ns": 1500.0,

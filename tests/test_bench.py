@@ -9,7 +9,10 @@ import json
 
 import pytest
 
-from tsctl import bench
+import benchmarks.__main__ as bench
+from benchmarks import report as bench_report
+from benchmarks.report import RESULTS_BEGIN, RESULTS_END, results_block
+from benchmarks.timing import stats
 from tsctl.exceptions import ConfigError
 
 STEP_KEYS = {"median_ns", "q1_ns", "q3_ns", "min_ns", "max_ns", "samples"}
@@ -54,8 +57,8 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
                                       "scenario_real_time_factor_min"}
     for r in report["scenarios"].values():
         assert r["best_real_time_factor"] >= r["real_time_factor"]
-    block = bench.results_block(report)  # the generated tables of docs/performance.md
-    assert block.startswith(bench.RESULTS_BEGIN) and block.endswith(bench.RESULTS_END)
+    block = results_block(report)  # the generated tables of docs/performance.md
+    assert block.startswith(RESULTS_BEGIN) and block.endswith(RESULTS_END)
     slowest = min(r["real_time_factor"] for r in report["scenarios"].values())
     assert f"| {slowest:.3g}× |" in block  # the target row states the measured figure
     rows = [line for line in block.splitlines() if line.startswith("| panda | 7 |")]
@@ -67,19 +70,18 @@ def test_write_docs_replaces_only_the_generated_block(tmp_path, monkeypatch):
     """The splice keeps the text around the markers and refuses a page without them."""
     page = tmp_path / "docs" / "performance.md"
     page.parent.mkdir()
-    page.write_text(f"intro\n{bench.RESULTS_BEGIN}\nold\n{bench.RESULTS_END}\noutro\n")
-    monkeypatch.setattr(bench, "__file__", str(tmp_path / "tsctl" / "bench.py"))
-    bench._splice_doc(f"{bench.RESULTS_BEGIN}\nnew\n{bench.RESULTS_END}", bench.RESULTS_BEGIN,
-                      bench.RESULTS_END)
-    assert page.read_text() == (f"intro\n{bench.RESULTS_BEGIN}\nnew\n{bench.RESULTS_END}"
+    page.write_text(f"intro\n{RESULTS_BEGIN}\nold\n{RESULTS_END}\noutro\n")
+    monkeypatch.setattr(bench_report, "ROOT", tmp_path)  # the checkout the docs are written to
+    bench_report.splice_doc(f"{RESULTS_BEGIN}\nnew\n{RESULTS_END}", RESULTS_BEGIN, RESULTS_END)
+    assert page.read_text() == (f"intro\n{RESULTS_BEGIN}\nnew\n{RESULTS_END}"
                                 "\noutro\n")
     page.write_text("no markers\n")
     with pytest.raises(ConfigError, match="has no"):
-        bench._splice_doc("x", bench.RESULTS_BEGIN, bench.RESULTS_END)
+        bench_report.splice_doc("x", RESULTS_BEGIN, RESULTS_END)
 
 
 def test_stats_of_known_samples():
     """Median, quartiles and extremes of a known sample set."""
-    s = bench.stats([5.0, 1.0, 3.0, 2.0, 4.0])
+    s = stats([5.0, 1.0, 3.0, 2.0, 4.0])
     assert (s["median_ns"], s["q1_ns"], s["q3_ns"], s["min_ns"], s["max_ns"]) == (
         3.0, 2.0, 4.0, 1.0, 5.0)

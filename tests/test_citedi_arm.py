@@ -16,8 +16,8 @@ from tsctl._tomllib import tomllib  # the standard library one on Python >= 3.11
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "fit_citedi_arm.py"
-URDF = ROOT / "tsctl" / "robots" / "citedi_2dof.urdf"
-SIDECAR = ROOT / "tsctl" / "robots" / "citedi_2dof.tsctl.toml"
+URDF = ROOT / "tsctl" / "robot" / "shipped" / "citedi_2dof.urdf"
+SIDECAR = ROOT / "tsctl" / "robot" / "shipped" / "citedi_2dof.tsctl.toml"
 
 
 @pytest.fixture(scope="module")

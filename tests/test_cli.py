@@ -17,7 +17,7 @@ import pytest
 
 import tsctl.scenario.robots as scenario_robots
 from tsctl.cli import main
-from tsctl.presets import PRESETS
+from tsctl.robot.presets import PRESETS
 
 QUICK = ["--duration", "1", "--no-figures"]
 Cap = pytest.CaptureFixture[str]

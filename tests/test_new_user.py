@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import tsctl
+from tsctl.robot.presets import PRESETS
 
 SOURCES = Path(tsctl.__file__).parent
 KERNEL_CALL = ("from tsctl.control.scaling_bounds import select_scaling_acceleration as f; "
@@ -77,7 +78,7 @@ def test_every_listed_name_loads_its_own_files() -> None:
     Every fixed-base name of ``tsctl robots`` resolves to a loader whose URDF is named
     after it, or to the only loader registered under it; ``ur3`` loads the UR3.
     """
-    from tsctl import erd
+    from tsctl.robot import erd
     from tsctl.scenario import list_robots
 
     table = erd.robots()
@@ -286,7 +287,7 @@ def test_the_other_controllers_keep_their_results(tmp_path: Path, monkeypatch: p
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", [p.name for p in __import__("tsctl.presets").presets.PRESETS])
+@pytest.mark.parametrize("preset", [p.name for p in PRESETS])
 def test_default_circle_saturates_the_classical_controller(preset: str) -> None:
     """Item 6: on every preset the default task is torque-limited under the nominal timing."""
     import warnings as w

@@ -7,9 +7,9 @@ import pytest
 
 import tsctl
 from tsctl.exceptions import ConfigError, JointError, RobotNotFound, URDFError
-from tsctl.presets import PRESETS
+from tsctl.robot.presets import PRESETS
 
-ROBOTS = Path(__file__).resolve().parents[1] / "tsctl" / "robots"
+ROBOTS = Path(__file__).resolve().parents[1] / "tsctl" / "robot" / "shipped"
 
 
 def test_paper_arm_loads_with_sidecar():

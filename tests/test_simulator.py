@@ -5,7 +5,7 @@ from scenarios import robot
 
 import tsctl
 from tsctl.exceptions import ConfigError, SimulationDiverged
-from tsctl.friction import Friction
+from tsctl.robot.friction import Friction
 from tsctl.simulation import Simulator
 
 

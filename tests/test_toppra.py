@@ -11,9 +11,9 @@ import pytest
 import tsctl
 from tsctl.control.toppra_tracking import ToppraTracking
 from tsctl.exceptions import ConfigError, MissingExtra, PathError
-from tsctl.friction import Friction
 from tsctl.paths import Circle, PointToPoint
 from tsctl.planning import PlannedTiming, plan_toppra, planned_torques, torque_rows
+from tsctl.robot.friction import Friction
 from tsctl.timing import PaperTiming, RestToRest
 
 pytest.importorskip("toppra")

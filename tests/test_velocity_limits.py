@@ -8,8 +8,9 @@ import pytest
 import tsctl
 from tsctl.control.scaling_bounds import limit_by_velocity, velocity_scaling_bounds
 from tsctl.exceptions import ConfigError
-from tsctl.limits import resolve_velocity_limit
 from tsctl.paths import Circle
+from tsctl.robot.limits import resolve_velocity_limit
+from tsctl.robot.presets import PRESET_NAMES
 from tsctl.timing import PaperTiming
 
 DURATION = 4.0  # [s]
@@ -159,7 +160,7 @@ def test_sidecar_and_load_override(panda) -> None:  # type: ignore[no-untyped-de
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(__import__("tsctl.presets").presets.PRESET_NAMES))
+@pytest.mark.parametrize("name", sorted(PRESET_NAMES))
 @pytest.mark.parametrize("kind", ["circle", "point-to-point"])
 def test_default_paths_stay_inside_the_joint_range(name: str, kind: str) -> None:
     """The default circle and move of every shipped robot keep q_d(s) inside the URDF range."""

@@ -27,7 +27,7 @@ from tsctl import viewer  # noqa: E402
 from tsctl.viewer.geometry import MissingMeshWarning, missing_mesh_files, robot_parts  # noqa: E402
 from tsctl.viewer.html import HtmlWindow  # noqa: E402
 
-ROBOTS = Path(__file__).resolve().parents[1] / "tsctl" / "robots"
+ROBOTS = Path(__file__).resolve().parents[1] / "tsctl" / "robot" / "shipped"
 
 
 def paper_run(out: Path, duration: float = 2.0) -> Path:

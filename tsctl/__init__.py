@@ -13,11 +13,11 @@ from .control import (
     TrackingGains,
 )
 from .exceptions import TsctlError
-from .friction import Friction
 from .model_error import ModelError, estimate_and_plant, make_plant
 from .reference import Reference
 from .result import Metrics, Result
 from .robot import Robot, load_robot
+from .robot.friction import Friction
 from .simulate import simulate
 
 __all__ = [

@@ -2,7 +2,7 @@
 
 Each subcommand is a thin layer over one API call: ``run`` over
 :func:`tsctl.scenario.run_scenario`, ``robots`` over :func:`tsctl.load_robot` on
-:data:`tsctl.presets.PRESETS`, ``inspect`` over :func:`tsctl.load_robot`, ``play`` over
+:data:`tsctl.robot.presets.PRESETS`, ``inspect`` over :func:`tsctl.load_robot`, ``play`` over
 :mod:`tsctl.viewer`, ``sweep`` over :func:`tsctl.sweep.run_sweep`. Exit codes: 0
 success, 2 usage error (bad option, scenario or sweep value, unknown robot or joint,
 missing input file, existing output folder or HTML file without ``--force``,

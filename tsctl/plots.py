@@ -34,7 +34,7 @@ from .exceptions import ConfigError, MissingExtra
 from .planning.viable import DEFAULT_POINTS
 from .reference import Reference
 from .result import Result
-from .units import REVOLUTE, label, units
+from .robot.units import REVOLUTE, label, units
 
 DPI = 120
 
@@ -56,7 +56,7 @@ def controller_colors(names: Sequence[str]) -> dict[str, RGB]:
 
 
 def joint_kinds(result: Result) -> list[str]:
-    """Kinds of the result's joints (``tsctl.units``), revolute where not recorded."""
+    """Kinds of the result's joints (``tsctl.robot.units``), revolute where not recorded."""
     kinds = list(result.info.get("joint_kinds") or [])
     return kinds if len(kinds) == len(result.joint_names) else [REVOLUTE] * len(
         result.joint_names)

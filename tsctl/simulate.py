@@ -22,11 +22,11 @@ from .planning.viable import time_optimum
 from .reference import Reference
 from .result import Result
 from .robot import Robot
+from .robot.units import joint_kinds
 from .run_size import check_run_size
 from .simulation import Simulator
 from .simulation.kernels import below
 from .simulation.sensing import Drive, Measurement, Sensing
-from .units import joint_kinds
 
 DEFAULT_PERIODIC_DURATION = 10.0  # [s], as the paper's experiment
 SETTLE_VELOCITY = 1e-2  # [rad/s] joint speed below which the arm is at rest
@@ -231,7 +231,7 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
     info = {"tsctl": __version__, "substeps": substeps, "plant": plant.name,
             "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame,
-            "joint_kinds": list(joint_kinds(estimate.model))}  # units: rad or m (tsctl.units)
+            "joint_kinds": list(joint_kinds(estimate.model))}  # rad or m (tsctl.robot.units)
     if sensing is not None:
         info["sensing"] = sensing.to_dict()
     observer = getattr(controller, "observer", None)  # tsctl.estimation.ObservedController

@@ -18,11 +18,11 @@ from typing import cast
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..limits import resolve_velocity_limit
 from ..paths.kernels import PYTHON
 from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS, ViableSet, model_parameters
 from ..reference import Reference
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from . import lookahead_kernels as LK
 from .controller import (
     CompiledController,
@@ -108,7 +108,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         shrinks to where the limits suffice.
     velocity_limit:
         Optional joint speed limits [rad/s] of the viable set, as
-        :func:`tsctl.limits.resolve_velocity_limit` reads them (``True``: the robot's).
+        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the robot's).
     horizon:
         Finite path: path length of the receding horizon over which
         :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..friction import Friction
 from ..robot import Robot
+from ..robot.friction import Friction
 from .kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
 
 

@@ -8,10 +8,10 @@ from typing import cast
 
 import numpy as np
 
-from ..limits import resolve_velocity_limit
 from ..paths.kernels import PYTHON
 from ..reference import Reference
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from .controller import CompiledController, check_shapes, not_finite, path_into
 from .gains import ScalingGains, TrackingGainRows, TrackingGains
 from .kernels import BAD_MEASUREMENT, time_scaling_command

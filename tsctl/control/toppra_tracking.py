@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..limits import resolve_velocity_limit
 from ..planning import Plan, plan_toppra
 from ..reference import Reference
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from .computed_torque import ComputedTorque
 from .gains import TrackingGains
 

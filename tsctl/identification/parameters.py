@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..friction import Friction
+from ..robot.friction import Friction
 
 BODY = 10  # dynamic parameters per body (Pinocchio)
 FRICTION_FLOOR = 0.01  # floor of the friction prior, relative to the torque limit

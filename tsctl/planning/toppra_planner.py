@@ -42,10 +42,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, MissingExtra, PlanningError
-from ..limits import resolve_velocity_limit
 from ..paths import Circle, Path
 from ..reference import check_path_joints
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from .planned_timing import PlannedTiming
 from .torque_model import TINY_X, coulomb_directions, coulomb_terms, viscous_tangent
 
@@ -226,7 +226,7 @@ def plan_toppra(robot: Robot, path: Path, s_start: float, s_end: float | None = 
         Joint speed limits :math:`v^{max}` [rad/s or m/s] the plan keeps: ``True`` for
         the robot's (URDF or sidecar), a number or one per joint; ``None`` (default):
         torque limits only, as before. See
-        :func:`tsctl.limits.resolve_velocity_limit`.
+        :func:`tsctl.robot.limits.resolve_velocity_limit`.
 
     Raises
     ------

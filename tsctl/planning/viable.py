@@ -37,10 +37,10 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, PlanningError, TsctlError
 from ..identification.parameters import BODY, dynamic_parameters, friction_parameters
-from ..limits import resolve_velocity_limit
 from ..paths import Path
 from ..reference import check_path_joints
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from . import viable_kernels as vk
 from .toppra_planner import path_period, torque_rows
 from .torque_model import coulomb_directions
@@ -111,7 +111,7 @@ class ViableSet:
     velocity_limit:
         Optional joint speed limits :math:`v^{max}` [rad/s]: caps
         :math:`X \le \min_i (v^{max}_i / |q_{d,i}'|)^2`. Default none; as
-        :func:`tsctl.limits.resolve_velocity_limit` reads them (``True``: the robot's;
+        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the robot's;
         a number or one per joint, each > 0, ``inf``: no limit on that joint).
     period:
         Path length of one period (periodic path); default
@@ -348,7 +348,7 @@ def _fixed_rows(robot: Robot, path: Path, grid: np.ndarray
 def _velocity_cap(dq: np.ndarray, v_max: np.ndarray | None) -> np.ndarray:
     r""":math:`\min_i (v^{max}_i/|q_{d,i}'|)^2` per grid point (inf without a limit).
 
-    ``v_max`` as :func:`tsctl.limits.resolve_velocity_limit` returns it (``inf``: no
+    ``v_max`` as :func:`tsctl.robot.limits.resolve_velocity_limit` returns it (``inf``: no
     limit on that joint).
     """
     if v_max is None:

@@ -21,9 +21,9 @@ from typing import Any, cast
 from ..control import CONTROLLERS, Controller, LookaheadController, ScalingGains, TrackingGains
 from ..estimation import DEFAULT_BANDWIDTH, ObserverOptions, observed
 from ..exceptions import ConfigError
-from ..limits import resolve_velocity_limit
 from ..reference import Reference
 from ..robot import Robot
+from ..robot.limits import resolve_velocity_limit
 from .spec import Scenario
 
 ControllerFactory = Callable[[Robot, Reference, Scenario], Controller]
@@ -93,7 +93,7 @@ def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Contro
 
     With ``run.velocity_limits`` (the default) its viable set is capped by the robot's
     joint speed limits, those it has
-    (:func:`~tsctl.limits.resolve_velocity_limit`).
+    (:func:`~tsctl.robot.limits.resolve_velocity_limit`).
     """
     g = scenario.gains
     v_max = resolve_velocity_limit(robot, scenario.velocity_limits)

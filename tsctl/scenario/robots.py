@@ -1,6 +1,6 @@
 r"""The robots a scenario can name, and what ``tsctl inspect`` reports about one.
 
-:func:`list_robots` loads every preset of :data:`tsctl.presets.PRESETS` for its DOF and
+:func:`list_robots` loads every preset of :data:`tsctl.robot.presets.PRESETS` for its DOF and
 limits, then lists the other example-robot-data models without loading them: a
 floating-base model is marked not loadable (tsctl controls fixed-base arms).
 :func:`describe_robot` gathers the joints, limits, friction and command gain of one
@@ -17,12 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import erd
 from ..exceptions import TsctlError
-from ..presets import PRESETS
-from ..robot import Robot, load_robot
-from ..units import REVOLUTE, joint_kinds, units
-from ..units import label as unit_label
+from ..robot import Robot, erd, load_robot
+from ..robot.presets import PRESETS
+from ..robot.units import REVOLUTE, joint_kinds, units
+from ..robot.units import label as unit_label
 from .defaults import (
     default_center,
     default_circle_joints,

@@ -12,8 +12,8 @@ from typing import Any
 
 from .._version import __version__
 from ..result import Result
-from ..units import REVOLUTE
-from ..units import label as unit_label
+from ..robot.units import REVOLUTE
+from ..robot.units import label as unit_label
 from .spec import Scenario
 
 

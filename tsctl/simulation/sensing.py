@@ -49,7 +49,7 @@ import numpy as np
 from numba import njit
 
 from ..exceptions import ConfigError
-from ..limits import per_joint
+from ..robot.limits import per_joint
 
 VELOCITY_ESTIMATORS = ("difference", "observer")
 SETTLING_CONSTANTS = 5.0  # [-] time constants per stage counted as settled (e^-5 < 1 %)

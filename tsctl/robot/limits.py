@@ -21,7 +21,7 @@ from typing import cast
 
 import numpy as np
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
 from .robot import Robot
 
 PerJointValue = float | Sequence[float] | np.ndarray | None

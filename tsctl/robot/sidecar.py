@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .exceptions import ConfigError
-from .inputs import parse_toml
+from ..exceptions import ConfigError
+from ..inputs import parse_toml
 
 JOINT_KEYS = frozenset(
     {

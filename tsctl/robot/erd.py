@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .exceptions import URDFError
+from ..exceptions import URDFError
 
 FIXED_BASE_ARMS = frozenset({"so100", "so101"})
 """Names whose example-robot-data loader adds a free-flyer root to a fixed-base arm."""

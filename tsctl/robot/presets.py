@@ -1,6 +1,6 @@
 """The table of named robots that :func:`tsctl.load_robot` accepts.
 
-Each preset names a source (a URDF shipped in ``tsctl/robots/`` or an example-robot-data
+Each preset names a source (a URDF shipped in ``tsctl/robot/shipped/`` or an example-robot-data
 model) and the joints tsctl controls by default; the others are locked. The table is
 sorted and kept honest by ``tests/test_robot.py::test_presets_are_sorted_and_all_load``,
 which loads every entry.
@@ -20,13 +20,13 @@ class RobotPreset:
     name:
         Name given to :func:`tsctl.load_robot`.
     source:
-        ``"tsctl:<file>"`` for a URDF in ``tsctl/robots/``, else an example-robot-data name.
+        ``"tsctl:<file>"`` for a URDF in ``tsctl/robot/shipped/``, else an example-robot-data name.
     controlled_joints:
         Joints controlled by default; ``None`` means every movable joint.
     description:
         One line for ``tsctl robots``.
     sidecar:
-        ``"tsctl:<file>"``, a sidecar in ``tsctl/robots/`` that corrects the source's URDF
+        ``"tsctl:<file>"``, a sidecar in ``tsctl/robot/shipped/`` that corrects the source's URDF
         (read unless :func:`tsctl.load_robot` is given one), or ``None``.
     """
 

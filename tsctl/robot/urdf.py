@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from .exceptions import URDFError
-from .inputs import InputFileError, InputFileUsageError, URDFFileError, check_xml
+from ..exceptions import URDFError
+from ..inputs import InputFileError, InputFileUsageError, URDFFileError, check_xml
 
 log = logging.getLogger(__name__)
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import URDFError
+from ..exceptions import URDFError
 
 SINGULAR = 1e-12
 """Relative size of :math:`M_{jj}` below which joint j moves no inertia [-]."""

@@ -21,14 +21,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..model_error import estimate_and_plant
-from ..scenario import build_reference, from_dict, load_estimate, make_controller, resolve
-from ..simulate import simulate
-from .execute import execute
-from .expand import expand
-from .parse import parse_sweep
-from .spec import Run, SweepSpec
-from .table import TABLE_NAME, read_rows
+from tsctl.model_error import estimate_and_plant
+from tsctl.scenario import build_reference, from_dict, load_estimate, make_controller, resolve
+from tsctl.simulate import simulate
+from tsctl.sweep.execute import execute
+from tsctl.sweep.expand import expand
+from tsctl.sweep.parse import parse_sweep
+from tsctl.sweep.spec import Run, SweepSpec
+from tsctl.sweep.table import TABLE_NAME, read_rows
 
 BARE_RUNS = 20  # runs timed as bare simulate calls (the first ones of the sweep)
 

@@ -1,0 +1,1 @@
+"""URDF models and sidecars shipped with tsctl (installed as ``tsctl.robot.shipped``)."""

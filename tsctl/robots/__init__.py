@@ -1,1 +1,0 @@
-"""URDF models shipped with tsctl (installed as ``tsctl.robots``)."""
