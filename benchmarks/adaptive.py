@@ -1,74 +1,191 @@
-"""The adaptive look-ahead step (``--adapt``) on the Panda, call by call."""
+"""The adaptive look-ahead step (``--adapt``) on the Panda, as a 1 kHz loop sees it.
+
+The states, and the commands the actuator applied, of a closed-loop run of
+``lookahead --adapt`` on a torque-limited circle with an unknown 3 kg payload are
+replayed in a loop paced at 1 kHz, with the model updates on their worker thread
+(:meth:`tsctl.identification.Adaptation.threaded`), as a real-time loop runs them. Each
+period is ``step_into(t, q, v, ...)`` then ``read_back(t, q, v, u_applied)``, timed as
+one call, so the identifier's pushes and every update's landing fall where they fell in
+the run. Reported: median, p99 and max of the calls; the floor (RNEA + CRBA at the same
+states, call by call); each update's cost on the worker (wall and thread CPU time) and
+the steps from its start to its landing; and, in the same session, an 8-s Panda
+scenario run with and without ``--adapt`` (``run_scenario``, in process).
+
+:func:`adaptive_report` runs the case twice, each in a fresh process with another
+process busy on the other core (started here): in the default environment (numpy's
+BLAS free to start its threads) and with ``OPENBLAS_NUM_THREADS=1``.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
 import time
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tsctl import simulate
 from tsctl.control import LookaheadController, TrackingGains
+from tsctl.identification import Adaptation
 from tsctl.model_error import ModelError, make_plant
 from tsctl.paths import Circle
 from tsctl.reference import Reference
 from tsctl.robot import load_robot
 from tsctl.timing import PaperTiming
 
-from .cases import QUICK, Settings
+from .cases import QUICK, SCENARIOS, Settings
 from .steps import controller_floor
-from .timing import machine, time_each_call
+from .timing import machine, stats, time_each_call
+
+ENVIRONMENTS = {"default": {}, "OPENBLAS_NUM_THREADS=1": {"OPENBLAS_NUM_THREADS": "1"}}
+PERIOD_NS = 1_000_000  # the loop's period [ns]
+TARGETS = {"step_median_ns": 15_000, "step_p99_ns": 50_000, "median_floor_ratio": 7.0,
+           "p99_floor_ratio": 25.0, "update_ns": 3_000_000, "landing_periods": 10,
+           "scenario_ratio": 2.5}
 
 
-def adaptive_report(settings: Settings) -> dict[str, Any]:
-    """The adaptive look-ahead step on the Panda (``--adapt``), call by call.
+@contextlib.contextmanager
+def busy_core() -> Iterator[None]:
+    """Another process spinning for as long as the block runs (the other core busy)."""
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.2)  # let it start spinning
+        yield
+    finally:
+        spinner.kill()
+        spinner.wait()
 
-    The states, and the commands the actuator applied, of a closed-loop run of
-    ``lookahead --adapt`` on a torque-limited circle with an unknown 3 kg payload are
-    replayed: each call is ``step_into(t, q, v, ...)`` then ``read_back(t, q, v, u_applied)``, so
-    the identifier's sample (every 5th call) and its model update with the viable-set
-    refresh (every 50th) fall on the calls they fell on in the run. Reported: median,
-    p99 and max of the calls, their mean (the cost amortised), the floor (RNEA + CRBA at
-    the same states) and the update alone.
-    """
-    from tsctl.identification import AdaptationOptions
 
+def _make(robot, reference, gains) -> LookaheadController:  # type: ignore[no-untyped-def]
+    controller = LookaheadController(robot, reference, gains=gains)
+    controller.adapt()
+    return controller
+
+
+def _instrument(adaptation: Adaptation, costs: list[tuple[int, int]]) -> None:
+    """Record each update's wall and thread CPU time [ns] (on the thread it runs on)."""
+    compute = adaptation.compute
+
+    def timed(*args: Any) -> Any:
+        wall, cpu = time.perf_counter_ns(), time.thread_time_ns()
+        out = compute(*args)
+        costs.append((time.perf_counter_ns() - wall, time.thread_time_ns() - cpu))
+        return out
+
+    adaptation.compute = timed  # type: ignore[method-assign]
+
+
+def paced_replay(controller: LookaheadController, record: tuple[list, ...]
+                 ) -> dict[str, Any]:
+    """Replay ``record`` at 1 kHz with the updates on the worker; per-call times [ns]."""
+    ts, qs, vs, ua = record
+    u, q_ref, v_ref = np.empty((3, controller.dof))
+    calls = np.empty(len(ts))
+    costs: list[tuple[int, int]] = []
+    adaptation = controller.adaptation
+    controller.reset()
+    _instrument(adaptation, costs)
+    clock = time.perf_counter_ns
+    step, read_back = controller.step_into, controller.read_back
+    with adaptation.threaded():
+        start = clock() + PERIOD_NS
+        for k in range(len(ts)):
+            due = start + k * PERIOD_NS
+            spare = due - clock()
+            if spare > 150_000:  # sleep (releasing the GIL to the worker), then spin
+                time.sleep((spare - 150_000) * 1e-9)
+            while clock() < due:
+                pass
+            begin = clock()
+            step(ts[k], qs[k], vs[k], u, q_ref, v_ref)
+            read_back(ts[k], qs[k], vs[k], ua[k])
+            calls[k] = clock() - begin
+    landed = adaptation.record()["t"].size
+    return {"calls": calls, "costs": costs, "late": adaptation.late,
+            "skipped": adaptation.skipped, "landed": landed}
+
+
+def _scenario_runs(rounds: int) -> dict[str, Any]:
+    """An 8-s Panda lookahead scenario run, with and without ``--adapt`` (wall [s])."""
+    from tsctl.scenario import from_toml, run_scenario
+
+    base = from_toml(SCENARIOS / "panda-payload.toml").replace(controllers=("lookahead",))
+    runs = {"plain": base, "adapt": base.replace(adapt=True)}
+    walls: dict[str, list[float]] = {name: [] for name in runs}
+    for scenario in runs.values():  # warm-up: compiled kernels loaded
+        run_scenario(scenario.replace(duration=0.2))
+    for _ in range(rounds):
+        for name, scenario in runs.items():
+            start = time.perf_counter()
+            run_scenario(scenario)
+            walls[name].append(time.perf_counter() - start)
+    plain, adapt = (float(np.median(walls[k])) for k in ("plain", "adapt"))
+    return {"plain_s": plain, "adapt_s": adapt, "ratio": adapt / plain,
+            "duration_s": base.duration, "rounds": rounds}
+
+
+def adaptive_case(quick: bool) -> dict[str, Any]:
+    """The case in this process: the paced replay, the floor, the updates, the scenario."""
     robot = load_robot("panda")
     plant = make_plant(robot, ModelError(payload_mass=3.0))
     reference = Reference(Circle(center=robot.q_initial, radius=0.4, speed=12.0,
                                  joints=(0, 2)), PaperTiming())
     gains = TrackingGains(kp=400.0, kv=40.0)
-
-    def make() -> LookaheadController:
-        controller = LookaheadController(robot, reference, gains=gains)
-        controller.adapt(AdaptationOptions())
-        return controller
-
-    steps = 2000 if settings is QUICK else 5000
-    result = simulate(make(), plant, duration=steps / 1000.0)
-    ts, qs, vs, ua = list(result.t), list(result.q), list(result.v), list(result.u_applied)
-    controller, pqs = make(), [robot.pin_q(q) for q in qs]
-    u, q_ref, v_ref = np.empty((3, robot.dof))
-
-    def step(k: int) -> None:
-        j = k % steps
-        if j == 0:
-            controller.reset()
-        controller.step_into(ts[j], qs[j], vs[j], u, q_ref, v_ref)
-        controller.read_back(ts[j], qs[j], vs[j], ua[j])
-
-    def update(k: int) -> None:
-        controller.adaptation.update(ts[-1])
-
-    calls = time_each_call(step, steps - 1)
-    out: dict[str, Any] = {"machine": machine(), "steps": steps, "step": calls,
-                           "floor": time_each_call(controller_floor(robot, pqs, vs), steps - 1),
-                           "update": time_each_call(update, 50)}
-    clock = time.perf_counter_ns
-    controller.reset()
-    start = clock()
-    for k in range(steps):
-        step(k)
-    out["mean_ns"] = (clock() - start) / steps
-    out["floor_ratio"] = calls["median_ns"] / out["floor"]["median_ns"]
+    steps = 2000 if quick else 6000
+    result = simulate(_make(robot, reference, gains), plant, duration=steps / 1000.0)
+    record = (list(result.t), list(result.q), list(result.v), list(result.u_applied))
+    replay = paced_replay(_make(robot, reference, gains), record)
+    calls = replay["calls"][100:]  # after the first updates' one-off allocations
+    pqs = [robot.pin_q(q) for q in record[1]]
+    floor = time_each_call(controller_floor(robot, pqs, record[2]), steps - 1)
+    step = {"median_ns": float(np.median(calls)), "p99_ns": float(np.percentile(calls, 99)),
+            "max_ns": float(calls.max()), "calls": int(calls.size)}
+    walls = [w for w, _ in replay["costs"]]
+    cpus = [c for _, c in replay["costs"]]
+    latency = _make(robot, reference, gains).adaptation.options.latency
+    out: dict[str, Any] = {
+        "machine": machine(), "steps": steps, "step": step, "floor": floor,
+        "median_floor_ratio": step["median_ns"] / floor["median_ns"],
+        "p99_floor_ratio": step["p99_ns"] / floor["p99_ns"],
+        "update_wall": stats(walls), "update_cpu": stats(cpus),
+        "update_wall_max_ns": float(max(walls)), "updates": len(walls),
+        "latency": latency, "late_steps": replay["late"], "skipped": replay["skipped"],
+        "landed": replay["landed"], "threads": threading.active_count()}
+    out["landing_periods_max"] = latency + replay["late"]  # an upper bound
+    out["scenario"] = _scenario_runs(1 if quick else 3)
     return out
+
+
+def adaptive_report(settings: Settings) -> dict[str, Any]:
+    """:func:`adaptive_case` in each of :data:`ENVIRONMENTS`, the other core busy."""
+    quick = settings is QUICK
+    report: dict[str, Any] = {"machine": machine(), "environments": {}, "targets": TARGETS}
+    root = Path(__file__).resolve().parents[1]
+    for label, extra in ENVIRONMENTS.items():
+        with tempfile.TemporaryDirectory() as folder, busy_core():
+            out = Path(folder) / "case.json"
+            env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+            env.update(extra)
+            subprocess.run([sys.executable, "-m", "benchmarks.adaptive", str(out)]
+                           + (["--quick"] if quick else []), check=True, cwd=root, env=env)
+            report["environments"][label] = json.loads(out.read_text())
+    return report
+
+
+def main(argv: list[str]) -> int:
+    """``python -m benchmarks.adaptive OUT.json [--quick]``: one case, in this process."""
+    case = adaptive_case("--quick" in argv)
+    Path(argv[0]).write_text(json.dumps(case, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

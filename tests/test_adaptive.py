@@ -43,9 +43,10 @@ def test_identified_mass_matrix_matches_the_plant(paper_plus_20):
 
     At 10 random configurations, while the estimate it started from is 20 % off.
     """
-    est, plant, _, res = paper_plus_20
+    est, plant, controller, res = paper_plus_20
     a = res.adaptation
-    assert a["t"][-1] == pytest.approx(3.0)
+    latency = controller.adaptation.options.latency  # the last update started at 2.95 s
+    assert a["t"][-1] == pytest.approx(2.95 + latency * 1e-3)
     assert _relative_mass_error(est, plant, dynamic_parameters(est.model)) > 0.15
     assert _relative_mass_error(est, plant, a["theta"][-1]) < 0.01
 
@@ -320,74 +321,99 @@ def test_the_identifier_does_not_use_the_velocity_estimate():
         outs.append((ident.estimator.info.copy(), ident.estimator.eta.copy()))
     np.testing.assert_array_equal(outs[0][0], outs[1][0])
     np.testing.assert_array_equal(outs[0][1], outs[1][1])
-    _, v_fit, _, sigma = ident.fit.sample()
+    _, v_fit, _, sigma = ident.fit.sample(q[-ident.fit.size:])
     assert abs(v_fit[1] - 2.0) < 0.01
     assert 0.5 < sigma[1] / (2 * np.pi / 2000 / np.sqrt(12)) < 1.5
 
 
 def test_lookahead_adapt_starts_at_the_low_margin():
-    """A look-ahead controller with --adapt plans at μ_min from the first steps on.
+    """A look-ahead controller with --adapt plans at μ_min from the first step on.
 
     Before any evidence its viable set uses the margin the records give (0.7), not the
-    0.95 it was built with.
+    0.95 it was built with: it is refreshed when the adaptation resets, before the loop.
     """
     from tsctl.control import CONTROLLERS
 
     controller = CONTROLLERS["lookahead"](robot("citedi_2dof"), paper_reference())
     controller.adapt()
-    res = tsctl.simulate(controller, duration=0.05)
     low = controller.adaptation.options.margin.low
+    controller.reset()
     assert controller.viable.margin == low and controller.margin == low
-    assert res.adaptation["margin"][-1] == low
+    res = tsctl.simulate(controller, duration=0.1)
+    assert controller.viable.margin == low and controller.margin == low
+    assert res.adaptation["margin"][0] == low
 
 
-def test_model_updates_run_in_parts():
-    """No control step pays for a whole model update.
-
-    Replaying a run step by step: each update's work spans several steps (the solve,
-    the physical mode's trials, the evidence, the viable set's rows in slices and its
-    pass) and ends before the next update is due, and the estimate's parameters and
-    the viable set change on the same step (never one without the other).
-    """
+def _adaptive_lookahead(est):
     from tsctl.control import CONTROLLERS
 
+    controller = CONTROLLERS["lookahead"](est, paper_reference())
+    controller.adapt()
+    return controller
+
+
+def test_models_land_whole_at_their_landing_step():
+    """A model update changes the estimate and the viable set together, `latency` steps on.
+
+    Replaying a run step by step: the estimate's parameters and the viable set change
+    only at the steps where an update lands, k + latency for an update started after
+    step k (every 50 steps), and always both together once a model is trusted.
+    """
     est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
-
-    def make():
-        controller = CONTROLLERS["lookahead"](est, paper_reference())
-        controller.adapt()
-        return controller
-
-    res = tsctl.simulate(make(), plant, duration=1.0)
-    controller = make()
+    res = tsctl.simulate(_adaptive_lookahead(est), plant, duration=1.0)
+    controller = _adaptive_lookahead(est)
     controller.reset()
-    busy, changed_model, changed_set = [], [], []
-    model, viable = controller.estimate.model, controller.viable
+    a = controller.adaptation
+    changed_model, changed_set = [], []
     for k, t in enumerate(res.t):
-        theta, x_max = dynamic_parameters(model), viable.x_max.copy()
+        theta, x_max = dynamic_parameters(controller.estimate.model), controller.viable.x_max
         controller.step(t, res.q[k], res.v[k])
         controller.read_back(t, res.q[k], res.v[k], res.u_applied[k])
-        busy.append(controller.adaptation._job is not None)
-        changed_model.append(not np.array_equal(theta, dynamic_parameters(model)))
-        changed_set.append(not np.array_equal(x_max, viable.x_max))
-    first = changed_model.index(True)  # before: only the set's refresh to the low margin
+        now = dynamic_parameters(controller.estimate.model)
+        changed_model.append(not np.array_equal(theta, now))
+        changed_set.append(controller.viable.x_max is not x_max)
+    landings = [k for k in range(len(res.t)) if (k + 1 - a.options.latency) % a.every == 0
+                and k + 1 > a.every]
+    assert set(np.flatnonzero(changed_model)) <= set(landings)
+    assert set(np.flatnonzero(changed_set)) <= set(landings)
+    first = changed_model.index(True)
     assert changed_model[first:] == changed_set[first:]
-    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, busy, 0])))[::2]  # lengths of busy runs
-    # every update takes two steps or more, and ends before the next is due (the last
-    # one is cut by the end of the replay)
-    assert runs[:-1].min() >= 2 and runs.max() < controller.adaptation.every, runs
-    assert runs.max() >= 10, runs  # a physical-mode update: some ten parts
+    np.testing.assert_array_equal(controller.adaptation.record()["theta"], res.adaptation["theta"])
 
 
-def test_adaptive_bench_block():
-    """The benchmark's docs block carries its markers, the load and every figure."""
-    from benchmarks.report import ADAPTIVE_BEGIN, ADAPTIVE_END, adaptive_block
+def test_threaded_updates_give_the_simulated_models():
+    """The model updates on a worker thread give the model sequence of the simulation.
 
-    call = {"median_ns": 1000.0, "p99_ns": 2000.0, "max_ns": 3000.0, "calls": 10}
-    report = {"step": call, "floor": call, "update": call, "mean_ns": 1500.0,
-              "machine": {"loadavg_start": [1.5, 1.0, 1.0], "cpu_count": 2}}
-    block = adaptive_block(report)
-    assert block.startswith(ADAPTIVE_BEGIN) and block.endswith(ADAPTIVE_END)
-    assert "load average 1.50" in block and "2 CPUs" in block
-    assert block.count("\n|---") == 1 and block.count("\n| ") == 5
-    assert "| 1.00 | 2.00 | 3.00 |" in block
+    A run's measurements and applied commands are replayed into a fresh controller whose
+    updates run on the worker (waiting at a landing step if the worker is late): the
+    landed models and margins are those of the simulated run, bit for bit, and no
+    regression work ran on the loop's thread.
+    """
+    import threading
+
+    import tsctl.identification.identifier as identifier
+
+    est, plant = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    res = tsctl.simulate(_adaptive_lookahead(est), plant, duration=1.0)
+    controller = _adaptive_lookahead(est)
+    controller.reset()
+    loop = threading.get_ident()
+    threads = set()
+    original = identifier.Identifier.catch_up
+
+    def catch_up(self, count=None):
+        threads.add(threading.get_ident())
+        return original(self, count)
+
+    identifier.Identifier.catch_up = catch_up
+    try:
+        with controller.adaptation.threaded(block_late=True):
+            for k, t in enumerate(res.t):
+                controller.step(t, res.q[k], res.v[k])
+                controller.read_back(t, res.q[k], res.v[k], res.u_applied[k])
+    finally:
+        identifier.Identifier.catch_up = original
+    assert threads and loop not in threads
+    got, want = controller.adaptation.record(), res.adaptation
+    for key in ("t", "theta", "margin", "residual"):
+        np.testing.assert_array_equal(got[key], want[key], err_msg=key)

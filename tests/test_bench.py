@@ -85,3 +85,40 @@ def test_stats_of_known_samples():
     s = stats([5.0, 1.0, 3.0, 2.0, 4.0])
     assert (s["median_ns"], s["q1_ns"], s["q3_ns"], s["min_ns"], s["max_ns"]) == (
         3.0, 2.0, 4.0, 1.0, 5.0)
+
+
+def _adaptive_case(median: float, p99: float, update_ms: float, late: int, ratio: float):
+    call = {"median_ns": median, "p99_ns": p99, "max_ns": 2 * p99, "calls": 10}
+    floor = {"median_ns": 2000.0, "p99_ns": 4000.0, "max_ns": 5000.0, "calls": 10}
+    update = {"median_ns": 1e6, "q1_ns": 1e6, "q3_ns": 1e6, "min_ns": 1e6, "max_ns": 2e6,
+              "samples": 3}
+    return {"step": call, "floor": floor, "median_floor_ratio": median / 2000.0,
+            "p99_floor_ratio": p99 / 4000.0, "update_wall": update, "update_cpu": update,
+            "update_wall_max_ns": update_ms * 1e6, "updates": 3, "latency": 8,
+            "late_steps": late, "skipped": 0, "landed": 3, "landing_periods_max": 8 + late,
+            "scenario": {"plain_s": 1.0, "adapt_s": ratio, "ratio": ratio}}
+
+
+def test_adaptive_block_states_each_target_per_environment():
+    """The adaptive block has both environments' figures and each target met or missed."""
+    from benchmarks.adaptive import TARGETS
+    from benchmarks.report import ADAPTIVE_BEGIN, ADAPTIVE_END, adaptive_block, format_adaptive
+
+    report = {"machine": {"loadavg_start": [1.5, 1.0, 1.0], "cpu_count": 2},
+              "targets": TARGETS,
+              "environments": {"default": _adaptive_case(9000.0, 30000.0, 2.0, 0, 1.5),
+                               "OPENBLAS_NUM_THREADS=1": _adaptive_case(20000.0, 60000.0, 4.0,
+                                                                        3, 3.0)}}
+    block = adaptive_block(report)
+    assert block.startswith(ADAPTIVE_BEGIN) and block.endswith(ADAPTIVE_END)
+    assert "load average 1.50" in block and "2 CPUs" in block
+    rows = [line for line in block.splitlines() if line.startswith("| default |")]
+    assert len(rows) == 4 + 7  # four figures, seven targets
+    assert "| default | step + read-back median ≤ 15 µs | 9.00 µs | met |" in block
+    assert ("| OPENBLAS_NUM_THREADS=1 | step + read-back median ≤ 15 µs | 20.00 µs | "
+            "**missed** |") in block
+    assert "| OPENBLAS_NUM_THREADS=1 | the model lands within 10 periods | 8 periods, 3 late " \
+        "steps | **missed** |" in block
+    assert "| default | 8-s Panda scenario with --adapt ≤ 2.5× without | 1.50 s / 1.00 s = " \
+        "1.50× | met |" in block
+    assert format_adaptive(report).count("MISSED") == 6

@@ -77,7 +77,7 @@ def test_filter_keeps_the_equation():
     filt.sample(P_prev, np.zeros((2, 4)), np.zeros(2), np.ones(2, bool))
     for _ in range(20):
         P, G = rng.normal(size=(2, 4)), rng.normal(size=(2, 4))
-        phi = (P - P_prev) / 0.005 + 0.5 * (filt._last[1] + G)
+        phi = (P - P_prev) / 0.005 + 0.5 * (filt._G_last + G)
         rows = filt.sample(P, G, phi @ x, np.array([True, rng.random() > 0.3]))
         P_prev = P
         np.testing.assert_allclose(filt.phi[rows] @ x, filt.y[rows], rtol=1e-12, atol=1e-12)
@@ -311,7 +311,11 @@ def test_adapt_on_a_point_mass_link(tmp_path):
         r, tsctl.Reference(Circle(center=np.zeros(2), radius=0.5, speed=2.0), PaperTiming()))
     controller.adapt()
     res = tsctl.simulate(controller, duration=0.5)
-    assert res.adaptation["theta"].shape[0] == 10
+    # updates start every 50 steps and land `latency` steps later: the 10th, started at
+    # the run's last step, has not landed
+    assert res.adaptation["theta"].shape[0] == 9
+    latency = controller.adaptation.options.latency
+    np.testing.assert_allclose(res.adaptation["t"], (np.arange(1, 10) * 50 + latency) * 1e-3)
     for theta in res.adaptation["theta"]:  # physical: J ⪰ 0 (the prior's is singular)
         for b in range(2):
             assert np.linalg.eigvalsh(pseudo_inertia(theta[10 * b:10 * b + 10])).min() > -1e-12

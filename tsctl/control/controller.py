@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -172,11 +171,20 @@ class Controller(ABC):
         self.reset()
 
     def reset(self) -> None:
-        """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25)."""
-        self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
-        self.diagnostics = Diagnostics(self.estimate.robot.dof)
+        """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25).
+
+        Then an adaptation starts again from the controller's own model
+        (:meth:`tsctl.identification.Adaptation.reset`). Subclasses reset their own state
+        in :meth:`_reset_state`.
+        """
+        self._reset_state()
         if self.adaptation is not None:
             self.adaptation.reset()
+
+    def _reset_state(self) -> None:
+        """The controller's own state at the start of a run (before the adaptation's)."""
+        self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
+        self.diagnostics = Diagnostics(self.estimate.robot.dof)
 
     def adapt(self, options: Any = None) -> None:
         """Identify the plant online and update :attr:`estimate` from it (``--adapt``).
@@ -186,25 +194,35 @@ class Controller(ABC):
         """
         from ..identification import Adaptation
 
-        self.adaptation = Adaptation(self.estimate, self.dt, options, self.model_update_parts)
+        self.adaptation = Adaptation(self.estimate, self.dt, options, self)
+
+    def model_snapshot(self) -> Any:
+        """What :meth:`prepare_model` needs of the controller's state, read in the loop.
+
+        Taken when a model update starts (``None`` here: nothing).
+        """
+        return None
+
+    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
+        """The controller's work for new model parameters, off the control path.
+
+        Called inside a model update (on the worker thread of a real-time loop) with
+        ``theta``, the parameters the model will have (the layout of
+        :func:`tsctl.planning.model_parameters`), ``margin``, the evidence-driven μ
+        (:mod:`tsctl.identification.margin`), and the :meth:`model_snapshot` of the
+        update's start. It must not change anything a step reads: what it returns is
+        given to :meth:`adopt_model` at the update's landing. Nothing here (the model
+        is read afresh every step).
+        """
+        return None
+
+    def adopt_model(self, prepared: Any) -> None:
+        """Swap in what :meth:`prepare_model` returned, at a step boundary (no-op here)."""
+        return None
 
     def model_updated(self, theta: np.ndarray, margin: float) -> None:
-        """Called by the adaptation after it changed :attr:`estimate` (no-op here).
-
-        ``theta``: the parameters now in the model (layout of
-        :func:`tsctl.planning.model_parameters`); ``margin``: the
-        evidence-driven μ (:mod:`tsctl.identification.margin`).
-        """
-        return None  # the model is read afresh every step; nothing is cached here
-
-    def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None] | None:
-        """:meth:`model_updated` for a real-time loop: its work in parts, or ``None``.
-
-        The adaptation runs one part per control step (the estimate takes ``theta``
-        with the last); here :meth:`model_updated` runs at once and ``None`` says so.
-        """
-        self.model_updated(theta, margin)
-        return None
+        """:meth:`prepare_model` and :meth:`adopt_model` at once, with the current state."""
+        self.adopt_model(self.prepare_model(theta, margin, self.model_snapshot()))
 
     def read_back(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """Give an adaptive controller the command applied after the step at ``t``.

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterator
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -159,34 +158,37 @@ class LookaheadController(TrackingGainRows, CompiledController):
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 
-    def model_updated(self, theta: np.ndarray, margin: float) -> None:
-        r"""Refresh the viable set for the new parameters ``theta`` and margin μ (adaptation).
+    def model_snapshot(self) -> float:
+        """:math:`\\sigma` now: where a receding horizon's refresh starts."""
+        return float(self.state[LK.SIGMA_STATE])
 
-        With a ``horizon``, only :math:`[\sigma, \sigma + h]` (receding horizon).
+    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
+        r"""The viable set for the new parameters ``theta`` and margin μ, not yet in use.
+
+        With a ``horizon``, only :math:`[\sigma, \sigma + h]` from the snapshot's
+        :math:`\sigma` (receding horizon). Computed into spare arrays
+        (:meth:`~tsctl.planning.ViableSet.prepare`): the steps keep the set in use until
+        :meth:`adopt_model`.
         """
-        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
-        self.viable.refresh(theta, margin, window)
-        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
+        sigma = self.model_snapshot() if snapshot is None else float(snapshot)
+        window = None if self.horizon is None else (sigma, self.horizon)
+        return self.viable.prepare(theta, margin, window), float(margin), \
+            np.array(theta, dtype=float)
+
+    def adopt_model(self, prepared: Any) -> None:
+        """Use the viable set of :meth:`prepare_model` from the next step on (a swap)."""
+        viable, margin, theta = prepared
+        self.viable.adopt(viable)
+        self.margin, self._theta = margin, theta
         self._refreshed = True
 
-    def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None]:
-        """:meth:`model_updated` in parts, one per control step.
-
-        The viable set's rows in slices, then its pass
-        (:meth:`~tsctl.planning.ViableSet.refresh_parts`).
-        """
-        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
-        yield from self.viable.refresh_parts(theta, margin, window)
-        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
-        self._refreshed = True
-
-    def reset(self) -> None:
+    def _reset_state(self) -> None:
         r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`.
 
         A viable set refreshed by :meth:`model_updated` returns to the one of the model
         the controller was built with, so that a run does not depend on the one before.
         """
-        super().reset()
+        super()._reset_state()
         if getattr(self, "_refreshed", False):
             theta, margin = self._initial
             self.viable.refresh(theta, margin)
@@ -234,10 +236,12 @@ class LookaheadController(TrackingGainRows, CompiledController):
 
         Called by :meth:`step_into` once :math:`\sigma` is within :math:`h/2` of the window's
         end, where the set is 0 (at rest): without it the reference would brake to rest
-        there whenever model updates stop. It costs one refresh of the window.
+        there whenever model updates stop. It costs one refresh of the window, in the
+        step (into new arrays, so that a model update preparing its set meanwhile is
+        not disturbed).
         """
         window = (self.state[LK.SIGMA_STATE], cast(float, self.horizon))
-        self.viable.refresh(self._theta, None, window)
+        self.viable.adopt(self.viable.prepare(self._theta, None, window, spare=False))
 
     def _hold(self, q: np.ndarray, v: np.ndarray, s: float, u: np.ndarray, q_ref: np.ndarray,
               v_ref: np.ndarray) -> None:

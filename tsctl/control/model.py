@@ -4,6 +4,12 @@ The controllers reach the model only through :class:`EstimatedModel`: RNEA, CRBA
 friction of the estimate :math:`\\hat M, \\hat C\\dot q, \\hat g, \\hat F_v, \\hat f_c`.
 Replacing its :attr:`robot`, or :meth:`EstimatedModel.set_parameters` (the adaptive
 law of :mod:`tsctl.identification`), changes the model the next step uses.
+
+An adaptive model changes in two halves, so that a real-time loop never waits for it:
+:meth:`EstimatedModel.prepare_parameters` writes new parameters into a spare copy of
+the Pinocchio model (on the model update's worker, while the loop steps on the model in
+use) and :meth:`EstimatedModel.adopt` makes that copy the model in use (in the loop, at
+a step boundary: a swap of references).
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import ConfigError
 from ..robot import Robot
 from ..robot.friction import Friction
 from .kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
@@ -27,6 +34,7 @@ class EstimatedModel:
 
     def __init__(self, robot: Robot) -> None:
         self._owned = False
+        self._spares: list[tuple[pin.Model, np.ndarray]] = []  # models and rows not in use
         self.robot = robot
 
     @property
@@ -38,6 +46,7 @@ class EstimatedModel:
     def robot(self, robot: Robot) -> None:
         self._robot = robot
         self.model = robot.model.copy() if self._owned else robot.model
+        self._spares = []
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
         self.friction = fr = robot.friction
@@ -58,21 +67,47 @@ class EstimatedModel:
         self._owned = True
         self.robot = self._robot
 
-    def set_parameters(self, theta: np.ndarray, friction: Friction | None = None) -> None:
-        """Set every body's inertia of :attr:`model` from θ in place, and the friction.
+    def prepare_parameters(self, theta: np.ndarray, friction: Friction | None = None
+                           ) -> tuple[pin.Model, np.ndarray, Friction]:
+        """A model with the parameters θ and ``friction``, not yet in use (for :meth:`adopt`).
 
         θ holds 10 dynamic parameters per body in Pinocchio's order (m, m·c, inertia
-        about the joint frame; ``pin.Inertia.FromDynamicParameters``). Call
-        :meth:`own_model` first. Takes effect at the next call of every method.
+        about the joint frame; ``pin.Inertia.FromDynamicParameters``); ``friction``
+        ``None`` keeps the current one. Writes a spare copy of the model, never the one
+        in use, so it may run on another thread while the loop steps. Call
+        :meth:`own_model` first.
         """
-        model = self.model
+        if not self._owned:
+            raise ConfigError("call own_model() before changing the estimate's parameters")
+        try:
+            model, rows = self._spares.pop()
+        except IndexError:  # a second buffer, made once
+            model, rows = self.model.copy(), self.kernel_model.copy()
         for i in range(1, model.njoints):
             model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
-        if friction is not None:
-            self.friction = friction
-            self.kernel_model[VISCOUS] = friction.viscous
-            self.kernel_model[COULOMB_POSITIVE] = friction.coulomb_positive
-            self.kernel_model[COULOMB_NEGATIVE] = friction.coulomb_negative
+        friction = self.friction if friction is None else friction
+        rows[:] = self.kernel_model
+        rows[VISCOUS] = friction.viscous
+        rows[COULOMB_POSITIVE] = friction.coulomb_positive
+        rows[COULOMB_NEGATIVE] = friction.coulomb_negative
+        return model, rows, friction
+
+    def adopt(self, prepared: tuple[pin.Model, np.ndarray, Friction]) -> None:
+        """Use a model of :meth:`prepare_parameters` from the next call on (a swap).
+
+        The model in use until now becomes the spare the next preparation writes.
+        """
+        model, rows, friction = prepared
+        self._spares.append((self.model, self.kernel_model))
+        self.model, self.kernel_model, self.friction = model, rows, friction
+
+    def set_parameters(self, theta: np.ndarray, friction: Friction | None = None) -> None:
+        """Set every body's inertia from θ, and the friction, now.
+
+        :meth:`prepare_parameters` and :meth:`adopt` at once; takes effect at the next
+        call of every method.
+        """
+        self.adopt(self.prepare_parameters(theta, friction))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""

@@ -153,8 +153,7 @@ class StateObserver:
         # the commands of the last d + 1 periods, oldest first: u_{k-d-1}, ..., u_{k-1}
         self.commands = np.zeros((self.delay + 1, n))
         self.k = 0  # periods seen
-        self._data = None
-        self._model = None
+        self._datas: dict[int, tuple[pin.Model, pin.Data]] = {}  # per model in use
         self._tau = np.empty(n)  # the torque of each prediction
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -165,11 +164,15 @@ class StateObserver:
         (:func:`observer_torque`).
         """
         m = self.estimate
-        if m.model is not self._model:  # a new robot or model (adaptation): new data
-            self._model, self._data = m.model, m.model.createData()
+        model = m.model
+        entry = self._datas.get(id(model))
+        if entry is None or entry[0] is not model:  # a new robot or model: its data, once
+            if len(self._datas) >= 4:  # an adaptive model alternates between two buffers
+                self._datas.clear()
+            entry = self._datas[id(model)] = (model, model.createData())
         tau = self._tau
         observer_torque(u, v, m.robot.command_gain, m.kernel_model, tau)
-        return pin.aba(m.model, self._data, m.pin_q(q), v, tau)
+        return pin.aba(model, entry[1], m.pin_q(q), v, tau)
 
     def _advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:

@@ -1,31 +1,44 @@
-"""Adaptation: the identifier inside a controller, updating its estimated model.
+"""Adaptation: the identifier beside a controller, updating its estimated model.
 
-A controller with an :class:`Adaptation` (``controller.adapt()``) owns its identifier:
-after each step it is given the command the actuator applied (as a real controller
-reads back its D/A output) with the measurement of that step, and every
-``update_period`` seconds the controller's :class:`~tsctl.control.EstimatedModel`
-takes the identified parameters, the posterior's physical mode (:mod:`.constrained`),
-once the evidence supports it (:meth:`.MarginRule.trusted`): M̂, Ĉq̇ + ĝ, the friction
-and so β1, β2 (18)-(19) follow the identified model from the next step on.
+A controller with an :class:`Adaptation` (``controller.adapt()``) owns its identifier.
+After each step the loop gives it the command the actuator applied (as a real
+controller reads back its D/A output) with the measurement of that step
+(:meth:`Adaptation.observe`): a copy into a ring buffer, the only work on the control
+path. Every ``update_period`` seconds a model update starts, off the control path
+(:mod:`.updater`): the samples taken since the last one (:meth:`.Identifier.catch_up`),
+the posterior's physical mode (:mod:`.constrained`), the evidence
+(:meth:`.MarginRule.trusted`, :mod:`.margin`) and, when the model or the margin
+changed, the controller's own preparation (a look-ahead controller's viable set,
+:meth:`tsctl.control.Controller.prepare_model`). The update that starts at step k lands
+at step ``k + latency`` (:attr:`AdaptationOptions.latency`): the estimate's
+:class:`~tsctl.control.EstimatedModel` and the controller swap in what was prepared
+(M̂, Ĉq̇ + ĝ, the friction, and so β1, β2 (18)-(19) follow the identified model from the
+next step on). In a simulation the update runs when it starts and waits for its
+landing step, so that every run is deterministic and uses each model when a real-time
+loop, whose update runs on a worker thread (:meth:`Adaptation.threaded`), would.
 :attr:`margin` is the evidence-driven margin (:mod:`.margin`) a look-ahead plan uses;
-:meth:`record` returns the history.
+:meth:`record` returns the history of the landed updates.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Generator, Iterator
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from .checks import number
-from .constrained import ConstrainedMode, drain
+from .constrained import ConstrainedMode
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
 from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
+from .updater import InlineUpdater, ThreadedUpdater, realtime_thread_settings
 
 MARGIN_STEP = 0.005  # smallest change of the margin passed on to the controller
+DEFAULT_LATENCY = 8  # [periods] from a model update's start to its landing (performance.md)
 
 
 @dataclass(frozen=True)
@@ -36,6 +49,12 @@ class AdaptationOptions:
     ----------
     update_period:
         Time between model updates [s].
+    latency:
+        Control periods from an update's start to its landing, the step after which the
+        new model is used (a whole number, less than the update period's steps). The
+        default, 8 ms at 1 kHz, covers a whole update of the Panda's model with its
+        viable set on a worker thread beside the loop, more than twice over
+        (``docs/performance.md``).
     identification:
         The identifier's settings.
     margin:
@@ -43,11 +62,13 @@ class AdaptationOptions:
     """
 
     update_period: float = 0.05
+    latency: int = DEFAULT_LATENCY
     identification: IdentificationOptions = field(default_factory=IdentificationOptions)
     margin: MarginRule = field(default_factory=MarginRule)
 
     def __post_init__(self) -> None:
         number("update_period [s]", self.update_period, 0.0, low_open=True)
+        number("adaptation latency [periods]", self.latency, 0.0, integer=True)
         if not isinstance(self.identification, IdentificationOptions):
             raise ConfigError(f"identification must be an IdentificationOptions, got "
                               f"{type(self.identification).__name__}")
@@ -55,8 +76,33 @@ class AdaptationOptions:
             raise ConfigError(f"margin must be a MarginRule, got {type(self.margin).__name__}")
 
 
+@dataclass
+class _Update:
+    """What one model update computed, to be swapped in at its landing step."""
+
+    land: int  # the observe() count at which it lands
+    theta: np.ndarray  # [θ; θ_f] in use after it
+    estimate: Any  # EstimatedModel.prepare_parameters(...) or None (the model stays)
+    controller: Any  # the controller's prepare_model(...) or None (not told)
+    told: bool
+    margin: float
+    trusted: bool
+    residual: np.ndarray
+    std: np.ndarray
+
+
+@dataclass
+class _Evidence:
+    """The update's own state, carried from one update to the next (the worker's side)."""
+
+    margin: float
+    trusted: bool = False
+    applied: np.ndarray | None = None  # the identified x in the model, if any
+    notified: float | None = None  # μ the controller was last told by an update
+
+
 class Adaptation:
-    """The identifier of a controller's estimate and its update schedule.
+    r"""The identifier of a controller's estimate and its update schedule.
 
     Parameters
     ----------
@@ -67,26 +113,26 @@ class Adaptation:
         Control period [s].
     options:
         See :class:`AdaptationOptions`.
-    on_update:
-        Called as ``on_update(x, margin)`` whenever the model or the margin changed,
-        from the first trusted model on (a viable set must follow the model the
-        controller uses: a stale set makes the look-ahead bound conflict with the
-        torque bounds); with
-        :math:`x = [\theta; F_v; f_c^+; f_c^-]` the parameters now in the model (the layout
-        of :func:`tsctl.planning.viable.dynamic_parameters`) and the margin μ; a
-        look-ahead controller refreshes its viable set there.
+    controller:
+        The controller whose plan follows the model (``None``: none):
+        ``prepare_model(x, margin, snapshot)`` runs inside the update, whenever the
+        model or the margin changed and from the first trusted model on (a viable set
+        must follow the model the controller uses: a stale set makes the look-ahead
+        bound conflict with the torque bounds), and ``adopt_model(prepared)`` at its
+        landing; ``model_snapshot()`` is read in the loop when the update starts; with
+        :math:`x = [\theta; F_v; f_c^+; f_c^-]` the parameters in the model (the layout
+        of :func:`tsctl.planning.viable.model_parameters`) and the margin μ. At
+        :meth:`reset` the controller is told its own model and the low margin.
     """
 
     def __init__(self, estimate, dt: float,  # type: ignore[no-untyped-def]
-                 options: AdaptationOptions | None = None,
-                 on_update: Callable[[np.ndarray, float], Iterator[None] | None] | None = None
-                 ) -> None:
+                 options: AdaptationOptions | None = None, controller: Any = None) -> None:
         if options is not None and not isinstance(options, AdaptationOptions):
             raise ConfigError(f"adaptation options must be an AdaptationOptions, got "
                               f"{type(options).__name__}")
         self.options = o = options or AdaptationOptions()
         estimate.own_model()
-        self.estimate, self.dt, self.on_update = estimate, dt, on_update
+        self.estimate, self.dt, self.controller = estimate, dt, controller
         robot = estimate.robot
         self.identifier = Identifier(robot, dt, o.identification)
         self.theta0 = dynamic_parameters(robot.model)
@@ -95,137 +141,166 @@ class Adaptation:
         masses = np.maximum(self.theta0[::BODY], 1e-3 * self.theta0[::BODY].max())
         self.eps = 1e-6 * masses  # smallest pseudo-inertia eigenvalue kept [kg·m²]
         self.every = max(1, int(round(o.update_period / dt)))
+        if o.latency >= self.every:
+            raise ConfigError(f"adaptation latency ({o.latency} periods) must be shorter "
+                              f"than the update period ({self.every} periods): an update "
+                              "lands before the next one starts")
         est = self.identifier.estimator
         self.mode = ConstrainedMode(est.x0, est.scale, self.identifier.inertial, self.eps)
+        self.updater: InlineUpdater | ThreadedUpdater = InlineUpdater()
+        self._block_late = False
         self.reset()
 
     def reset(self) -> None:
-        """The estimate's own parameters again, the identifier at its prior."""
+        """The estimate's own parameters again, the identifier at its prior.
+
+        The controller is told its own model and the low margin at once, before any step.
+        """
         self.estimate.set_parameters(self.theta0, self.friction0)
         self.identifier.reset()
         self.mode.reset()
-        self.margin = self.options.margin.low
-        self.trusted = False
-        self.theta = np.r_[self.theta0, friction_parameters(self.friction0)]  # in use
-        self._applied: np.ndarray | None = None  # the identified x in the model, if any
-        self._notified: float | None = None  # μ of the last on_update
-        self._k = 0
-        # the update under way; at first: the controller told the low margin
-        self._job: Generator[None, None, None] | None = self._start()
+        low = self.options.margin.low
+        self._evidence = _Evidence(margin=low)
+        self.margin, self.trusted = low, False  # in use: what the last landing brought
+        self.theta = np.r_[self.theta0, friction_parameters(self.friction0)]
+        self._k = 0  # observe() calls so far
+        self._pending: int | None = None  # landing count of the update under way
+        self.updater.poll()  # drop a result of the run before
+        self.late = 0  # steps an update landed after its landing step (threaded loop)
+        self.skipped = 0  # updates not started: the last one had not landed yet
         self._log: dict[str, list] = {k: [] for k in ("t", "theta", "residual", "std",
                                                       "margin")}
+        c = self.controller
+        if c is not None:
+            c.adopt_model(c.prepare_model(self.theta, low, c.model_snapshot()))
 
     def observe(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """After the step at ``t``: its measurement and the command applied since.
 
-        A model update due now starts here and runs in parts, one per step
-        (:meth:`phases`), so that no step pays for a whole update.
+        Pushes them to the identifier; every ``update_period`` starts a model update
+        (:mod:`.updater`), and lands the one under way at its landing step. ``v`` is not
+        used (the identifier fits the measured q itself).
         """
-        self.identifier.observe(q, v, u_applied)  # at most a part of a sample
+        self.identifier.push(q, u_applied)
         self._k += 1
         if self._k % self.every == 0:
-            if self._job is not None:  # the last update is still running: finish it
-                drain(self._job)
-            self._job = self.phases(t + self.dt)
-        if self._job is not None:
-            try:
-                next(self._job)
-            except StopIteration:
-                self._job = None
+            if self._pending is None:
+                self._start()
+            else:
+                self.skipped += 1
+        if self._pending is not None and self._k >= self._pending:
+            self._land()
 
-    def _start(self) -> Generator[None, None, None]:
-        """Tell the controller its model and the low margin :math:`\\mu_{min}` (in parts).
+    def _start(self) -> None:
+        """Start the update of this step (``t``): the job and its landing count."""
+        land = self._k + self.options.latency
+        count = self.identifier.count
+        c = self.controller
+        snapshot = c.model_snapshot() if c is not None else None
+        self._pending = land
+        self.updater.submit(lambda: self.compute(land, count, snapshot))
 
-        So that a plan made from the controller's own estimate (a look-ahead
-        controller's viable set, built at its own margin) uses the margin of a model
-        without evidence from the first steps on, as the records say.
+    def _land(self) -> None:
+        """Swap in the update under way if it is done (else wait a step: ``late``)."""
+        updater = self.updater
+        if self._block_late and isinstance(updater, ThreadedUpdater):
+            updater.wait()
+        ready, update = updater.poll()
+        if not ready:
+            self.late += 1
+            return
+        self._pending = None
+        self.apply(update)
+
+    def compute(self, land: int, count: int, snapshot: Any = None) -> _Update:
+        """One model update from the pushes up to ``count`` (the worker's side).
+
+        The samples due (:meth:`.Identifier.catch_up`), x̂, its physical mode, the
+        evidence and, if the model or the margin changes, what the estimate and the
+        controller prepare from them. Nothing the loop uses changes here.
         """
-        if self.on_update is not None:
-            parts = self.on_update(self.theta, self.margin)
-            if parts is not None:
-                yield
-                yield from _until_last(parts)
-
-    def update(self, t: float) -> None:
-        """A whole model update at once (:meth:`phases`, drained)."""
-        drain(self.phases(t))
-
-    def phases(self, t: float) -> Generator[None, None, None]:
-        """Solve x̂, take its physical mode, use it if trusted, and log; in parts.
-
-        Yields between the parts: the solve, each trial of the physical mode's iteration
-        (:meth:`.ConstrainedMode.steps`), the evidence, then each part of the
-        controller's update (``on_update`` may return a generator, e.g. a viable set
-        refreshed in parts). The estimate takes the new parameters in the same part as
-        the controller's last one, so that the model and what was computed from it
-        change at the same step.
-        """
-        ident, rule = self.identifier, self.options.margin
+        ident, rule, ev = self.identifier, self.options.margin, self._evidence
         est = ident.estimator
+        ident.catch_up(count)
         z_hat = (est.solve() - est.x0) / est.scale
-        yield
-        x = yield from self.mode.steps(z_hat, est.information())  # physical posterior mode
-        yield
+        x = self.mode.solve(z_hat, est.information())  # the physical posterior mode
         std = ident.prediction_std()
         limit = self.torque_limit
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
         noise = ident.noise_rms()  # the part of it the measurement noise explains
         rows, moving = ident.rows_per_joint, ident.recent_rows() > 0
-        self.trusted = rule.trusted(residual, limit, rows, noise, std,
-                                    self._applied is not None, moving)
-        margin = rule.margin(std, residual, limit, rows, noise, moving) \
-            if self.trusted else rule.low
-        margin = min(margin, self.margin + rule.rise * self.options.update_period)
-        moved = self.trusted
-        friction = None
-        if moved:
+        trusted = rule.trusted(residual, limit, rows, noise, std, ev.applied is not None,
+                               moving)
+        margin = rule.margin(std, residual, limit, rows, noise, moving) if trusted \
+            else rule.low
+        margin = min(margin, ev.margin + rule.rise * self.options.update_period)
+        theta, prepared = self.theta, None
+        if trusted:
             friction = friction_from(x[ident.inertial:]) if ident.known_friction is None \
                 else None
-            self.theta = np.r_[x[:ident.inertial],
-                               friction_parameters(friction or self.estimate.friction)]
-            self._applied = x
-        if self._applied is None:  # no model identified yet: the controller's own
-            self.margin = margin
-        elif moved or self._notified is None or abs(margin - self._notified) > MARGIN_STEP:
-            self.margin = self._notified = margin
-            if self.on_update is not None:
-                parts = self.on_update(self.theta, self.margin)
-                if parts is not None:
-                    yield
-                    yield from _until_last(parts)
-        if moved:
-            self.estimate.set_parameters(x[:ident.inertial], friction)
-        self._log_update(t, residual, std)
+            theta = np.r_[x[:ident.inertial],
+                          friction_parameters(friction or self.estimate.friction)]
+            ev.applied = x
+            prepared = self.estimate.prepare_parameters(x[:ident.inertial], friction)
+        told, plan = False, None
+        if ev.applied is None:  # no model identified yet: the controller's own
+            ev.margin = margin
+        elif trusted or ev.notified is None or abs(margin - ev.notified) > MARGIN_STEP:
+            ev.margin = ev.notified = margin
+            told = True
+            if self.controller is not None:
+                plan = self.controller.prepare_model(theta, margin, snapshot)
+        ev.trusted = trusted
+        return _Update(land, theta, prepared, plan, told, ev.margin, trusted, residual, std)
 
-    def _log_update(self, t: float, residual: np.ndarray, std: np.ndarray) -> None:
+    def apply(self, update: _Update) -> None:
+        """Land ``update``: the estimate and the controller swap in what it prepared."""
+        if update.estimate is not None:
+            self.estimate.adopt(update.estimate)
+        if update.told and self.controller is not None:
+            self.controller.adopt_model(update.controller)
+        self.theta, self.margin, self.trusted = update.theta, update.margin, update.trusted
         log = self._log
-        log["t"].append(t)
-        log["theta"].append(self.theta)
-        log["residual"].append(residual)
-        log["std"].append(std)
-        log["margin"].append(self.margin)
+        log["t"].append(self._k * self.dt)  # the model is used from the next step on
+        log["theta"].append(update.theta)
+        log["residual"].append(update.residual)
+        log["std"].append(update.std)
+        log["margin"].append(update.margin)
+
+    def update(self, t: float | None = None) -> None:
+        """A whole model update now, landed at once (``t`` is not used)."""
+        c = self.controller
+        self.apply(self.compute(self._k, self.identifier.count,
+                                c.model_snapshot() if c is not None else None))
+
+    @contextlib.contextmanager
+    def threaded(self, block_late: bool = False) -> Iterator[Adaptation]:
+        """Run the model updates on a worker thread while the block runs (a real-time loop).
+
+        The updates land as in a simulation, at ``k + latency``, when done by then; one
+        that is not waits a step at a time (counted in :attr:`late`), never blocking the
+        loop, unless ``block_late`` (a replay test: the loop waits for it). With
+        :func:`.updater.realtime_thread_settings` around it.
+        """
+        worker = ThreadedUpdater()
+        self.updater, self._block_late = worker, block_late
+        try:
+            with realtime_thread_settings():
+                yield self
+        finally:
+            worker.close()
+            self.updater, self._block_late = InlineUpdater(), False
+            self._pending = None
 
     def record(self) -> dict[str, np.ndarray]:
-        """History at the update times.
+        """History at the landing times.
 
-        ``t`` (K,) [s], ``theta`` (K, 10·nb + 3n): θ as the model used it (projected)
-        and the friction, ``residual`` and ``std`` (K, n) [N·m], ``margin`` (K,). An
-        update still under way is finished first.
+        ``t`` (K,) [s] (from when each model is used), ``theta`` (K, 10·nb + 3n): θ as
+        the model used it (projected) and the friction, ``residual`` and ``std`` (K, n)
+        [N·m], ``margin`` (K,).
         """
-        if self._job is not None:
-            drain(self._job)
-            self._job = None
         n, p = self.identifier.n, self.identifier.inertial + 3 * self.identifier.n
         shapes = {"t": (0,), "theta": (0, p), "residual": (0, n), "std": (0, n),
                   "margin": (0,)}
         return {k: np.array(v, dtype=float) if v else np.zeros(shapes[k])
                 for k, v in self._log.items()}
-
-
-def _until_last(parts: Iterator[object]) -> Generator[None, None, None]:
-    """Run ``parts``, yielding between them but not after the last.
-
-    What follows the last part so runs in the same step.
-    """
-    for _ in parts:
-        yield

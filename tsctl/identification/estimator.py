@@ -18,13 +18,16 @@ symmetry over many updates. Forgetting (:math:`\\rho < 1`) discounts only the da
 the prior's information stays, so a direction the motion never excites keeps its prior
 value and variance instead of drifting or blowing up (the "unidentifiable" directions,
 e.g. 14 of 20 on the horizontal 2-DOF arm). The estimate is solved (Cholesky) only
-when asked, at the model update rate.
+when asked, at the model update rate. The arithmetic is the compiled, BLAS-free one of
+:mod:`.kernels` (the same bits on every CPU, no thread pool); :math:`\\Lambda_d` is kept
+as its lower triangle.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+
+from . import kernels as K
 
 
 class ParameterEstimator:
@@ -51,35 +54,35 @@ class ParameterEstimator:
     def reset(self) -> None:
         """Back to the prior."""
         p = self.x0.size
-        self.info = np.zeros((p, p))  # Λ_d
+        self._info = np.zeros((p, p))  # Λ_d, lower triangle
         self.eta = np.zeros(p)
         self.rows = 0
         self.x = self.x0.copy()
-        self._factor: tuple[np.ndarray, bool] | None = None
+        self._L = np.zeros((p, p))  # the factor of Λ at the last solve
+        self._solved = False
+        self._work = np.empty(p)
+
+    @property
+    def info(self) -> np.ndarray:
+        r""":math:`\Lambda_d`, the data's information (normalised), symmetric (a copy)."""
+        low = np.tril(self._info)
+        return low + np.tril(low, -1).T
 
     def add(self, phi: np.ndarray, y: np.ndarray, rows: np.ndarray) -> None:
         """Accumulate the rows ``rows`` (bool mask) of (Φ, y)."""
-        if not rows.any():
-            return
-        if not rows.all():
-            phi, y, noise = phi[rows], y[rows], self.noise[rows]
-        else:
-            noise = self.noise
-        a = phi * self.scale
-        a /= noise[:, None]
-        b = (y - phi @ self.x0) / noise
-        if self.forgetting < 1.0:
-            self.info *= self.forgetting
-            self.eta *= self.forgetting
-        self.info += a.T @ a
-        self.eta += a.T @ b
-        self.rows += int(rows.sum())
+        self.rows += K.add_rows(self._info, self.eta, np.ascontiguousarray(phi, dtype=float),
+                                np.ascontiguousarray(y, dtype=float),
+                                np.ascontiguousarray(rows, dtype=np.bool_), self.scale,
+                                np.ascontiguousarray(self.noise, dtype=float), self.x0,
+                                self.forgetting, self._work)
 
     def solve(self) -> np.ndarray:
         """The posterior mean x̂ (also kept as :attr:`x`)."""
-        lam = self.info + np.eye(self.x0.size)
-        self._factor = cho_factor(lam, lower=True, check_finite=False)
-        z = cho_solve(self._factor, self.eta, check_finite=False)
+        z = np.empty(self.x0.size)
+        if not K.posterior_mean(self._info, self.eta, self._L, z):
+            raise FloatingPointError("the posterior information is not positive definite "
+                                     "(a NaN or infinite row reached the estimator)")
+        self._solved = True
         self.x = self.x0 + self.scale * z
         return self.x
 
@@ -88,17 +91,19 @@ class ParameterEstimator:
         return self.info + np.eye(self.x0.size)
 
     def prediction_std(self, phi: np.ndarray) -> np.ndarray:
-        """Posterior standard deviation of each row of Φx [N·m], at the last solve.
+        r"""Posterior standard deviation of each row of Φx [N·m], at the last solve.
 
-        :math:`\\sqrt{\\mathrm{diag}(\\Phi S \\Lambda^{-1} S \\Phi^T)}`, S = diag(s).
+        :math:`\sqrt{\mathrm{diag}(\Phi S \Lambda^{-1} S \Phi^T)}`, S = diag(s).
         """
-        a = phi * self.scale
-        if self._factor is None:
-            return np.sqrt(np.einsum("ij,ij->i", a, a))
-        w = cho_solve(self._factor, a.T, check_finite=False)
-        return np.sqrt(np.maximum(np.einsum("ij,ji->i", a, w), 0.0))
+        phi = np.ascontiguousarray(phi, dtype=float)
+        out = np.empty(phi.shape[0])
+        if self._solved:
+            K.prediction_std(self._L, phi, self.scale, self._work, out)
+        else:
+            K.prior_std(phi, self.scale, out)
+        return out
 
     def covariance(self) -> np.ndarray:
         """Posterior covariance of x at the last solve."""
-        lam = self.info + np.eye(self.x0.size)
+        lam = self.information()
         return self.scale[:, None] * np.linalg.inv(lam) * self.scale[None, :]

@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from .kernels import filter_rows
+
 
 class MomentumFilter:
     """Turns samples of :math:`(P, G)` and the applied torque into filtered rows.
@@ -51,7 +53,9 @@ class MomentumFilter:
 
     def reset(self) -> None:
         """Forget every sample; each row restarts."""
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._has_last = False
+        self._P_last = np.zeros((self.n, self.p))  # (P, G) of the last sample (copies)
+        self._G_last = np.zeros((self.n, self.p))
         self.phi = np.zeros((self.n, self.p))  # F[Φ]
         self.y = np.zeros(self.n)  # F[y]
         self.started = np.zeros(self.n, dtype=bool)
@@ -63,21 +67,13 @@ class MomentumFilter:
         ``tau_mean`` is the mean applied torque over the interval, ``valid`` whether
         each joint's row holds over it; the first sample only starts the filter.
         """
-        last, self._last = self._last, (P, G)
-        if last is None:
-            return np.zeros(self.n, dtype=bool)
-        phi = (P - last[0]) / self.period + 0.5 * (last[1] + G)
-        a = self.a
-        if valid.all() and self.started.all():  # the usual case, without masks
-            self.phi *= a
-            self.phi += (1.0 - a) * phi
-            self.y *= a
-            self.y += (1.0 - a) * tau_mean
+        if not self._has_last:
+            out = np.zeros(self.n, dtype=bool)
         else:
-            fresh = valid & ~self.started
-            keep = valid & self.started
-            self.phi[fresh], self.y[fresh] = phi[fresh], tau_mean[fresh]
-            self.phi[keep] = a * self.phi[keep] + (1.0 - a) * phi[keep]
-            self.y[keep] = a * self.y[keep] + (1.0 - a) * tau_mean[keep]
-        self.started = valid.copy()
-        return valid
+            filter_rows(P, G, self._P_last, self._G_last, np.ascontiguousarray(tau_mean),
+                        np.ascontiguousarray(valid), self.started, self.a, self.period,
+                        self.phi, self.y)
+            out = valid.copy()
+        self._P_last[:], self._G_last[:] = P, G
+        self._has_last = True
+        return out

@@ -1,7 +1,8 @@
 """The online identifier: measured q and the applied command in, x̂ out.
 
-Each control step it is given what a real controller has: the measured q of the step
-and the command the actuator delivered over the period that followed,
+Each control step the loop gives it what a real controller has (:meth:`Identifier.push`,
+a copy into a ring buffer, the only part on the control path): the measured q of the
+step and the command the actuator delivered over the period that followed,
 :math:`\\tau = K\\,\\mathrm{sat}(u)` (27) read back from the D/A. It does not use the
 controller's velocity estimate (lagged by its filter, noisy from the quantised q): not
 being in the control path, it works ``h`` steps in the past, where a centred local
@@ -9,32 +10,37 @@ polynomial fit (Savitzky-Golay, :mod:`.smoothing`) of the measured q over
 :math:`[k - 2h, k]` gives :math:`q` and :math:`\\dot q` at :math:`k - h` without lag.
 The measurement is ``delay`` periods old (:class:`tsctl.simulation.Sensing`), so the
 sample of measurement index :math:`k - h` is the plant at step :math:`k - h - d`, and
-its torques are the commands applied then. Every ``decimation`` steps it evaluates the
+its torques are the commands applied then. Every ``decimation`` steps is a sample:
+:meth:`Identifier.catch_up`, off the control path (on the model update's worker,
+:mod:`.updater`), takes every sample due since its last call, in order: it evaluates the
 momentum regressors (:mod:`.regressor`) there, adds a filtered row per joint
 (:mod:`.filter`) to the estimator (:mod:`.estimator`), and keeps the last ``WINDOW``
 samples' rows, on which :meth:`Identifier.residual_rms` tells how well a parameter
 vector explains the recent measurements and :meth:`Identifier.noise_rms` how much of
-that the measurement noise explains.
+that the measurement noise explains. Which steps are samples, and what each sees, depend
+on the pushes only, not on when :meth:`~Identifier.catch_up` runs: the samples, and so
+every estimate, are the same whether it runs at every step or every 50.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from ..robot import Robot
+from . import kernels as K
 from .checks import number
 from .estimator import ParameterEstimator
 from .filter import MomentumFilter
 from .parameters import dynamic_parameters, friction_parameters, prior_scale
-from .regressor import MomentumRegressor, friction_regressor
+from .regressor import MomentumRegressor
 from .smoothing import LocalFit
 
 WINDOW = 50  # samples kept for the residual test (0.25 s at 200 Hz)
+LOG_SLACK = 1024  # [steps] pushes the ring buffer holds beyond a sample's span (1 s at 1 kHz)
 
 
 @dataclass(frozen=True)
@@ -111,10 +117,10 @@ def row_noise_gain(c1: np.ndarray, decimation: int, a: float, period: float
     for m in range(terms):
         start = length - diff.size - m * decimation
         g[start:start + diff.size] += (1.0 - a) * a ** m * diff
-    norm2 = float(g @ g)
-    rho = [float(g[:-lag * decimation] @ g[lag * decimation:]) / norm2
+    norm2 = K.dot(g, g)
+    rho = [K.dot(g[:-lag * decimation], g[lag * decimation:]) / norm2
            for lag in range(1, length // decimation)]
-    return math.sqrt(norm2), max(1.0, 1.0 + 2.0 * sum(rho))
+    return math.sqrt(norm2), max(1.0, 1.0 + 2.0 * math.fsum(rho))
 
 
 class Identifier:
@@ -175,103 +181,111 @@ class Identifier:
         self.delay, self.lead = int(delay), float(lead)
         weights = np.ones(self.decimation + 1)
         weights[0], weights[-1] = 0.5 - lead, 0.5 + lead
-        self.torque_kernel = np.convolve(self.fit.kernel, weights) / self.decimation
-        if hasattr(self, "_u"):
+        self.torque_kernel = K.convolve(self.fit.kernel, weights) / self.decimation
+        # a sample at push count c reads q[c - size, c) and u[c - 1 - d - K, c - 1 - d)
+        self.span = max(self.fit.size, self.torque_kernel.size + self.delay + 1)
+        if hasattr(self, "_q_log"):
             self.reset()
 
     def reset(self) -> None:
         """Back to the prior, no samples."""
         self.estimator.reset()
         self.filter.reset()
-        self.fit.reset()
-        self._u = np.zeros((self.torque_kernel.size + self.delay + 1, self.n))
-        self._last_min = np.full(self.n, -np.inf)  # min of sign·q̇ over the last window
-        self._last_sign = np.ones(self.n)
-        self._friction_last = np.zeros(self.n)
-        p = self.estimator.x0.size
-        self._phi = np.zeros((WINDOW, self.n, p))  # the last WINDOW samples' rows
-        self._y = np.zeros((WINDOW, self.n))
-        self._rows = np.zeros((WINDOW, self.n), dtype=bool)
-        self._noise = np.zeros((WINDOW, self.n))  # the rows' measurement-noise std [N·m]
+        n, p = self.n, self.estimator.x0.size
+        size = self.span + LOG_SLACK
+        self._q_log, self._u_log = np.zeros((size, n)), np.zeros((size, n))
+        self.count = 0  # pushes so far
+        self._next = self.span  # the push count of the next sample
+        self.lost = 0  # samples whose pushes were overwritten before catch_up read them
+        self._window = np.empty((self.fit.size, n))
+        self._last_min = np.full(n, -np.inf)  # min of sign·q̇ over the last window
+        self._last_sign = np.ones(n)
+        self._friction_last = np.zeros(n)
+        self._phi = np.zeros((WINDOW, n, p))  # the last WINDOW samples' rows
+        self._y = np.zeros((WINDOW, n))
+        self._rows = np.zeros((WINDOW, n), dtype=bool)
+        self._noise = np.zeros((WINDOW, n))  # the rows' measurement-noise std [N·m]
         self._slot = 0
         self.rows_used = 0
-        self.rows_per_joint = np.zeros(self.n, dtype=int)
-        self._stages: Iterator[bool] | None = None  # the sample under way
-        shape = (self.n, p)  # rows (P, G) written in place, two pairs in turn
-        self._buffers = [(np.zeros(shape), np.zeros(shape)) for _ in range(2)]
-        self._flip = 0
+        self.rows_per_joint = np.zeros(n, dtype=int)
+        self._P, self._G = np.zeros((n, p)), np.zeros((n, p))
+        self._torque_now = np.empty(n)
+        self._fit_out = (np.empty(n), np.empty(n), np.empty(n),
+                         np.empty((self.fit.D.shape[0], n)), np.zeros(n, dtype=np.bool_))
+
+    def push(self, q: np.ndarray, u_applied: np.ndarray) -> None:
+        """One control step: the measured ``q`` and the command applied after it.
+
+        The only call on the control path: a copy into the ring buffer.
+        """
+        k = self.count % self._q_log.shape[0]
+        self._q_log[k] = q
+        self._u_log[k] = u_applied
+        self.count += 1
+
+    def catch_up(self, count: int | None = None) -> int:
+        """Take every sample due up to push ``count`` (default: all pushes); their number.
+
+        A sample whose pushes were already overwritten (a worker more than
+        :data:`LOG_SLACK` steps behind) is skipped and counted in :attr:`lost`.
+        """
+        count = self.count if count is None else min(count, self.count)
+        done = 0
+        while self._next <= count:
+            c = self._next
+            self._next += self.decimation
+            if self._sample(c):
+                done += 1
+            else:
+                self.lost += 1
+        return done
 
     def observe(self, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> bool:
-        """One control step; returns whether it did a part of a regression sample.
+        """:meth:`push` and :meth:`catch_up` at once; whether this step was a sample.
 
-        A sample is taken in three parts on successive steps (:meth:`_sample`: the
-        fit, the regressors, the rows), so that no step pays for all of it. ``v`` (the
-        controller's velocity estimate) is not used (module doc).
+        ``v`` (the controller's velocity estimate) is not used (module doc).
         """
-        fit = self.fit
-        fit.push(q)
-        self._u[(fit.count - 1) % self._u.shape[0]] = u_applied
-        start = max(fit.size, self._u.shape[0])
-        if fit.count >= start and (fit.count - start) % self.decimation == 0:
-            if self._stages is not None:  # not finished (decimation < 3): finish it now
-                for _ in self._stages:
-                    pass
-            self._stages = self._sample()
-        if self._stages is None:
-            return False
-        if next(self._stages, True):
-            self._stages = None
-        return True
+        self.push(q, u_applied)
+        return self.catch_up() > 0
 
-    def _torque(self) -> np.ndarray:
-        r"""The k-smoothed mean command of the sample's interval (:mod:`.smoothing`).
+    def window(self) -> np.ndarray:
+        """The measured q of the latest sample's fit window (width, n), oldest first."""
+        c = self._next - self.decimation
+        K.ring_window(self._q_log, c - self.fit.size, self.fit.size, self._window)
+        return self._window.copy()
 
-        :math:`\sum_j \kappa_j u_j`, κ the fit's kernel k convolved with the trapezoid
-        of the interval's ``decimation`` periods, over the commands applied while the
-        plant was at the window's states: measured ``delay`` periods later, so the
-        newest is ``delay + 1`` steps old.
-        """
-        size, newest = self._u.shape[0], self.fit.count - 1
-        ages = self.delay + self.torque_kernel.size - np.arange(self.torque_kernel.size)
-        return self.torque_kernel @ self._u[(newest - ages) % size]
+    def _sample(self, c: int) -> bool:
+        r"""The sample of push count ``c``; False if its pushes were overwritten.
 
-    def _valid(self, velocities: np.ndarray) -> np.ndarray:
-        """Rows whose Coulomb term is known.
-
-        One sign, faster than v_stick, over the interval's two windows (the span of the
+        The fit of :math:`q[c - W, c)` gives q̄, q̇̄ at its centre; the torque is the
+        k-smoothed mean of the commands applied while the plant was at the window's
+        states: measured ``delay`` periods later, so the newest is ``delay + 1`` steps
+        old (:mod:`.smoothing`). A joint's row is valid while its Coulomb term is known:
+        one sign, faster than v_stick, over the interval's two windows (the span of the
         smoothed torque).
         """
-        sign = np.where(velocities[self.fit.centre_row] >= 0.0, 1.0, -1.0)
-        low = (velocities * sign).min(axis=0)
-        valid = (np.minimum(low, self._last_min) > self.options.stick_velocity) & (
-            sign == self._last_sign)
-        self._last_min, self._last_sign = low, sign
-        return valid
-
-    def _sample(self) -> Iterator[bool]:
-        """The sample at the window's centre, in three parts.
-
-        Yields ``False`` between them, ``True`` at the end.
-        """
-        q, v, velocities, sigma_q = self.fit.sample()
-        valid = self._valid(velocities)
-        torque = self.gain * self._torque()
-        yield False
-        y_p, y_h = self.regressor.terms(q, v)
+        size, fit = self._q_log.shape[0], self.fit
+        K.ring_window(self._q_log, c - fit.size, fit.size, self._window)
+        first = c - 1 - self.delay - self.torque_kernel.size
+        K.weighted_rows(self.torque_kernel, self._u_log, first, self._torque_now)
+        if self.count - (c - self.span) > size:  # overwritten while (or before) read
+            return False
+        q, v, sigma_q, velocities, valid = self._fit_out
+        fit.sample_into(self._window, q, v, velocities, sigma_q)
+        K.stick_test(velocities, fit.centre_row, self.options.stick_velocity,
+                     self._last_min, self._last_sign, valid)
+        torque = self.gain * self._torque_now
+        P, G = self._P, self._G
+        self.regressor.terms_into(q, v, P, G)
         if self.known_friction is None:
-            p = self.inertial
-            P, G = self._buffers[self._flip]  # the filter keeps the other pair
-            self._flip ^= 1
-            P[:, :p], G[:, :p], G[:, p:] = y_p, y_h, friction_regressor(v)
-            friction = 0.0
+            K.friction_regressor(v, G[:, self.inertial:])
         else:
-            P, G = y_p, y_h
             f = self.known_friction.torque(v)
-            friction, self._friction_last = 0.5 * (self._friction_last + f), f
-        yield False
+            torque -= 0.5 * (self._friction_last + f)
+            self._friction_last = f
         noise = self._row_noise(q, sigma_q)
         self.estimator.noise = np.sqrt(self.floor ** 2 + self.correlation * noise ** 2)
-        rows = self.filter.sample(P, G, torque - friction, valid)
+        rows = self.filter.sample(P, G, torque, valid)
         if rows.any():
             self.estimator.add(self.filter.phi, self.filter.y, rows)
             self.rows_used += int(rows.sum())
@@ -280,7 +294,7 @@ class Identifier:
             self._phi[k], self._y[k], self._rows[k] = self.filter.phi, self.filter.y, rows
             self._noise[k] = noise
             self._slot = (k + 1) % WINDOW
-        yield True
+        return True
 
     def _row_noise(self, q: np.ndarray, sigma_q: np.ndarray) -> np.ndarray:
         r"""Standard deviation of each joint's row from the measurement noise [N·m].
@@ -294,8 +308,9 @@ class Identifier:
         import pinocchio as pin
 
         M = pin.crba(model, data, pin_q(q))
-        M = np.triu(M) + np.triu(M, 1).T
-        return self.noise_gain * np.sqrt((M * M) @ (sigma_q * sigma_q))
+        out = np.empty(self.n)
+        K.row_noise(M, sigma_q, self.noise_gain, out)
+        return out
 
     def residual_rms(self, x: np.ndarray) -> np.ndarray:
         r"""RMS per joint of :math:`F[y] - F[\Phi]x` on the recent rows [N·m].
@@ -303,9 +318,8 @@ class Identifier:
         Over the valid rows of the last ``WINDOW`` samples (0 for a joint without any):
         how well the parameters ``x`` explain the recent measurements.
         """
-        r = np.where(self._rows, self._y - self._phi @ x, 0.0)
-        count = np.maximum(self._rows.sum(axis=0), 1)
-        return np.sqrt((r * r).sum(axis=0) / count)
+        residual, _ = self._window_rms(x)
+        return residual
 
     def recent_rows(self) -> np.ndarray:
         """Rows per joint among the last ``WINDOW`` samples (n,)."""
@@ -316,9 +330,14 @@ class Identifier:
 
         The part of :meth:`residual_rms` no parameters can explain.
         """
-        r = np.where(self._rows, self._noise, 0.0)
-        count = np.maximum(self._rows.sum(axis=0), 1)
-        return np.sqrt((r * r).sum(axis=0) / count)
+        _, noise = self._window_rms(self.estimator.x0)
+        return noise
+
+    def _window_rms(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        residual, noise = np.empty(self.n), np.empty(self.n)
+        K.window_rms(self._phi, self._y, self._rows, np.ascontiguousarray(x, dtype=float),
+                     self._noise, residual, noise)
+        return residual, noise
 
     def prediction_std(self) -> np.ndarray:
         """Posterior standard deviation of the last rows' torque [N·m] (0 before any)."""

@@ -28,6 +28,8 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from .kernels import momentum_terms
+
 EPS = 1e-5  # [s] step along q̇ of the central difference giving Ṁq̇
 
 
@@ -79,3 +81,17 @@ class MomentumRegressor:
         y_dot = (self.momentum(q + EPS * v, v) - self.momentum(q - EPS * v, v)) / (2 * EPS)
         y = torque_regressor(self.model, self.data, self.pin_q(q), v, self._zero)
         return y_p, y - y_dot
+
+    def terms_into(self, q: np.ndarray, v: np.ndarray, P: np.ndarray, G: np.ndarray) -> None:
+        """:meth:`terms` into the first columns of ``P`` and ``G`` (the identifier's rows).
+
+        The same four calls, read straight from Pinocchio's data (no copies), the
+        arithmetic compiled (:func:`.kernels.momentum_terms`).
+        """
+        flat, flat_data, pin_q, zero = self.flat, self._flat_data, self.pin_q, self._zero
+        regressor = pin.computeJointTorqueRegressor
+        y0 = regressor(flat, flat_data, pin_q(q), zero, v).copy()
+        y_plus = regressor(flat, flat_data, pin_q(q + EPS * v), zero, v).copy()
+        y_minus = regressor(flat, flat_data, pin_q(q - EPS * v), zero, v)
+        y = regressor(self.model, self.data, pin_q(q), v, zero)
+        momentum_terms(y0, y_plus, y_minus, y, EPS, y0.shape[1], P, G)

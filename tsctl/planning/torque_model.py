@@ -51,7 +51,7 @@ def coulomb_terms(up_positive: np.ndarray, lo_negative: np.ndarray, coulomb_posi
     return fc_up, fc_lo
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def viscous_tangent(w: np.ndarray, root: float, b_up: np.ndarray, c_up: np.ndarray,
                     b_lo: np.ndarray, c_lo: np.ndarray) -> None:
     r"""Add the tangent bound of :math:`w_i\sqrt{x}` at :math:`\sqrt{\hat x}` = ``root`` in place.

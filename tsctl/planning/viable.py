@@ -28,7 +28,6 @@ compiled pass, without RNEA calls (an adaptive law can refresh the set during a 
 from __future__ import annotations
 
 import math
-from collections.abc import Generator
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,6 +67,7 @@ class _Regressor:
 
     Y: np.ndarray  # (N, 3, n, p): slices of a, b, g per grid point, inertial columns in use
     columns: np.ndarray  # indices of those columns in θ
+    first: np.ndarray  # (n,) per joint, its first column with a non-zero slice
     dq: np.ndarray  # q_d' on the grid (N, n)
     up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
     lo_negative: np.ndarray
@@ -86,9 +86,11 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
         Y[k, 1] = pin.computeJointTorqueRegressor(model, data, pq, dq[k], ddq[k]) - Yg
         Y[k, 2] = Yg
     columns = np.flatnonzero(np.any(Y.reshape(-1, Y.shape[-1]) != 0.0, axis=0))
+    Y = np.ascontiguousarray(Y[..., columns])
+    used = np.any(Y != 0.0, axis=(0, 1))  # (n, p): joint j's column m is ever non-zero
+    first = np.array([int(np.argmax(row)) if row.any() else row.size for row in used])
     up_positive, lo_negative = coulomb_directions(dq)
-    return _Regressor(np.ascontiguousarray(Y[..., columns]), columns,
-                      np.ascontiguousarray(dq), up_positive, lo_negative)
+    return _Regressor(Y, columns, first, np.ascontiguousarray(dq), up_positive, lo_negative)
 
 
 class ViableSet:
@@ -168,18 +170,22 @@ class ViableSet:
         self.x_max = np.empty(points)
         self._x_mvc = np.empty(points)
         self._work = np.zeros((vk.WORK_ROWS, robot.dof + 1))
+        self._spares: list[tuple[np.ndarray, tuple[np.ndarray, ...], np.ndarray]] = []
         theta = model_parameters(robot)
         self.parameter_count = theta.size
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
             self._regressor: _Regressor | None = None
             self._rows, dq = _fixed_rows(robot, path, self.grid)
             self.cap = _velocity_cap(dq, v_max)
-            self._set_margin(margin)
-            self._passes(0, points)
+            self.margin = _checked_margin(margin)
+            self.feasible, self._pass_args = self._pass(0, points, self._rows, self.x_max,
+                                                        self.margin, self._work)
+            self._mvc_valid = False
             return
         self._regressor = _regressor(robot, path, self.grid)
         self.cap = _velocity_cap(self._regressor.dq, v_max)
         self._rows = tuple(np.zeros((points, robot.dof)) for _ in range(5))
+        self.margin = _checked_margin(margin)
         self.refresh(theta, margin)
 
     def rows(self, theta: np.ndarray, lo: int = 0, hi: int | None = None
@@ -191,25 +197,31 @@ class ViableSet:
         Only grid points ``lo..hi-1`` are recomputed (the others keep their values); the
         arrays are the set's own, overwritten by the next call.
         """
+        self._rows_into(self._theta(theta), lo, self.grid.size if hi is None else hi,
+                        self._rows)
+        return self._rows
+
+    def _rows_into(self, theta: np.ndarray, lo: int, hi: int,
+                   rows: tuple[np.ndarray, ...]) -> None:
+        """:meth:`rows` of grid points ``lo..hi-1`` into the arrays ``rows``."""
         R, n = self._regressor, self._u_max.size
         if R is None:
             raise ConfigError("this ViableSet was built with fixed=True: it keeps no "
                               "regressor, so it cannot take new parameters")
-        window = slice(lo, self.grid.size if hi is None else hi)
+        window = slice(lo, hi)
         inertial = theta.size - 3 * n
-        vk.regressor_rows(R.Y[window], np.ascontiguousarray(theta[R.columns]),
+        vk.regressor_rows(R.Y[window], R.first, np.ascontiguousarray(theta[R.columns]),
                           self._inv_gain, R.dq[window], R.up_positive[window],
                           R.lo_negative[window], theta[inertial:].reshape(3, n),
-                          *(r[window] for r in self._rows))
-        return self._rows
+                          *(r[window] for r in rows))
 
     def refresh(self, theta: np.ndarray, margin: float | None = None,
                 window: tuple[float, float] | None = None) -> bool:
-        r"""Recompute :attr:`x_max` for parameters :math:`\theta`, in place.
+        r"""Recompute :attr:`x_max` for parameters :math:`\theta`; returns :attr:`feasible`.
 
         ``theta`` as :func:`model_parameters` returns it; ``margin`` :math:`\mu`
         (default: the last one). One product with the stored regressor slices and one
-        compiled pass; returns :attr:`feasible`.
+        compiled pass: :meth:`prepare` and :meth:`adopt` at once.
 
         ``window = (sigma, horizon)`` (finite path): a receding horizon. Only the grid
         points in :math:`[\sigma, \sigma + h]` are recomputed, with the terminal
@@ -217,33 +229,42 @@ class ViableSet:
         nearer): the cost is that of the window, not of the path. The rest keeps its
         values, so refresh the window ahead of :math:`\sigma` well before it is reached.
         """
-        if margin is not None:
-            self._set_margin(margin)
-        theta = self._theta(theta)
-        lo, hi = self._window(window)
-        self.rows(theta, lo, hi)
-        self.window_end = float(self.grid[hi - 1])
-        return self._passes(lo, hi)
+        self.adopt(self.prepare(theta, margin, window))
+        return bool(self.feasible)
 
-    def refresh_parts(self, theta: np.ndarray, margin: float | None = None,
-                      window: tuple[float, float] | None = None, parts: int = 4
-                      ) -> Generator[None, None, bool]:
-        """:meth:`refresh` in ``parts`` + 1 pieces, for a real-time loop.
+    def prepare(self, theta: np.ndarray, margin: float | None = None,
+                window: tuple[float, float] | None = None, spare: bool = True) -> _Plan:
+        """:meth:`refresh`'s work into arrays not in use; :meth:`adopt` swaps them in.
 
-        Yields after each of ``parts`` slices of the rows' product; the compiled pass (and
-        the new margin) follow the last, so :attr:`x_max` changes only in the final piece
-        and is never half-refreshed. Returns :attr:`feasible`.
+        For a model update beside a real-time loop: :attr:`x_max`, the rows and
+        :attr:`margin` stay as they are until :meth:`adopt`, so a step never reads a
+        half-made set. ``spare``: reuse an array set that an earlier :meth:`adopt` freed
+        (else new arrays, e.g. for a refresh made in the loop itself).
         """
         theta = self._theta(theta)
+        margin = self.margin if margin is None else _checked_margin(margin)
         lo, hi = self._window(window)
-        edges = np.linspace(lo, hi, max(1, int(parts)) + 1).round().astype(int)
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            self.rows(theta, int(a), int(b))
-            yield
-        if margin is not None:
-            self._set_margin(margin)
-        self.window_end = float(self.grid[hi - 1])
-        return self._passes(lo, hi)
+        points, n = self.grid.size, self._u_max.size
+        if spare and self._spares:
+            x, rows, work = self._spares.pop()
+        else:
+            x = np.empty(points)
+            rows = tuple(np.zeros((points, n)) for _ in range(5))
+            work = np.zeros((vk.WORK_ROWS, n + 1))
+        if (lo, hi) != (0, points):  # the points outside the window keep their values
+            x[:] = self.x_max
+            for mine, live in zip(rows, self._rows, strict=True):
+                mine[:] = live
+        self._rows_into(theta, lo, hi, rows)
+        feasible, args = self._pass(lo, hi, rows, x, margin, work)
+        return _Plan(x, rows, work, margin, float(self.grid[hi - 1]), feasible, args)
+
+    def adopt(self, plan: _Plan) -> None:
+        """Use the set of :meth:`prepare` from now on; the one in use until now is freed."""
+        self._spares.append((self.x_max, self._rows, self._work))
+        self.x_max, self._rows, self._work = plan.x_max, plan.rows, plan.work
+        self.margin, self.window_end = plan.margin, plan.window_end
+        self.feasible, self._pass_args, self._mvc_valid = plan.feasible, plan.pass_args, False
 
     def _theta(self, theta: np.ndarray) -> np.ndarray:
         """``theta`` as a float array, checked: the shape of :func:`model_parameters`, finite."""
@@ -256,26 +277,24 @@ class ViableSet:
                               "NaN or infinite entries")
         return theta
 
-    def _set_margin(self, margin: float) -> None:
-        if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
-            raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
-        self.margin = float(margin)
+    def _pass(self, lo: int, hi: int, rows: tuple[np.ndarray, ...], x: np.ndarray,
+              margin: float, work: np.ndarray) -> tuple[bool, tuple[Any, ...]]:
+        """The compiled pass over grid points ``lo..hi-1`` of ``rows`` into ``x``.
 
-    def _passes(self, lo: int, hi: int) -> bool:
-        """The compiled pass over grid points ``lo..hi-1`` from the current rows."""
-        rows = self._rows
-        limit = self.margin * self._u_max
+        Returns whether the set is feasible and the pass's arguments (for
+        :attr:`x_mvc` and :meth:`optimum`).
+        """
+        limit = margin * self._u_max
         has_viscous = np.any(rows[4] != 0.0, axis=1)
-        self._pass_args: tuple[Any, ...] = (self.delta, self.cap, *rows, limit, has_viscous)
-        self._mvc_valid = False
+        args: tuple[Any, ...] = (self.delta, self.cap, *rows, limit, has_viscous)
         if self.periodic:
-            self.feasible = vk.periodic_pass(*self._pass_args, self.x_max, self._work)  # type: ignore[call-arg]
+            feasible = vk.periodic_pass(*args, x, work)  # type: ignore[call-arg]
         else:
             part = slice(lo, hi)
-            self.feasible = vk.backward_pass(  # type: ignore[call-arg]
+            feasible = vk.backward_pass(  # type: ignore[call-arg]
                 0.0, self.delta, self.cap[part], *(r[part] for r in rows), limit,
-                has_viscous[part], self.x_max[part], self._work)
-        return bool(self.feasible)
+                has_viscous[part], x[part], work)
+        return bool(feasible), args
 
     def _window(self, window: tuple[float, float] | None) -> tuple[int, int]:
         """Grid indices ``lo, hi`` (exclusive) of a receding-horizon window."""
@@ -320,6 +339,26 @@ class ViableSet:
                 break
             start = x[-1]
         return x, float(time)
+
+
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """A viable set computed by :meth:`ViableSet.prepare`, not yet in use."""
+
+    x_max: np.ndarray
+    rows: tuple[np.ndarray, ...]
+    work: np.ndarray
+    margin: float
+    window_end: float
+    feasible: bool
+    pass_args: tuple[Any, ...]
+
+
+def _checked_margin(margin: Any) -> float:
+    """``margin`` as a float in (0, 1], or a :class:`ConfigError`."""
+    if not (isinstance(margin, (int, float)) and 0 < margin <= 1):
+        raise ConfigError(f"margin must be in (0, 1], got {margin!r}")
+    return float(margin)
 
 
 def _finite_number(name: str, value: Any) -> float:

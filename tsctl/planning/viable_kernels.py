@@ -47,13 +47,13 @@ VISCOUS_REFINEMENTS = 1  # tangent bounds of the viscous term per grid point (ea
 TANGENT_RETRIES = 20  # lower tangent points tried where one makes the LP infeasible
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bound(work: np.ndarray, row: int, m: int, p: float, q: float, w: float) -> None:
     """Store the bound ``p u <= q - w x`` (or ``>=``) as entry ``m`` of rows ``row..row+2``."""
     work[row, m], work[row + 1, m], work[row + 2, m] = p, q, w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float) -> float:
     """Largest x of the LP (module docstring) for the rows in ``work`` (see :func:`_rows`).
 
@@ -115,7 +115,7 @@ def _lp(a: np.ndarray, work: np.ndarray, x_next: float, delta: float, cap: float
     return x_hi if x_hi >= x_lo else INFEASIBLE
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rows(k: int, root: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
           W: np.ndarray, limit: np.ndarray, work: np.ndarray) -> None:
     """Rows ``bu, hu, bl, hl`` of grid point ``k`` into ``work[0:4]``, tangent at ``root``.
@@ -134,7 +134,7 @@ def _rows(k: int, root: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL:
         work[3, j] = -limit[j] - work[3, j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _tangent_lp(k: int, root: float, x_next: float, delta: float, cap: float, A: np.ndarray,
                 B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray,
                 limit: np.ndarray, work: np.ndarray) -> float:
@@ -143,7 +143,7 @@ def _tangent_lp(k: int, root: float, x_next: float, delta: float, cap: float, A:
     return _lp(A[k], work, x_next, delta, cap)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
                 B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray,
                 limit: np.ndarray, viscous: bool, work: np.ndarray) -> float:
@@ -178,7 +178,7 @@ def point_max_x(k: int, x_next: float, delta: float, cap: float, A: np.ndarray,
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _lower_tangent(k: int, root: float, x_next: float, delta: float, cap: float,
                    A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
                    W: np.ndarray, limit: np.ndarray, work: np.ndarray) -> float:
@@ -196,7 +196,7 @@ def _lower_tangent(k: int, root: float, x_next: float, delta: float, cap: float,
     return _lp(A[k], work, x_next, delta, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def max_velocity_curve(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
                        CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
                        has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
@@ -206,7 +206,7 @@ def max_velocity_curve(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarr
                              has_viscous[k], work)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def backward_pass(x_end: float, delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
                   CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
                   has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray) -> bool:
@@ -235,7 +235,7 @@ def backward_pass(x_end: float, delta: float, cap: np.ndarray, A: np.ndarray, B:
     return feasible
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def periodic_pass(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
                   CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
                   has_viscous: np.ndarray, out: np.ndarray, work: np.ndarray,
@@ -280,7 +280,7 @@ def periodic_pass(delta: float, cap: np.ndarray, A: np.ndarray, B: np.ndarray,
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def max_acceleration(k: int, x: float, A: np.ndarray, B: np.ndarray, CU: np.ndarray,
                      CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
                      work: np.ndarray) -> float:
@@ -296,7 +296,7 @@ def max_acceleration(k: int, x: float, A: np.ndarray, B: np.ndarray, CU: np.ndar
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forward_pass(x_start: float, delta: float, X: np.ndarray, A: np.ndarray, B: np.ndarray,
                  CU: np.ndarray, CL: np.ndarray, W: np.ndarray, limit: np.ndarray,
                  out: np.ndarray, work: np.ndarray) -> float:
@@ -316,7 +316,7 @@ def forward_pass(x_start: float, delta: float, X: np.ndarray, A: np.ndarray, B: 
     return time
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
                 sigma: float) -> tuple[float, float]:
     r"""Piecewise-linear :math:`X(\sigma)` and its slope :math:`dX/d\sigma` on the grid.
@@ -340,11 +340,11 @@ def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
     return X[k] + slope * (xi - k) * delta, slope
 
 
-@njit(cache=True)
-def regressor_rows(Y: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray, dq: np.ndarray,
-                   up_positive: np.ndarray, lo_negative: np.ndarray, friction: np.ndarray,
-                   A: np.ndarray, B: np.ndarray, CU: np.ndarray, CL: np.ndarray,
-                   W: np.ndarray) -> None:
+@njit(cache=True, nogil=True)
+def regressor_rows(Y: np.ndarray, first: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray,
+                   dq: np.ndarray, up_positive: np.ndarray, lo_negative: np.ndarray,
+                   friction: np.ndarray, A: np.ndarray, B: np.ndarray, CU: np.ndarray,
+                   CL: np.ndarray, W: np.ndarray) -> None:
     r"""The rows ``A, B, CU, CL, W`` (N, n) from the regressor slices, in place.
 
     ``Y`` (N, 3, n, p): the slices of :math:`a, b, g` over the inertial parameters
@@ -352,13 +352,15 @@ def regressor_rows(Y: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray, dq: n
     units]; ``inv_gain`` :math:`K^{-1}`. :math:`A = K^{-1} Y_a\theta`,
     :math:`B = K^{-1} Y_b\theta`, :math:`C = K^{-1}(Y_g\theta + f_c)` with the Coulomb
     value of each row (:func:`tsctl.planning.torque_model.coulomb_directions`),
-    :math:`W = K^{-1}F_v q_d'`.
+    :math:`W = K^{-1}F_v q_d'`. ``first`` (n,): joint j's slices are zero before column
+    ``first[j]`` (a joint's torque does not depend on the bodies before it), which the
+    products skip.
     """
     N, n, p = Y.shape[0], Y.shape[2], Y.shape[3]
     for k in range(N):
         for j in range(n):
             a = b = g = 0.0
-            for m in range(p):
+            for m in range(first[j], p):
                 t = theta[m]
                 a += Y[k, 0, j, m] * t
                 b += Y[k, 1, j, m] * t
