@@ -20,7 +20,7 @@ from scipy.signal import savgol_coeffs
 
 from tsctl.identification import kernels as K
 from tsctl.identification.consistency import pseudo_inertia, pseudo_inertias
-from tsctl.identification.constrained import ConstrainedMode, body_theta
+from tsctl.identification.constrained import ConstrainedMode
 from tsctl.identification.smoothing import LocalFit, savgol
 
 RNG = np.random.default_rng(20261219)
@@ -96,26 +96,6 @@ def test_no_rows_leave_the_information_untouched():
     np.testing.assert_array_equal(eta, np.ones(3))
 
 
-def test_body_thetas_match_the_numpy_reference():
-    """θ(p) and dθ/dp of every body, compiled, equal body_theta's; the Jacobian by differences."""
-    nb = 5
-    p = RNG.normal(size=nb * 10)
-    eps = RNG.uniform(1e-6, 1e-3, nb)
-    theta, jac = np.empty(nb * 10), np.empty((nb, 10, 10))
-    K.body_thetas(p, eps, theta, jac)
-    ref_theta, ref_jac = body_theta(p.reshape(nb, 10), eps)
-    np.testing.assert_allclose(theta, ref_theta.reshape(-1), rtol=1e-13, atol=1e-14)
-    np.testing.assert_allclose(jac, ref_jac, rtol=1e-13, atol=1e-14)
-    h = 1e-6
-    for k in range(10):
-        dp = np.zeros(nb * 10)
-        dp[k] = h
-        up, down = np.empty(nb * 10), np.empty(nb * 10)
-        K.body_thetas(p + dp, eps, up, np.empty((nb, 10, 10)))
-        K.body_thetas(p - dp, eps, down, np.empty((nb, 10, 10)))
-        np.testing.assert_allclose((up - down)[:10] / (2 * h), jac[0, :, k], atol=1e-7)
-
-
 def test_pseudo_inertia_round_trip():
     """J of θ, and θ of J, as the numpy functions of consistency.py."""
     theta = RNG.normal(size=10)
@@ -138,67 +118,74 @@ def test_jacobi_eigenvalues_match_lapack():
         np.testing.assert_allclose(V.T @ V, np.eye(4), atol=1e-12)
 
 
-def _reference_mode(mode: ConstrainedMode, z_hat: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """The damped Gauss-Newton step of the physical mode in numpy (the kernel's oracle)."""
-    k, s = mode.inertial, mode.scale
-    nb = k // 10
-
-    def z_of(p, free):
-        theta, blocks = body_theta(p.reshape(nb, 10), mode.eps)
-        jac = np.zeros((z_hat.size, z_hat.size))
-        for b in range(nb):
-            jac[10 * b:10 * b + 10, 10 * b:10 * b + 10] = blocks[b]
-        jac[:k] /= s[:k, None]
-        jac[k:, k:] = np.eye(free.size)
-        return np.r_[(theta.reshape(-1) - mode.x0[:k]) / s[:k], free], jac
-
-    x_hat = mode.x0 + s * z_hat
-    if np.all(np.linalg.eigvalsh(pseudo_inertias(x_hat[:k]))[:, 0] > mode.eps):
-        return x_hat
-    p, free = mode._p.copy(), mode._free.copy()
-    z, jac = z_of(p, free)
-    cost = (z - z_hat) @ lam @ (z - z_hat)
-    damping = 1e-6
-    for _ in range(mode.iterations):
-        H, g = jac.T @ lam @ jac, jac.T @ (lam @ (z - z_hat))
-        while True:
-            step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), -g)
-            p_new, f_new = p + step[:k], free + step[k:]
-            z_new, jac_new = z_of(p_new, f_new)
-            new = (z_new - z_hat) @ lam @ (z_new - z_hat)
-            if new <= cost or damping > 1e6:
-                break
-            damping *= 10.0
-        if not new <= cost:
-            break
-        converged = cost - new <= 1e-9 * cost
-        p, free, z, jac, cost = p_new, f_new, z_new, jac_new, new
-        damping = max(damping / 10.0, 1e-9)
-        if converged:
-            break
-    return mode.x0 + s * z
+def _objective(z, z_hat, lam):
+    d = z - z_hat
+    return 0.5 * d @ lam @ d
 
 
-@pytest.mark.parametrize("iterations", [1, 5])
-def test_physical_mode_matches_the_numpy_iteration(iterations):
-    """An unphysical estimate: the compiled mode is the numpy iteration's, to rounding."""
+def _min_eigenvalues(x, nb):
+    return np.linalg.eigvalsh(pseudo_inertias(x[:10 * nb]))[:, 0]
+
+
+def _problem(seed: int):
+    """An unphysical estimate of the 2-DOF arm's parameters, and its information."""
     from tsctl.identification.parameters import dynamic_parameters, prior_scale
     from tsctl.robot import load_robot
 
-    r = load_robot("panda")
-    x0 = dynamic_parameters(r.model)
-    x0 = np.r_[x0, np.full(3 * r.dof, 0.5)]
-    scale = np.r_[prior_scale(r.model, r.torque_limit, 1.0, None), np.full(3 * r.dof, 0.2)]
-    eps = 1e-6 * np.maximum(x0[:70:10], 1e-3)
-    z_hat = RNG.normal(size=x0.size) * 3.0  # far from the prior: unphysical bodies
-    lam = _spd(x0.size, 300) * 0.1
-    mode = ConstrainedMode(x0, scale, 70, eps, iterations=iterations)
-    want = _reference_mode(mode, z_hat, lam)
-    got = mode.solve(z_hat, lam)
-    assert not mode.physical
-    np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9)
-    J = pseudo_inertias(got[:70])
-    assert np.all(np.linalg.eigvalsh(J)[:, 0] >= eps * (1 - 1e-9))
+    rng = np.random.default_rng(seed)
+    r = load_robot("citedi_2dof")
+    x0 = np.r_[dynamic_parameters(r.model), np.full(6, 0.05)]
+    scale = np.r_[prior_scale(r.model, r.torque_limit, 1.0, None), np.full(6, 0.02)]
+    eps = 1e-6 * np.maximum(x0[:20:10], 1e-3)
+    rows = rng.normal(size=(40, x0.size)) * rng.uniform(0.0, 3.0, x0.size)  # some directions unseen
+    lam = np.eye(x0.size) + rows.T @ rows
+    z_hat = rng.normal(size=x0.size) * 2.0
+    return x0, scale, eps, z_hat, lam
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_physical_mode_is_the_constrained_optimum(seed):
+    """The compiled barrier method finds the physical mode: feasible, and no worse than
+    scipy's constrained optimiser (SLSQP on the pseudo-inertias' smallest eigenvalues) on
+    the same problem, and its objective is within the barrier's gap of it.
+    """
+    from scipy.optimize import minimize
+
+    x0, scale, eps, z_hat, lam = _problem(seed)
+    mode = ConstrainedMode(x0, scale, 20, eps, iterations=200)
+    assert not K.is_physical(x0 + scale * z_hat, eps)  # an unphysical estimate
+    x = mode.solve(z_hat, lam)
+    z = (x - x0) / scale
+    assert not mode.physical and mode.steps > 0
+    assert np.all(_min_eigenvalues(x, 2) > eps)
+    constraints = [{"type": "ineq", "fun": lambda z, b=b: _min_eigenvalues(
+        x0 + scale * z, 2)[b] - eps[b]} for b in range(2)]
+    ref = minimize(_objective, np.zeros(x0.size), args=(z_hat, lam), method="SLSQP",
+                   jac=lambda z, *_: lam @ (z - z_hat), constraints=constraints,
+                   options={"maxiter": 500, "ftol": 1e-12})
+    assert np.all(_min_eigenvalues(x0 + scale * ref.x, 2) > eps * (1 - 1e-6)) or not ref.success
+    gap = 4 * 2 * mode.weight  # the log barrier's duality gap
+    assert _objective(z, z_hat, lam) <= _objective(ref.x, z_hat, lam) + gap + 1e-9
+
+
+def test_physical_mode_keeps_a_physical_estimate():
+    """A physical estimate is its own mode (no step taken)."""
+    x0, scale, eps, z_hat, lam = _problem(0)
+    inside = ConstrainedMode(x0, scale, 20, eps, iterations=200).solve(z_hat, lam)
+    z_hat = (inside - x0) / scale  # strictly physical: the barrier keeps its solutions inside
+    mode = ConstrainedMode(x0, scale, 20, eps)
+    np.testing.assert_array_equal(mode.solve(z_hat, lam), x0 + scale * z_hat)
+    assert mode.physical and mode.steps == 0
+
+
+def test_physical_mode_goes_on_across_updates():
+    """Warm-started with few steps per update, the mode reaches the optimum over updates."""
+    x0, scale, eps, z_hat, lam = _problem(1)
+    once = ConstrainedMode(x0, scale, 20, eps, iterations=500).solve(z_hat, lam)
+    mode = ConstrainedMode(x0, scale, 20, eps, iterations=3)
+    for _ in range(100):
+        x = mode.solve(z_hat, lam)
+    np.testing.assert_allclose(x, once, rtol=1e-6, atol=1e-9)
 
 
 def test_savgol_coefficients_match_scipy():
@@ -244,9 +231,11 @@ print(h.hexdigest(), res.adaptation["theta"].shape[0])
 
 @pytest.mark.slow
 def test_adaptive_run_is_the_same_under_every_blas_kernel_and_simd_level():
-    """An adaptive Panda run gives the same bits under OpenBLAS's Haswell, SkylakeX and
-    Sandybridge kernels and with numpy's AVX-512 dispatch off: the identifier's arithmetic
-    does not depend on the BLAS build or the CPU's vector extensions.
+    """An adaptive Panda run gives the same bits under every BLAS kernel and SIMD level.
+
+    Under OpenBLAS's Haswell, SkylakeX and Sandybridge kernels and with numpy's AVX-512
+    dispatch off: the identifier's arithmetic does not depend on the BLAS build or the
+    CPU's vector extensions.
     """
     root = Path(__file__).resolve().parents[1]
     variants = {"default": {}, "haswell": {"OPENBLAS_CORETYPE": "Haswell"},

@@ -30,7 +30,7 @@ class ComputedTorque(TrackingGainRows, CompiledController):
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  rate: float = 1000.0) -> None:
-        self._init_gains(gains, robot.dof)
+        self._init_gains(gains, robot, rate)
         super().__init__(robot, reference, rate)
 
     def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,

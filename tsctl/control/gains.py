@@ -1,4 +1,25 @@
-"""Controller gains, with the paper's values (41)-(42) and section 5.2.3 as defaults."""
+r"""Controller gains: the paper's values (41)-(42) and section 5.2.3, and the robot's own.
+
+:class:`TrackingGains` holds :math:`K_p, K_v`; its defaults are the paper's 70 / 3.5,
+chosen for one direct-drive arm. A controller given no gains takes the rule of
+:meth:`TrackingGains.for_robot`, from the robot's own model:
+
+.. math::
+
+    k_i = \kappa\,h_i, \qquad h_i = 	au^{max}_i - |\hat g_i(q_0)| - \hat f^M_{c,i},
+    \qquad \omega_i = \min\Big(\sqrt{k_i/\hat M_{ii}(q_0)},\ \omega_{rate}\Big),
+    \qquad K_{p,i} = \omega_i^2, \quad K_{v,i} = 2\zeta\omega_i
+
+with :math:`\kappa` = :data:`STIFFNESS` [1/rad] (the proportional term alone uses joint
+i's static torque headroom :math:`h_i` at an error of :math:`1/\kappa`, about 8°; the
+stiffness of Franka's joint impedance examples, 600 N·m/rad on its 87 N·m joints, is
+:math:`\kappa \approx 7`), :math:`\zeta = 1` (:data:`DAMPING`: critically damped, so
+that the loop does not resonate with an unmodelled payload at the path's frequency;
+with :math:`\hat M \ne M` the loop's damping becomes :math:`\zeta\sqrt{\hat M/M}`,
+still 0.8 at a model 50 % too light) and :math:`\omega_{rate} = 2\pi f/`
+:data:`RATE_FRACTION` (a bandwidth well below the control rate f). ``docs/method.md``,
+"Default gains", gives the rule's reasons; ``tsctl inspect ROBOT`` prints its values.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +31,14 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from .kernels import DISTURBANCE, LAST_ACC, LAST_V, WORK_ROWS
+
+STIFFNESS = 7.0  # [1/rad] κ: joint stiffness k_i = κ h_i of the default gains
+DAMPING = 1.0  # [-] ζ of the default gains
+RATE_FRACTION = 50.0  # [-] the default bandwidth is at most 2π rate / this (125 rad/s at 1 kHz)
+HEADROOM_FLOOR = 0.1  # [-] h_i is taken as at least this fraction of τ_max (assumption (3))
+SPEED_BARRIER_STEPS = 10  # [periods] default time constant of the arm-speed barrier
+DISTURBANCE_TIME = 0.02  # [s] time constant of the barrier's disturbance estimate
 
 
 def _is_number(value: object) -> bool:
@@ -45,6 +74,13 @@ class TrackingGains:
                                       f"{value!r}")
                 values = tuple(_positive(f"{name}[{i}]", v) for i, v in enumerate(value))
                 object.__setattr__(self, name, values)
+
+    @classmethod
+    def for_robot(cls, robot: Any, rate: float = 1000.0) -> TrackingGains:
+        """The default gains of ``robot`` at the control rate ``rate`` [Hz] (module doc)."""
+        _, omega = default_bandwidth(robot, rate)
+        return cls(kp=tuple(float(w * w) for w in omega),
+                   kv=tuple(float(2.0 * DAMPING * w) for w in omega))
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """:math:`K_p` and :math:`K_v` diagonals as arrays of length ``n``."""
@@ -100,17 +136,30 @@ class TrackingGainRows:
     gains: TrackingGains
     _gains: np.ndarray
 
-    def _init_gains(self, gains: TrackingGains | None, dof: int, scratch: int = 4) -> None:
-        """Keep ``gains`` (default :class:`TrackingGains`) and its rows for ``dof`` joints.
+    def _init_gains(self, gains: TrackingGains | None, robot: Any, rate: float,
+                    scratch: int = WORK_ROWS) -> None:
+        """Keep ``gains`` and its rows for the robot's joints.
 
-        The compiled steps take one ``(2 + scratch, dof)`` array, ``_rows``: :math:`K_p`,
-        :math:`K_v`, then ``scratch`` rows of work space; ``_gains`` and ``_work`` are
-        views of it.
+        ``gains`` ``None``: the robot's own, :meth:`TrackingGains.for_robot` at the
+        control rate ``rate`` [Hz]. The compiled steps take one ``(2 + scratch, n)``
+        array, ``_rows``: :math:`K_p`, :math:`K_v`, then ``scratch`` rows of work space;
+        ``_gains`` and ``_work`` are views of it.
         """
-        self.gains = gains or TrackingGains()
-        self._rows = np.empty((2 + scratch, dof))
+        if gains is not None and not isinstance(gains, TrackingGains):
+            raise ConfigError(f"gains must be a TrackingGains, got {type(gains).__name__}")
+        self.gains = gains or TrackingGains.for_robot(robot, rate)
+        dof = robot.dof
+        self._rows = np.zeros((2 + scratch, dof))
         self._rows[:2] = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
         self._gains, self._work = self._rows[:2], self._rows[2:]
+        self._reset_rows()
+
+    def _reset_rows(self) -> None:
+        """The arm-speed barrier's state: no disturbance estimated, no last step."""
+        if self._work.shape[0] == WORK_ROWS:
+            self._work[DISTURBANCE] = 0.0
+            self._work[LAST_ACC] = 0.0
+            self._work[LAST_V] = np.nan
 
 
 @dataclass(frozen=True)
@@ -144,3 +193,40 @@ class ScalingGains:
                                                  else self.kpc / 2.0))
         if not (math.isfinite(self.homing_target) and self.homing_target > 1.0):
             raise ConfigError(f"homing_target must be > 1, got {self.homing_target}")
+
+
+def barrier_rate(rate: float, speed_rate: float | None) -> float:
+    """λ [1/s] of the arm-speed barrier: ``speed_rate``, or ``rate`` / SPEED_BARRIER_STEPS.
+
+    (:func:`tsctl.control.scaling_bounds.arm_speed_bounds`: the predicted joint speed
+    closes at most λΔt of its distance to the limit per step.)
+    """
+    if speed_rate is None:
+        return float(rate) / SPEED_BARRIER_STEPS
+    return _positive("speed_rate [1/s]", speed_rate)
+
+
+def disturbance_gain(rate: float) -> float:
+    """β = Δt/τ of the barrier's disturbance estimate (τ = :data:`DISTURBANCE_TIME`)."""
+    return min(1.0, 1.0 / (float(rate) * DISTURBANCE_TIME))
+
+
+def default_bandwidth(robot: Any, rate: float = 1000.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(h, ω)`` of the default gains: each joint's headroom [N·m] and bandwidth [rad/s].
+
+    :meth:`TrackingGains.for_robot`'s rule (module doc), at the robot's initial
+    configuration :math:`q_0`; :math:`\\hat M_{ii}` includes the joints' armature.
+    """
+    import pinocchio as pin
+
+    from ..reference import static_margin
+
+    rate = _positive("control rate [Hz]", rate)
+    q0 = robot.q_initial
+    M = pin.crba(robot.model, robot.model.createData(), robot.pin_q(q0))
+    inertia = np.maximum(np.diag(M), 1e-12)
+    limit = np.asarray(robot.torque_limit, dtype=float)
+    headroom = np.maximum(static_margin(robot, q0), HEADROOM_FLOOR * limit)
+    omega = np.minimum(np.sqrt(STIFFNESS * headroom / inertia),
+                       2.0 * math.pi * rate / RATE_FRACTION)
+    return headroom, omega

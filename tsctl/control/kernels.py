@@ -17,16 +17,19 @@ Array layouts (all float64, C-contiguous):
     :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
     estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
 ``rows``
-    ``(6, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
+    ``(2 + WORK_ROWS, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
     K_v` of (10), (16); ``gains`` below), then from :data:`WORK` on the ``work``
     rows. One array, since each array argument of a kernel call costs about 0.07 µs.
 ``state``
     ``[c, ċ, r]``, advanced in place by :func:`time_scaling_command`.
 ``scaling``
-    ``[k_pc, k_vc, k_r, Δt, r*, limited, s_f, v_1^max, ..., v_n^max]``, see
+    ``[k_pc, k_vc, k_r, Δt, r*, limited, s_f, λ, β, v_1^max, ..., v_n^max]``, see
     :class:`tsctl.control.ScalingGains`; ``limited`` 1.0 when the joint speed limits
     :math:`v^{max}` [rad/s] that follow are enforced, 0.0 otherwise (then :math:`n`
-    entries of ``inf``); :math:`s_f` the end of the path (``inf``: periodic).
+    entries of ``inf``); :math:`s_f` the end of the path (``inf``: periodic); λ [1/s]
+    the rate of the arm-speed barrier
+    (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`) and β the gain of its
+    disturbance estimate (:func:`~tsctl.control.scaling_bounds.update_disturbance`).
 ``path_kind``, ``path_data``
     The reference path as :mod:`tsctl.paths.kernels` describes it
     (:attr:`tsctl.paths.Path.kernel_kind`, :attr:`~tsctl.paths.Path.kernel_data`): the
@@ -34,8 +37,11 @@ Array layouts (all float64, C-contiguous):
     :data:`DQD`, :data:`DDQD` of ``work``. For a path of kind
     :data:`~tsctl.paths.kernels.PYTHON` the caller has written them there.
 ``work``
-    ``(4, n)`` scratch, rows :data:`ACC` (the acceleration :math:`a`), :data:`BETA1`,
-    :data:`DQD`, :data:`DDQD`.
+    ``(WORK_ROWS, n)`` scratch, rows :data:`ACC` (the acceleration :math:`a`),
+    :data:`BETA1`, :data:`DQD`, :data:`DDQD`, :data:`COEF` (the arm-speed barrier's
+    :math:`k`), :data:`SCRATCH_A`, :data:`SCRATCH_B`; then the barrier's state across
+    steps: :data:`DISTURBANCE` (:math:`\\hat d`), :data:`LAST_ACC` (the last step's
+    commanded :math:`\\ddot q`), :data:`LAST_V` (its :math:`\\dot q`; NaN: none yet).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
@@ -53,18 +59,22 @@ from numba import njit
 
 from ..paths.kernels import path_at
 from .scaling_bounds import (
+    arm_speed_bounds,
     forward_floor,
     limit_by_velocity,
     scaling_bounds,
     select_scaling_acceleration,
+    update_disturbance,
     velocity_scaling_bounds,
 )
 
 VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
 KP, KV, WORK = range(3)  # rows of ``rows``; the work rows start at WORK
 C, C_DOT, R = range(3)
-KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, V_MAX = range(8)  # V_MAX: first of n
-ACC, BETA1, DQD, DDQD = range(4)
+(KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, SPEED_RATE, DISTURBANCE_GAIN,
+ V_MAX) = range(10)  # V_MAX: the first of n
+ACC, BETA1, DQD, DDQD, COEF, SCRATCH_A, SCRATCH_B, DISTURBANCE, LAST_ACC, LAST_V = range(10)
+WORK_ROWS = 10  # rows of ``work``
 STEP_DONE, BAD_MEASUREMENT = range(2)
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
  CROSSED) = range(9)
@@ -156,7 +166,9 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
     running, :math:`c \le 1`. See :class:`tsctl.control.TimeScalingController` for both.
     With ``scaling[VELOCITY_LIMITED]`` set, the bounds (20)-(21) are narrowed so that the
     next step's reference speeds stay within :math:`v^{max}` (``scaling[V_MAX:]``)
-    [rad/s] (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`). Once
+    [rad/s] (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`), and so that
+    the arm's own speed, tracking error included, does
+    (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`). Once
     :math:`\sigma \ge s_f` (``scaling[S_END]``) the step holds :math:`q_d(s_f)` at rest
     (:func:`hold_command`).
     """
@@ -187,8 +199,16 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
         beta1[i] = m_dqd * s * model[INV_GAIN, i]  # K⁻¹ M̂ q_d' s (18), (28)
     c_min, c_max = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
     if scaling[VELOCITY_LIMITED] != 0.0:  # |q_d' σ̇⁺| <= v_max at the next step
-        lo, hi = velocity_scaling_bounds(dqd, scaling[V_MAX:], s, s_dot, s_ddot, c, c_dot,
-                                         dt)
+        v_max = scaling[V_MAX:]
+        lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
+        c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
+        coef = work[COEF]
+        for i in range(n):
+            coef[i] = dqd[i] * s  # the arm's q̈ = a + q_d' s c̈ (+ d̂) under computed torque
+        update_disturbance(v, dt, scaling[DISTURBANCE_GAIN], work[DISTURBANCE],
+                           work[LAST_ACC], work[LAST_V])
+        lo, hi = arm_speed_bounds(coef, work[ACC], work[DISTURBANCE], v, v_max,
+                                  scaling[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
         c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
     if homing:  # finite path, timing law ended: home r to r* > 1
         r_dot = kr * (scaling[HOMING_TARGET] - r)
@@ -207,6 +227,10 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
         c_ddot, crossed = floor, crossed or floor > c_max
     for i in range(n):
         u[i] += beta1[i] * c_ddot  # (17)
+    if scaling[VELOCITY_LIMITED] != 0.0:  # the barrier's record of this step
+        for i in range(n):
+            work[LAST_ACC, i] = work[ACC, i] + work[COEF, i] * c_ddot
+            work[LAST_V, i] = v[i]
     state[C] = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period
     state[C_DOT] = c_dot + dt * c_ddot  # (23)
     state[R] = r + dt * r_dot  # (25)

@@ -31,7 +31,7 @@ from .controller import (
     not_finite,
     path_into,
 )
-from .gains import TrackingGainRows, TrackingGains, _positive
+from .gains import TrackingGainRows, TrackingGains, _positive, barrier_rate, disturbance_gain
 from .kernels import BAD_MEASUREMENT
 
 END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
@@ -106,8 +106,14 @@ class LookaheadController(TrackingGainRows, CompiledController):
         holds, no step crosses and :math:`\rho = 1`; with an optimistic one, the set
         shrinks to where the limits suffice.
     velocity_limit:
-        Optional joint speed limits [rad/s] of the viable set, as
-        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the robot's).
+        Optional joint speed limits [rad/s], as
+        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the
+        robot's): the viable set keeps the reference's speeds within them, and each
+        step keeps the arm's own measured speeds, tracking error included
+        (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`).
+    speed_rate:
+        λ [1/s] of that arm-speed barrier (default the control rate over
+        :data:`~tsctl.control.gains.SPEED_BARRIER_STEPS`).
     horizon:
         Finite path: path length of the receding horizon over which
         :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh
@@ -133,8 +139,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
                  k_up: float = 0.1,
                  velocity_limit: bool | float | np.ndarray | None = None,
-                 horizon: float | None = None) -> None:
-        self._init_gains(gains, robot.dof)
+                 horizon: float | None = None, speed_rate: float | None = None) -> None:
+        self._init_gains(gains, robot, rate)
         super().__init__(robot, reference, rate)
         self._finite = reference.finite
         if self._finite and not self._s_end > reference.timing.s_start:
@@ -153,8 +159,14 @@ class LookaheadController(TrackingGainRows, CompiledController):
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
         self.horizon = horizon
-        self._law = np.array([_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma),
-                              self.dt, _positive("k_down", k_down), _positive("k_up", k_up)])
+        self.speed_rate = barrier_rate(self.rate, speed_rate)
+        limited = self.velocity_limit is not None
+        v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
+            else self.velocity_limit
+        self._law = np.concatenate((
+            [_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma), self.dt,
+             _positive("k_down", k_down), _positive("k_up", k_up), 1.0 if limited else 0.0,
+             self.speed_rate, disturbance_gain(self.rate)], v_max))
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 
@@ -189,6 +201,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         the controller was built with, so that a run does not depend on the one before.
         """
         super()._reset_state()
+        self._reset_rows()
         if getattr(self, "_refreshed", False):
             theta, margin = self._initial
             self.viable.refresh(theta, margin)

@@ -8,8 +8,13 @@ Layouts as in :mod:`tsctl.control.kernels`, plus:
     :math:`\rho` of the viable set (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`,
     :data:`RHO_STATE`).
 ``law``
-    ``[k_pσ, k_vσ, Δt, k_↓, k_↑]`` (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`,
-    :data:`K_DOWN`, :data:`K_UP`).
+    ``[k_pσ, k_vσ, Δt, k_↓, k_↑, limited, λ, β, v_1^max, ..., v_n^max]``
+    (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`, :data:`K_DOWN`, :data:`K_UP`,
+    :data:`LIMITED`, :data:`SPEED_RATE`, :data:`LAW_DISTURBANCE_GAIN`, :data:`LAW_V_MAX`
+    the first of n): with ``limited`` 1.0 the arm's measured speeds are kept within
+    :math:`v^{max}` by the barrier of rate λ
+    (:func:`tsctl.control.scaling_bounds.arm_speed_bounds`) with its disturbance
+    estimate of gain β (:func:`tsctl.control.scaling_bounds.update_disturbance`).
 ``viable``
     ``[σ_0, Δ, periodic]`` of the viable set's grid; ``X`` its :math:`X_k`.
 ``diag``
@@ -38,9 +43,14 @@ from .kernels import (
     DIAG_C,
     DIAG_C_DOT,
     DIAG_R,
+    DISTURBANCE,
     DQD,
     INV_GAIN,
+    LAST_ACC,
+    LAST_V,
     LIMIT,
+    SCRATCH_A,
+    SCRATCH_B,
     SIGMA,
     SIGMA_DOT,
     STEP_DONE,
@@ -48,10 +58,16 @@ from .kernels import (
     all_finite,
     tracking_command,
 )
-from .scaling_bounds import scaling_bounds
+from .scaling_bounds import (
+    arm_speed_bounds,
+    limit_by_velocity,
+    scaling_bounds,
+    update_disturbance,
+)
 
 SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE = 3, 4, 5
-KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP = range(5)
+(KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP, LIMITED, SPEED_RATE, LAW_DISTURBANCE_GAIN,
+ LAW_V_MAX) = range(9)
 GRID_START, GRID_STEP, GRID_PERIODIC = range(3)
 CONFLICT = 9
 
@@ -168,6 +184,13 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
             m_dqd += M[i, j] * dqd[j]
         beta1[i] = m_dqd * model[INV_GAIN, i]  # K⁻¹ M̂ q_d'
     lo, hi = scaling_bounds(beta1, u, model[LIMIT])
+    limited = law[LIMITED] != 0.0
+    if limited:  # the arm's speeds, tracking error included (q̈ = a + q_d' σ̈ + d̂)
+        update_disturbance(v, dt, law[LAW_DISTURBANCE_GAIN], work[DISTURBANCE],
+                           work[LAST_ACC], work[LAST_V])
+        vlo, vhi = arm_speed_bounds(dqd, work[ACC], work[DISTURBANCE], v, law[LAW_V_MAX:],
+                                    law[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
+        lo, hi = limit_by_velocity(lo, hi, vlo, vhi)
     rho = state[RHO_STATE]
     bound = lookahead_bound(sigma, sigma_dot, dt, X, viable, rho)
     target = s_ddot + law[KV_SIGMA] * (s_dot - sigma_dot)
@@ -180,6 +203,10 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     crossed = crossed or floored
     for i in range(n):
         u[i] += beta1[i] * a
+    if limited:  # the barrier's record of this step
+        for i in range(n):
+            work[LAST_ACC, i] = work[ACC, i] + dqd[i] * a
+            work[LAST_V, i] = v[i]
     state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a
     state[SIGMA_DOT_STATE] = sigma_dot + dt * a
     if crossed or conflict:  # robustness loop: the limits were reached, shrink the set

@@ -118,6 +118,60 @@ def velocity_scaling_bounds(dqd: np.ndarray, v_max: np.ndarray, s: float, s_dot:
     return (-w - a) / kappa, (w - a) / kappa
 
 
+@njit(cache=True, error_model="numpy")
+def arm_speed_bounds(coefficient: np.ndarray, acceleration: np.ndarray,
+                     disturbance: np.ndarray, v: np.ndarray, v_max: np.ndarray, rate: float,
+                     b2: np.ndarray, limit: np.ndarray) -> tuple[float, float]:
+    r"""Interval of the step's scaling acceleration that keeps the arm's speed within ``v_max``.
+
+    Under computed torque the arm's acceleration is the commanded one plus what the
+    model misses, :math:`\ddot q = a + k\,x + \hat d`, affine in the scaling acceleration
+    :math:`x` (:math:`\ddot c` with :math:`k = q_d's`, or :math:`\ddot\sigma` with
+    :math:`k = q_d'`; ``coefficient`` holds :math:`k`, ``acceleration`` the rest,
+    :math:`a = q_d'\gamma + q_d''\dot\sigma^2 + K_v\dot e + K_p e`, tracking error
+    included, and ``disturbance`` :math:`\hat d`, :func:`update_disturbance`). Each joint's
+    measured speed :math:`\dot q_i` may approach its limit at most at the ``rate``
+    :math:`\lambda` [1/s] (a discrete barrier: the predicted speed closes
+    :math:`\lambda\Delta t` of its distance to the limit per step):
+
+    .. math::
+
+        -\lambda(v_i^{max} + \dot q_i) \le a_i + \hat d_i + k_i x
+        \le \lambda(v_i^{max} - \dot q_i)
+
+    which is :func:`scaling_bounds` with :math:`\beta_1 = k`, :math:`\beta_2 = a + \hat d +
+    \lambda\dot q` and the limit :math:`\lambda v^{max}` (``b2``, ``limit``: (n,)
+    scratch). A joint without a limit (``inf``) or without authority (:math:`k_i = 0`) does
+    not bound it. Where two joints' intervals do not meet, the lower upper bound wins
+    (braking). Compiled (numba).
+    """
+    for i in range(v.shape[0]):
+        b2[i] = acceleration[i] + disturbance[i] + rate * v[i]
+        limit[i] = rate * v_max[i]
+    lo, hi = scaling_bounds(coefficient, b2, limit)
+    return min(lo, hi), hi
+
+
+@njit(cache=True)
+def update_disturbance(v: np.ndarray, dt: float, gain: float, disturbance: np.ndarray,
+                       last_acceleration: np.ndarray, last_v: np.ndarray) -> None:
+    r"""The acceleration the model misses, :math:`\hat d`, from the measured speeds.
+
+    :math:`\hat d \leftarrow \hat d + \beta\,((\dot q_k - \dot q_{k-1})/\Delta t -
+    \ddot q^{cmd}_{k-1} - \hat d)`: a first-order low-pass (``gain`` β = Δt/τ) of the
+    difference between the arm's measured acceleration over the last period and the one
+    the computed-torque law commanded for it (``last_acceleration``, with ``last_v`` the
+    speeds it was commanded at; ``last_v`` NaN: no last step, nothing to learn). It is
+    what the model error, an unknown payload or a saturated actuator add to the arm's
+    acceleration, for the arm-speed barrier's prediction (:func:`arm_speed_bounds`).
+    """
+    if math.isnan(last_v[0]):
+        return
+    for i in range(v.shape[0]):
+        raw = (v[i] - last_v[i]) / dt - last_acceleration[i]
+        disturbance[i] += gain * (raw - disturbance[i])
+
+
 @njit(cache=True)
 def limit_by_velocity(c_min: float, c_max: float, lo: float, hi: float
                       ) -> tuple[float, float]:

@@ -13,7 +13,13 @@ from ..reference import Reference
 from ..robot import Robot
 from ..robot.limits import resolve_velocity_limit
 from .controller import CompiledController, check_shapes, not_finite, path_into
-from .gains import ScalingGains, TrackingGainRows, TrackingGains
+from .gains import (
+    ScalingGains,
+    TrackingGainRows,
+    TrackingGains,
+    barrier_rate,
+    disturbance_gain,
+)
 from .kernels import BAD_MEASUREMENT, time_scaling_command
 
 
@@ -55,18 +61,21 @@ class TimeScalingController(TrackingGainRows, CompiledController):
     :attr:`~tsctl.Robot.velocity_limit`, from the URDF or its sidecar; or one value or
     one per joint [rad/s or m/s]), the bounds (20)-(21) are narrowed so that the
     next step's reference speed :math:`|q_{d,i}'(\\sigma)\\dot\\sigma^+|` stays within
-    :math:`v_i^{max}` (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`);
-    where torque and speed limits conflict, the torque limits win. Default ``None``:
-    not enforced, as in the paper.
+    :math:`v_i^{max}` (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`),
+    and so that the arm's own measured speed, tracking error included, approaches its
+    limit no faster than the barrier rate ``speed_rate`` λ allows under the
+    computed-torque law (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`; default
+    :data:`SPEED_BARRIER_STEPS` periods: λ = rate/10); where torque and speed limits
+    conflict, the torque limits win. Default ``None``: not enforced, as in the paper.
     """
 
     name = "time-scaling"
 
     def __init__(self, robot: Robot, reference: Reference, gains: TrackingGains | None = None,
                  scaling: ScalingGains | None = None, rate: float = 1000.0,
-                 velocity_limit: bool | float | Sequence[float] | np.ndarray | None = None
-                 ) -> None:
-        self._init_gains(gains, robot.dof)
+                 velocity_limit: bool | float | Sequence[float] | np.ndarray | None = None,
+                 speed_rate: float | None = None) -> None:
+        self._init_gains(gains, robot, rate)
         self.scaling = scaling or ScalingGains()
         g = self.scaling  # kvc and kr are resolved by ScalingGains.__post_init__
         self._kpc, self._kvc, self._kr = g.kpc, cast(float, g.kvc), cast(float, g.kr)
@@ -76,10 +85,17 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         limited = self.velocity_limit is not None
         v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
             else self.velocity_limit
-        # [k_pc, k_vc, k_r, Δt, r*, limited, s_f, v_max...] for the compiled step (kernels)
+        self.speed_rate = barrier_rate(self.rate, speed_rate)
+        # [k_pc, k_vc, k_r, Δt, r*, limited, s_f, λ, β, v_max...]: the compiled step's (kernels)
         head = np.array([self._kpc, self._kvc, self._kr, self.dt, g.homing_target,
-                         1.0 if limited else 0.0, self._s_end])
+                         1.0 if limited else 0.0, self._s_end, self.speed_rate,
+                         disturbance_gain(self.rate)])
         self._scaling: np.ndarray = np.concatenate((head, v_max))
+
+    def _reset_state(self) -> None:
+        """:math:`c = 1, \\dot c = 0, r = 1`, and the arm-speed barrier without history."""
+        super()._reset_state()
+        self._reset_rows()
 
     def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                    q_ref: np.ndarray, v_ref: np.ndarray) -> None:

@@ -8,20 +8,21 @@ had removed. Instead, the model gets
 
 .. math::
 
-    z^\\star = \\arg\\min_z\\ (z - \\hat z)^T \\Lambda (z - \\hat z)
-    \\quad\\text{s.t. } J_b(\\theta(z)) \\succ 0 \\ \\forall b,
+    z^\\star = \\arg\\min_z\\ \\tfrac12 (z - \\hat z)^T \\Lambda (z - \\hat z)
+    \\quad\\text{s.t. } J_b(\\theta(z)) \\succeq \\varepsilon_b I \\ \\forall b,
 
 the mode of the posterior restricted to physical parameters: the data's directions
 (large :math:`\\Lambda`) are kept, the correction goes into the directions the data does
-not see. Each body's pseudo-inertia is written :math:`J_b = \\varepsilon_b I + L_b L_b^T`
-with :math:`L_b` lower triangular (a Cholesky parametrisation, as the log-Cholesky one of
-Rucker & Wensing, RA-L 2022, but with the floor :math:`\\varepsilon_b I` in place of the
-exponential diagonal, which collapses to :math:`-\\infty` on a flat body such as a
-planar link), so every iterate is physical with :math:`J_b \\succeq \\varepsilon_b I`; one
-damped Gauss-Newton step per model update (``iterations``), warm-started from the last
-solution, follows the estimate as it moves. When :math:`\\hat z` itself is physical it is
-the answer. The iteration is compiled (:func:`.kernels.physical_mode`); :func:`body_theta`
-is its reference in numpy, which the tests hold the kernel to.
+not see. Each body's pseudo-inertia :math:`J_b` (Wensing, Kim & Slotine, RA-L 2017) is
+linear in θ, so this is a convex problem (a quadratic objective under linear matrix
+inequalities): it is solved by Newton's method on the log barrier
+:math:`-t\\sum_b\\log\\det(J_b - \\varepsilon_b I)` (:func:`.kernels.physical_mode`), which
+converges from any physical start, warm-started from the last update's solution. When
+:math:`\\hat z` itself is physical it is the answer. (A parametrisation
+:math:`J_b = \\varepsilon_b I + L_bL_b^T` with one Gauss-Newton step per update, tsctl's
+earlier method, is not convex: on plants far from the estimate it stalled where the
+model it gave left errors larger than the torque limits, and the model was never
+trusted.)
 """
 
 from __future__ import annotations
@@ -32,42 +33,11 @@ from . import kernels as K
 from .consistency import from_pseudo_inertia, pseudo_inertia
 from .parameters import BODY
 
-_TRIL = np.tril_indices(4)  # the 10 entries of L, row by row
-_RANGE = np.arange(4)
-_UNIT = np.zeros((10, 4, 4))
-_UNIT[np.arange(10), _TRIL[0], _TRIL[1]] = 1.0
-
-
-def cholesky_parameters(J: np.ndarray, floor: float = 0.0) -> np.ndarray:
-    """The 10 entries of the Cholesky factor L of J, row by row.
-
-    A J that is not positive definite (a point mass, a rod: :math:`J - \\varepsilon I`
-    of a rank-deficient pseudo-inertia) has its eigenvalues raised to ``floor`` (> 0)
-    first: the nearest such matrix (:func:`.kernels.nearest_factor`).
-    """
-    out = np.empty(BODY)
-    K.nearest_factor(np.ascontiguousarray(J, dtype=float), float(floor), out)
-    return out
-
-
-def body_theta(p: np.ndarray, eps: np.ndarray | float = 0.0
-               ) -> tuple[np.ndarray, np.ndarray]:
-    r"""θ and dθ/dp of bodies with :math:`J = \varepsilon I + LL^T` (numpy reference).
-
-    L is lower triangular with the entries ``p`` (row by row); ``p`` is (10,) for one
-    body, giving θ (10,) and dθ/dp (10, 10), or (nb, 10) for nb bodies at once, giving
-    (nb, 10) and (nb, 10, 10). The compiled :func:`.kernels.body_thetas` is what the
-    model update runs.
-    """
-    p = np.asarray(p, dtype=float)
-    L = np.zeros(p.shape[:-1] + (4, 4))
-    L[..., _TRIL[0], _TRIL[1]] = p
-    Lt = np.swapaxes(L, -1, -2)
-    J = L @ Lt
-    J[..., _RANGE, _RANGE] += np.asarray(eps, dtype=float)[..., None]
-    dL = _UNIT @ Lt[..., None, :, :]  # dL/dp_k = E_k, stacked along the next-to-first axis
-    dJ = dL + np.swapaxes(dL, -1, -2)
-    return from_pseudo_inertia(J), np.swapaxes(from_pseudo_inertia(dJ), -1, -2)
+MODE_STEPS = 16  # Newton steps of the physical mode per model update at most
+BARRIER_WEIGHT = 1e-3  # final t of the log barrier: the duality gap, 4 t per body, is far
+# below the 0.5 that one prior standard deviation costs
+BARRIER_START = 1e2  # t of the barrier method's first stage
+_BASIS = np.array([pseudo_inertia(np.eye(BODY)[k]) for k in range(BODY)])  # J of unit θ_k
 
 
 class ConstrainedMode:
@@ -76,37 +46,56 @@ class ConstrainedMode:
     Parameters
     ----------
     x0, scale:
-        Prior mean and standard deviations (:mod:`.parameters`); ``x0`` is physical.
+        Prior mean and standard deviations (:mod:`.parameters`).
     inertial:
         Number of inertial entries of x (10 per body); the rest (friction) is free.
     eps:
-        Smallest eigenvalue :math:`\\varepsilon_b` of J, per body [kg·m²]; the prior's
-        must be larger.
+        Smallest eigenvalue :math:`\\varepsilon_b` of J, per body [kg·m²].
     iterations:
-        Gauss-Newton steps per update at most.
+        Newton steps per update at most (the next update goes on from where it stopped).
+    weight:
+        The final t of the log barrier (its stages start at :data:`BARRIER_START`).
     """
 
     def __init__(self, x0: np.ndarray, scale: np.ndarray, inertial: int, eps: np.ndarray,
-                 iterations: int = 1) -> None:
+                 iterations: int = MODE_STEPS, weight: float = BARRIER_WEIGHT) -> None:
         self.x0, self.scale = np.asarray(x0, dtype=float), np.asarray(scale, dtype=float)
-        self.inertial = inertial
-        self.eps, self.iterations = np.asarray(eps, dtype=float), iterations
+        self.inertial, self.weight = inertial, float(weight)
+        self.eps, self.iterations = np.asarray(eps, dtype=float), int(iterations)
         self.reset()
 
     def reset(self) -> None:
-        """Warm start at the prior."""
-        self._p = np.concatenate([
-            cholesky_parameters(pseudo_inertia(self.x0[BODY * b:BODY * b + BODY])
-                                - e * np.eye(4), e)
-            for b, e in enumerate(self.eps)])
-        self._free = np.zeros(self.x0.size - self.inertial)
+        """Warm start at the prior, raised into the physical set's interior where needed.
+
+        A body whose prior pseudo-inertia is not above its floor (a point mass, a rod)
+        starts from the nearest one with eigenvalues at least twice the floor.
+        """
+        z = np.zeros(self.x0.size)
+        w, V = np.empty(4), np.empty((4, 4))
+        for b, e in enumerate(self.eps):
+            part = slice(BODY * b, BODY * b + BODY)
+            J = pseudo_inertia(self.x0[part])
+            K.jacobi_eigh(J, w, V)
+            if w.min() > 2.0 * e:
+                continue
+            theta = from_pseudo_inertia((V * np.maximum(w, 2.0 * e + 1e-12 * w.max())) @ V.T)
+            z[part] = (theta - self.x0[part]) / self.scale[part]
+        self._z = z
+        self._state = np.array([BARRIER_START, BARRIER_START])  # the weight reached, its top
         self.physical = True  # whether the last estimate was physical itself
+        self.steps = 0  # Newton steps of the last solve
 
     def solve(self, z_hat: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """X of :math:`z^\\star` for the estimate ``z_hat`` with information ``lam`` (Λ)."""
-        z = np.empty(self.x0.size)
-        self.physical = K.physical_mode(self._p, self._free, self.eps, self.x0, self.scale,
-                                        np.ascontiguousarray(z_hat, dtype=float),
-                                        np.ascontiguousarray(lam, dtype=float),
-                                        self.iterations, z)
-        return self.x0 + self.scale * z
+        z_hat = np.ascontiguousarray(z_hat, dtype=float)
+        x_hat = self.x0 + self.scale * z_hat
+        k = self.inertial
+        self.physical = bool(K.is_physical(x_hat[:k], self.eps))
+        if self.physical:  # the mean is physical: the answer, and the next warm start
+            self._z = z_hat.copy()
+            self.steps = 0
+            return x_hat
+        self.steps = K.physical_mode(self._z, self.eps, self.x0, self.scale, z_hat,
+                                     np.ascontiguousarray(lam, dtype=float), _BASIS,
+                                     self.weight, self.iterations, self._state)
+        return self.x0 + self.scale * self._z

@@ -29,8 +29,6 @@ import numpy as np
 from numba import njit
 
 BODY = 10  # dynamic parameters per body (Pinocchio's order)
-TRIL_ROWS = np.array([0, 1, 1, 2, 2, 2, 3, 3, 3, 3])  # the 10 entries of a 4x4 L, row by row
-TRIL_COLS = np.array([0, 0, 1, 0, 1, 2, 0, 1, 2, 3])
 
 
 @njit(cache=True, nogil=True)
@@ -280,145 +278,16 @@ def from_pseudo_inertia(J: np.ndarray, theta: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True)
-def physical_factors(x: np.ndarray, eps: np.ndarray, p: np.ndarray) -> bool:
-    r"""Whether every body of ``x`` has :math:`J_b - \varepsilon_b I \succ 0`; then its L in ``p``.
-
-    ``p`` (10·nb,): the entries of each body's Cholesky factor of
-    :math:`J_b - \varepsilon_b I`, row by row; left partly written when False.
-    """
-    nb = eps.shape[0]
-    J = np.empty((4, 4))
-    L = np.empty((4, 4))
-    for b in range(nb):
+def is_physical(x: np.ndarray, eps: np.ndarray) -> bool:
+    r"""Whether every body of ``x`` has :math:`J_b - \varepsilon_b I \succ 0` (a Cholesky test)."""
+    J, L = np.empty((4, 4)), np.empty((4, 4))
+    for b in range(eps.shape[0]):
         pseudo_inertia(x[BODY * b:BODY * b + BODY], J)
         for r in range(4):
             J[r, r] -= eps[b]
         if not cholesky(J, L):
             return False
-        for k in range(BODY):
-            p[BODY * b + k] = L[TRIL_ROWS[k], TRIL_COLS[k]]
     return True
-
-
-@njit(cache=True, nogil=True)
-def body_thetas(p: np.ndarray, eps: np.ndarray, theta: np.ndarray, jac: np.ndarray) -> None:
-    r"""θ and :math:`d\theta/dp` of every body with :math:`J_b = \varepsilon_b I + L_bL_b^T`.
-
-    ``p`` (10·nb,) the entries of the :math:`L_b`, row by row; ``theta`` (10·nb,);
-    ``jac`` (nb, 10, 10), ``jac[b, i, k]`` = :math:`\partial\theta_{b,i}/\partial p_{b,k}`
-    (:func:`tsctl.identification.constrained.body_theta`).
-    """
-    nb = eps.shape[0]
-    L = np.zeros((4, 4))
-    J = np.empty((4, 4))
-    dJ = np.empty((4, 4))
-    column = np.empty(BODY)
-    for b in range(nb):
-        for k in range(BODY):
-            L[TRIL_ROWS[k], TRIL_COLS[k]] = p[BODY * b + k]
-        for r in range(4):
-            for c in range(4):
-                s = 0.0
-                for m in range(4):
-                    s += L[r, m] * L[c, m]
-                J[r, c] = s
-            J[r, r] += eps[b]
-        from_pseudo_inertia(J, theta[BODY * b:BODY * b + BODY])
-        for k in range(BODY):  # dJ/dp_k = E_k L^T + L E_k^T, E_k the unit entry (i, j)
-            i, j = TRIL_ROWS[k], TRIL_COLS[k]
-            for r in range(4):
-                for c in range(4):
-                    dJ[r, c] = 0.0
-            for c in range(4):
-                dJ[i, c] += L[c, j]
-                dJ[c, i] += L[c, j]
-            from_pseudo_inertia(dJ, column)
-            for m in range(BODY):
-                jac[b, m, k] = column[m]
-
-
-@njit(cache=True, nogil=True)
-def mode_residual(p: np.ndarray, free: np.ndarray, eps: np.ndarray, x0: np.ndarray,
-                  scale: np.ndarray, z_hat: np.ndarray, z: np.ndarray, d: np.ndarray,
-                  jac: np.ndarray) -> None:
-    r"""z(p, free), :math:`d = z - \hat z` and the Jacobian blocks of z (in ``jac``).
-
-    The inertial part of z is :math:`(\theta(p) - x_0)/s`; the free part (friction) is
-    ``free`` itself (its Jacobian the identity, not stored).
-    """
-    k = p.shape[0]
-    body_thetas(p, eps, z[:k], jac)
-    nb = eps.shape[0]
-    for b in range(nb):
-        for i in range(BODY):
-            a = BODY * b + i
-            for m in range(BODY):
-                jac[b, i, m] /= scale[a]
-    for a in range(k):
-        z[a] = (z[a] - x0[a]) / scale[a]
-    for a in range(free.shape[0]):
-        z[k + a] = free[a]
-    for a in range(z.shape[0]):
-        d[a] = z[a] - z_hat[a]
-
-
-@njit(cache=True, nogil=True)
-def normal_equations(lam: np.ndarray, jac: np.ndarray, d: np.ndarray, k: int,
-                     H: np.ndarray, g: np.ndarray, work: np.ndarray) -> None:
-    r""":math:`H = J^T\Lambda J` (lower triangle) and :math:`g = J^T\Lambda d`.
-
-    J is block-diagonal: nb blocks (10×10, ``jac``) for the inertial entries ``:k``, the
-    identity for the rest. ``work``: a (p, p) scratch (:math:`\Lambda J`).
-    """
-    p = d.shape[0]
-    nb = jac.shape[0]
-    for r in range(p):  # work = Λ J, column block by block
-        for b in range(nb):
-            for m in range(BODY):
-                s = 0.0
-                for i in range(BODY):
-                    a = BODY * b + i
-                    s += (lam[r, a] if a <= r else lam[a, r]) * jac[b, i, m]
-                work[r, BODY * b + m] = s
-        for c in range(k, p):
-            work[r, c] = lam[r, c] if c <= r else lam[c, r]
-    for c in range(p):  # H = J^T (Λ J): row c of J^T is column c of J
-        if c < k:
-            b, m = c // BODY, c % BODY
-            for e in range(c + 1):
-                s = 0.0
-                for i in range(BODY):
-                    s += jac[b, i, m] * work[BODY * b + i, e]
-                H[c, e] = s
-        else:
-            for e in range(c + 1):
-                H[c, e] = work[c, e]
-    for c in range(p):  # g = J^T Λ d = (Λ J)^T d
-        s = 0.0
-        for r in range(p):
-            s += work[r, c] * d[r]
-        g[c] = s
-
-
-@njit(cache=True, nogil=True)
-def damped_step(H: np.ndarray, g: np.ndarray, damping: float, A: np.ndarray, L: np.ndarray,
-                step: np.ndarray) -> bool:
-    r"""The Levenberg-Marquardt step :math:`-(H + \lambda(\mathrm{diag}H + 10^{-12}))^{-1}g`.
-
-    False if the damped matrix is not positive definite (then damp more).
-    """
-    p = g.shape[0]
-    for a in range(p):
-        for b in range(a + 1):
-            A[a, b] = H[a, b]
-        A[a, a] += damping * (H[a, a] + 1e-12)
-    if not cholesky(A, L):
-        return False
-    for a in range(p):
-        step[a] = -g[a]
-    cho_solve(L, step, step)
-    return True
-
 
 @njit(cache=True, nogil=True)
 def friction_regressor(v: np.ndarray, out: np.ndarray) -> None:
@@ -559,91 +428,166 @@ def jacobi_eigh(A: np.ndarray, w: np.ndarray, V: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True)
-def nearest_factor(J: np.ndarray, floor: float, out: np.ndarray) -> None:
-    """The 10 entries of the Cholesky factor of ``J`` (4×4), its eigenvalues raised to ``floor``.
-
-    ``J`` itself when it is positive definite; else the nearest matrix with eigenvalues
-    at least ``max(floor, 1e-12 max(w))`` (a point mass, a rod).
-    """
-    L = np.zeros((4, 4))
-    if not cholesky(J, L):
-        w = np.empty(4)
-        V = np.empty((4, 4))
-        S = 0.5 * (J + J.T)
-        jacobi_eigh(S, w, V)
-        top = max(w.max(), 1e-12)
-        low = max(floor, 1e-12 * top)
-        for i in range(4):
-            for j in range(4):
-                s = 0.0
-                for k in range(4):
-                    s += V[i, k] * max(w[k], low) * V[j, k]
-                S[i, j] = s
-        cholesky(S, L)
+def _slack(z: np.ndarray, x0: np.ndarray, scale: np.ndarray, eps: np.ndarray, b: int,
+           S: np.ndarray, L: np.ndarray) -> bool:
+    r""":math:`S_b = J_b(x_0 + s z) - \varepsilon_b I` and its factor ``L``; False if not PD."""
+    theta = np.empty(BODY)
     for k in range(BODY):
-        out[k] = L[TRIL_ROWS[k], TRIL_COLS[k]]
+        a = BODY * b + k
+        theta[k] = x0[a] + scale[a] * z[a]
+    pseudo_inertia(theta, S)
+    for r in range(4):
+        S[r, r] -= eps[b]
+    return cholesky(S, L)
 
 
 @njit(cache=True, nogil=True)
-def physical_mode(p: np.ndarray, free: np.ndarray, eps: np.ndarray, x0: np.ndarray,
-                  scale: np.ndarray, z_hat: np.ndarray, lam: np.ndarray,
-                  iterations: int, z_out: np.ndarray) -> bool:
-    r"""The posterior's mode among physical parameters (:mod:`.constrained`), into ``z_out``.
+def _barrier_value(z: np.ndarray, z_hat: np.ndarray, lam: np.ndarray, x0: np.ndarray,
+                   scale: np.ndarray, eps: np.ndarray, weight: float, work: np.ndarray
+                   ) -> float:
+    r""":math:`\tfrac12 d^T\Lambda d - t\sum_b \log\det S_b`, :math:`d = z - \hat z` (inf: out)."""
+    S, L = np.empty((4, 4)), np.empty((4, 4))
+    total = 0.0
+    for b in range(eps.shape[0]):
+        if not _slack(z, x0, scale, eps, b, S, L):
+            return math.inf
+        for r in range(4):
+            total -= 2.0 * weight * math.log(L[r, r])
+    d = z - z_hat
+    return total + 0.5 * quadratic_form(lam, d, work)
 
-    ``p``, ``free``: the warm start (the last solution's factors and free entries),
-    updated in place. When :math:`\hat z` is physical it is the answer (True is
-    returned); else at most ``iterations`` damped Gauss-Newton steps from the warm start
-    (False). ``lam``: :math:`\Lambda` (lower triangle read).
+
+@njit(cache=True, nogil=True)
+def _inverse4(L: np.ndarray, out: np.ndarray) -> None:
+    """:math:`(LL^T)^{-1}` of a 4×4 factor."""
+    e = np.empty(4)
+    for c in range(4):
+        for r in range(4):
+            e[r] = 1.0 if r == c else 0.0
+        cho_solve(L, e, e)
+        for r in range(4):
+            out[r, c] = e[r]
+
+
+@njit(cache=True, nogil=True)
+def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
+                      z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray, weight: float,
+                      H: np.ndarray, Lh: np.ndarray, g: np.ndarray, dz: np.ndarray) -> float:
+    r"""Newton's step ``dz`` of the barrier objective at ``z``; returns its decrement :math:`\lambda^2`.
+
+    Gradient :math:`\Lambda(z - \hat z) - t\,s_a\,\mathrm{tr}(S_b^{-1}E_a)` and Hessian
+    :math:`\Lambda + t\,s_a s_c\,\mathrm{tr}(S_b^{-1}E_aS_b^{-1}E_c)` within each body b;
+    :math:`\lambda^2 = -g^T dz`; NaN if the Hessian is not positive definite.
     """
-    k = p.shape[0]
-    size = z_hat.shape[0]
-    nb = eps.shape[0]
-    x_hat = x0 + scale * z_hat
-    trial = np.empty(k)
-    if physical_factors(x_hat[:k], eps, trial):
-        p[:] = trial
-        free[:] = z_hat[k:]
-        z_out[:] = z_hat
-        return True
-    z, d, jac = np.empty(size), np.empty(size), np.empty((nb, BODY, BODY))
-    z_new, d_new, jac_new = np.empty(size), np.empty(size), np.empty((nb, BODY, BODY))
-    H, A, L = np.zeros((size, size)), np.zeros((size, size)), np.zeros((size, size))
-    work, g, step = np.empty((size, size)), np.empty(size), np.empty(size)
-    vec = np.empty(size)
-    p_new, f_new = np.empty(k), np.empty(size - k)
-    mode_residual(p, free, eps, x0, scale, z_hat, z, d, jac)
-    cost = quadratic_form(lam, d, vec)
-    damping = 1e-6
-    for _ in range(iterations):
-        normal_equations(lam, jac, d, k, H, g, work)
-        new = math.nan
-        while True:
-            if damped_step(H, g, damping, A, L, step):
-                for a in range(k):
-                    p_new[a] = p[a] + step[a]
-                for a in range(size - k):
-                    f_new[a] = free[a] + step[k + a]
-                mode_residual(p_new, f_new, eps, x0, scale, z_hat, z_new, d_new, jac_new)
-                new = quadratic_form(lam, d_new, vec)
-            if new <= cost or damping > 1e6:  # False for NaN: damp more
+    size = z.shape[0]
+    S, L, Si = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    SiE = np.empty((BODY, 4, 4))
+    for a in range(size):  # H = Λ (lower triangle), g = Λ(z − ẑ)
+        s = 0.0
+        for c in range(size):
+            s += (lam[a, c] if c <= a else lam[c, a]) * (z[c] - z_hat[c])
+        g[a] = s
+        for c in range(a + 1):
+            H[a, c] = lam[a, c]
+    for b in range(eps.shape[0]):  # the barrier's gradient and Hessian, body by body
+        _slack(z, x0, scale, eps, b, S, L)
+        _inverse4(L, Si)
+        for m in range(BODY):  # S⁻¹ E_m
+            for r in range(4):
+                for c in range(4):
+                    acc = 0.0
+                    for q in range(4):
+                        acc += Si[r, q] * basis[m, q, c]
+                    SiE[m, r, c] = acc
+        for m in range(BODY):
+            a = BODY * b + m
+            tr = 0.0
+            for r in range(4):
+                tr += SiE[m, r, r]
+            g[a] -= weight * scale[a] * tr
+            for j in range(m + 1):
+                tr2 = 0.0  # tr(S⁻¹E_m S⁻¹E_j)
+                for r in range(4):
+                    for c in range(4):
+                        tr2 += SiE[m, r, c] * SiE[j, c, r]
+                H[a, BODY * b + j] += weight * scale[a] * scale[BODY * b + j] * tr2
+    if not cholesky(H, Lh):
+        return math.nan
+    for a in range(size):
+        dz[a] = -g[a]
+    cho_solve(Lh, dz, dz)
+    decrement = 0.0
+    for a in range(size):
+        decrement -= g[a] * dz[a]
+    return decrement
+
+
+CENTRED = 1e-3  # a stage of the barrier method ends at λ² ≤ CENTRED · t (the last: 1e-6 t)
+STAGE = 10.0  # the barrier weight falls by this factor from one stage to the next
+
+
+@njit(cache=True, nogil=True)
+def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
+                  z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray, weight: float,
+                  steps: int, state: np.ndarray) -> int:
+    r"""The posterior's mode among physical parameters, by a log-barrier interior point method.
+
+    :math:`\min_z \tfrac12 (z - \hat z)^T\Lambda(z - \hat z) - t\sum_b \log\det
+    (J_b(x_0 + s z) - \varepsilon_b I)` (:mod:`.constrained`), convex since :math:`J_b` is
+    linear in z: damped Newton steps from ``z`` (strictly physical; updated in place),
+    each stage centred (:data:`CENTRED`) before the weight falls by :data:`STAGE`, down to
+    ``weight``. ``state[0]`` is the weight reached, kept across calls: a call starts at
+    the last weight, raised to :math:`\lambda^2/(4 n_b)` when the new :math:`\hat z`
+    leaves ``z`` far from centred (re-centring). At most ``steps`` Newton steps per call;
+    the next call goes on from there. ``basis`` (10, 4, 4): the pseudo-inertia of each unit
+    parameter. Returns the steps taken (0: ``z`` was the optimum).
+    """
+    size = z.shape[0]
+    H, Lh = np.zeros((size, size)), np.zeros((size, size))
+    g, dz, trial, work = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    t = max(state[0], weight)
+    dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    constraints = 4.0 * eps.shape[0]
+    if dec > 1e3 * CENTRED * t:  # far from the centre of this stage: a larger weight
+        t = min(max(t, dec / constraints), state[1])
+        dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    value = _barrier_value(z, z_hat, lam, x0, scale, eps, t, work)
+    taken = 0
+    while taken < steps:
+        if not dec >= 0.0:  # NaN: the Hessian failed
+            break
+        final = t <= weight
+        if dec <= (1e-6 if final else CENTRED) * t:
+            if final:
                 break
-            damping *= 10.0
-        if not new <= cost:
+            t = max(t / STAGE, weight)
+            dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+            value = _barrier_value(z, z_hat, lam, x0, scale, eps, t, work)
+            continue
+        step = 1.0
+        accepted = False
+        for _ in range(60):  # backtracking: stay physical, decrease the objective
+            for a in range(size):
+                trial[a] = z[a] + step * dz[a]
+            new = _barrier_value(trial, z_hat, lam, x0, scale, eps, t, work)
+            if new <= value - 0.25 * step * dec:
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
             break
-        converged = cost - new <= 1e-9 * cost
-        p[:], free[:], z[:], d[:], jac[:] = p_new, f_new, z_new, d_new, jac_new
-        cost = new
-        damping = max(damping / 10.0, 1e-9)
-        if converged:
-            break
-    z_out[:] = z
-    return False
+        z[:] = trial
+        value = new
+        taken += 1
+        dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    state[0] = t
+    return taken
 
 
 @njit(cache=True, nogil=True)
 def stick_test(velocities: np.ndarray, centre_row: int, stick_velocity: float,
                last_min: np.ndarray, last_sign: np.ndarray, valid: np.ndarray) -> None:
-    """Rows whose Coulomb term is known (:meth:`tsctl.identification.Identifier._valid`).
+    """Rows whose Coulomb term is known (:meth:`tsctl.identification.Identifier._sample`).
 
     One sign, faster than ``stick_velocity``, over the interval's two windows; updates
     ``last_min`` and ``last_sign`` (the window's minimum of sign·q̇ and its sign).

@@ -107,7 +107,9 @@ class ViableSet:
         Grid window :math:`[s_0, s_f]` of a finite path (``s_end`` default the path's
         end); on a periodic path one period from ``s_start`` (``s_end`` ignored).
     margin:
-        :math:`\mu \in (0, 1]`: the set keeps :math:`|u| \le \mu u^{max}`.
+        :math:`\mu \in (0, 1]`: the set keeps :math:`|u| \le \mu u^{max}`, and the
+        reference's joint speeds within :math:`\mu v^{max}` (the rest is the tracking
+        error's: the arm's speed is the reference's minus :math:`\dot e`).
     points:
         Grid points (segments + 1), at least 9.
     velocity_limit:
@@ -285,14 +287,15 @@ class ViableSet:
         :attr:`x_mvc` and :meth:`optimum`).
         """
         limit = margin * self._u_max
+        cap = self.cap * (margin * margin)  # the speeds keep the margin too: (μ v_max)²
         has_viscous = np.any(rows[4] != 0.0, axis=1)
-        args: tuple[Any, ...] = (self.delta, self.cap, *rows, limit, has_viscous)
+        args: tuple[Any, ...] = (self.delta, cap, *rows, limit, has_viscous)
         if self.periodic:
             feasible = vk.periodic_pass(*args, x, work)  # type: ignore[call-arg]
         else:
             part = slice(lo, hi)
             feasible = vk.backward_pass(  # type: ignore[call-arg]
-                0.0, self.delta, self.cap[part], *(r[part] for r in rows), limit,
+                0.0, self.delta, cap[part], *(r[part] for r in rows), limit,
                 has_viscous[part], x[part], work)
         return bool(feasible), args
 

@@ -97,12 +97,20 @@ def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Contro
     """
     g = scenario.gains
     v_max = resolve_velocity_limit(robot, scenario.velocity_limits)
-    return LookaheadController(robot, reference, gains=TrackingGains(g.kp, g.kv),
+    return LookaheadController(robot, reference, gains=tracking_gains(scenario),
                                rate=scenario.rate, margin=g.lookahead_margin,
                                points=g.lookahead_points, velocity_limit=v_max)
 
 
 register_controller("lookahead", _lookahead)
+
+
+def tracking_gains(scenario: Scenario) -> TrackingGains | None:
+    """:math:`K_p, K_v` of a resolved scenario; ``None`` (the robot's own) where unresolved."""
+    g = scenario.gains
+    if g.kp is None or g.kv is None:
+        return None
+    return TrackingGains(g.kp, g.kv)
 
 
 def _build(name: str, robot: Robot, reference: Reference, scenario: Scenario) -> Controller:
@@ -111,7 +119,7 @@ def _build(name: str, robot: Robot, reference: Reference, scenario: Scenario) ->
     cls = CONTROLLERS[name]
     g = scenario.gains
     offered: dict[str, Any] = {
-        "gains": TrackingGains(g.kp, g.kv),
+        "gains": tracking_gains(scenario),
         "scaling": ScalingGains(g.kpc, g.kvc, g.kr),
         "rate": scenario.rate,
         "margin": g.margin,

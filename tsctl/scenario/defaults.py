@@ -35,12 +35,13 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
+from ..control.gains import TrackingGains
 from ..exceptions import ConfigError, DefaultPathWarning, JointError
 from ..reference import gravity_torque, static_margin  # noqa: F401  (robots.py reads it here)
 from ..robot import Robot
 from .build import order_columns, read_waypoints
 from .controllers import observer_options
-from .spec import PathSpec, Scenario, TimingSpec, check_timing_keys, default_timing
+from .spec import GainSpec, PathSpec, Scenario, TimingSpec, check_timing_keys, default_timing
 
 TORQUE_DEMAND = 1.5  # [-] peak |tau_i| / tau_max_i of the default circle
 RADIUS_FRACTION = 0.25  # [-] of the smaller half-range
@@ -132,13 +133,38 @@ def resolve(scenario: Scenario, robot: Robot) -> Scenario:
         path = _resolve_point_to_point(path, robot, s_end)
     else:
         path = _resolve_waypoints(path, robot, s_end)
+    gains = resolve_gains(scenario, robot)
     observer: dict[str, float | int] = {}
     if scenario.observer:  # the bandwidth and delay in use, written out like every default
         options = observer_options(scenario)
         observer = {"observer_bandwidth": float(options.bandwidth),
                     "observer_delay": int(options.delay)}
     return scenario.replace(robot=dataclasses.replace(scenario.robot, joints=robot.joint_names),
-                            path=path, timing=timing, **observer)
+                            path=path, timing=timing, gains=gains, **observer)
+
+
+def resolve_gains(scenario: Scenario, robot: Robot) -> GainSpec:
+    """The scenario's gains with :math:`K_p, K_v` chosen for ``robot`` where not given.
+
+    Neither given: the robot's own, :meth:`tsctl.control.TrackingGains.for_robot` at the
+    scenario's rate; one given: the other for critical damping, :math:`K_v = 2\\sqrt{K_p}`
+    (or :math:`K_p = (K_v/2)^2`), per joint.
+    """
+    g = scenario.gains
+    kp: float | tuple[float, ...]
+    kv: float | tuple[float, ...]
+    if g.kp is not None and g.kv is not None:
+        return g
+    if g.kp is not None:
+        kp_rows = TrackingGains(g.kp, 1.0).arrays(robot.dof)[0]
+        kp, kv = g.kp, tuple(float(2.0 * math.sqrt(x)) for x in kp_rows)
+    elif g.kv is not None:
+        kv_rows = TrackingGains(1.0, g.kv).arrays(robot.dof)[1]
+        kp, kv = tuple(float(0.25 * x * x) for x in kv_rows), g.kv
+    else:
+        rule = TrackingGains.for_robot(robot, scenario.rate)
+        kp, kv = rule.kp, rule.kv
+    return dataclasses.replace(g, kp=kp, kv=kv)
 
 
 def resolve_timing(timing: TimingSpec, path_kind: str) -> TimingSpec:

@@ -192,6 +192,7 @@ def help_text(option: Option) -> str:
     return f"{option.help} (default {value})"
 _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
                               "velocity_limits"),
+                    "gains": ("kp", "kv"),  # the paper's arm's: another robot gets its own
                     "model_error": ("payload_frame", "plant_urdf")}
 
 

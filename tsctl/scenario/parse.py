@@ -172,8 +172,8 @@ def parse_gains(raw: dict[str, Any], lab: Label) -> GainSpec:
     check_keys(raw, GAIN_KEYS, "gains")
     default = GainSpec()
     gains = GainSpec(
-        kp=gain(lab("gains.kp"), raw.get("kp", default.kp)),
-        kv=gain(lab("gains.kv"), raw.get("kv", default.kv)),
+        kp=None if raw.get("kp") is None else gain(lab("gains.kp"), raw["kp"]),
+        kv=None if raw.get("kv") is None else gain(lab("gains.kv"), raw["kv"]),
         kpc=number(lab("gains.kpc"), raw.get("kpc", default.kpc)),
         margin=number(lab("gains.margin"), raw.get("margin", default.margin)),
         lookahead_margin=number(lab("gains.lookahead_margin"),

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.gains import TrackingGains, default_bandwidth
 from ..exceptions import TsctlError
 from ..robot import Robot, erd, load_robot
 from ..robot.presets import PRESETS
@@ -112,11 +113,13 @@ def _wrap(names: Sequence[str], width: int = 88) -> list[str]:
     return lines + [line.rstrip(",")] if line.strip() else lines
 
 
-def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] | None = None
-                   ) -> dict[str, Any]:
-    """Joints, limits, friction, command gain, assumption (3) and default circle.
+def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] | None = None,
+                   rate: float = 1000.0) -> dict[str, Any]:
+    """Joints, limits, friction, command gain, default gains, assumption (3), default circle.
 
-    ``spec``: a robot, or what :func:`tsctl.load_robot` takes (with ``joints``).
+    ``spec``: a robot, or what :func:`tsctl.load_robot` takes (with ``joints``);
+    ``rate``: the control rate [Hz] of the default gains
+    (:meth:`tsctl.control.TrackingGains.for_robot`).
     """
     robot = spec if isinstance(spec, Robot) else load_robot(spec, joints=joints)
     lower, upper = robot.position_limits
@@ -135,10 +138,15 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
     checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
     margins = {label: [float(x) for x in static_margin(robot, q)] for label, q in
                checks.items()}
+    gains = TrackingGains.for_robot(robot, rate)
+    headroom, omega = default_bandwidth(robot, rate)
+    for i, row in enumerate(table):
+        row.update(kp=float(gains.kp[i]), kv=float(gains.kv[i]), bandwidth=float(omega[i]),  # type: ignore[index]
+                   headroom=float(headroom[i]))
     return {"name": robot.name, "spec": robot.spec, "urdf": str(robot.urdf_path or ""),
             "dof": robot.dof, "command_unit": robot.command_unit,
             "tool_frame": robot.tool_frame, "q_initial": [float(x) for x in robot.q_initial],
-            "joints": table, "assumption_3_margin": margins,
+            "joints": table, "assumption_3_margin": margins, "rate": float(rate),
             "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
             "default_circle": _circle(robot)}
 
@@ -188,6 +196,13 @@ def format_description(info: dict[str, Any]) -> str:
                      f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
                      f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
+    lines += ["", f"  default gains at {info.get('rate', 1000.0):g} Hz (TrackingGains.for_robot: "
+              "stiffness 7 x headroom / M_ii, critically damped):",
+              f"  {'joint':<22} {'headroom':>9} {'omega':>7} {'Kp':>9} {'Kv':>7}",
+              f"  {'':<22} {effort:>9} {'rad/s':>7} {'1/s2':>9} {'1/s':>7}"]
+    for j in info["joints"]:
+        lines.append(f"  {j['name']:<22} {j['headroom']:>9.3g} {j['bandwidth']:>7.3g} "
+                     f"{j['kp']:>9.4g} {j['kv']:>7.3g}")
     lines.append("")
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():

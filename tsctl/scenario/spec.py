@@ -112,6 +112,10 @@ class TimingSpec:
 class GainSpec:
     r""":math:`K_p` [1/s²], :math:`K_v` [1/s] (41)-(42), :math:`k_{pc}, k_{vc}, k_r` (24)-(25).
 
+    ``kp = kv = None``: the robot's own gains,
+    :meth:`tsctl.control.TrackingGains.for_robot` (chosen when the scenario is resolved
+    for the loaded robot, and written into the resolved scenario); one of them given:
+    the other critically damped, :math:`K_v = 2\sqrt{K_p}` per joint.
     ``kvc = None`` means :math:`2\sqrt{k_{pc}}`, ``kr = None`` means :math:`k_{pc}/2`.
     ``margin`` is the fraction of the limits the TOPP-RA baseline (``toppra``) plans for;
     ``lookahead_margin`` the fraction the look-ahead controller's viable set keeps
@@ -119,8 +123,8 @@ class GainSpec:
     ``lookahead_points`` points (:class:`tsctl.control.LookaheadController`).
     """
 
-    kp: float | tuple[float, ...] = TrackingGains.kp  # (41)
-    kv: float | tuple[float, ...] = TrackingGains.kv  # (42)
+    kp: float | tuple[float, ...] | None = None  # None: the robot's (TrackingGains.for_robot)
+    kv: float | tuple[float, ...] | None = None
     kpc: float = ScalingGains.kpc  # section 5.2.3
     kvc: float | None = None
     kr: float | None = None
@@ -227,6 +231,7 @@ class Scenario:
             path=PathSpec("circle", joints=("joint1", "joint2"), center=(0.0, 0.0),
                           radius=1.0, speed=7.5),
             timing=TimingSpec("paper", s_start=1.0, ramp_time=1.0, speed=1.0),
+            gains=GainSpec(kp=TrackingGains.kp, kv=TrackingGains.kv),  # (41)-(42)
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -138,6 +138,12 @@ def _values(table: str, key: str, value: Any) -> tuple[Any, ...]:
     if key == CONTROLLER_KEY:
         if not all(isinstance(v, str) for v in values):
             raise ConfigError(f"{where} must list controller names")
+        if table == "zip":  # paired with the other zipped axes: one name each, repeats kept
+            for v in values:
+                if len(expand_controllers([str(v)], key=where)) != 1:
+                    raise ConfigError(f"{where}: '{v}' stands for several controllers; a "
+                                      "zipped axis names one controller per entry")
+            return tuple(expand_controllers([str(v)], key=where)[0] for v in values)
         values = expand_controllers([str(v) for v in values], key=where)
     return values
 
@@ -210,15 +216,19 @@ def _distribution(key: str, value: Any) -> Distribution:
 
 
 def _success(table: Mapping[str, Any]) -> Success:
-    check_keys(table, ("startup", "rms"), "success")
+    check_keys(table, ("startup", "rms", "velocity_ratio"), "success")
     default = Success()
     startup = table.get("startup", default.startup)
     rms = table.get("rms", default.rms)
+    ratio = table.get("velocity_ratio")
     if not (finite("success.startup", startup) >= 0):
         raise ConfigError(f"success.startup must be >= 0 s, got {startup!r}")
     if not (finite("success.rms", rms) > 0):
         raise ConfigError(f"success.rms must be > 0 rad, got {rms!r}")
-    return Success(float(startup), float(rms))
+    if ratio is not None and not (finite("success.velocity_ratio", ratio) > 0):
+        raise ConfigError(f"success.velocity_ratio must be > 0 (a multiple of the joint "
+                          f"speed limits), got {ratio!r}")
+    return Success(float(startup), float(rms), None if ratio is None else float(ratio))
 
 
 def _scenario(value: Any, base_dir: Path | None) -> Path | None:

@@ -36,11 +36,14 @@ class Success:
     """What a successful run is.
 
     A run succeeds when it finished (status ``ok``), no joint saturated after
-    ``startup`` seconds and its RMS tracking error is below ``rms`` [rad].
+    ``startup`` seconds, its RMS tracking error is below ``rms`` [rad] and, if
+    ``velocity_ratio`` is set, no joint's speed exceeded that many times its limit
+    (``max_velocity_ratio``).
     """
 
     startup: float = 1.0  # [s]
     rms: float = 0.05  # [rad]
+    velocity_ratio: float | None = None  # [-] of the joint speed limits
 
 
 @dataclass(frozen=True)

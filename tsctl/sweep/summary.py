@@ -42,8 +42,12 @@ def summarize(spec: SweepSpec, table: Path, info: dict[str, Any]) -> dict[str, A
                    **{d.key: {d.kind: [d.a, d.b]} for d in spec.random}},
         "fixed": dict(spec.fixed),
         "success_criterion": {"startup_s": spec.success.startup, "rms_rad": spec.success.rms,
-                              "text": "status ok, no saturated step after the start-up "
-                                      "and RMS error below rms"},
+                              "velocity_ratio": spec.success.velocity_ratio,
+                              "text": "status ok, no saturated step after the start-up, "
+                                      "RMS error below rms" + (
+                                          "" if spec.success.velocity_ratio is None else
+                                          " and joint speeds within velocity_ratio of "
+                                          "their limits")},
         "runs": len(rows),
         "status": _counts(row["status"] for row in rows),
         "controllers": {name: _controller([r for r in rows if r["controller"] == name])

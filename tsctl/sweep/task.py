@@ -132,6 +132,9 @@ def outcome(result: Result, window: float | None, success: Success) -> dict[str,
     saturated = int(np.count_nonzero(np.any(result.saturated[late], axis=1)))
     rms = metrics["rms_error"]
     ok = saturated == 0 and rms is not None and rms < success.rms
+    if success.velocity_ratio is not None:  # NaN (no limit known) is not a success
+        ratio = metrics.get("max_velocity_ratio")
+        ok = ok and ratio is not None and ratio <= success.velocity_ratio
     return {**metrics, "status": "ok", "reason": "", "saturated_steps": saturated,
             "success": bool(ok)}
 
