@@ -118,7 +118,10 @@ def run(settings: Settings = FULL, long_chains: bool = True,
 
 def _bench_sweeps(report: dict[str, Any], settings: Settings,
                   say: Callable[[str], None]) -> None:
-    """The sweep benchmarks (Dask): 200 runs on 1 and 2 workers, then 1,000 on 2."""
+    """The sweep benchmarks (Dask): 200 runs on 1 and 2 workers, then 1,000 on 2.
+
+    And 1,000 runs of ``lookahead --adapt`` on 2 workers (``sweep_adaptive_1000``).
+    """
     from .sweeps import bench_sweep
 
     quick = settings is QUICK
@@ -127,6 +130,8 @@ def _bench_sweeps(report: dict[str, Any], settings: Settings,
     report["sweep"] = bench_sweep(runs, (1, 2), duration)
     say(f"sweep: {target} paper runs on 2 workers")
     report["sweep_1000"] = bench_sweep(target, (2,), duration)
+    say(f"sweep: {target} adaptive paper runs (lookahead --adapt) on 2 workers")
+    report["sweep_adaptive_1000"] = bench_sweep(target, (2,), duration, adaptive=True)
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: ``python scripts/bench.py [--quick] [--json FILE]``."""

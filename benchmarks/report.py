@@ -190,12 +190,15 @@ def sweeps_block(report: dict[str, Any]) -> str:
     lines = [SWEEPS_BEGIN, _GENERATED, "", f"One run, {_load_text(report['machine'])}.", "",
              "| sweep | workers | wall | start-up | runs / s | parallel efficiency |",
              "|---|---:|---:|---:|---:|---:|"]
-    for key in ("sweep", "sweep_1000"):
+    for key in ("sweep", "sweep_1000", "sweep_adaptive_1000"):
+        if key not in report:
+            continue
         r = report[key]
+        kind = "runs of `lookahead --adapt`" if key == "sweep_adaptive_1000" else "runs"
         for count, w in r["by_workers"].items():
             eff = (f"{r['parallel_efficiency']:.2f}" if "parallel_efficiency" in r
                    and str(count) == "2" else "")
-            lines.append(f"| {r['runs']:,} runs | {count} | {w['wall_s']:.1f} s | "
+            lines.append(f"| {r['runs']:,} {kind} | {count} | {w['wall_s']:.1f} s | "
                          f"{w['startup_s']:.1f} s | {w['runs_per_s']:.2f} | {eff} |")
     r = report["sweep"]
     lines += ["", f"Per-run overhead of the sweep machinery against a bare `simulate` of the "
@@ -303,7 +306,7 @@ def format_report(report: dict[str, Any]) -> str:
                      f"{r['real_time_factor']:>13.1f}"
                      f"{r.get('best_real_time_factor', math.nan):>8.1f}"
                      f"{r['per_step_ns'] / 1000:>9.2f}")
-    for key in ("sweep", "sweep_1000"):
+    for key in ("sweep", "sweep_1000", "sweep_adaptive_1000"):
         if key in report:
             lines.extend(_sweep_lines(report[key]))
     lines.append("")

@@ -33,8 +33,18 @@ from tsctl.sweep.table import TABLE_NAME, read_rows
 BARE_RUNS = 20  # runs timed as bare simulate calls (the first ones of the sweep)
 
 
-def paper_sweep(runs: int, duration: float = 10.0) -> SweepSpec:
-    """The benchmark's sweep: ``runs`` runs (half per controller) of ``duration`` s."""
+def paper_sweep(runs: int, duration: float = 10.0, adaptive: bool = False) -> SweepSpec:
+    """The benchmark's sweep: ``runs`` runs (half per controller) of ``duration`` s.
+
+    ``adaptive``: ``runs`` runs of ``lookahead --adapt`` instead (the paper's experiment
+    with its gains, the plant's mass scale at random).
+    """
+    if adaptive:
+        return parse_sweep({"name": f"bench-adaptive-{runs}", "seed": 1,
+                            "set": {"run.duration": duration, "run.adapt": True,
+                                    "controller": "lookahead"},
+                            "random": {"n": max(runs, 1),
+                                       "model_error.mass_scale": {"uniform": [0.8, 1.6]}}})
     return parse_sweep({"name": f"bench-{runs}", "seed": 1,
                         "set": {"run.duration": duration},
                         "random": {"n": max(runs // 2, 1),
@@ -58,9 +68,9 @@ def bare_seconds(runs: list[Run]) -> float:
 
 
 def bench_sweep(runs: int = 200, workers: tuple[int, ...] = (1, 2),
-                duration: float = 10.0) -> dict[str, Any]:
+                duration: float = 10.0, adaptive: bool = False) -> dict[str, Any]:
     """Sweep throughput on each worker count, parallel efficiency and per-run overhead."""
-    spec = paper_sweep(runs, duration)
+    spec = paper_sweep(runs, duration, adaptive)
     planned = expand(spec)
     bare_seconds(planned[:2])  # warm-up: compiled kernels loaded
     bare = bare_seconds(planned[:BARE_RUNS])

@@ -47,6 +47,8 @@ DURATION = 10.0  # [s]
 WINDOW = 3.0  # [s], error and speed metrics over the last 3 s
 IDENTIFIED_BY = 3.0  # [s], time at which the identified M̂ is compared with the plant's
 CONFIGURATIONS = 10  # random configurations of the M̂ comparison (seed 0)
+SEEDS = 10  # runs of each chaotic row's distribution (Table 6c)
+JITTER = 1e-6  # [rad] the encoders' white noise of those runs (their quantum is 3.1e-3)
 
 
 @dataclass(frozen=True)
@@ -101,16 +103,23 @@ def reference(robot: tsctl.Robot) -> tsctl.Reference:
                                   joints=(0, 2)), PaperTiming())
 
 
-def run(case: Case) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Robot]:
-    """Simulate one case; return the result, the estimate and the plant."""
+def run(case: Case, seed: int = 0) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Robot]:
+    """Simulate one case; return the result, the estimate and the plant.
+
+    ``seed`` > 0: the sensing chain's encoders get a white noise of :data:`JITTER` rad of
+    that seed (:data:`SEEDS`, the distribution of a chaotic row).
+    """
     robot = tsctl.load_robot(case.robot)
     estimate, plant = tsctl.estimate_and_plant(robot, case.error)
-    gains = tsctl.TrackingGains(kp=400.0, kv=40.0) if robot.dof > 2 else None
+    # the paper's gains (41)-(42) on its arm, those of compare_baselines.py's panda-payload
+    # case on the Panda: the cases of this table, not the robots' defaults (Table 7)
+    gains = tsctl.TrackingGains(kp=400.0, kv=40.0) if robot.dof > 2 else tsctl.TrackingGains()
     model = plant if case.told else estimate
     controller = CONTROLLERS[case.controller](model, reference(robot), gains=gains)
     if case.adapt:
         controller.adapt()
-    sensing = sensing_preset(case.sensing, plant) if case.sensing else None
+    sensing = sensing_preset(case.sensing, plant, **(
+        {"noise": JITTER, "seed": seed} if seed else {})) if case.sensing else None
     if case.observer:  # across the chain's own delay, default bandwidth
         controller = observed(controller, ObserverOptions(
             delay=int(sensing.delay) if sensing is not None else 0))
@@ -148,7 +157,36 @@ def row(case: Case, result: tsctl.Result, estimate: tsctl.Robot, plant: tsctl.Ro
             f"{100 * mass_error(case, result, estimate, plant):.2f} | {margin} |")
 
 
-def render_block(rows: list[str]) -> str:
+def spread(values: list[float], digits: int) -> str:
+    """``median [min, max]`` with ``digits`` decimals."""
+    return (f"{np.median(values):.{digits}f} [{min(values):.{digits}f}, "
+            f"{max(values):.{digits}f}]")
+
+
+def distribution_rows() -> list[str]:
+    """Table 6c: the adaptive rows through the realistic chain, over :data:`SEEDS` runs.
+
+    The adaptive closed loop through a quantised chain is chaotic: a last-bit change (a
+    BLAS kernel, before tsctl's identifier was compiled) gave another sequence of models
+    and an optimum ratio 0.16 apart. Each run adds a white noise of :data:`JITTER` rad
+    to the encoders, a thousandth of their quantum.
+    """
+    lines = []
+    for case in CASES:
+        if not (case.adapt and case.sensing):
+            continue
+        results = [run(case, seed)[0] for seed in range(1, SEEDS + 1)]
+        m = [r.metrics(WINDOW) for r in results]
+        late = [int(r.saturated[r.t >= case.settle].any(axis=1).sum()) for r in results]
+        name = case.controller + " --adapt" + (" --observer" if case.observer else "")
+        lines.append(f"| {case.label} | {name} | {max(late)} | "
+                     f"{spread([x.rms_error for x in m], 4)} | "
+                     f"{spread([x.optimum_ratio for x in m], 3)} | "
+                     f"{spread([r.adaptation['margin'][-1] for r in results], 3)} |")
+    return lines
+
+
+def render_block(rows: list[str], distribution: list[str]) -> str:
     """The generated block of ``docs/results.md``, markers included."""
     return "\n".join([
         BEGIN,
@@ -165,6 +203,16 @@ def render_block(rows: list[str]) -> str:
         "optimum ratio | M̂ error [%] | μ |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
         *rows,
+        "",
+        f"Table 6c. The rows through the realistic chain with --adapt are chaotic (a last-bit "
+        f"change gives another sequence of models): their distribution over {SEEDS} runs, each "
+        f"with a white noise of {JITTER:g} rad (seeds 1-{SEEDS}) on the encoders, a "
+        "thousandth of their quantum; median [min, max].",
+        "",
+        "| case | controller | saturated steps after 3 s (largest) | RMS e [rad] | "
+        "optimum ratio | μ at the end |",
+        "|---|---|---:|---:|---:|---:|",
+        *distribution,
         "",
         END,
     ])
@@ -208,7 +256,8 @@ def chain_block() -> str:
             else Sensing(**fields))  # type: ignore[arg-type]
         rms = []
         for observer in (False, True):
-            controller: Controller = CONTROLLERS["classical"](robot, ref)
+            controller: Controller = CONTROLLERS["classical"](robot, ref,
+                                                              gains=tsctl.TrackingGains())
             if observer:
                 controller = observed(controller, ObserverOptions(
                     delay=int(sensing.delay) if sensing is not None else 0))
@@ -276,7 +325,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row(case, result, estimate, plant))
         if case.label == "paper, +20 %" and case.adapt:
             figure_runs[case.controller] = (result, estimate, plant)
-    block, ident, chains = render_block(rows), identifiability_block(), chain_block()
+    block = render_block(rows, distribution_rows())
+    ident, chains = identifiability_block(), chain_block()
     doc, method = (path.read_text(encoding="utf-8") for path in (DOC_PATH, METHOD_PATH))
     if args.check:
         stale = [(old, new) for old, new in (

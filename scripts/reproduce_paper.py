@@ -97,6 +97,7 @@ class Study:
 
 P2P_GOAL = (-1.0, 1.5)  # [rad] the point-to-point move of tests/test_finite_task.py, from (1, 0)
 P2P_GAINS = TrackingGains(200.0, 20.0)  # K_p, K_v of the fast move's acceptance run
+PAPER_GAINS = TrackingGains()  # (41)-(42): the paper's experiment, not the arm's defaults
 TIGHT_JOINTS = {"panda": (1, 3), "ur5": (1, 2)}  # loaded joints of the tight circles
 TIGHT_DURATION = 4.0  # [s]
 
@@ -132,7 +133,8 @@ def run_acceptance(robot: tsctl.Robot) -> dict[str, tsctl.Result]:
     """The look-ahead runs of the acceptance beyond the paper's circle (exact model)."""
     out = {"p2p 0.4 s": tsctl.simulate(tsctl.LookaheadController(
                robot, point_to_point(0.4), gains=P2P_GAINS)),
-           "p2p 0.5 s": tsctl.simulate(tsctl.LookaheadController(robot, point_to_point(0.5)))}
+           "p2p 0.5 s": tsctl.simulate(tsctl.LookaheadController(robot, point_to_point(0.5),
+                                                                  gains=PAPER_GAINS))}
     for name in TIGHT_JOINTS:
         tight, ref = tight_circle(tsctl.load_robot(name))
         out[name] = tsctl.simulate(tsctl.LookaheadController(tight, ref),
@@ -148,8 +150,8 @@ def reference() -> tsctl.Reference:
 def run(robot: tsctl.Robot, plant: tsctl.Robot, controller: str,
         duration: float = DURATION, sensing: Sensing | None = None) -> tsctl.Result:
     """One closed-loop run of ``controller`` (a key of ``CONTROLLERS``)."""
-    return tsctl.simulate(CONTROLLERS[controller](robot, reference()), plant,
-                          duration=duration, sensing=sensing)
+    return tsctl.simulate(CONTROLLERS[controller](robot, reference(), gains=PAPER_GAINS),
+                          plant, duration=duration, sensing=sensing)
 
 
 def run_study() -> Study:
@@ -162,8 +164,9 @@ def run_study() -> Study:
         for name in CONTROLLERS:
             main[label, name] = run(robot, plant, name)
             sensed[label, name] = run(robot, plant, name, sensing=chain)
-        lookahead[label] = tsctl.simulate(tsctl.LookaheadController(robot, reference()), plant,
-                                          duration=DURATION)
+        lookahead[label] = tsctl.simulate(
+            tsctl.LookaheadController(robot, reference(), gains=PAPER_GAINS), plant,
+            duration=DURATION)
         unsaturated = plant.replace(command_limit=plant.command_limit * IDEAL_LIMIT_FACTOR)
         ideal[label] = run(robot, unsaturated, "time-scaling")
     raised = {}

@@ -15,6 +15,8 @@ from tsctl.paths import Circle, CustomPath, PointToPoint, Spline
 from tsctl.timing import ConstantSpeed, CustomTiming, PaperTiming, RestToRest
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+PAPER_GAINS = tsctl.TrackingGains()
+"""K_p = 70, K_v = 3.5 (41)-(42): the paper's experiment, not the robot's default gains."""
 
 
 def load_script(name: str) -> ModuleType:

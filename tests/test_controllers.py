@@ -3,11 +3,13 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scenarios import circle_for, paper_reference, robot
+from scenarios import PAPER_GAINS, circle_for, paper_reference, robot
 
 import tsctl
 from tsctl.control import joint_scaling_bounds, scaling_bounds, select_scaling_acceleration
 from tsctl.exceptions import ConfigError
+from tsctl.paths import Circle
+from tsctl.timing import PaperTiming
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 
@@ -52,7 +54,7 @@ def test_classical_is_9_10():
     """The classical command equals (9)-(10) evaluated directly, with K⁻¹."""
     r = robot("citedi_2dof")
     ref = paper_reference()
-    ctl = tsctl.ComputedTorque(r, ref)
+    ctl = tsctl.ComputedTorque(r, ref, gains=PAPER_GAINS)
     rng = np.random.default_rng(4)
     data = r.model.createData()
     for t in (0.0, 0.4, 1.7, 3.2):
@@ -133,11 +135,38 @@ def test_state_integration_22_23_25():
 
 
 def test_paper_default_gains():
-    """Defaults are the paper's: Kp = 70, Kv = 3.5, kpc = 10, kvc = 2√kpc, kr = kpc/2."""
-    ctl = tsctl.TimeScalingController(robot("citedi_2dof"), paper_reference())
+    """The gain records' defaults are the paper's: Kp = 70, Kv = 3.5, kpc = 10, kvc = 2√kpc,
+    kr = kpc/2."""
+    ctl = tsctl.TimeScalingController(robot("citedi_2dof"), paper_reference(),
+                                      gains=tsctl.TrackingGains())
     np.testing.assert_array_equal(ctl.kp, [70.0, 70.0])
     np.testing.assert_array_equal(ctl.kv, [3.5, 3.5])
     assert (ctl.scaling.kpc, ctl.scaling.kvc, ctl.scaling.kr) == (10.0, 2 * np.sqrt(10), 5.0)
+
+
+@pytest.mark.parametrize("name", ["citedi_2dof", "panda", "ur5"])
+def test_a_controller_given_no_gains_takes_the_robots_own(name):
+    """Without gains, K_p = ω², K_v = 2ω per joint with ω = √(7 h_i / M_ii(q0)) (capped).
+
+    h_i the static headroom τ_max − |g(q0)| − f_c at q0, M_ii the inertia there: every
+    controller builds the same rule, critically damped; the bandwidth stays below
+    2π rate / 50.
+    """
+    r = robot(name)
+    M = pin.crba(r.model, r.model.createData(), r.pin_q(r.q_initial))
+    g = pin.computeGeneralizedGravity(r.model, r.model.createData(), r.pin_q(r.q_initial))
+    headroom = np.maximum(r.torque_limit - np.abs(g) - r.friction.static_bound(),
+                          0.1 * r.torque_limit)
+    omega = np.minimum(np.sqrt(7.0 * headroom / np.diag(M)), 2 * np.pi * 1000.0 / 50)
+    for cls in (tsctl.ComputedTorque, tsctl.TimeScalingController, tsctl.LookaheadController):
+        ctl = cls(r, tsctl.Reference(Circle(center=r.q_initial, radius=0.2, speed=2.0),
+                                     PaperTiming()))
+        np.testing.assert_allclose(ctl.kp, omega ** 2, rtol=1e-12)
+        np.testing.assert_allclose(ctl.kv, 2.0 * omega, rtol=1e-12)
+        assert np.all(ctl.kv / (2 * np.sqrt(ctl.kp)) == pytest.approx(1.0))
+    slow = tsctl.TimeScalingController(r, tsctl.Reference(
+        Circle(center=r.q_initial, radius=0.2, speed=2.0), PaperTiming()), rate=100.0)
+    assert np.all(np.sqrt(slow.kp) <= 2 * np.pi * 100.0 / 50 * (1 + 1e-12))
 
 
 @pytest.mark.parametrize("kwargs", [dict(kp=0.0), dict(kv=-1.0), dict(kp=float("nan")),
@@ -184,7 +213,8 @@ def test_exact_model_tracks_the_paper_circle(controller):
 def test_exact_model_error_is_the_zero_order_hold():
     """The exact-model tracking error halves when the control period halves (ZOH, O(Δt))."""
     r = smooth(robot("citedi_2dof"))
-    errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), rate=rate),
+    errors = [tsctl.simulate(tsctl.ComputedTorque(r, paper_reference(), gains=PAPER_GAINS,
+                                                  rate=rate),
                              duration=5.0).error_norm.max() for rate in (1000.0, 2000.0)]
     assert 1.8 < errors[0] / errors[1] < 2.2, errors
 
@@ -200,7 +230,7 @@ def test_coulomb_compensation_at_rest_follows_33():
     slides.
     """
     r = loose(robot("citedi_2dof"))
-    ctl = tsctl.ComputedTorque(r, paper_reference(), rate=1000.0)
+    ctl = tsctl.ComputedTorque(r, paper_reference(), gains=PAPER_GAINS, rate=1000.0)
     res = tsctl.simulate(ctl, duration=2.0)
     stuck = res.v[:, 0] == 0.0
     assert stuck[:50].all()  # at rest for the first 50 ms, compensated by +θ9
@@ -238,12 +268,15 @@ def test_non_numbers_are_not_gains(value):
 def test_estimated_model_can_change_during_a_run():
     """A new estimate assigned to controller.estimate.robot takes effect at the next step.
 
-    The command then equals that of a controller built on that estimate from the start.
+    The command then equals that of a controller built on that estimate from the start,
+    with the same gains (a controller's default gains come from the robot it is built on).
     """
     r = robot("ur5")
     heavier = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.5)).replace(name="heavier")
     ref = circle_for(r, (1, 2))
-    swapped, fresh = tsctl.TimeScalingController(r, ref), tsctl.TimeScalingController(heavier, ref)
+    gains = tsctl.TrackingGains.for_robot(r)
+    swapped = tsctl.TimeScalingController(r, ref, gains=gains)
+    fresh = tsctl.TimeScalingController(heavier, ref, gains=gains)
     q, v = r.q_initial + 0.01, np.full(6, 0.05)
     before = swapped.step(0.3, q, v)
     swapped.reset()
@@ -278,7 +311,7 @@ def test_gains_can_be_changed_after_construction(controller):
     q, v = np.array([0.9, 0.1]), np.array([0.3, -0.2])
     ref = paper_reference()
     reference = controller(r, ref, gains=tsctl.TrackingGains(kp=140.0, kv=(3.5, 7.0)))
-    ctl = controller(r, ref)
+    ctl = controller(r, ref, gains=PAPER_GAINS)
     ctl.kp = 140.0
     ctl.kv[1] = 7.0
     np.testing.assert_array_equal(ctl.step(0.5, q, v), reference.step(0.5, q, v))

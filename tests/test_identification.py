@@ -250,6 +250,34 @@ def test_margin_rule_follows_the_evidence():
         MarginRule(low=0.96)
 
 
+def test_a_clearly_better_model_is_trusted_whatever_its_absolute_residual():
+    """A model leaving half the residual of the model in use is adopted, even above trust.
+
+    The model in use explains the recent rows to 0.5 N·m on joint 1 (12 % of its limit):
+    a model leaving 0.2 N·m is trusted although 0.2 exceeds trust × τ^max = 0.04; one
+    leaving 0.3 (more than half) is not, nor one whose uncertainty is that large, nor any
+    when the model in use is itself within the bound (nothing to correct). Its residual
+    still narrows the margin.
+    """
+    from tsctl.identification import MarginRule
+
+    rule = MarginRule(trust=0.01, adopt_rows=50, sigmas=3.0)
+    limit, rows = np.array([4.0, 1.0]), np.array([50, 50])
+    in_use = np.array([0.5, 0.005])
+    assert rule.trusted(np.array([0.2, 0.004]), limit, rows, residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, rows)  # no comparison given
+    assert not rule.trusted(np.array([0.3, 0.004]), limit, rows, residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, rows, std=np.array([0.1, 0.0]),
+                            residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, np.array([10, 10]),
+                            residual_in_use=in_use)  # not enough rows
+    assert not rule.trusted(np.array([0.05, 0.004]), limit, rows,
+                            residual_in_use=np.array([0.03, 0.005]))
+    # trusted, but its residual is charged against the margin: 0.95 - 0.2 / 4
+    assert rule.margin(np.zeros(2), np.array([0.2, 0.004]), limit, np.array([300, 300])) \
+        == pytest.approx(0.90)
+
+
 @pytest.mark.parametrize("make", [
     lambda m: m.AdaptationOptions(update_period="x"),
     lambda m: m.AdaptationOptions(identification={"cutoff": 5.0}),

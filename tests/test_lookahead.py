@@ -6,7 +6,7 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 import pytest
-from scenarios import circle_for, load_script, paper_reference, robot
+from scenarios import PAPER_GAINS, circle_for, load_script, paper_reference, robot
 
 import tsctl
 from tsctl.control import CONTROLLERS, LookaheadController
@@ -42,14 +42,16 @@ def tight_circle(name: str) -> tuple[tsctl.Robot, tsctl.Reference]:
 @pytest.fixture(scope="module")
 def paper_exact():
     r = robot("citedi_2dof")
-    return tsctl.simulate(LookaheadController(r, paper_reference()), duration=10.0)
+    return tsctl.simulate(LookaheadController(r, paper_reference(), gains=PAPER_GAINS),
+                          duration=10.0)
 
 
 @pytest.fixture(scope="module")
 def paper_plus_20():
     r = robot("citedi_2dof")
     plant = tsctl.make_plant(r, PAPER_PLANT_ERROR)
-    return {cls.name: tsctl.simulate(cls(r, paper_reference()), plant, duration=10.0)
+    return {cls.name: tsctl.simulate(cls(r, paper_reference(), gains=PAPER_GAINS), plant,
+                                     duration=10.0)
             for cls in (LookaheadController, tsctl.TimeScalingController)}
 
 
@@ -153,7 +155,7 @@ def test_command_is_computed_torque_with_the_chosen_path_acceleration():
     u = K^-1 [RNEA(q, q_dot, q_d' sigma_ddot + q_d'' sigma_dot^2 + Kv e_dot + Kp e) + f].
     """
     r = robot("citedi_2dof")
-    ctl = LookaheadController(r, paper_reference())
+    ctl = LookaheadController(r, paper_reference(), gains=PAPER_GAINS)
     q, v = np.array([0.9, 0.2]), np.array([0.3, -0.4])
     ctl.state[3:5] = 1.3, 0.8  # sigma, sigma_dot
     u = ctl.step(1.5, q, v)

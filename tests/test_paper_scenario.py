@@ -4,7 +4,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from scenarios import paper_reference, robot
+from scenarios import PAPER_GAINS, paper_reference, robot
 
 import tsctl
 
@@ -14,7 +14,7 @@ def run(controller: str) -> tsctl.Result:
     r = robot("citedi_2dof")
     plant = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
     cls = tsctl.control.CONTROLLERS[controller]
-    return tsctl.simulate(cls(r, paper_reference()), plant, duration=10.0)
+    return tsctl.simulate(cls(r, paper_reference(), gains=PAPER_GAINS), plant, duration=10.0)
 
 
 def test_classical_saturates_both_joints():
@@ -54,5 +54,5 @@ def test_runs_are_deterministic(controller):
     r = robot("citedi_2dof")
     plant = tsctl.make_plant(r, tsctl.ModelError(mass_scale=1.2))
     cls = tsctl.control.CONTROLLERS[controller]
-    again = tsctl.simulate(cls(r, paper_reference()), plant, duration=10.0)
+    again = tsctl.simulate(cls(r, paper_reference(), gains=PAPER_GAINS), plant, duration=10.0)
     np.testing.assert_array_equal(again.q, run(controller).q)

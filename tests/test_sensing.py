@@ -182,7 +182,8 @@ def test_paper_experiment_with_the_realistic_chain(arm: tsctl.Robot) -> None:
     ref = tsctl.Reference(Circle(), PaperTiming())
     plant = tsctl.make_plant(arm, tsctl.ModelError(mass_scale=1.2))
     chains = {"ideal": None, "realistic": sensing_preset("realistic", arm)}
-    runs = {(name, key): tsctl.simulate(cls(arm, ref), plant, duration=10.0, sensing=chain)
+    runs = {(name, key): tsctl.simulate(cls(arm, ref, gains=tsctl.TrackingGains()), plant,
+                                        duration=10.0, sensing=chain)
             for name, cls in (("classical", tsctl.ComputedTorque),
                               ("time-scaling", tsctl.TimeScalingController))
             for key, chain in chains.items()}

@@ -143,10 +143,11 @@ def test_viscous_rows_bound_the_exact_torque(citedi):
 def test_tracking_the_plan_with_the_exact_model_stays_unsaturated(citedi):
     """ToppraTracking on the exact plant: no saturation, error < 1e-2 rad, same Result fields.
 
-    The command stays within 1 % of the planned 90 % of u_max (feedback adds the rest).
+    The command stays within 1 % of the planned 90 % of u_max (the feedback, with the
+    paper's gains, adds the rest).
     """
     ref = tsctl.Reference(Circle(), PaperTiming())
-    ctl = ToppraTracking(citedi, ref)
+    ctl = ToppraTracking(citedi, ref, gains=tsctl.TrackingGains())
     res = tsctl.simulate(ctl, duration=3.0)
     m = res.metrics()
     assert ctl.name == res.controller == "toppra"

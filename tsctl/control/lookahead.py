@@ -105,6 +105,13 @@ class LookaheadController(TrackingGainRows, CompiledController):
         the others (:math:`\rho` starts at 1, reported as ``r``). With a model that
         holds, no step crosses and :math:`\rho = 1`; with an optimistic one, the set
         shrinks to where the limits suffice.
+    k_recover, quiet_time:
+        Once a new model has been adopted (:meth:`adopt_model`, an adaptation's landing)
+        and no step has crossed or conflicted for ``quiet_time`` [s] since, ρ recovers at
+        ``k_recover`` [1/s] instead of ``k_up``: a set shrunk for the old model's errors
+        does not stay shrunk for seconds after the model was corrected. Without a new
+        model the conflicts are evidence that the model is optimistic, and ρ recovers at
+        ``k_up``.
     velocity_limit:
         Optional joint speed limits [rad/s], as
         :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the
@@ -137,7 +144,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
                  rate: float = 1000.0, margin: float = DEFAULT_MARGIN,
                  points: int = DEFAULT_POINTS,
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
-                 k_up: float = 0.1,
+                 k_up: float = 0.1, k_recover: float = 2.0, quiet_time: float = 0.5,
                  velocity_limit: bool | float | np.ndarray | None = None,
                  horizon: float | None = None, speed_rate: float | None = None) -> None:
         self._init_gains(gains, robot, rate)
@@ -166,7 +173,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
         self._law = np.concatenate((
             [_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma), self.dt,
              _positive("k_down", k_down), _positive("k_up", k_up), 1.0 if limited else 0.0,
-             self.speed_rate, disturbance_gain(self.rate)], v_max))
+             self.speed_rate, disturbance_gain(self.rate), _positive("k_recover", k_recover),
+             _positive("quiet_time", quiet_time)], v_max))
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 
@@ -193,6 +201,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         self.viable.adopt(viable)
         self.margin, self._theta = margin, theta
         self._refreshed = True
+        self.state[LK.EVIDENCE_STATE] = 1.0  # new evidence: the robustness loop may recover
 
     def _reset_state(self) -> None:
         r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`.
@@ -207,7 +216,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
             self.viable.refresh(theta, margin)
             self.margin, self._refreshed, self._theta = margin, False, theta
         s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
-        self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0])
+        self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0, 0.0, 0.0])
         self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
 
     @property

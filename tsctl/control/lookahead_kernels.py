@@ -3,16 +3,22 @@ r"""Compiled arithmetic of the look-ahead step (numba), one call per step.
 Layouts as in :mod:`tsctl.control.kernels`, plus:
 
 ``state``
-    ``[c, ċ, r, σ, σ̇, ρ]``: the first three as every controller reports them
-    (:math:`r = \rho`), then the integrated path position and speed and the scale
-    :math:`\rho` of the viable set (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`,
-    :data:`RHO_STATE`).
+    ``[c, ċ, r, σ, σ̇, ρ, T, E]``: the first three as every controller reports them
+    (:math:`r = \rho`), then the integrated path position and speed, the scale
+    :math:`\rho` of the viable set, the time T [s] since the last step that crossed or
+    conflicted, and E = 1 when a new model has been adopted since then (new evidence:
+    the controller's ``adopt_model`` sets it), else 0 (:data:`SIGMA_STATE`,
+    :data:`SIGMA_DOT_STATE`, :data:`RHO_STATE`, :data:`QUIET_STATE`,
+    :data:`EVIDENCE_STATE`).
 ``law``
-    ``[k_pσ, k_vσ, Δt, k_↓, k_↑, limited, λ, β, v_1^max, ..., v_n^max]``
+    ``[k_pσ, k_vσ, Δt, k_↓, k_↑, limited, λ, β, k_⇑, T_q, v_1^max, ..., v_n^max]``
     (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`, :data:`K_DOWN`, :data:`K_UP`,
-    :data:`LIMITED`, :data:`SPEED_RATE`, :data:`LAW_DISTURBANCE_GAIN`, :data:`LAW_V_MAX`
-    the first of n): with ``limited`` 1.0 the arm's measured speeds are kept within
-    :math:`v^{max}` by the barrier of rate λ
+    :data:`LIMITED`, :data:`SPEED_RATE`, :data:`LAW_DISTURBANCE_GAIN`,
+    :data:`K_RECOVER`, :data:`QUIET_TIME`, :data:`LAW_V_MAX` the first of n): ρ recovers
+    at :math:`k_\Uparrow` once a new model has been adopted since the last conflict and
+    T exceeds :math:`T_q` (the evidence that the shrunk set's limits were the old
+    model's), at :math:`k_\uparrow` otherwise; with ``limited`` 1.0 the arm's measured
+    speeds are kept within :math:`v^{max}` by the barrier of rate λ
     (:func:`tsctl.control.scaling_bounds.arm_speed_bounds`) with its disturbance
     estimate of gain β (:func:`tsctl.control.scaling_bounds.update_disturbance`).
 ``viable``
@@ -65,9 +71,9 @@ from .scaling_bounds import (
     update_disturbance,
 )
 
-SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE = 3, 4, 5
+SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE, QUIET_STATE, EVIDENCE_STATE = 3, 4, 5, 6, 7
 (KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP, LIMITED, SPEED_RATE, LAW_DISTURBANCE_GAIN,
- LAW_V_MAX) = range(9)
+ K_RECOVER, QUIET_TIME, LAW_V_MAX) = range(11)
 GRID_START, GRID_STEP, GRID_PERIODIC = range(3)
 CONFLICT = 9
 
@@ -211,8 +217,14 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     state[SIGMA_DOT_STATE] = sigma_dot + dt * a
     if crossed or conflict:  # robustness loop: the limits were reached, shrink the set
         state[RHO_STATE] = rho - dt * law[K_DOWN] * rho
-    else:  # recover towards the whole set
-        state[RHO_STATE] = rho + dt * law[K_UP] * (1.0 - rho)
+        state[QUIET_STATE] = 0.0
+        state[EVIDENCE_STATE] = 0.0
+    else:  # recover towards the whole set: fast once a new model's limits have sufficed
+        quiet = state[QUIET_STATE] + dt
+        state[QUIET_STATE] = quiet
+        fast = state[EVIDENCE_STATE] != 0.0 and quiet >= law[QUIET_TIME]
+        rate = law[K_RECOVER] if fast else law[K_UP]
+        state[RHO_STATE] = rho + dt * rate * (1.0 - rho)
     c = sigma / s
     c_dot = (sigma_dot - c * s_dot) / s
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)

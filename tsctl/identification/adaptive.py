@@ -229,8 +229,9 @@ class Adaptation:
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
         noise = ident.noise_rms()  # the part of it the measurement noise explains
         rows, moving = ident.rows_per_joint, ident.recent_rows() > 0
+        in_use = ident.residual_rms(est.x0 if ev.applied is None else ev.applied)
         trusted = rule.trusted(residual, limit, rows, noise, std, ev.applied is not None,
-                               moving)
+                               moving, in_use)
         margin = rule.margin(std, residual, limit, rows, noise, moving) if trusted \
             else rule.low
         margin = min(margin, ev.margin + rule.rise * self.options.update_period)

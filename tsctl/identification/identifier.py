@@ -35,7 +35,7 @@ from . import kernels as K
 from .checks import number
 from .estimator import ParameterEstimator
 from .filter import MomentumFilter
-from .parameters import dynamic_parameters, friction_parameters, prior_scale
+from .parameters import FRICTION_FLOOR, dynamic_parameters, friction_parameters, prior_scale
 from .regressor import MomentumRegressor
 from .smoothing import LocalFit
 
@@ -157,6 +157,10 @@ class Identifier:
         self.noise_gain, self.correlation = row_noise_gain(self.fit.c1, self.decimation,
                                                            self.filter.a, period)
         self.floor = o.noise * np.asarray(robot.torque_limit, dtype=float)
+        # what static friction may hold at rest [N·m]: the Coulomb bound, with its prior's
+        # floor, the standard deviation a resting joint's row carries
+        self.rest_friction = robot.friction.static_bound() + FRICTION_FLOOR * np.asarray(
+            robot.torque_limit, dtype=float)
         self.estimator = ParameterEstimator(
             x0, prior_scale(robot.model, robot.torque_limit, o.prior,
                             robot.friction if o.friction else None), self.floor,
@@ -211,7 +215,9 @@ class Identifier:
         self._P, self._G = np.zeros((n, p)), np.zeros((n, p))
         self._torque_now = np.empty(n)
         self._fit_out = (np.empty(n), np.empty(n), np.empty(n),
-                         np.empty((self.fit.D.shape[0], n)), np.zeros(n, dtype=np.bool_))
+                         np.empty((self.fit.D.shape[0], n)), np.zeros(n, dtype=np.bool_),
+                         np.zeros(n, dtype=np.bool_))
+        self._last_max = np.full(n, np.inf)  # largest |q̇| over the last window
 
     def push(self, q: np.ndarray, u_applied: np.ndarray) -> None:
         """One control step: the measured ``q`` and the command applied after it.
@@ -270,22 +276,25 @@ class Identifier:
         K.weighted_rows(self.torque_kernel, self._u_log, first, self._torque_now)
         if self.count - (c - self.span) > size:  # overwritten while (or before) read
             return False
-        q, v, sigma_q, velocities, valid = self._fit_out
+        q, v, sigma_q, velocities, valid, resting = self._fit_out
         fit.sample_into(self._window, q, v, velocities, sigma_q)
         K.stick_test(velocities, fit.centre_row, self.options.stick_velocity,
-                     self._last_min, self._last_sign, valid)
+                     self._last_min, self._last_sign, self._last_max, valid, resting)
         torque = self.gain * self._torque_now
         P, G = self._P, self._G
         self.regressor.terms_into(q, v, P, G)
         if self.known_friction is None:
-            K.friction_regressor(v, G[:, self.inertial:])
+            K.friction_regressor(v, G[:, self.inertial:], self.options.stick_velocity)
         else:
-            f = self.known_friction.torque(v)
+            f = np.where(np.abs(v) < self.options.stick_velocity, 0.0,
+                         self.known_friction.torque(v))
             torque -= 0.5 * (self._friction_last + f)
             self._friction_last = f
-        noise = self._row_noise(q, sigma_q)
+        # a resting joint's static friction is unknown within its bound: noise of its row
+        noise = np.sqrt(self._row_noise(q, sigma_q) ** 2
+                        + np.where(resting, self.rest_friction ** 2, 0.0))
         self.estimator.noise = np.sqrt(self.floor ** 2 + self.correlation * noise ** 2)
-        rows = self.filter.sample(P, G, torque, valid)
+        rows = self.filter.sample(P, G, torque, valid | resting)
         if rows.any():
             self.estimator.add(self.filter.phi, self.filter.y, rows)
             self.rows_used += int(rows.sum())

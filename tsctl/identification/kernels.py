@@ -290,13 +290,20 @@ def is_physical(x: np.ndarray, eps: np.ndarray) -> bool:
     return True
 
 @njit(cache=True, nogil=True)
-def friction_regressor(v: np.ndarray, out: np.ndarray) -> None:
-    r""":math:`Y_f(\dot q)` of :math:`F_v\dot q + f_c(\dot q)` into ``out`` (n, 3n), zeroed."""
+def friction_regressor(v: np.ndarray, out: np.ndarray, stick_velocity: float = 0.0) -> None:
+    r""":math:`Y_f(\dot q)` of :math:`F_v\dot q + f_c(\dot q)` into ``out`` (n, 3n), zeroed.
+
+    A joint slower than ``stick_velocity`` gets no Coulomb column: near rest the
+    friction is static, of unknown value within its bound (a resting joint's row carries
+    it as noise); every row of a moving joint is faster than that.
+    """
     n = v.shape[0]
     for i in range(n):
         for c in range(3 * n):
             out[i, c] = 0.0
         out[i, i] = v[i]
+        if abs(v[i]) < stick_velocity:
+            continue
         if v[i] >= 0.0:
             out[i, n + i] = 1.0
         else:
@@ -473,7 +480,7 @@ def _inverse4(L: np.ndarray, out: np.ndarray) -> None:
 def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
                       z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray, weight: float,
                       H: np.ndarray, Lh: np.ndarray, g: np.ndarray, dz: np.ndarray) -> float:
-    r"""Newton's step ``dz`` of the barrier objective at ``z``; returns its decrement :math:`\lambda^2`.
+    r"""Newton's step ``dz`` of the barrier objective at ``z``; returns the decrement λ².
 
     Gradient :math:`\Lambda(z - \hat z) - t\,s_a\,\mathrm{tr}(S_b^{-1}E_a)` and Hessian
     :math:`\Lambda + t\,s_a s_c\,\mathrm{tr}(S_b^{-1}E_aS_b^{-1}E_c)` within each body b;
@@ -586,20 +593,27 @@ def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndar
 
 @njit(cache=True, nogil=True)
 def stick_test(velocities: np.ndarray, centre_row: int, stick_velocity: float,
-               last_min: np.ndarray, last_sign: np.ndarray, valid: np.ndarray) -> None:
-    """Rows whose Coulomb term is known (:meth:`tsctl.identification.Identifier._sample`).
+               last_min: np.ndarray, last_sign: np.ndarray, last_max: np.ndarray,
+               valid: np.ndarray, resting: np.ndarray) -> None:
+    """Rows of moving joints and of resting ones (:meth:`tsctl.identification.Identifier._sample`).
 
-    One sign, faster than ``stick_velocity``, over the interval's two windows; updates
-    ``last_min`` and ``last_sign`` (the window's minimum of sign·q̇ and its sign).
+    ``valid``: one sign, faster than ``stick_velocity``, over the interval's two windows
+    (the Coulomb term is known); ``resting``: slower than ``stick_velocity`` over both
+    (at rest: the friction is whatever static friction holds, within its bound). Updates
+    ``last_min``, ``last_sign`` and ``last_max`` (the window's minimum of sign·q̇, its
+    sign, and its largest |q̇|).
     """
     rows, n = velocities.shape
     for i in range(n):
         sign = 1.0 if velocities[centre_row, i] >= 0.0 else -1.0
         low = math.inf
+        high = 0.0
         for r in range(rows):
             low = min(low, velocities[r, i] * sign)
+            high = max(high, abs(velocities[r, i]))
         valid[i] = min(low, last_min[i]) > stick_velocity and sign == last_sign[i]
-        last_min[i], last_sign[i] = low, sign
+        resting[i] = max(high, last_max[i]) < stick_velocity
+        last_min[i], last_sign[i], last_max[i] = low, sign, high
 
 
 @njit(cache=True, nogil=True)

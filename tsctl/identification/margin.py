@@ -35,6 +35,16 @@ their noise); until then the controller keeps
 the last trusted model (at first its own estimate). A measurement the identifier cannot
 explain (a lagging velocity estimate, unmodelled dynamics) so leaves the controller as
 it would be without adaptation, never with a model fitted to the error.
+
+Except where the model in use is worse. An absolute bound alone can leave the
+controller on its own estimate, far off, while the tracking error grows: on a plant the
+identifier cannot model to 1 % of the limits (an unmodelled effect, armature), no
+identified model would ever be adopted, however much better it explains the data. So a
+model is also trusted when, on the same recent rows, it leaves at most ``improvement``
+× the unexplained residual of the model in use on every joint and its prediction's
+``sigmas`` standard deviations are below that residual too: the evidence says it is the
+better model. Its residual is charged against its margin (above), so the plan keeps
+the reserve the remaining error needs.
 """
 
 from __future__ import annotations
@@ -76,6 +86,9 @@ class MarginRule:
     rise:
         Fastest rise of μ [1/s] (it falls at once): a plan widens towards the limits
         over a second or so, not at the first update that trusts a model.
+    improvement:
+        A model that leaves at most this fraction of the model in use's unexplained
+        residual is trusted too (module doc).
     """
 
     low: float = 0.7
@@ -87,6 +100,7 @@ class MarginRule:
     release: float = 2.0
     rise: float = 0.25
     per_joint: bool = False
+    improvement: float = 0.5
 
     def __post_init__(self) -> None:
         number("margin low", self.low, 0.0, 1.0, low_open=True)
@@ -97,6 +111,7 @@ class MarginRule:
         number("margin trust", self.trust, 0.0, low_open=True)
         number("margin release", self.release, 1.0)
         number("margin rise [1/s]", self.rise, 0.0, low_open=True)
+        number("margin improvement", self.improvement, 0.0, 1.0, low_open=True)
 
     @staticmethod
     def unexplained(residual_rms: np.ndarray, noise_rms: np.ndarray) -> np.ndarray:
@@ -122,17 +137,28 @@ class MarginRule:
 
     def trusted(self, residual_rms: np.ndarray, torque_limit: np.ndarray, rows: np.ndarray,
                 noise_rms: np.ndarray | float = 0.0, std: np.ndarray | float = 0.0,
-                in_use: bool = False, moving: np.ndarray | None = None) -> bool:
+                in_use: bool = False, moving: np.ndarray | None = None,
+                residual_in_use: np.ndarray | None = None) -> bool:
         """Whether an identified model with these residuals may be used (module doc).
 
         ``rows`` (n,): rows per joint, ``moving`` the joints with recent rows
         (:meth:`enough` of ``adopt_rows``); ``in_use``: an identified model is already
-        in use (the bound is ``release`` × ``trust``).
+        in use (the bound is ``release`` × ``trust``); ``residual_in_use`` (n,): the
+        model in use's residual on the same rows [N·m], for the relative test.
         """
+        if not self.enough(rows, self.adopt_rows, moving):
+            return False
+        noise = np.asarray(noise_rms)
+        mine, spread = self.unexplained(residual_rms, noise), self.sigmas * np.asarray(std)
         bound = self.trust * torque_limit * (self.release if in_use else 1.0)
-        return self.enough(rows, self.adopt_rows, moving) and bool(
-            np.all(self.unexplained(residual_rms, np.asarray(noise_rms)) <= bound)
-            and np.all(self.sigmas * np.asarray(std) <= bound))
+        if np.all(mine <= bound) and np.all(spread <= bound):
+            return True
+        if residual_in_use is None:
+            return False
+        theirs = self.unexplained(np.asarray(residual_in_use), noise)
+        better = np.maximum(self.improvement * theirs, bound)
+        return bool(np.all(mine <= better) and np.all(spread <= better)
+                    and np.any(theirs > bound))
 
     def margin(self, std: np.ndarray, residual_rms: np.ndarray, torque_limit: np.ndarray,
                rows: np.ndarray, noise_rms: np.ndarray | float = 0.0,

@@ -184,9 +184,9 @@ def format_description(info: dict[str, Any]) -> str:
              f"'{info['tool_frame']}'", f"  model: {info['urdf'] or info['spec']}", "",
              f"  {'joint':<22} {'q range' if mixed else f'q range [{q_unit}]':>17} "
              f"{'v max':>6} {'tau_max':>8} {'K':>7} {'u_max':>7} {'F_v':>8} {'f_c+':>7} "
-             f"{'f_c-':>7}" + ("  units" if mixed else ""),
+             f"{'f_c-':>7} {'Kp':>8} {'Kv':>6}" + ("  units" if mixed else ""),
              f"  {'':<22} {'':>17} {v_unit:>6} {effort:>8} {effort + '/' + unit:>7} "
-             f"{unit:>7} {damping:>8} {effort:>7} {effort:>7}"]
+             f"{unit:>7} {damping:>8} {effort:>7} {effort:>7} {'1/s2':>8} {'1/s':>6}"]
     if mixed:  # revolute and prismatic joints: each row names its units
         lines.pop()
     for j in info["joints"]:
@@ -194,16 +194,12 @@ def format_description(info: dict[str, Any]) -> str:
         lines.append(f"  {j['name']:<22} {rng:>17} {j['velocity_limit']:>6.3g} "
                      f"{j['torque_limit']:>8.4g} {j['command_gain']:>7.4g} "
                      f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
-                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
+                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g} "
+                     f"{j['kp']:>8.0f} {j['kv']:>6.1f}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
-    lines += ["", f"  default gains at {info.get('rate', 1000.0):g} Hz (TrackingGains.for_robot: "
-              "stiffness 7 x headroom / M_ii, critically damped):",
-              f"  {'joint':<22} {'headroom':>9} {'omega':>7} {'Kp':>9} {'Kv':>7}",
-              f"  {'':<22} {effort:>9} {'rad/s':>7} {'1/s2':>9} {'1/s':>7}"]
-    for j in info["joints"]:
-        lines.append(f"  {j['name']:<22} {j['headroom']:>9.3g} {j['bandwidth']:>7.3g} "
-                     f"{j['kp']:>9.4g} {j['kv']:>7.3g}")
-    lines.append("")
+    lines += ["", f"  Kp, Kv: the default gains at {info.get('rate', 1000.0):g} Hz "
+              "(TrackingGains.for_robot: bandwidth sqrt(7 headroom / M_ii(q0)),",
+              "  critically damped; docs/method.md, \"Default gains\")", ""]
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
         worst = int(np.argmin(margin))
