@@ -135,8 +135,10 @@ def test_state_integration_22_23_25():
 
 
 def test_paper_default_gains():
-    """The gain records' defaults are the paper's: Kp = 70, Kv = 3.5, kpc = 10, kvc = 2√kpc,
-    kr = kpc/2."""
+    """The gain records' defaults are the paper's (41)-(42) and section 5.2.3.
+
+    Kp = 70, Kv = 3.5, kpc = 10, kvc = 2√kpc, kr = kpc/2.
+    """
     ctl = tsctl.TimeScalingController(robot("citedi_2dof"), paper_reference(),
                                       gains=tsctl.TrackingGains())
     np.testing.assert_array_equal(ctl.kp, [70.0, 70.0])

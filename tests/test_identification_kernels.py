@@ -137,7 +137,7 @@ def _problem(seed: int):
     x0 = np.r_[dynamic_parameters(r.model), np.full(6, 0.05)]
     scale = np.r_[prior_scale(r.model, r.torque_limit, 1.0, None), np.full(6, 0.02)]
     eps = 1e-6 * np.maximum(x0[:20:10], 1e-3)
-    rows = rng.normal(size=(40, x0.size)) * rng.uniform(0.0, 3.0, x0.size)  # some directions unseen
+    rows = rng.normal(size=(40, x0.size)) * rng.uniform(0.0, 3.0, x0.size)  # some barely seen
     lam = np.eye(x0.size) + rows.T @ rows
     z_hat = rng.normal(size=x0.size) * 2.0
     return x0, scale, eps, z_hat, lam
@@ -145,9 +145,10 @@ def _problem(seed: int):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_physical_mode_is_the_constrained_optimum(seed):
-    """The compiled barrier method finds the physical mode: feasible, and no worse than
-    scipy's constrained optimiser (SLSQP on the pseudo-inertias' smallest eigenvalues) on
-    the same problem, and its objective is within the barrier's gap of it.
+    """The compiled barrier method finds the physical mode, as a general optimiser does.
+
+    Its answer is feasible and no worse than scipy's constrained optimiser (SLSQP on the
+    pseudo-inertias' smallest eigenvalues) on the same problem, up to the barrier's gap.
     """
     from scipy.optimize import minimize
 
