@@ -32,7 +32,7 @@ SWEEPS = ROOT / "docs" / "sweeps"
 DOC = ROOT / "docs" / "results.md"
 BEGIN, END = "<!-- BEGIN acceptance-sweeps -->", "<!-- END acceptance-sweeps -->"
 NAMES = ("paper-random", "paper-p2p", "panda-random", "panda-p2p", "ur5-random", "ur5-p2p")
-TARGETED = ("lookahead", "True")  # controller, run.adapt of the rows with targets
+TARGETED = ("lookahead", "true")  # controller, run.adapt (as the table writes it) with targets
 
 
 @dataclass(frozen=True)
@@ -47,14 +47,11 @@ class Target:
 
 TARGETS = {
     "paper-random": Target(0.97, 0.05, 0.95, None),
-    "paper-p2p": Target(0.97, 0.05, 0.0, None),
     "panda-random": Target(0.95, 0.05, 0.9, 1.02),
-    "panda-p2p": Target(0.95, 0.05, 0.0, 1.02),
     "ur5-random": Target(0.95, 0.05, 0.9, 1.02),
-    "ur5-p2p": Target(0.95, 0.05, 0.0, 1.02),
 }
-"""The circles' targets are those of the acceptance of the robustness work; a finite move
-has no optimum-ratio target (its timing law, not the optimum, sets its pace)."""
+"""The targets of the random circles (docs/results.md, Table 7b); the point-to-point
+family is reported beside them, without targets of its own."""
 
 
 def number(row: dict[str, str], key: str) -> float:
@@ -78,12 +75,13 @@ def groups(rows: list[dict[str, str]]) -> dict[tuple[str, str], list[dict[str, s
     """The rows by (controller, run.adapt), in the sweep's order."""
     out: dict[tuple[str, str], list[dict[str, str]]] = {}
     for row in rows:
-        out.setdefault((row["controller"], row.get("run.adapt", "False")), []).append(row)
+        out.setdefault((row["controller"], row.get("run.adapt", "false").lower()), []
+                       ).append(row)
     return out
 
 
 def label(controller: str, adapt: str) -> str:
-    return controller + (" --adapt" if adapt == "True" else "")
+    return controller + (" --adapt" if adapt == "true" else "")
 
 
 def summary(rows: list[dict[str, str]]) -> dict[str, float]:
@@ -91,6 +89,7 @@ def summary(rows: list[dict[str, str]]) -> dict[str, float]:
     rms = finite([number(r, "rms_error") for r in rows])
     opt = finite([number(r, "optimum_ratio") for r in rows])
     speed = finite([number(r, "max_velocity_ratio") for r in rows])
+    final = finite([number(r, "final_error") for r in rows])
     return {"runs": len(rows), "success": sum(r["success"] == "true" for r in rows) / len(rows),
             "ok": sum(r["status"] == "ok" for r in rows),
             "rms_median": statistics.median(rms) if rms else math.nan,
@@ -98,6 +97,8 @@ def summary(rows: list[dict[str, str]]) -> dict[str, float]:
             "opt_median": statistics.median(opt) if opt else math.nan,
             "opt_min": min(opt) if opt else math.nan,
             "speed_max": max(speed) if speed else math.nan,
+            "final_median": statistics.median(final) if final else math.nan,
+            "final_max": max(final) if len(final) == len(rows) else math.inf,
             "saturated": sum(number(r, "saturated_steps") > 0 for r in rows)}
 
 
@@ -107,12 +108,15 @@ def block(results: dict[str, list[dict[str, str]]]) -> str:
              "edit. -->", "",
              "Table 7. The acceptance sweeps (docs/sweeps/), each robot with its default "
              "settings: no gains, margins or rates given. Success by each sweep's "
-             "[success] rule; RMS ‖e‖ and the optimum ratio over the last 3 s; the largest "
+             "[success] rule; RMS ‖e‖ and the optimum ratio over the last 3 s (a move's "
+             "ratio is the optimum's time over its own: its timing law, not the optimum, sets "
+             "its pace); the error at the end (a move's distance to its goal); the largest "
              "|q̇_i|/v_max,i over the whole run; runs with a saturated step after the "
              "start-up.", "",
              "| sweep | controller | runs | success | RMS median [rad] | RMS worst [rad] | "
-             "optimum ratio median [min] | max speed / limit | runs saturated |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "final error median [worst] [rad] | optimum ratio median [min] | "
+             "max speed / limit | runs saturated |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     checks = []
     for name, rows in results.items():
         for (controller, adapt), mine in groups(rows).items():
@@ -120,9 +124,10 @@ def block(results: dict[str, list[dict[str, str]]]) -> str:
             lines.append(
                 f"| {name} | {label(controller, adapt)} | {s['runs']} | "
                 f"{100 * s['success']:.0f} % | {fmt(s['rms_median'])} | {fmt(s['rms_max'])} | "
+                f"{fmt(s['final_median'])} [{fmt(s['final_max'])}] | "
                 f"{fmt(s['opt_median'])} [{fmt(s['opt_min'])}] | {fmt(s['speed_max'])} | "
                 f"{s['saturated']} |")
-            if (controller, adapt) == TARGETED:
+            if (controller, adapt) == TARGETED and name in TARGETS:
                 checks += target_rows(name, s)
     lines += ["", "Table 7b. Targets of `lookahead --adapt` on these sweeps, met or missed.",
               "", "| sweep | target | measured | met |", "|---|---|---|---|"]

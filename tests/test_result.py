@@ -40,6 +40,7 @@ def test_metrics_by_hand(result):
     assert m.c_final == result.c[-1]
     assert m.crossed_steps == int(result.crossed.sum())
     assert m.window[1] - m.window[0] == pytest.approx(1.0 - 1e-3)
+    assert m.final_error == np.linalg.norm(result.q_ref[-1] - result.q[result.t.size - 1])
 
 
 def test_save_and_load_round_trip(result, tmp_path):

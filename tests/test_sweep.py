@@ -291,3 +291,40 @@ def test_figures_from_a_table(tmp_path, axes):
     names = {p.name for p in paths}
     assert "success_map.png" in names and "metrics_vs_gains_kp.png" in names
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_success_rule_with_speed_and_final_error():
+    """[success] velocity_ratio and final_error narrow success, each by its own metric."""
+    from types import SimpleNamespace
+
+    from tsctl.sweep.spec import Success
+    from tsctl.sweep.task import outcome
+
+    def fake(rms: float, ratio: float, final: float):
+        metrics = SimpleNamespace(to_dict=lambda: {"rms_error": rms, "max_velocity_ratio": ratio,
+                                                   "final_error": final})
+        return SimpleNamespace(metrics=lambda window: metrics, t=np.arange(3) * 1e-3,
+                               saturated=np.zeros((3, 2), dtype=bool))
+
+    rule = Success(startup=0.0, rms=0.01, velocity_ratio=1.02, final_error=0.005)
+    assert outcome(fake(0.005, 1.0, 0.001), None, rule)["success"]
+    assert not outcome(fake(0.005, 1.03, 0.001), None, rule)["success"]
+    assert not outcome(fake(0.005, 1.0, 0.006), None, rule)["success"]
+    assert not outcome(fake(0.02, 1.0, 0.001), None, rule)["success"]
+    assert outcome(fake(0.005, 1.5, 0.5), None, Success(startup=0.0, rms=0.01))["success"]
+    spec = parse_sweep({"success": {"velocity_ratio": 1.02, "final_error": 0.005}})
+    assert (spec.success.velocity_ratio, spec.success.final_error) == (1.02, 0.005)
+    for key in ("velocity_ratio", "final_error"):
+        with pytest.raises(ConfigError, match=f"success.{key}"):
+            parse_sweep({"success": {key: 0.0}})
+
+
+def test_a_zipped_controller_axis_keeps_its_repeats():
+    """[zip] controller may name a controller twice, each paired with its own values."""
+    spec = parse_sweep({"zip": {"controller": ["lookahead", "time-scaling", "time-scaling"],
+                                "run.adapt": [True, True, False]}})
+    runs = expand(spec)
+    assert [(r.controller, dict(r.values)["run.adapt"]) for r in runs] == [
+        ("lookahead", True), ("time-scaling", True), ("time-scaling", False)]
+    with pytest.raises(ConfigError, match="stands for several controllers"):
+        parse_sweep({"zip": {"controller": ["both", "lookahead"], "run.adapt": [True, False]}})

@@ -79,6 +79,7 @@ class Metrics:
     max_velocity_ratio: float | None = None  # max_i,t |qdot_i| / v_max,i (true qdot)
     velocity_ratio: tuple[float | None, ...] = ()  # per joint, max |qdot_i| / v_max,i
     position_excess: tuple[float, ...] = ()  # per joint, max distance outside [lower, upper]
+    final_error: float | None = None  # ||q_d(sigma) - q|| at the last recorded step [rad]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -192,6 +193,7 @@ class Result:
             **self._limit_metrics(),
             conflict_steps=int(self.conflict.sum()) if self.conflict is not None else 0,
             optimum_ratio=self._optimum_ratio(mask, finish),
+            final_error=float(self.error_norm[-1]),
         )
 
     def _optimum_ratio(self, mask: np.ndarray, finish: float | None) -> float | None:

@@ -202,6 +202,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         self.margin, self._theta = margin, theta
         self._refreshed = True
         self.state[LK.EVIDENCE_STATE] = 1.0  # new evidence: the robustness loop may recover
+        self.state[LK.GRACE_STATE] = 1.0  # conflicts the new set causes are not evidence
 
     def _reset_state(self) -> None:
         r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`.
@@ -216,7 +217,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
             self.viable.refresh(theta, margin)
             self.margin, self._refreshed, self._theta = margin, False, theta
         s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
-        self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0, 0.0, 0.0])
+        self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0, 0.0, 0.0, 0.0])
         self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
 
     @property

@@ -3,13 +3,15 @@ r"""Compiled arithmetic of the look-ahead step (numba), one call per step.
 Layouts as in :mod:`tsctl.control.kernels`, plus:
 
 ``state``
-    ``[c, ċ, r, σ, σ̇, ρ, T, E]``: the first three as every controller reports them
+    ``[c, ċ, r, σ, σ̇, ρ, T, E, G]``: the first three as every controller reports them
     (:math:`r = \rho`), then the integrated path position and speed, the scale
     :math:`\rho` of the viable set, the time T [s] since the last step that crossed or
-    conflicted, and E = 1 when a new model has been adopted since then (new evidence:
-    the controller's ``adopt_model`` sets it), else 0 (:data:`SIGMA_STATE`,
-    :data:`SIGMA_DOT_STATE`, :data:`RHO_STATE`, :data:`QUIET_STATE`,
-    :data:`EVIDENCE_STATE`).
+    conflicted, E = 1 when a new model has been adopted since then (new evidence: the
+    controller's ``adopt_model`` sets it), else 0, and G = 1 from a new set's adoption to
+    the first step without a conflict: a state the new set leaves outside brakes at the
+    limits without shrinking ρ (the conflict is the plan's change, not evidence against
+    the model) (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`, :data:`RHO_STATE`,
+    :data:`QUIET_STATE`, :data:`EVIDENCE_STATE`, :data:`GRACE_STATE`).
 ``law``
     ``[k_pσ, k_vσ, Δt, k_↓, k_↑, limited, λ, β, k_⇑, T_q, v_1^max, ..., v_n^max]``
     (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`, :data:`K_DOWN`, :data:`K_UP`,
@@ -71,7 +73,7 @@ from .scaling_bounds import (
     update_disturbance,
 )
 
-SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE, QUIET_STATE, EVIDENCE_STATE = 3, 4, 5, 6, 7
+SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE, QUIET_STATE, EVIDENCE_STATE, GRACE_STATE = range(3, 9)
 (KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP, LIMITED, SPEED_RATE, LAW_DISTURBANCE_GAIN,
  K_RECOVER, QUIET_TIME, LAW_V_MAX) = range(11)
 GRID_START, GRID_STEP, GRID_PERIODIC = range(3)
@@ -215,7 +217,9 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
             work[LAST_V, i] = v[i]
     state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a
     state[SIGMA_DOT_STATE] = sigma_dot + dt * a
-    if crossed or conflict:  # robustness loop: the limits were reached, shrink the set
+    if conflict and not crossed and state[GRACE_STATE] != 0.0:
+        pass  # a new set left the state outside: braking at the limits, ρ as it was
+    elif crossed or conflict:  # robustness loop: the limits were reached, shrink the set
         state[RHO_STATE] = rho - dt * law[K_DOWN] * rho
         state[QUIET_STATE] = 0.0
         state[EVIDENCE_STATE] = 0.0
@@ -225,6 +229,7 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
         fast = state[EVIDENCE_STATE] != 0.0 and quiet >= law[QUIET_TIME]
         rate = law[K_RECOVER] if fast else law[K_UP]
         state[RHO_STATE] = rho + dt * rate * (1.0 - rho)
+        state[GRACE_STATE] = 0.0
     c = sigma / s
     c_dot = (sigma_dot - c * s_dot) / s
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)

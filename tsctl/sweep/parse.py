@@ -216,7 +216,7 @@ def _distribution(key: str, value: Any) -> Distribution:
 
 
 def _success(table: Mapping[str, Any]) -> Success:
-    check_keys(table, ("startup", "rms", "velocity_ratio"), "success")
+    check_keys(table, ("startup", "rms", "velocity_ratio", "final_error"), "success")
     default = Success()
     startup = table.get("startup", default.startup)
     rms = table.get("rms", default.rms)
@@ -228,7 +228,11 @@ def _success(table: Mapping[str, Any]) -> Success:
     if ratio is not None and not (finite("success.velocity_ratio", ratio) > 0):
         raise ConfigError(f"success.velocity_ratio must be > 0 (a multiple of the joint "
                           f"speed limits), got {ratio!r}")
-    return Success(float(startup), float(rms), None if ratio is None else float(ratio))
+    final = table.get("final_error")
+    if final is not None and not (finite("success.final_error", final) > 0):
+        raise ConfigError(f"success.final_error must be > 0 rad, got {final!r}")
+    return Success(float(startup), float(rms), None if ratio is None else float(ratio),
+                   None if final is None else float(final))
 
 
 def _scenario(value: Any, base_dir: Path | None) -> Path | None:

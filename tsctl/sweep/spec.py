@@ -38,12 +38,14 @@ class Success:
     A run succeeds when it finished (status ``ok``), no joint saturated after
     ``startup`` seconds, its RMS tracking error is below ``rms`` [rad] and, if
     ``velocity_ratio`` is set, no joint's speed exceeded that many times its limit
-    (``max_velocity_ratio``).
+    (``max_velocity_ratio``), and if ``final_error`` is set [rad], the error at its end
+    (a move's distance to its goal) is within it.
     """
 
     startup: float = 1.0  # [s]
     rms: float = 0.05  # [rad]
     velocity_ratio: float | None = None  # [-] of the joint speed limits
+    final_error: float | None = None  # [rad] at the run's last step
 
 
 @dataclass(frozen=True)

@@ -43,11 +43,14 @@ def summarize(spec: SweepSpec, table: Path, info: dict[str, Any]) -> dict[str, A
         "fixed": dict(spec.fixed),
         "success_criterion": {"startup_s": spec.success.startup, "rms_rad": spec.success.rms,
                               "velocity_ratio": spec.success.velocity_ratio,
+                              "final_error_rad": spec.success.final_error,
                               "text": "status ok, no saturated step after the start-up, "
                                       "RMS error below rms" + (
                                           "" if spec.success.velocity_ratio is None else
                                           " and joint speeds within velocity_ratio of "
-                                          "their limits")},
+                                          "their limits") + (
+                                          "" if spec.success.final_error is None else
+                                          ", the final error within final_error")},
         "runs": len(rows),
         "status": _counts(row["status"] for row in rows),
         "controllers": {name: _controller([r for r in rows if r["controller"] == name])

@@ -135,6 +135,9 @@ def outcome(result: Result, window: float | None, success: Success) -> dict[str,
     if success.velocity_ratio is not None:  # NaN (no limit known) is not a success
         ratio = metrics.get("max_velocity_ratio")
         ok = ok and ratio is not None and ratio <= success.velocity_ratio
+    if success.final_error is not None:
+        final = metrics.get("final_error")
+        ok = ok and final is not None and final <= success.final_error
     return {**metrics, "status": "ok", "reason": "", "saturated_steps": saturated,
             "success": bool(ok)}
 
