@@ -90,6 +90,7 @@ def load_robot(
     q_initial: Sequence[float] | np.ndarray | None = None,
     command_unit: str | None = None,
     velocity_limits: Mapping[str, float] | float | None = None,
+    torque_rate_limits: Mapping[str, float] | float | None = None,
 ) -> Robot:
     """Load a fixed-base arm from a URDF file or a robot name.
 
@@ -122,6 +123,10 @@ def load_robot(
     velocity_limits:
         :math:`v^{max}` [rad/s or m/s] per joint (mapping) or for all; overrides the
         sidecar's ``velocity_limit`` and URDF ``<limit velocity>``.
+    torque_rate_limits:
+        :math:`|\dot\tau|^{max}` [N·m/s] per joint (mapping) or for all; overrides the
+        sidecar's ``torque_rate_limit``. Default: the sidecar's, else none
+        (:attr:`Robot.torque_rate_limit`).
 
     Raises
     ------
@@ -160,6 +165,7 @@ def load_robot(
         visual_error=src.visual_error,
         spec=os.fspath(spec),
         encoder_counts=counts,
+        torque_rate_limit=_torque_rate_limit(names, side, torque_rate_limits),
     )
     check_inertias(model, robot.pin_q(robot.q_initial), src.urdf or name)  # M(q) regular
     return robot
@@ -358,3 +364,13 @@ def _joint_speed_and_counts(model: pin.Model, names: Sequence[str], side: Sideca
         counts[i] = entry.get("encoder_counts", 0.0)
     model.velocityLimit = limit
     return tuple(float(x) for x in counts) if np.any(counts > 0) else None
+
+
+def _torque_rate_limit(names: Sequence[str], side: Sidecar,
+                       torque_rate_limits: Mapping[str, float] | float | None
+                       ) -> np.ndarray | None:
+    """:math:`|\\dot\\tau|^{max}` [N·m/s] per joint: argument, else sidecar, else none (inf)."""
+    override = _as_map(torque_rate_limits, names, "torque rate limit")
+    rate = np.array([override.get(j, side.joints.get(j, {}).get("torque_rate_limit", math.inf))
+                     for j in names], dtype=float)
+    return rate if np.any(np.isfinite(rate)) else None

@@ -54,6 +54,13 @@ PRESETS: tuple[RobotPreset, ...] = (
         "the paper's planar 2-DOF direct-drive arm, horizontal, volts (section 5)",
     ),
     RobotPreset(
+        "fr3",
+        "tsctl:fr3.urdf",
+        None,
+        "Franka Research 3 7-DOF, Franka Hand as a rigid load (franka_description)",
+        "tsctl:fr3.tsctl.toml",
+    ),
+    RobotPreset(
         "kinova", "kinova", None, "Kinova Jaco2 6-DOF (three continuous joints)"
     ),
     RobotPreset(
@@ -61,6 +68,7 @@ PRESETS: tuple[RobotPreset, ...] = (
         "panda",
         tuple(f"panda_joint{i}" for i in range(1, 8)),
         "Franka Emika Panda 7-DOF, fingers locked",
+        "tsctl:panda.tsctl.toml",
     ),
     RobotPreset(
         "talos_arm",

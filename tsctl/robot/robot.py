@@ -65,6 +65,13 @@ class Robot:
         Encoder counts per revolution (quadrature included; per metre for a prismatic
         joint) per joint, 0 where unknown; ``None`` if none is known. From the sidecar
         key ``encoder_counts``; read by :func:`tsctl.simulation.sensing.sensing_preset`.
+    torque_rate_limit:
+        :math:`|\dot\tau_i|^{max}` [N·m/s] per joint, ``inf`` where a joint has none;
+        ``None`` if no joint has one. From the sidecar key ``torque_rate_limit`` or
+        ``load_robot(torque_rate_limits=...)`` (a Franka arm refuses a command whose
+        torque changes faster than 1000 N·m/s). The hardware loop
+        (:mod:`tsctl.hardware`) clips every step's change to it; see
+        :attr:`command_rate_limit` for the command's.
     """
 
     name: str
@@ -82,9 +89,18 @@ class Robot:
     visual_error: str | None = None
     spec: str = ""
     encoder_counts: tuple[float, ...] | None = None
+    torque_rate_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.model.nv
+        if self.torque_rate_limit is not None:
+            rate = np.array(self.torque_rate_limit, dtype=float).reshape(-1)
+            if rate.size != n or not np.all(rate > 0):  # NaN fails too
+                raise ConfigError(f"torque_rate_limit needs {n} values > 0 (inf: none on that "
+                                  f"joint), got {rate.tolist()}")
+            rate.setflags(write=False)
+            object.__setattr__(self, "torque_rate_limit",
+                               rate if np.any(np.isfinite(rate)) else None)
         for name in ("command_gain", "command_limit", "q_initial"):
             value = np.array(getattr(self, name), dtype=float).reshape(-1)
             if value.size != n:
@@ -115,6 +131,13 @@ class Robot:
     def torque_limit(self) -> np.ndarray:
         """:math:`\\tau^{max} = K u^{max}` (2) [N·m]."""
         return self.command_gain * self.command_limit
+
+    @property
+    def command_rate_limit(self) -> np.ndarray | None:
+        """:math:`|\dot u_i|^{max} = |\dot\tau_i|^{max} / K_i` [command unit/s], or ``None``."""
+        if self.torque_rate_limit is None:
+            return None
+        return self.torque_rate_limit / self.command_gain
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:

@@ -20,6 +20,7 @@ automatically, or passed to :func:`tsctl.load_robot` as ``sidecar=``::
     coulomb_negative = 0.002  # |f_c| while qdot < 0 [N·m]
     velocity_limit = 3.0      # v_max [rad/s or m/s]; overrides <limit velocity>
     encoder_counts = 2000     # counts per revolution, quadrature included (sensing)
+    torque_rate_limit = 1000  # |dtau/dt| max [N·m/s] (a Franka arm's); default none
 
 Every key is optional.
 """
@@ -44,8 +45,11 @@ JOINT_KEYS = frozenset(
         "coulomb_negative",
         "velocity_limit",
         "encoder_counts",
+        "torque_rate_limit",
     }
 )
+POSITIVE_KEYS = frozenset({"torque_rate_limit"})
+"""Joint keys whose value must be > 0 (the others may be 0)."""
 ROBOT_KEYS = frozenset(
     {"name", "description", "command_unit", "controlled_joints", "initial_configuration",
      "tool_frame"}
@@ -85,10 +89,12 @@ def read_sidecar(path: Path) -> Sidecar:
                 f"valid keys: {', '.join(sorted(JOINT_KEYS))}"
             )
         for key, value in entries.items():
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            strict = key in POSITIVE_KEYS  # a limit of 0 would forbid every motion
+            if not isinstance(value, (int, float)) or isinstance(value, bool) \
+                    or not math.isfinite(value) or value < 0 or (strict and value == 0):
                 raise ConfigError(
-                    f"sidecar {path}: joints.{joint}.{key} must be a finite number >= 0, "
-                    f"got {value!r}"
+                    f"sidecar {path}: joints.{joint}.{key} must be a finite number "
+                    f"{'> 0' if strict else '>= 0'}, got {value!r}"
                 )
         joints[joint] = {k: float(v) for k, v in entries.items()}
     return Sidecar(path=path, robot=robot, joints=joints)

@@ -59,6 +59,9 @@ OPTIONS: tuple[Option, ...] = (
     Option("--velocity-limit", "robot.velocity_limits", "joints", "v_max [rad/s] for all "
            "joints, or JOINT=VALUE (repeatable); overrides <limit velocity>", "[J=]V",
            group="robot"),
+    Option("--torque-rate-limit", "robot.torque_rate_limit", "joints", "|dtau/dt| max "
+           "[N·m/s] for all joints, or JOINT=VALUE (repeatable); overrides the sidecar's "
+           "(fr3, panda: 1000)", "[J=]RATE", group="robot"),
     Option("--path", "path.kind", "str", "path kind", "KIND", tuple(PATH_KINDS),
            group="path", show_default=True),
     Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
@@ -191,7 +194,7 @@ def help_text(option: Option) -> str:
         value = f"{value:g}"
     return f"{option.help} (default {value})"
 _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
-                              "velocity_limits"),
+                              "velocity_limits", "torque_rate_limit"),
                     "model_error": ("payload_frame", "plant_urdf")}
 
 

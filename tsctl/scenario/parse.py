@@ -127,6 +127,7 @@ def parse_robot(raw: dict[str, Any], base: Path | None, lab: Label) -> RobotSpec
         "command_gain": per_joint,
         "command_limits": per_joint,
         "velocity_limits": per_joint,
+        "torque_rate_limit": per_joint,
     }))
 
 

@@ -55,7 +55,8 @@ def load_estimate(scenario: Scenario) -> Robot:
                       torque_limits=per_joint_arg(spec.torque_limits),
                       command_gain=per_joint_arg(spec.command_gain),
                       command_limits=per_joint_arg(spec.command_limits),
-                      velocity_limits=per_joint_arg(spec.velocity_limits))
+                      velocity_limits=per_joint_arg(spec.velocity_limits),
+                      torque_rate_limits=per_joint_arg(spec.torque_rate_limit))
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,

@@ -48,7 +48,7 @@ TIMING_ROLES: dict[str, str] = {
 """What each timing key sets, for the error naming a key of another timing law."""
 
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits",
-              "velocity_limits")
+              "velocity_limits", "torque_rate_limit")
 RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt",
             "velocity_limits", "observer", "observer_bandwidth", "observer_delay")
 GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin", "lookahead_margin", "lookahead_points")
@@ -69,6 +69,7 @@ class RobotSpec:
     command_gain: PerJoint = None  # K [N·m per command unit] (27)
     command_limits: PerJoint = None  # u_max [command unit] (40)
     velocity_limits: PerJoint = None  # v_max [rad/s]; overrides <limit velocity>
+    torque_rate_limit: PerJoint = None  # |dtau/dt| max [N·m/s]; overrides the sidecar's
 
 
 @dataclass(frozen=True)
