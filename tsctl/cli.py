@@ -36,17 +36,21 @@ from .exceptions import (
     MissingExtra,
     PathError,
     RobotNotFound,
+    RunStopped,
     TsctlError,
 )
 from .scenario import (
     ALIASES,
     OPTIONS,
+    HardwareSpec,
     Option,
     Scenario,
     apply_overrides,
     controller_names,
     describe_robot,
+    dry_run,
     format_description,
+    format_dry_run,
     format_robots,
     format_summary,
     help_text,
@@ -54,6 +58,7 @@ from .scenario import (
     load_estimate,
     load_scenario,
     parse_value,
+    run_on_robot,
     run_scenario,
 )
 from .viewer.playback import check_html_target  # no meshcat needed
@@ -145,6 +150,12 @@ def _add_run(sub: Any, common: _Parser) -> None:
     out.add_argument("--view", action="store_true", help="play the run in Meshcat afterwards")
     out.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
     out.add_argument("--no-page-check", action="store_true", help=PAGE_CHECK_HELP)
+    arm = groups.get("robot run") or run.add_argument_group("robot run")
+    arm.add_argument("--dry-run", action="store_true", help="with --robot-host: check the "
+                     "scenario against the arm's limits and its start pose, reading one "
+                     "state, without moving; exit 0 if it would run, 2 if refused")
+    arm.add_argument("--simulate", action="store_true", help="simulate the scenario even "
+                     "if it names a robot ([hardware] host of a robot run's scenario.toml)")
     run.set_defaults(func=cmd_run)
 
 
@@ -296,12 +307,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.controller is not None:
         overrides["run.controllers"] = [c.strip() for c in args.controller.split(",")]
     scenario = apply_overrides(base, overrides)
+    if args.simulate:
+        scenario = scenario.replace(hardware=HardwareSpec())
+    if args.dry_run:
+        return _dry_run(scenario, args)
     out = Path(args.out) if args.out else _default_out(scenario.name)
     if args.html:  # before the run, not after it
         check_html_target(Path(args.html), args.force)
     progress = sys.stderr.isatty() and not args.quiet
-    run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
-                 figures=not args.no_figures)
+    if scenario.hardware.host:
+        try:
+            run_on_robot(scenario, out_dir=out, force=args.force, figures=not args.no_figures)
+        except RunStopped as stopped:  # the steps recorded are on disk: one line says so
+            print(f"tsctl: {_one_line(stopped)}", file=sys.stderr)
+            return 130 if stopped.kind == "interrupted" else 1
+    else:
+        run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
+                     figures=not args.no_figures)
     summary = json.loads((out / "summary.json").read_text())
     summary["out"] = str(out)
     note = None
@@ -319,6 +341,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         if note:
             print(note)
     return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
+
+
+def _dry_run(scenario: Scenario, args: argparse.Namespace) -> int:
+    """``tsctl run --dry-run``: the checks of a robot run, one state read, no motion."""
+    if not scenario.hardware.host:
+        raise ConfigError("--dry-run checks a run on a robot: give --robot-host HOST (or a "
+                          "scenario with [hardware] host)")
+    report = dry_run(scenario)
+    print(json.dumps(report, indent=2) if args.json else format_dry_run(report))
+    return 0 if report["ok"] else 2
 
 
 def _write_html(viewer: Any, folder: Path, args: argparse.Namespace, **options: Any

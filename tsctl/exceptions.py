@@ -130,6 +130,47 @@ class MissingExtra(TsctlError, ImportError):
         )
 
 
+class RobotError(TsctlError, RuntimeError):
+    """A robot (:mod:`tsctl.hardware`) could not be reached, or refused or lost the control.
+
+    The message is libfranka's, with what tsctl was doing; for a connection refused or
+    lost it says what to check (address, FCI, network).
+    """
+
+
+class StartRefused(ConfigError):
+    """A run on a robot would not start safely; nothing moved (:mod:`tsctl.hardware`).
+
+    The arm is away from the path's start, a limit of the scenario is beyond the arm's,
+    or the robot is not ready; the message names the joint and the value, and the way out
+    (``--approach``, a slower scenario, clearing the robot's errors).
+    """
+
+
+class RunStopped(TsctlError):
+    """A run on a robot ended early; its recorded steps were written.
+
+    Attributes
+    ----------
+    kind:
+        ``"interrupted"`` (Ctrl-C, SIGTERM), ``"control"`` (the robot refused or aborted the
+        motion: libfranka's ControlException), ``"network"`` (the connection was lost),
+        ``"diverged"`` (the controller), ``"deadline"`` (too many missed periods).
+    time:
+        Time of the step at which the stop began [s].
+    how:
+        ``"path"``: brought to rest on its path by the controller; ``"robot"``: ended by
+        the robot's own stop (the motion finished at once, or the robot's reflex).
+    out:
+        The results folder written, or ``None``.
+    """
+
+    def __init__(self, message: str, kind: str, time: float, how: str,
+                 out: str | None = None) -> None:
+        self.kind, self.time, self.how, self.out = kind, time, how, out
+        super().__init__(message)
+
+
 class ViewerError(TsctlError):
     """A written HTML animation does not render in a browser (see ``tsctl.viewer.browser``)."""
 

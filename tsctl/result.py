@@ -24,7 +24,14 @@ array              shape     meaning
 ``r``              (N,)      time-scaling reference (25)
 ``crossed``        (N,)      the bounds crossed, :math:`\\ddot c^{max} < \\ddot c^{min}`
 ``conflict``       (N,)      look-ahead bound below the torque bound (``lookahead`` only)
+``rate_limited``   (N, n)    the step's command change was clipped to the torque-rate
+                             limit (a run on a robot, :mod:`tsctl.hardware`; else absent)
 =================  ========  ===============================================
+
+A run on a robot (:mod:`tsctl.hardware`) also keeps the signals of its loop in
+:attr:`Result.hardware`, saved as ``hardware_<key>`` arrays, and its loop statistics in
+``info["loop"]``; its ``saturated`` counts every joint whose command was clipped,
+to the torque limit or to the torque-rate limit.
 
 The optimum. :func:`tsctl.simulate` stores the time-optimal traversal of the path for
 the *true* plant (:func:`tsctl.planning.time_optimum`, full limits): its mean
@@ -75,6 +82,7 @@ class Metrics:
     time_ratio: float | None  # finish_time / nominal_time
     progress: float  # (sigma_final - s0) / (s(t_final) - s0)
     conflict_steps: int = 0  # steps where the look-ahead bound lay below the torque bound
+    rate_limited_steps: int = 0  # steps whose command change was clipped to the rate limit
     optimum_ratio: float | None = None  # mean sigma_dot / optimum's (periodic); T* / finish_time
     max_velocity_ratio: float | None = None  # max_i,t |qdot_i| / v_max,i (true qdot)
     velocity_ratio: tuple[float | None, ...] = ()  # per joint, max |qdot_i| / v_max,i
@@ -109,6 +117,7 @@ class Result:
     q_measured: np.ndarray | None = None
     v_measured: np.ndarray | None = None
     conflict: np.ndarray | None = None  # (N,) bool, look-ahead controller only
+    rate_limited: np.ndarray | None = None  # (N, n) bool, a run on a robot only
     controller: str = ""
     robot: str = ""
     joint_names: tuple[str, ...] = ()
@@ -131,9 +140,19 @@ class Result:
     update times: ``t``, ``theta`` (θ̂ used, projected), ``residual``, ``std`` [N·m] and
     ``margin``; saved as ``adaptation_<key>`` arrays. Empty otherwise."""
 
+    hardware: dict[str, np.ndarray] = field(default_factory=dict)
+    """The loop signals of a run on a robot (:mod:`tsctl.hardware`), one row per step:
+    ``time`` (the robot's clock [s]), ``period`` and ``compute`` [s] (wall time since the
+    last state; from the state to the command sent), ``missed`` (periods the robot
+    reported lost before the step), ``tau_sent`` (the command sent [N·m], gravity taken
+    out), ``gravity`` (the gravity taken out [N·m]) and ``tau_measured`` (the robot's
+    measured joint torques [N·m]); saved as ``hardware_<key>`` arrays. Empty otherwise."""
+
     def __post_init__(self) -> None:
         if self.conflict is not None:  # the controller's diagnostics record it as 0.0 / 1.0
             object.__setattr__(self, "conflict", np.asarray(self.conflict) != 0)
+        if self.rate_limited is not None:
+            object.__setattr__(self, "rate_limited", np.asarray(self.rate_limited, dtype=bool))
 
     @property
     def e(self) -> np.ndarray:
@@ -191,6 +210,8 @@ class Result:
             progress=float((self.sigma[-1] - self.s_start) / advance) if advance > 0 else 1.0,
             **self._limit_metrics(),
             conflict_steps=int(self.conflict.sum()) if self.conflict is not None else 0,
+            rate_limited_steps=(int(self.rate_limited.any(axis=1).sum())
+                                if self.rate_limited is not None else 0),
             optimum_ratio=self._optimum_ratio(mask, finish),
         )
 
@@ -242,7 +263,8 @@ class Result:
     def meta(self) -> dict[str, Any]:
         """The scalar fields, JSON-ready."""
         out = {f.name: getattr(self, f.name) for f in fields(self)
-               if f.name not in ARRAYS + MEASURED + ("adaptation", "conflict")}
+               if f.name not in ARRAYS + MEASURED + ("adaptation", "conflict", "rate_limited",
+                                                      "hardware")}
         out["joint_names"] = list(self.joint_names)
         out["command_limit"] = list(self.command_limit)
         out["velocity_limit"] = list(self.velocity_limit)
@@ -267,6 +289,9 @@ class Result:
         arrays["e"] = self.e
         if self.conflict is not None:
             arrays["conflict"] = self.conflict
+        if self.rate_limited is not None:
+            arrays["rate_limited"] = self.rate_limited
+        arrays.update({f"hardware_{k}": x for k, x in self.hardware.items()})
         np.savez_compressed(npz, meta=np.array(json.dumps(jsonable(self.meta()))), **arrays)
         js.write_text(json.dumps(jsonable(self.metrics(metrics_window).to_dict()), indent=2)
                       + "\n")
@@ -283,11 +308,14 @@ class Result:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {name: data[name] for name in ARRAYS}
-                if "conflict" in data.files:
-                    arrays["conflict"] = data["conflict"]
+                for name in ("conflict", "rate_limited"):
+                    if name in data.files:
+                        arrays[name] = data[name]
                 arrays.update({name: data[name] for name in MEASURED if name in data})
                 adaptation = {k.removeprefix("adaptation_"): data[k] for k in data.files
                               if k.startswith("adaptation_")}
+                hardware = {k.removeprefix("hardware_"): data[k] for k in data.files
+                            if k.startswith("hardware_")}
                 meta = json.loads(str(data["meta"]))
         except zipfile.BadZipFile as error:  # the zip directory at the end is missing
             raise InputFileError(path, "truncated", f"result file {path} is truncated: its "
@@ -312,7 +340,7 @@ class Result:
             meta[key] = float(meta[key]) if meta[key] is not None else math.inf
         for key in ("optimum_mean_speed", "optimum_time"):  # NaN when unknown or absent
             meta[key] = math.nan if meta.get(key) is None else float(meta[key])
-        return cls(**arrays, **meta, adaptation=adaptation)
+        return cls(**arrays, **meta, adaptation=adaptation, hardware=hardware)
 
 
 def jsonable(value: Any) -> Any:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from typing import Any
@@ -13,6 +14,7 @@ from ..paths import Path
 from ..paths.kernels import PATH_KINDS, PYTHON
 from ..reference import Reference, check_gravity_margin
 from ..robot import Robot
+from ..timing import Braked
 from . import kernels as K
 from .model import EstimatedModel
 
@@ -172,7 +174,13 @@ class Controller(ABC):
         self.reset()
 
     def reset(self) -> None:
-        """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25)."""
+        """Return the controller's state to :math:`c = 1, \\dot c = 0, r = 1` (22)-(25).
+
+        A reference braked by :meth:`brake` gets its timing law back.
+        """
+        unbraked = self.__dict__.pop("_unbraked", None)
+        if unbraked is not None:
+            self._timing, self._t_end = unbraked
         self.state = np.array([1.0, 0.0, 1.0])  # c, ċ, r; the compiled step advances it
         self.diagnostics = Diagnostics(self.estimate.robot.dof)
         if self.adaptation is not None:
@@ -214,6 +222,28 @@ class Controller(ABC):
         """
         if self.adaptation is not None:
             self.adaptation.observe(t, q, v, u_applied)
+
+    def brake(self, t: float, duration: float) -> None:
+        """Bring the reference to rest on its path: the stop of a run (:mod:`tsctl.hardware`).
+
+        From time ``t`` [s] on, the timing law is :class:`tsctl.timing.Braked`: its path
+        speed :math:`\\dot s` goes smoothly to 0 within ``duration`` [s], and the task no
+        longer ends at :math:`s_f` (a finite path stops where the braked law stops, with
+        no homing towards :math:`s_f`). Each controller follows the braked law with its
+        own law and limits: the time-scaling and look-ahead controllers keep
+        :math:`\\ddot c` or :math:`\\ddot\\sigma` within the torque bounds, so that
+        :math:`\\dot\\sigma \\to 0` within the limits; the classical one tracks the
+        braked reference as it tracks any. :meth:`reset` undoes it.
+        """
+        if "_unbraked" not in self.__dict__:
+            self._unbraked = (self._timing, self._t_end)
+        self._timing = Braked(self._timing, t, duration)
+        self._t_end = math.inf  # the braked task has no end to home to
+
+    @property
+    def braking(self) -> bool:
+        """Whether :meth:`brake` was called since the last :meth:`reset`."""
+        return "_unbraked" in self.__dict__
 
     @property
     def reads_back(self) -> bool:

@@ -97,6 +97,15 @@ class ObservedController(Controller):
         self.inner.reset()
         self.observer.reset()
 
+    def brake(self, t: float, duration: float) -> None:
+        """The wrapped controller's :meth:`~tsctl.control.Controller.brake`."""
+        self.inner.brake(t, duration)
+
+    @property
+    def braking(self) -> bool:
+        """The wrapped controller's."""
+        return self.inner.braking
+
     def adapt(self, options: Any = None) -> None:
         """The wrapped controller's :meth:`~tsctl.control.Controller.adapt`."""
         self.inner.adapt(options)

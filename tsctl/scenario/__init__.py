@@ -14,6 +14,8 @@ The modules import downwards only:
 - :mod:`~tsctl.scenario.folder`, :mod:`~tsctl.scenario.summary`: the output folder
   and its ``summary.json``;
 - :mod:`~tsctl.scenario.run`: :func:`run_scenario`, the one call behind ``tsctl run``;
+- :mod:`~tsctl.scenario.on_robot`: :func:`run_on_robot` and :func:`dry_run`, a scenario on
+  a real arm (``tsctl run --robot-host``, :mod:`tsctl.hardware`);
 - :mod:`~tsctl.scenario.robots`: the tables of ``tsctl robots`` and ``tsctl inspect``.
 
 This package only re-exports them.
@@ -32,6 +34,7 @@ from .defaults import resolve
 from .folder import results_folder
 from .options import LABELS, OPTIONS, Option, apply_overrides, help_text, parse_value
 from .parse import from_dict, from_toml, load_scenario
+from .on_robot import dry_run, format_dry_run, run_on_robot
 from .robots import describe_robot, format_description, format_robots, list_robots
 from .run import load_estimate, plane_joints, run_scenario
 from .spec import (
@@ -43,6 +46,7 @@ from .spec import (
     SECTIONS,
     TIMING_KINDS,
     GainSpec,
+    HardwareSpec,
     PathSpec,
     RobotSpec,
     Scenario,
@@ -60,6 +64,7 @@ __all__ = [
     "ERROR_KEYS",
     "GAIN_KEYS",
     "GainSpec",
+    "HardwareSpec",
     "LABELS",
     "OPTIONS",
     "Option",
@@ -81,8 +86,10 @@ __all__ = [
     "controller_names",
     "default_timing",
     "describe_robot",
+    "dry_run",
     "expand_controllers",
     "format_description",
+    "format_dry_run",
     "format_robots",
     "format_summary",
     "from_dict",
@@ -98,6 +105,7 @@ __all__ = [
     "register_controller",
     "resolve",
     "results_folder",
+    "run_on_robot",
     "run_scenario",
     "timing_keys",
 ]

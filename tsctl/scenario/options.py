@@ -18,6 +18,7 @@ from typing import Any
 
 from ..estimation import DEFAULT_BANDWIDTH
 from ..exceptions import ConfigError
+from ..hardware.limits import START_TOLERANCE
 from .parse import from_dict
 from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
 
@@ -169,7 +170,29 @@ SENSING_OPTIONS: tuple[Option, ...] = (
     Option("--actuator-lag", "sensing.lag", "float", "first-order actuator time constant "
            "[s]", "S", group="sensing"),
 )
-OPTIONS = OPTIONS + SENSING_OPTIONS
+HARDWARE_OPTIONS: tuple[Option, ...] = (
+    Option("--robot-host", "hardware.host", "str", "drive the arm at this address through "
+           "libfranka instead of simulating (tsctl[franka]; docs/hardware.md)", "HOST",
+           group="robot run"),
+    Option("--arm", "hardware.arm", "str", "the arm whose limits are checked (default the "
+           "robot preset's)", "ARM", ("fr3", "panda"), group="robot run"),
+    Option("--gravity", "hardware.gravity", "str", "gravity taken out of the command: the "
+           "robot's model or the controllers' estimate (default robot)", "SOURCE",
+           ("robot", "estimate"), group="robot run"),
+    Option("--realtime", "hardware.realtime", "str", "libfranka's real-time kernel check "
+           "(default enforce; ignore for a simulator)", "MODE", ("enforce", "ignore"),
+           group="robot run"),
+    Option("--start-tolerance", "hardware.start_tolerance", "float", "largest distance "
+           "from the path's start at which a run starts [rad]", "RAD", group="robot run",
+           show_default=True, unset=START_TOLERANCE),
+    Option("--approach", "hardware.approach", "flag", "move the arm slowly to the path's "
+           "start first (else a run away from it is refused)", group="robot run"),
+    Option("--stop-time", "hardware.stop_time", "float", "a stop brings the path speed to "
+           "0 within this time [s] (default 0.5)", "S", group="robot run"),
+    Option("--missed-limit", "hardware.missed_limit", "int", "missed periods within one "
+           "second that stop the run on its path (default 20)", "N", group="robot run"),
+)
+OPTIONS = OPTIONS + SENSING_OPTIONS + HARDWARE_OPTIONS
 
 LABELS: dict[str, str] = {o.key: o.flag for o in OPTIONS}
 

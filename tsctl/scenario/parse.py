@@ -18,6 +18,7 @@ from .controllers import expand_controllers
 from .spec import (
     ERROR_KEYS,
     GAIN_KEYS,
+    HARDWARE_KEYS,
     PATH_KINDS,
     ROBOT_KEYS,
     RUN_KEYS,
@@ -25,6 +26,7 @@ from .spec import (
     SENSING_KEYS,
     TIMING_KINDS,
     GainSpec,
+    HardwareSpec,
     PathSpec,
     RobotSpec,
     Scenario,
@@ -103,6 +105,7 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         gains=parse_gains(table["gains"], lab),
         model_error=parse_model_error(table["model_error"], base, lab),
         sensing=parse_sensing(table["sensing"], lab),
+        hardware=parse_hardware(table["hardware"], lab),
         base_dir=base,
         **parse_run(table["run"], lab),
     )
@@ -248,6 +251,40 @@ def parse_sensing(raw: dict[str, Any], lab: Label) -> SensingSpec:
     except ConfigError as error:
         raise ConfigError(f"[sensing]: {error}") from None
     return spec
+
+
+def parse_hardware(raw: dict[str, Any], lab: Label) -> HardwareSpec:
+    """The ``[hardware]`` table: the arm's address and the settings of a run on it."""
+    from ..hardware import ARMS, GRAVITY_SOURCES, REALTIME
+
+    check_keys(raw, HARDWARE_KEYS, "hardware")
+    default = HardwareSpec()
+
+    def get(key: str, check: Check) -> Any:
+        return check(lab(f"hardware.{key}"), raw[key]) if key in raw else getattr(default, key)
+
+    def host(key: str, value: Any) -> str:
+        value = text(key, value).strip()
+        if not value or any(c.isspace() for c in value):
+            raise ConfigError(f"{key} must be the arm's address (a host name or IP address), "
+                              f"got {value!r}")
+        return value
+
+    others = [k for k in raw if k != "host"]
+    if others and "host" not in raw:
+        raise ConfigError(f"{lab('hardware.' + others[0])} sets a run on a robot, and no robot "
+                          f"is given: add {lab('hardware.host')} (the arm's address)")
+    return HardwareSpec(
+        host=get("host", host),
+        arm=get("arm", lambda key, value: choice(key, value, tuple(ARMS))),
+        gravity=get("gravity", lambda key, value: choice(key, value, GRAVITY_SOURCES)),
+        realtime=get("realtime", lambda key, value: choice(key, value, REALTIME)),
+        start_tolerance=get("start_tolerance", number),
+        approach=get("approach", _flag),
+        stop_time=get("stop_time", number),
+        missed_limit=get("missed_limit", lambda key, value: int(
+            number(key, value, integer=True, strict=False))),
+    )
 
 
 def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._version import __version__
 from ..control import Controller
-from ..exceptions import MissingExtra, SimulationDiverged
+from ..exceptions import ConfigError, MissingExtra, SimulationDiverged
 from ..model_error import estimate_and_plant
 from ..reference import Reference
 from ..result import Result, jsonable
@@ -76,6 +76,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     of the results; the others keep theirs, and ``summary.json`` names it under
     ``failed`` with the reason. If every controller fails, the first error is raised.
     """
+    if scenario.hardware.host:
+        raise ConfigError(f"the scenario drives the arm at {scenario.hardware.host} "
+                          "([hardware] host): run it with tsctl.scenario.run_on_robot (tsctl "
+                          "run does), or without its host to simulate it (tsctl run --simulate)")
     out = Path(out_dir).expanduser() if out_dir is not None else None
     if out is not None:
         check_target(out, force)
@@ -174,8 +178,11 @@ def plane_joints(scenario: Scenario) -> tuple[int, int]:
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            reference: Reference, notes: Sequence[str], figures: bool,
            models: tuple[Robot, Robot], failed: dict[str, str] | None = None) -> None:
+    host = scenario.hardware.host
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
-              "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
+              "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER" if host is None else
+              f"Run on the arm at {host}. tsctl run THIS_FILE --out NEW_FOLDER drives that arm "
+              "again; add --simulate to simulate it instead")
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
     files: dict[str, list[str]] = {"scenario": ["scenario.toml"], "results": [],
                                    "figures": []}

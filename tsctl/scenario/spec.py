@@ -22,6 +22,7 @@ from typing import Any
 
 from ..control.gains import ScalingGains, TrackingGains
 from ..exceptions import ConfigError
+from ..hardware.limits import START_TOLERANCE
 from ..model_error import ModelError
 from ..planning.viable import DEFAULT_MARGIN, DEFAULT_POINTS
 from .toml import PerJoint, dumps
@@ -56,7 +57,9 @@ ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "
               "plant_urdf")
 SENSING_KEYS = ("preset", "encoder_counts", "velocity", "cutoff", "filter_order", "noise",
                 "seed", "delay", "dac_bits", "dac_range", "lag")
-SECTIONS = ("robot", "path", "timing", "gains", "model_error", "sensing", "run")
+HARDWARE_KEYS = ("host", "arm", "gravity", "realtime", "start_tolerance", "approach",
+                 "stop_time", "missed_limit")
+SECTIONS = ("robot", "path", "timing", "gains", "model_error", "sensing", "run", "hardware")
 
 
 @dataclass(frozen=True)
@@ -159,6 +162,29 @@ class SensingSpec:
 
 
 @dataclass(frozen=True)
+class HardwareSpec:
+    """A run on a real arm (``[hardware]``, :mod:`tsctl.hardware`); no ``host``: simulated.
+
+    ``host`` the arm's address (``--robot-host``); ``arm`` the arm whose limits are
+    checked (``fr3``, ``panda``; default the robot's preset); ``gravity`` the gravity
+    taken out of the command (``robot``: libfranka's model, ``estimate``: the
+    controllers'); ``realtime`` libfranka's real-time check (``enforce``, ``ignore``);
+    ``start_tolerance`` [rad] the largest distance from the path's start at which a run
+    starts; ``approach`` move there slowly first; ``stop_time`` [s] the braking time of a
+    stop on the path; ``missed_limit`` the missed periods within one second that stop it.
+    """
+
+    host: str | None = None
+    arm: str | None = None
+    gravity: str = "robot"
+    realtime: str = "enforce"
+    start_tolerance: float = START_TOLERANCE
+    approach: bool = False
+    stop_time: float = 0.5
+    missed_limit: int = 20
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One run: robot, path, timing, controllers, gains, model error, duration and rate.
 
@@ -191,6 +217,9 @@ class Scenario:
         The delay [control periods] it predicts across; ``None``: the sensing chain's.
     sensing:
         The measurement chain between plant and controllers (``[sensing]``).
+    hardware:
+        A run on a real arm (``[hardware]``): with a ``host``, the controllers drive that
+        arm instead of a simulated plant (:mod:`tsctl.hardware`).
     base_dir:
         Folder that relative file names in the scenario start from (not written).
     """
@@ -212,6 +241,7 @@ class Scenario:
     observer_bandwidth: float | None = None
     observer_delay: int | None = None
     sensing: SensingSpec = field(default_factory=SensingSpec)
+    hardware: HardwareSpec = field(default_factory=HardwareSpec)
     base_dir: Path | None = field(default=None, compare=False)
 
     @classmethod
@@ -254,6 +284,7 @@ class Scenario:
         if not self.observer:
             del run["observer"]  # written only when set
         sensing = table(self.sensing, SENSING_KEYS)
+        hardware = table(self.hardware, HARDWARE_KEYS) if self.hardware.host else {}
         return {
             "name": self.name,
             "robot": table(self.robot, ROBOT_KEYS),
@@ -263,6 +294,7 @@ class Scenario:
             "model_error": error,
             **({"sensing": sensing} if sensing else {}),
             "run": run if self.metrics_window is not None else {**run, "metrics_window": 0.0},
+            **({"hardware": hardware} if hardware else {}),
         }
 
     def to_toml(self, header: tuple[str, ...] = ()) -> str:

@@ -23,6 +23,8 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
     """Gather the content of ``summary.json``: scenario, metrics by controller, warnings, files."""
     window = scenario.metrics_window
     first = next(iter(results.values()))
+    robot_runs = {name: {"loop": res.info["loop"], "stop": res.info.get("stop")}
+                  for name, res in results.items() if "loop" in res.info}
     return {
         "tsctl": __version__,
         "scenario": scenario.to_dict(),
@@ -36,6 +38,7 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
         "warnings": list(notes),
         "failed": dict(failed or {}),  # controller name -> why its run failed
         "files": files or {},
+        **({"robot_runs": robot_runs} if robot_runs else {}),  # tsctl.hardware: the loop
     }
 
 
@@ -69,9 +72,24 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines += ["", f"errors over {_span(summary)}; saturated: the joint most often at its "
               "limit",
               f"results: {summary['out']}"]
+    lines += [_loop_line(name, run) for name, run in summary.get("robot_runs", {}).items()]
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     lines += [f"FAILED: {name}: {why}" for name, why in summary.get("failed", {}).items()]
     return "\n".join(lines)
+
+
+def _loop_line(name: str, run: dict[str, Any]) -> str:
+    """One controller's loop on the robot: period, compute time, missed periods, the stop."""
+    loop, stop = run["loop"], run.get("stop") or {}
+    period, compute = loop["period_ms"], loop["compute_ms"]
+
+    def ms(x: dict[str, float | None]) -> str:
+        return "/".join(_opt(x[k], ".2f") for k in ("median", "p99", "max"))
+
+    end = "" if stop.get("kind") in (None, "done", "end", "cap") else \
+        f"; stopped: {stop.get('message')}"
+    return (f"loop {name}: period {ms(period)} ms, compute {ms(compute)} ms (median/p99/max), "
+            f"{loop['missed_periods']} missed periods, {loop['late_steps']} late steps{end}")
 
 
 def _head(summary: dict[str, Any], finite: bool) -> str:
@@ -87,9 +105,11 @@ def _head(summary: dict[str, Any], finite: bool) -> str:
     span = f"{run['duration']:g} s"
     if finite and ends and max(ends) < run["duration"] - step / 2:
         span = f"{max(ends):.3g} s of at most {run['duration']:g} s (finite task)"
+    hardware = scn.get("hardware")
+    plant = (f"on the arm at {hardware['host']}" if hardware else
+             f"plant masses x{error.get('mass_scale', 1.0):g}")
     parts = [f"{scn['name']}: {summary['robot']}, {scn['path']['kind']} path, "
-             f"{scn['timing']['kind']} timing, {span} at {run['rate']:g} Hz, "
-             f"plant masses x{error.get('mass_scale', 1.0):g}"]
+             f"{scn['timing']['kind']} timing, {span} at {run['rate']:g} Hz, {plant}"]
     if error.get("payload_mass"):
         offset = error.get("payload_offset")
         parts.append(f"payload {error['payload_mass']:g} kg at "

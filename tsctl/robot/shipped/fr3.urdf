@@ -3,10 +3,16 @@
   Franka Research 3 (FR3) arm with the Franka Hand as a rigid end-effector load, for tsctl.
 
   The arm (links base..link8, joints joint1..joint7, their inertials, limits and <dynamics>)
-  is fr3_clean.urdf of franky-sim 1.0.4 unchanged, itself generated from
+  is fr3_clean.urdf of franky-sim 1.0.4, itself generated from
   https://github.com/frankarobotics/franka_description (Copyright 2023 Franka Robotics GmbH,
   Apache License 2.0, http://www.apache.org/licenses/LICENSE-2.0). That URDF is the model
   franky-sim serves to libfranka (Robot.load_model) and compensates gravity with.
+
+  Changed by tsctl: each joint's <limit lower upper> is the FR3's datasheet joint range
+  (Franka's "Limits for Franka Research 3", libfranka's control parameters), narrower than
+  franka_description's (e.g. joint1 +-2.7437 rad instead of +-2.9007); the <safety_controller>
+  soft limits keep franka_description's values. Efforts (87/12 N m) and velocities
+  (2.62/5.26/4.18/5.26 rad/s) are the datasheet's already.
 
   Added by tsctl: the link "hand" fixed to the flange (link8) with the end-effector load
   a Franka arm is configured with by default in Desk for the Franka Hand (mass 0.73 kg,
@@ -70,7 +76,7 @@
     <parent link="link0"/>
     <child link="link1"/>
     <axis xyz="0 0 1"/>
-    <limit effort="87.0" lower="-2.9007" upper="2.9007" velocity="2.62"/>
+    <limit effort="87.0" lower="-2.7437" upper="2.7437" velocity="2.62"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="-2.9007" soft_upper_limit="2.9007"/>
     <position_based_velocity_limits deceleration_limit="6.0" velocity_offset="0.652"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="120.0" motor_inertia="4.206399e-05" mu_coulomb="0" mu_viscous="16"/>
@@ -101,7 +107,7 @@
     <parent link="link1"/>
     <child link="link2"/>
     <axis xyz="0 0 1"/>
-    <limit effort="87.0" lower="-1.8361" upper="1.8361" velocity="2.62"/>
+    <limit effort="87.0" lower="-1.7837" upper="1.7837" velocity="2.62"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="-1.8361" soft_upper_limit="1.8361"/>
     <position_based_velocity_limits deceleration_limit="2.585" velocity_offset="0.25"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="120.0" motor_inertia="4.206399e-05" mu_coulomb="0" mu_viscous="16"/>
@@ -163,7 +169,7 @@
     <parent link="link3"/>
     <child link="link4"/>
     <axis xyz="0 0 1"/>
-    <limit effort="87.0" lower="-3.077" upper="-0.1169" velocity="2.62"/>
+    <limit effort="87.0" lower="-3.0421" upper="-0.1518" velocity="2.62"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="-3.077" soft_upper_limit="-0.1169"/>
     <position_based_velocity_limits deceleration_limit="4.0" velocity_offset="0.3542"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="120.0" motor_inertia="3.211626e-05" mu_coulomb="0" mu_viscous="16"/>
@@ -194,7 +200,7 @@
     <parent link="link4"/>
     <child link="link5"/>
     <axis xyz="0 0 1"/>
-    <limit effort="12.0" lower="-2.8763" upper="2.8763" velocity="5.26"/>
+    <limit effort="12.0" lower="-2.8065" upper="2.8065" velocity="5.26"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="-2.8763" soft_upper_limit="2.8763"/>
     <position_based_velocity_limits deceleration_limit="17.0" velocity_offset="0.5738"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="80.0" motor_inertia="3.211626e-05" mu_coulomb="0" mu_viscous="16"/>
@@ -211,7 +217,7 @@
     <parent link="link5"/>
     <child link="link6"/>
     <axis xyz="0 0 1"/>
-    <limit effort="12.0" lower="0.4398" upper="4.6216" velocity="4.18"/>
+    <limit effort="12.0" lower="0.5445" upper="4.5169" velocity="4.18"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="0.4398" soft_upper_limit="4.6216"/>
     <position_based_velocity_limits deceleration_limit="5.5" velocity_offset="0.4885"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="80.0" motor_inertia="3.211626e-05" mu_coulomb="0" mu_viscous="16"/>
@@ -228,7 +234,7 @@
     <parent link="link6"/>
     <child link="link7"/>
     <axis xyz="0 0 1"/>
-    <limit effort="12.0" lower="-3.0508" upper="3.0508" velocity="5.26"/>
+    <limit effort="12.0" lower="-3.0159" upper="3.0159" velocity="5.26"/>
     <safety_controller k_position="100.0" k_velocity="40.0" soft_lower_limit="-3.0508" soft_upper_limit="3.0508"/>
     <position_based_velocity_limits deceleration_limit="17.0" velocity_offset="0.4592"/>
     <dynamics D="1" K="7000" damping="0.003" friction="0.2" gear_ratio="80.0" motor_inertia="3.211626e-05" mu_coulomb="0" mu_viscous="16"/>
