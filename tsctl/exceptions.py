@@ -155,7 +155,8 @@ class RunStopped(TsctlError):
     kind:
         ``"interrupted"`` (Ctrl-C, SIGTERM), ``"control"`` (the robot refused or aborted the
         motion: libfranka's ControlException), ``"network"`` (the connection was lost),
-        ``"diverged"`` (the controller), ``"deadline"`` (too many missed periods).
+        ``"diverged"`` (the controller), ``"deadline"`` (too many missed periods),
+        ``"limit"`` (a joint left the arm's range or speed limit).
     time:
         Time of the step at which the stop began [s].
     how:

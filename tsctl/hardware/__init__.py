@@ -13,7 +13,15 @@ See ``docs/hardware.md`` for what a user must do on a real arm.
 """
 
 from .franka import REALTIME, FrankaArm, connect
-from .limits import ARMS, ArmLimits, arm_limits, check_ready, check_scenario, check_start
+from .limits import (
+    ARMS,
+    ArmLimits,
+    arm_limits,
+    check_in_limits,
+    check_ready,
+    check_scenario,
+    check_start,
+)
 from .loop import GRAVITY_SOURCES, LoopOptions, adaptation_worker, run_on_robot
 from .record import loop_statistics
 
@@ -26,6 +34,7 @@ __all__ = [
     "REALTIME",
     "adaptation_worker",
     "arm_limits",
+    "check_in_limits",
     "check_ready",
     "check_scenario",
     "check_start",

@@ -71,3 +71,17 @@ def shape_command(u: np.ndarray, gain: np.ndarray, tau_max: np.ndarray, g: np.nd
         saturated[i] = sat or clipped
         rate_limited[i] = clipped
     return finite
+
+
+@njit(cache=True, nogil=True)
+def first_outside(q: np.ndarray, v: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                  v_max: np.ndarray) -> int:
+    """The first joint outside its range or above its speed limit: its index, else -1.
+
+    A joint is outside with :math:`q_i < q_i^{min}`, :math:`q_i > q_i^{max}` or
+    :math:`|\\dot q_i| > \\dot q_i^{max}`; NaN counts as outside.
+    """
+    for i in range(q.shape[0]):
+        if not (lower[i] <= q[i] <= upper[i] and abs(v[i]) <= v_max[i]):
+            return i
+    return -1

@@ -26,7 +26,12 @@ _SAMPLES = 2001  # configurations of the path checked against the joint ranges
 
 @dataclass(frozen=True)
 class ArmLimits:
-    """An arm's limits per joint: range [rad], speed [rad/s], torque [N·m], rate [N·m/s]."""
+    """An arm's limits per joint: range [rad], speed [rad/s], torque [N·m], rate [N·m/s].
+
+    ``stiffness`` [N·m/rad] is the joint stiffness libfranka's own examples hold the arm
+    with (``joint_impedance_control``), the floor of the approach move's
+    (:mod:`tsctl.hardware.approach`).
+    """
 
     name: str
     lower: tuple[float, ...]
@@ -34,6 +39,7 @@ class ArmLimits:
     velocity: tuple[float, ...]
     torque: tuple[float, ...]
     torque_rate: tuple[float, ...]
+    stiffness: tuple[float, ...] = (600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0)
 
 
 _FRANKA_TORQUE = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
@@ -166,6 +172,16 @@ def check_start(controller: Controller, q: np.ndarray, v: np.ndarray,
         raise StartRefused(f"the arm is moving: joint '{names[j]}' at {moving[j]:.3g} rad/s "
                            f"(at most {speed:g} to start); wait until it rests")
     return float(distance[i])
+
+
+def check_in_limits(q: np.ndarray, arm: ArmLimits, names: tuple[str, ...]) -> None:
+    """Refuse a measured configuration outside the arm's joint range (then nothing moves)."""
+    excess = np.maximum(np.asarray(arm.lower) - q, q - np.asarray(arm.upper))
+    i = int(np.argmax(excess))
+    if not excess[i] <= 0:
+        raise StartRefused(f"joint '{names[i]}' is at {q[i]:.4g} rad, outside the "
+                           f"{arm.name}'s range [{arm.lower[i]:g}, {arm.upper[i]:g}]: move it "
+                           "back inside (guiding mode in Desk) first")
 
 
 def check_ready(state: object) -> None:

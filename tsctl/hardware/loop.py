@@ -43,7 +43,8 @@ from ..exceptions import ConfigError, TsctlError
 from ..result import Result
 from ..simulation.kernels import below
 from .franka import FrankaArm
-from .kernels import shape_command
+from .kernels import first_outside, shape_command
+from .limits import ArmLimits
 from .record import Record, build_result
 
 GRAVITY_SOURCES = ("robot", "estimate")
@@ -157,7 +158,8 @@ def adaptation_worker(controller: Controller) -> Iterator[None]:
 
 
 def run_on_robot(controller: Controller, arm: FrankaArm, *, duration: float | None = None,
-                 options: LoopOptions | None = None) -> Result:
+                 options: LoopOptions | None = None, limits: ArmLimits | None = None,
+                 optimum: bool = True) -> Result:
     """Run ``controller`` on ``arm`` at the arm's 1 kHz; return every step recorded.
 
     Parameters
@@ -173,6 +175,13 @@ def run_on_robot(controller: Controller, arm: FrankaArm, *, duration: float | No
         long, then stops on its path; a finite one ends once done, this is its cap).
     options:
         :class:`LoopOptions`.
+    limits:
+        The arm's joint ranges and speed limits (:data:`tsctl.hardware.ARMS`), watched
+        every period: a measured joint outside its range or faster than its limit ends
+        the motion at once (the robot's own stop). Default: the model's.
+    optimum:
+        Store the path's time-optimal traversal for ``optimum_ratio``, as
+        :func:`tsctl.simulate` does (``False`` for a move that needs none, the approach).
 
     Returns
     -------
@@ -185,7 +194,7 @@ def run_on_robot(controller: Controller, arm: FrankaArm, *, duration: float | No
     if abs(controller.rate - 1000.0) > 1e-9:
         raise ConfigError(f"a libfranka arm runs at 1000 Hz; the controller's rate is "
                           f"{controller.rate:g} Hz: set run.rate = 1000")
-    loop = _Loop(controller, arm, options, duration)
+    loop = _Loop(controller, arm, options, duration, limits)
     loop.warm_up()
     with adaptation_worker(controller), _signals(loop.stop, loop.clock):
         enabled = gc.isenabled()
@@ -195,14 +204,14 @@ def run_on_robot(controller: Controller, arm: FrankaArm, *, duration: float | No
         finally:
             if enabled:
                 gc.enable()
-    return build_result(controller, loop.record, m, loop.finished, loop.info())
+    return build_result(controller, loop.record, m, loop.finished, loop.info(), optimum)
 
 
 class _Loop:
     """The state of one run on the robot (see the module docstring)."""
 
     def __init__(self, controller: Controller, arm: FrankaArm, options: LoopOptions,
-                 duration: float | None) -> None:
+                 duration: float | None, limits: ArmLimits | None) -> None:
         self.controller, self.arm, self.options = controller, arm, options
         reference = controller.reference
         if duration is None:
@@ -226,6 +235,13 @@ class _Loop:
         self._at_rest, self._last_now = 0, 0.0
         self._read_back = controller.read_back if controller.reads_back else None
         self._c_index = controller.diagnostics.SCALARS.index("c")
+        if limits is None:
+            lower, upper = robot.position_limits
+            v_max = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)
+            self.guard = (lower, upper, np.array(v_max, dtype=float))
+        else:
+            self.guard = tuple(np.array(x, dtype=float) for x in
+                               (limits.lower, limits.upper, limits.velocity))
 
     def gravity_into(self, state: Any, out: np.ndarray, q: np.ndarray) -> None:
         """The gravity taken out of the command (:data:`GRAVITY_SOURCES`) into ``out``."""
@@ -247,6 +263,7 @@ class _Loop:
             c.read_back(0.0, q, v, r.u[0])
         c.reset()
         below(v, self.options.settle[0])
+        first_outside(q, v, *self.guard)
         self.gravity_into(state, r.gravity[0], q)
         shape_command(r.u[0], self.gain, self.tau_max, r.gravity[0], np.zeros(n),
                       self.step_max, r.tau_sent[0], r.saturated[0], r.rate_limited[0])
@@ -373,6 +390,11 @@ class _Loop:
             stop.message = (stop.message + "; " if stop.message else "") + \
                 f"the arm did not come to rest within {o.rest_timeout:g} s of the stop"
         self._at_rest = self._at_rest + 1 if below(v, o.settle[0]) else 0
+        i = first_outside(r.q[k], v, *self.guard)
+        if i >= 0:
+            name = c.estimate.robot.joint_names[i]
+            stop.request("limit", t, f"joint '{name}' left the arm's limits (q = "
+                         f"{r.q[k, i]:.4g} rad, qdot = {v[i]:.3g} rad/s)", now=True)
 
     def _done(self, k: int, t: float) -> bool:
         """Whether this step's command ends the motion: the task done, or the stop at rest."""

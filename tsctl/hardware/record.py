@@ -8,6 +8,7 @@ allocates nothing; :func:`build_result` turns the rows recorded into a
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -79,11 +80,14 @@ def loop_statistics(period: np.ndarray, compute: np.ndarray, missed: np.ndarray,
 
 
 def build_result(controller: Controller, record: Record, m: int, finished: bool,
-                 info: dict[str, Any]) -> Result:
+                 info: dict[str, Any], optimum: bool = True) -> Result:
     """The :class:`~tsctl.Result` of the first ``m`` rows of ``record``.
 
     ``u_applied`` is the command the arm applied, read back one period late
     (``tau_J_d``) with the gravity added; the last step's, never echoed, is the one sent.
+    ``optimum``: store the path's time-optimal traversal (``optimum_ratio``); a failure
+    to compute it leaves it unknown (NaN) and says why in ``info["optimum_error"]``: the
+    recorded steps are never lost to it.
     """
     robot, reference, r = controller.estimate.robot, controller.reference, record
     m = max(m, 1)
@@ -93,8 +97,13 @@ def build_result(controller: Controller, record: Record, m: int, finished: bool,
                               ("q", "v", "q_ref", "v_ref", "u", "u_applied")}
     arrays.update({name: r.scalars[:m, i].copy() for i, name in enumerate(names)
                    if name != "crossed"})
-    speed, optimum = time_optimum(robot, reference.path, reference.timing.s_start,
-                                  reference.s_end, velocity_limit=controller.velocity_limit)
+    speed = best = math.nan
+    if optimum:
+        try:
+            speed, best = time_optimum(robot, reference.path, reference.timing.s_start,
+                                       reference.s_end, velocity_limit=controller.velocity_limit)
+        except Exception as error:  # the record is kept whatever the planner does
+            info = {**info, "optimum_error": f"{type(error).__name__}: {error}"}
     loop = loop_statistics(r.period[:m], r.compute[:m], r.missed[:m], controller.rate)
     lower, upper = robot.position_limits
     meta = {"tsctl": __version__, "substeps": 1, "plant": "robot", "robot_spec": robot.spec,
@@ -113,6 +122,6 @@ def build_result(controller: Controller, record: Record, m: int, finished: bool,
         rate=controller.rate, s_start=reference.timing.s_start, s_end=reference.s_end,
         s_nominal_final=reference.timing.evaluate((m - 1) * controller.dt)[0],
         nominal_time=reference.nominal_duration, finished=finished,
-        optimum_mean_speed=speed, optimum_time=optimum, info=meta,
+        optimum_mean_speed=speed, optimum_time=best, info=meta,
         adaptation={} if controller.adaptation is None else controller.adaptation.record(),
     )

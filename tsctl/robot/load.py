@@ -124,7 +124,7 @@ def load_robot(
         :math:`v^{max}` [rad/s or m/s] per joint (mapping) or for all; overrides the
         sidecar's ``velocity_limit`` and URDF ``<limit velocity>``.
     torque_rate_limits:
-        :math:`|\dot\tau|^{max}` [N·m/s] per joint (mapping) or for all; overrides the
+        :math:`|\\dot\\tau|^{max}` [N·m/s] per joint (mapping) or for all; overrides the
         sidecar's ``torque_rate_limit``. Default: the sidecar's, else none
         (:attr:`Robot.torque_rate_limit`).
 

@@ -66,7 +66,7 @@ class Robot:
         joint) per joint, 0 where unknown; ``None`` if none is known. From the sidecar
         key ``encoder_counts``; read by :func:`tsctl.simulation.sensing.sensing_preset`.
     torque_rate_limit:
-        :math:`|\dot\tau_i|^{max}` [N·m/s] per joint, ``inf`` where a joint has none;
+        :math:`|\\dot\\tau_i|^{max}` [N·m/s] per joint, ``inf`` where a joint has none;
         ``None`` if no joint has one. From the sidecar key ``torque_rate_limit`` or
         ``load_robot(torque_rate_limits=...)`` (a Franka arm refuses a command whose
         torque changes faster than 1000 N·m/s). The hardware loop
@@ -134,7 +134,7 @@ class Robot:
 
     @property
     def command_rate_limit(self) -> np.ndarray | None:
-        """:math:`|\dot u_i|^{max} = |\dot\tau_i|^{max} / K_i` [command unit/s], or ``None``."""
+        """:math:`|\\dot u_i|^{max} = |\\dot\\tau_i|^{max} / K_i` [command unit/s], or ``None``."""
         if self.torque_rate_limit is None:
             return None
         return self.torque_rate_limit / self.command_gain

@@ -11,6 +11,7 @@ The same controllers, reference and results folder as a simulated run
    slowly (:mod:`tsctl.hardware.approach`);
 3. each controller runs in turn (:func:`tsctl.hardware.run_on_robot`), from the path's
    start (several need ``approach``: each but the first starts where the last stopped);
+   an approach is recorded too, as ``approach-<controller>``;
 4. the folder is written whatever happened, and a run that stopped early
    (:class:`~tsctl.exceptions.RunStopped`) is raised after it, naming the folder.
 
@@ -21,7 +22,6 @@ from __future__ import annotations
 
 import logging
 import shutil
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +82,7 @@ def dry_run(scenario: Scenario) -> dict[str, Any]:
     prints: ``ok``, the ``problems`` that would refuse the run, ``notes``, the start
     distance, and the largest gap between the robot's gravity and the estimate's.
     """
-    from ..hardware import check_ready, check_start, connect
+    from ..hardware import check_in_limits, check_ready, check_start, connect
     from ..hardware.approach import approach_time
 
     resolved, robot, controllers, arm, notes = prepare(scenario)
@@ -92,10 +92,12 @@ def dry_run(scenario: Scenario) -> dict[str, Any]:
         state = device.read()
         q, v = np.array(state.q, dtype=float), np.array(state.dq, dtype=float)
         problems, report = [], {"host": spec.host, "arm": arm.name, "libfranka": device.version}
-        try:
-            check_ready(state)
-        except StartRefused as error:
-            problems.append(str(error))
+        for check in (lambda: check_ready(state),
+                      lambda: check_in_limits(q, arm, robot.joint_names)):
+            try:
+                check()
+            except StartRefused as error:
+                problems.append(str(error))
         first = next(iter(controllers.values()))
         start = first.reference.path.evaluate(first.reference.timing.s_start)[0]
         report["start_distance"] = float(np.max(np.abs(q - start)))
@@ -173,7 +175,7 @@ def run_on_robot(scenario: Scenario, out_dir: str | Path, force: bool = False,
 def _run_each(device: Any, controllers: dict[str, Controller], arm: Any,
               scenario: Scenario, results: dict[str, Result]) -> Result | None:
     """Run the controllers in turn into ``results``; return the run that stopped early."""
-    from ..hardware import LoopOptions, check_ready, check_start
+    from ..hardware import LoopOptions, check_in_limits, check_ready, check_start
     from ..hardware import run_on_robot as loop
 
     spec = scenario.hardware
@@ -183,20 +185,23 @@ def _run_each(device: Any, controllers: dict[str, Controller], arm: Any,
         state = device.read()
         check_ready(state)
         q, v = np.array(state.q, dtype=float), np.array(state.dq, dtype=float)
+        check_in_limits(q, arm, controller.estimate.robot.joint_names)
         try:
             check_start(controller, q, v, spec.start_tolerance)
         except StartRefused:
             if not spec.approach:
                 raise
             approach = _approach(device, controller, arm, q, options)
-            if approach is not None:
+            results[f"approach-{name}"] = approach
+            if approach.info["stop"]["kind"] not in NORMAL_ENDS:
                 return approach
             state = device.read()
             check_start(controller, np.array(state.q), np.array(state.dq),
                         spec.start_tolerance, hint="the approach ended there (static friction "
                         "holds the arm off the target): raise --start-tolerance")
         log.info("running %s on the %s at %s", name, arm.name, spec.host)
-        result = loop(controller, device, duration=scenario.duration, options=options)
+        result = loop(controller, device, duration=scenario.duration, options=options,
+                      limits=arm)
         results[name] = result
         if result.info["stop"]["kind"] not in NORMAL_ENDS:
             return result
@@ -204,8 +209,8 @@ def _run_each(device: Any, controllers: dict[str, Controller], arm: Any,
 
 
 def _approach(device: Any, controller: Controller, arm: Any, q: np.ndarray,
-              options: Any) -> Result | None:
-    """Move the arm to ``controller``'s path start; return the approach if it stopped early."""
+              options: Any) -> Result:
+    """Move the arm from ``q`` to ``controller``'s path start; return the move's record."""
     from ..hardware import run_on_robot as loop
     from ..hardware.approach import approach_controller
 
@@ -214,8 +219,7 @@ def _approach(device: Any, controller: Controller, arm: Any, q: np.ndarray,
     mover = approach_controller(controller.estimate.robot, q, start, arm, controller.rate)
     log.info("approaching the path's start of %s (%.3g rad away) in %.3g s", controller.name,
              float(np.max(np.abs(q - start))), mover.reference.nominal_duration)
-    result = loop(mover, device, options=replace(options))
-    return None if result.info["stop"]["kind"] in NORMAL_ENDS else result
+    return loop(mover, device, options=options, limits=arm, optimum=False)
 
 
 def _stopped(result: Result, results: dict[str, Result], out: Path | None) -> RunStopped:
@@ -223,9 +227,11 @@ def _stopped(result: Result, results: dict[str, Result], out: Path | None) -> Ru
     stop = result.info["stop"]
     t = stop["time"] if stop["time"] is not None else float(result.t[-1])
     how = ("the arm was brought to rest on its path" if stop["how"] == "path" else
-           "the motion was ended by the robot's own stop")
+           "the arm stops by itself when its connection is lost" if stop["kind"] == "network"
+           else "the robot's reflex stopped the arm" if stop["kind"] == "control" else
+           "the motion was ended at once (the robot's own stop)")
     where = (f"{sum(r.t.size for r in results.values())} steps written to {out}"
-             if out is not None else "nothing written (the approach to the start stopped)")
+             if out is not None else "nothing was recorded")
     run = "the approach" if result.controller == "approach" else f"the {result.controller} run"
     return RunStopped(f"{stop['message']} at t = {t:.3f} s of {run}: {how}; {where}",
                       stop["kind"], t, stop["how"], None if out is None else str(out))
