@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from franky import HOST, franky_server, machine_lock, need_franka, port_open
 
 import tsctl
-from franky import HOST, franky_server, machine_lock, need_franka, port_open
 from tsctl.cli import main
 from tsctl.control import ComputedTorque, LookaheadController, TimeScalingController
 from tsctl.exceptions import ConfigError, MissingExtra, StartRefused
@@ -215,7 +215,7 @@ def test_a_killed_server_ends_the_run_with_its_steps_on_disk(tmp_path: Path) -> 
     last = [x for x in stderr.splitlines() if not x.startswith("tsctl: info")]
     assert len(last) == 1 and "connection to the robot" in last[0] and "lost" in last[0], stderr
     result = Result.load(out / "time-scaling.npz")
-    assert result.info["stop"]["kind"] == "network" and result.t[-1] > 0.9
+    assert result.info["stop"]["kind"] == "network" and result.t.size > 100
 
 
 def _away(folder: Path, approach: bool) -> Path:

@@ -61,7 +61,7 @@ def approach_controller(robot: Robot, q_from: np.ndarray, q_to: np.ndarray, arm:
     rate:
         Control rate [Hz].
     """
-    path = PointToPoint(q_from, q_to, 1.0, 2.0)
+    path = PointToPoint(list(q_from), list(q_to), 1.0, 2.0)
     timing = RestToRest(1.0, 2.0, approach_time(q_from, q_to, arm))
     gains = approach_gains(robot, np.asarray(q_from, dtype=float), arm)
     controller = ComputedTorque(robot, Reference(path, timing), gains, rate)

@@ -39,7 +39,7 @@ def pylibfranka() -> Any:
 
 
 def franka_errors(pf: Any) -> dict[str, type]:
-    """libfranka's exception classes by the kind of stop they cause (:class:`RunStopped`)."""
+    """The exception classes of libfranka by the kind of stop they cause (:class:`RunStopped`)."""
     return {"network": pf.NetworkException, "control": pf.ControlException,
             "command": pf.CommandException, "operation": pf.InvalidOperationException}
 
@@ -106,7 +106,7 @@ class FrankaArm:
                              ) from None
 
     def torques(self, values: np.ndarray, finished: bool = False) -> Any:
-        """libfranka's ``Torques`` command of ``values`` [N·m]; ``finished`` ends the motion."""
+        """The ``Torques`` command of libfranka: ``values`` [N·m]; ``finished`` ends the motion."""
         command = self.pf.Torques(values.tolist())
         if finished:
             command.motion_finished = True

@@ -138,7 +138,7 @@ def _path_in_range(reference: Reference, arm: ArmLimits, names: tuple[str, ...])
 
 
 def nominal_speed(reference: Reference, samples: int = _SAMPLES) -> np.ndarray:
-    """Per joint, the largest :math:`|q_d'(s(t))\\,\\dot s(t)|` of the nominal reference [rad/s]."""
+    """Per joint, the largest :math:`|q_d'(s(t))\\dot s(t)|` of the nominal reference [rad/s]."""
     timing, path = reference.timing, reference.path
     t_end = timing.t_end if np.isfinite(timing.t_end) else 20.0
     peak = np.zeros(path.dim)

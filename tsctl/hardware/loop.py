@@ -240,8 +240,9 @@ class _Loop:
             v_max = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)
             self.guard = (lower, upper, np.array(v_max, dtype=float))
         else:
-            self.guard = tuple(np.array(x, dtype=float) for x in
-                               (limits.lower, limits.upper, limits.velocity))
+            self.guard = (np.array(limits.lower, dtype=float),
+                          np.array(limits.upper, dtype=float),
+                          np.array(limits.velocity, dtype=float))
 
     def gravity_into(self, state: Any, out: np.ndarray, q: np.ndarray) -> None:
         """The gravity taken out of the command (:data:`GRAVITY_SOURCES`) into ``out``."""
@@ -275,10 +276,10 @@ class _Loop:
         """Run the loop; return the number of steps recorded."""
         arm = self.arm
         control = arm.start_torque_control()
-        errors = arm.errors
+        network: type[BaseException] = arm.errors["network"]
         try:
             return self._cycles(control)
-        except errors["network"] as error:
+        except network as error:
             self.stop.request("network", self.clock[0], f"the connection to the robot at "
                               f"{arm.host} was lost ({error})", now=True)
         except RuntimeError as error:  # ControlException and the others: the arm stopped

@@ -32,9 +32,9 @@ from .controllers import (
 )
 from .defaults import resolve
 from .folder import results_folder
+from .on_robot import dry_run, format_dry_run, run_on_robot
 from .options import LABELS, OPTIONS, Option, apply_overrides, help_text, parse_value
 from .parse import from_dict, from_toml, load_scenario
-from .on_robot import dry_run, format_dry_run, run_on_robot
 from .robots import describe_robot, format_description, format_robots, list_robots
 from .run import load_estimate, plane_joints, run_scenario
 from .spec import (
