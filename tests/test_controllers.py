@@ -286,3 +286,25 @@ def test_gains_can_be_changed_after_construction(controller):
         ctl.kp = (1.0, -1.0)
     with pytest.raises(ConfigError, match="q and v"):
         ctl.step(0.5, q.reshape(2, 1), v)
+
+
+@pytest.mark.skip(reason="the torque-rate bound on c̈ (time-scaling) and σ̈ (lookahead) goes into "
+                  "the controllers' compiled kernels, rewritten elsewhere; Robot."
+                  "torque_rate_limit carries the limit to them (docs/hardware.md)")
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["citedi_2dof", "panda"])
+@pytest.mark.parametrize("controller", [tsctl.TimeScalingController, tsctl.LookaheadController])
+def test_torque_rate_limit_is_kept_through_the_scaling(name, controller):
+    """With torque_rate_limit, every step's |Δu| is within it, and the task still advances.
+
+    The limit is half the largest |Δu|/Δt of the same run without it, so that it binds.
+    """
+    r = robot(name)
+    reference = paper_reference() if name == "citedi_2dof" else circle_for(r, (1, 3))
+    run = tsctl.simulate(controller(r, reference, velocity_limit=True), duration=4.0)
+    step = np.abs(np.diff(run.u, axis=0)).max(axis=0) * run.rate * r.command_gain
+    limited = r.replace(torque_rate_limit=0.5 * step)
+    result = tsctl.simulate(controller(limited, reference, velocity_limit=True), duration=4.0)
+    du = np.abs(np.diff(result.u, axis=0)) * limited.command_gain * result.rate
+    assert np.all(du <= limited.torque_rate_limit * (1 + 1e-9)), name
+    assert result.metrics().progress > 0.5 and result.metrics().max_error < 0.05, name
