@@ -1,37 +1,20 @@
-"""franky-sim, the MuJoCo FR3 behind libfranka's protocol, as a subprocess of the tests.
+"""franky-sim for the tests: :func:`franky_server`, skipped with the reason where it cannot run.
 
-:func:`franky_server` starts ``franky-sim -s mujoco --hostname 127.0.0.1`` (headless),
-waits for the line that says it accepts clients, and stops it by its PID afterwards
-(SIGINT, then SIGKILL), also when the test fails. The ports of franky-sim (1337, 1338)
-are fixed, so one server runs per loopback address: a lock file keeps the tests of every
-process on this machine to one server at a time. Everything talks to 127.0.0.1 only.
+The server itself is :class:`benchmarks.franky_sim.Server` (a subprocess on 127.0.0.1,
+stopped by its PID); here it is started for a block and stopped afterwards, also when
+the test fails, under the machine's lock of franky-sim servers.
 """
 
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import fcntl
-import os
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
-import threading
-import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
-HOST = "127.0.0.1"
-PORT = 1337  # libfranka's command port, fixed in franky-sim and libfranka
-READY = "Connect to the server using"
-LOCK = Path(tempfile.gettempdir()) / "tsctl-franky-sim.lock"
-START_TIMEOUT = 60.0  # [s] mujoco and pinocchio imports on a loaded machine
-SERVER = ("import sys; from franky_sim.run_server import main; sys.argv[0] = 'franky-sim'; "
-          "main()")
+from benchmarks.franky_sim import HOST, PORT, Server, machine_lock, port_open
+
+__all__ = ["HOST", "franky_server", "machine_lock", "need_franka", "port_open"]
 
 
 def need_franka() -> None:
@@ -43,70 +26,6 @@ def need_franka() -> None:
         except Exception as error:  # not installed, or a wheel that does not load here
             pytest.skip(f"{module} is not usable here ({type(error).__name__}: {error}); "
                         f"install it with {how} to run the tests against franky-sim")
-
-
-def port_open(host: str = HOST, port: int = PORT) -> bool:
-    """Whether something accepts TCP connections on ``host:port``."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.settimeout(0.5)
-        return sock.connect_ex((host, port)) == 0
-
-
-@contextlib.contextmanager
-def machine_lock() -> Iterator[None]:
-    """Hold the lock of the franky-sim tests of this machine (one server per address)."""
-    with open(LOCK, "w") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
-def _die_with_parent() -> None:  # Linux: the server gets SIGTERM if the tests die
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
-class Server:
-    """A running franky-sim: ``proc`` (its PID is ``proc.pid``) and the lines it printed."""
-
-    def __init__(self) -> None:
-        started = time.monotonic()
-        self.proc = subprocess.Popen(
-            [sys.executable, "-c", SERVER, "-s", "mujoco", "--hostname", HOST],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"}, start_new_session=True,
-            preexec_fn=_die_with_parent)
-        self.lines: list[str] = []
-        ready = threading.Event()
-
-        def pump() -> None:  # keep reading, so the server never blocks on a full pipe
-            assert self.proc.stdout is not None
-            for line in self.proc.stdout:
-                self.lines.append(line.rstrip())
-                if READY in line:
-                    ready.set()
-
-        threading.Thread(target=pump, daemon=True).start()
-        while not ready.wait(0.05):
-            if self.proc.poll() is not None or time.monotonic() - started > START_TIMEOUT:
-                self.stop()
-                raise RuntimeError("franky-sim did not start:\n" + "\n".join(self.lines))
-        self.ready_after = time.monotonic() - started
-
-    def kill(self) -> None:
-        """SIGKILL: the server dies at once, as a robot whose network goes away."""
-        os.kill(self.proc.pid, signal.SIGKILL)
-
-    def stop(self) -> None:
-        """Stop the server by its PID: SIGINT (its clean shutdown), then SIGKILL."""
-        if self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGINT)
-            try:
-                self.proc.wait(5.0)
-            except subprocess.TimeoutExpired:
-                os.kill(self.proc.pid, signal.SIGKILL)
-                self.proc.wait()
 
 
 @contextlib.contextmanager

@@ -22,6 +22,7 @@ import pytest
 from franky import HOST, franky_server, machine_lock, need_franka, port_open
 
 import tsctl
+from benchmarks.robot_loop import GOAL, Q0, scenario_data
 from tsctl.cli import main
 from tsctl.control import ComputedTorque, LookaheadController, TimeScalingController
 from tsctl.exceptions import ConfigError, MissingExtra, StartRefused
@@ -35,8 +36,6 @@ from tsctl.scenario import Scenario, apply_overrides, from_dict, load_estimate
 from tsctl.simulation import Simulator
 from tsctl.timing import Braked, PaperTiming, RestToRest
 
-Q0 = [0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785]  # franky-sim's initial pose [rad]
-GOAL = [0.3, 0.2, 0.0, -1.3, 0.0, 1.7, 0.785]
 FRANKA_TAU = np.array([87.0] * 4 + [12.0] * 3)  # [N·m]
 RATE = 1000.0  # [N·m/s] Franka's torque-rate limit
 CONTROLLERS = ["classical", "time-scaling", "lookahead"]
@@ -44,30 +43,9 @@ TSCTL = [sys.executable, "-m", "tsctl"]
 
 
 def scenario_file(folder: Path, kind: str, **run: object) -> Path:
-    """A robot scenario on the FR3 at 127.0.0.1: a slow move or a torque-limited circle.
-
-    The move starts at franky-sim's initial pose, the circle around it (0.2 rad away: the
-    arm approaches it first). The circle lowers the scenario's torque limits of joints 2
-    and 4 to 40 and 30 N·m (gravity there is 30 and 22 N·m), so that the classical
-    controller saturates and the time-scaling ones slow down.
-    """
-    path: dict[str, object]
-    if kind == "move":
-        path = {"kind": "point-to-point", "start": Q0, "goal": GOAL}
-        timing: dict[str, object] = {"kind": "rest-to-rest", "move_time": 1.5}
-        robot: dict[str, object] = {"spec": "fr3"}
-    else:
-        path = {"kind": "circle", "joints": ["joint2", "joint4"], "center": Q0,
-                "radius": 0.2, "speed": 2.5}
-        timing = {"kind": "paper", "ramp_time": 0.5}
-        robot = {"spec": "fr3", "torque_limits": {"joint2": 40.0, "joint4": 30.0}}
-    data = {"name": f"fr3-{kind}", "robot": robot, "path": path, "timing": timing,
-            "gains": {"kp": 400.0, "kv": 40.0}, "model_error": {"mass_scale": 1.0},
-            "run": {"controllers": CONTROLLERS, "duration": 10.0 if kind == "move" else 1.5,
-                    **run},
-            "hardware": {"host": HOST, "realtime": "ignore", "approach": True}}
+    """The robot scenario ``kind`` (benchmarks.robot_loop.scenario_data) as a file."""
     file = folder / f"{kind}.toml"
-    file.write_text(from_dict(data).to_toml())
+    file.write_text(from_dict(scenario_data(kind, **run)).to_toml())
     return file
 
 
