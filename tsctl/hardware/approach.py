@@ -11,9 +11,9 @@ Gains. Computed torque with :math:`K_p` gives joint :math:`i` the stiffness
 :math:`\hat M_{ii} K_{p,i}` about its reference, and static friction :math:`f_i` holds it
 up to :math:`f_i / (\hat M_{ii} K_{p,i})` away from it. The approach gives each joint at
 least the stiffness the arm's own joint impedance has (:attr:`ArmLimits.stiffness`),
-:math:`K_{p,i} = K_i / \hat M_{ii}(q_0)`, with :math:`\sqrt{K_{p,i}}` kept within
-``OMEGA`` (20 to 60 rad/s, below the 1 kHz rate) and :math:`K_v = 2\sqrt{K_p}`
-(critically damped).
+:math:`K_{p,i} = K_i / \hat M_{ii}(q_0)`, with :math:`\omega_i = \sqrt{K_{p,i}}` kept
+within ``OMEGA`` (20 to 100 rad/s: :math:`\omega\Delta t \le 0.1` at 1 kHz) and
+:math:`K_v = 2\sqrt{K_p}` (critically damped).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from .limits import ArmLimits
 
 APPROACH_SPEED = 0.1  # [-] peak joint speed of the approach, as a fraction of the arm's limit
 MIN_TIME = 2.0  # [s] shortest approach
-OMEGA = (20.0, 60.0)  # [rad/s] bandwidth range of the approach's joints
+OMEGA = (20.0, 100.0)  # [rad/s] bandwidth range of the approach's joints
 
 
 def approach_gains(robot: Robot, q: np.ndarray, arm: ArmLimits) -> TrackingGains:

@@ -139,6 +139,8 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
             "dof": robot.dof, "command_unit": robot.command_unit,
             "tool_frame": robot.tool_frame, "q_initial": [float(x) for x in robot.q_initial],
             "joints": table, "assumption_3_margin": margins,
+            "torque_rate_limit": None if robot.torque_rate_limit is None else
+            [_num(x) for x in robot.torque_rate_limit],
             "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
             "default_circle": _circle(robot)}
 
@@ -189,6 +191,11 @@ def format_description(info: dict[str, Any]) -> str:
                      f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
     lines.append("")
+    rate = info.get("torque_rate_limit")
+    if rate is not None:
+        shown = sorted({x for x in rate if x is not None})
+        lines += [f"  torque-rate limit: {', '.join(f'{x:g}' for x in shown)} {effort}/s"
+                  + (" (some joints: none)" if None in rate else ""), ""]
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
         worst = int(np.argmin(margin))
