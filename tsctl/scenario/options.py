@@ -18,9 +18,8 @@ from typing import Any
 
 from ..estimation import DEFAULT_BANDWIDTH
 from ..exceptions import ConfigError
-from ..hardware.limits import START_TOLERANCE
 from .parse import from_dict
-from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
+from .spec import PATH_KINDS, TIMING_KINDS, HardwareSpec, Scenario, default_timing
 
 
 @dataclass(frozen=True)
@@ -184,13 +183,15 @@ HARDWARE_OPTIONS: tuple[Option, ...] = (
            group="robot run"),
     Option("--start-tolerance", "hardware.start_tolerance", "float", "largest distance "
            "from the path's start at which a run starts [rad]", "RAD", group="robot run",
-           show_default=True, unset=START_TOLERANCE),
+           show_default=True, unset=HardwareSpec.start_tolerance),
     Option("--approach", "hardware.approach", "flag", "move the arm slowly to the path's "
            "start first (else a run away from it is refused)", group="robot run"),
     Option("--stop-time", "hardware.stop_time", "float", "a stop brings the path speed to "
-           "0 within this time [s] (default 0.5)", "S", group="robot run"),
+           "0 within this time [s]", "S", group="robot run", show_default=True,
+           unset=HardwareSpec.stop_time),
     Option("--missed-limit", "hardware.missed_limit", "int", "missed periods within one "
-           "second that stop the run on its path (default 20)", "N", group="robot run"),
+           "second that stop the run on its path", "N", group="robot run",
+           show_default=True, unset=HardwareSpec.missed_limit),
 )
 OPTIONS = OPTIONS + SENSING_OPTIONS + HARDWARE_OPTIONS
 
