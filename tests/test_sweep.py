@@ -291,3 +291,18 @@ def test_figures_from_a_table(tmp_path, axes):
     names = {p.name for p in paths}
     assert "success_map.png" in names and "metrics_vs_gains_kp.png" in names
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_a_sweep_never_drives_a_robot(tmp_path: Path) -> None:
+    """[hardware] keys are refused in a sweep; a robot run's scenario.toml is simulated."""
+    with pytest.raises(ConfigError, match="a sweep simulates its runs"):
+        parse_sweep({"axes": {"hardware.host": ["127.0.0.1"]}})
+    from tsctl.scenario import Scenario, apply_overrides
+    from tsctl.sweep.expand import base_scenario
+
+    robot_run = apply_overrides(Scenario.paper(), {"hardware.host": "127.0.0.1"})
+    file = tmp_path / "scenario.toml"
+    file.write_text(robot_run.to_toml())
+    spec = parse_sweep({"scenario": str(file), "axes": {"gains.kp": [50.0, 70.0]}})
+    assert base_scenario(spec).hardware.host is None
+    assert all("hardware" not in run.scenario for run in expand(spec))

@@ -20,13 +20,19 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario import Scenario, from_toml
+from ..scenario import HardwareSpec, Scenario, from_toml
 from .spec import CONTROLLER_KEY, Distribution, Run, SweepSpec
 
 
 def base_scenario(spec: SweepSpec) -> Scenario:
-    """The sweep's base scenario: its file, or the paper's experiment."""
-    return from_toml(spec.scenario) if spec.scenario is not None else Scenario.paper()
+    """The sweep's base scenario: its file, or the paper's experiment.
+
+    A sweep simulates: the ``[hardware]`` table of a file (a robot run's ``scenario.toml``)
+    is left out, so that the runs simulate that scenario and never drive the arm.
+    """
+    if spec.scenario is None:
+        return Scenario.paper()
+    return from_toml(spec.scenario).replace(hardware=HardwareSpec())
 
 
 def expand(spec: SweepSpec, base: Scenario | None = None) -> list[Run]:

@@ -100,6 +100,9 @@ def _key(table: str, key: Any) -> str:
     if key == "run.controllers":
         raise ConfigError(f"{where}: vary or set 'controller' (one per run), not "
                           "'run.controllers'")
+    if section == "hardware":
+        raise ConfigError(f"{where}: a sweep simulates its runs; [hardware] keys drive a robot "
+                          "(tsctl run --robot-host)")
     if not name or section not in layout.SECTIONS:
         raise ConfigError(f"{where}: unknown key '{key}'; keys are 'section.key' with a "
                           f"section among {', '.join(layout.SECTIONS)}, or '{CONTROLLER_KEY}'")
