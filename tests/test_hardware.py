@@ -207,6 +207,42 @@ def _away(folder: Path, approach: bool) -> Path:
     return file
 
 
+class _Preempting(ComputedTorque):
+    """The classical controller; at t = 0.5 s it calls the robot's own stop, as Desk would."""
+
+    arm: object = None
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if abs(t - 0.5) < 1e-9:
+            self.arm.robot.stop()  # type: ignore[attr-defined]
+        return super().step(t, q, v)
+
+
+@pytest.mark.slow
+def test_a_control_exception_ends_the_run_with_its_steps() -> None:
+    """A ControlException of libfranka mid-run ("Move command preempted"): the steps are kept.
+
+    The result says the robot stopped the motion, with libfranka's message, and ends at
+    the step the exception came after; nothing is sent afterwards.
+    """
+    from tsctl.hardware import connect, run_on_robot
+
+    model = load_estimate(from_dict(scenario_data("move")))
+    reference = tsctl.Reference(PointToPoint(Q0, GOAL), RestToRest(1.0, 2.0, 1.5))
+    controller = _Preempting(model, reference, tsctl.TrackingGains(400.0, 40.0))
+    with franky_server():
+        arm = connect(HOST, "ignore")
+        controller.arm = arm
+        try:
+            result = run_on_robot(controller, arm)
+        finally:
+            arm.close()
+    stop = result.info["stop"]
+    assert stop["kind"] == "control" and "preempted" in stop["message"], stop
+    assert stop["how"] == "robot" and 400 < result.t.size < 600, (stop, result.t.size)
+    check_commands("preempted", result)
+
+
 @pytest.mark.slow
 def test_dry_run_and_the_start_check_move_nothing(tmp_path: Path) -> None:
     """``--dry-run`` reads one state and reports; a start 0.3 rad away is refused, no motion.

@@ -258,6 +258,9 @@ class _Loop:
         state = self.arm.read()
         self.start_state = state
         q, v = np.array(state.q, dtype=float), np.array(state.dq, dtype=float)
+        adaptation = c.adaptation
+        if adaptation is not None:  # the identifier's sample times, as tsctl.simulate's
+            adaptation.identifier.set_timing(0, 0.5)
         c.reset()
         c.step_into(0.0, q, v, r.u[0], r.q_ref[0], r.v_ref[0])
         if c.reads_back:
@@ -268,25 +271,26 @@ class _Loop:
         self.gravity_into(state, r.gravity[0], q)
         shape_command(r.u[0], self.gain, self.tau_max, r.gravity[0], np.zeros(n),
                       self.step_max, r.tau_sent[0], r.saturated[0], r.rate_limited[0])
-        adaptation = c.adaptation
-        if adaptation is not None:  # the identifier's sample times, as tsctl.simulate's
-            adaptation.identifier.set_timing(0, 0.5)
 
     def run(self) -> int:
         """Run the loop; return the number of steps recorded."""
         arm = self.arm
         control = arm.start_torque_control()
         network: type[BaseException] = arm.errors["network"]
+        failure: tuple[str, str] | None = None
         try:
             return self._cycles(control)
         except network as error:
-            self.stop.request("network", self.clock[0], f"the connection to the robot at "
-                              f"{arm.host} was lost ({error})", now=True)
+            failure = ("network", f"the connection to the robot at {arm.host} was lost "
+                       f"({error})")
         except RuntimeError as error:  # ControlException and the others: the arm stopped
-            self.stop.request("control", self.clock[0], f"the robot stopped the motion "
-                              f"({error}){self._motion_errors()}", now=True)
+            failure = ("control", f"the robot stopped the motion ({error})")
         finally:
             del control  # an unfinished motion is cancelled (libfranka's cancelMotion)
+        kind, message = failure
+        if kind == "control":
+            message += self._motion_errors()
+        self.stop.request(kind, self.clock[0], message, now=True)
         return self.record.steps
 
     def _motion_errors(self) -> str:
@@ -304,10 +308,12 @@ class _Loop:
         r.scalars[:] = d.values  # what a step does not write keeps its value after reset()
         carry = c.reads_last_scalars  # then a row starts as the one before
         self._last_now = perf()
-        last = np.array(self.start_state.tau_J_d, dtype=float)  # the arm's command so far
+        last = np.zeros(c.dof)  # the arm's last command: tau_J_d of the first state
         for k in range(r.rows):
             state, period = control.readOnce()
             now = perf()
+            if not k:
+                last[:] = state.tau_J_d
             t = k * dt
             self.clock[0] = t
             self._measure(k, state, period, now)
