@@ -192,7 +192,9 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
     if figures:
         from ..plots import paper_figures, viable_sets
 
-        paths = paper_figures(results, folder / "figures", reference=reference,
+        task = {n: r for n, r in results.items()  # a robot run's approach moves: no figures
+                if not n.startswith("approach-")} or results
+        paths = paper_figures(task, folder / "figures", reference=reference,
                               joints=plane_joints(scenario),
                               last=scenario.metrics_window or 3.0,
                               sets=viable_sets(models[0], reference,
@@ -200,7 +202,7 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         if scenario.adapt:  # estimate and plant: identified vs true M
             from ..plots import plot_identification
 
-            paths.append(plot_identification(results, *models,
+            paths.append(plot_identification(task, *models,
                                               folder / "figures" / "identification.png"))
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
     text = json.dumps(jsonable(summary(scenario, results, notes, files, failed)), indent=2)
