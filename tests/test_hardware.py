@@ -276,6 +276,21 @@ def test_dry_run_and_the_start_check_move_nothing(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+def test_a_refusal_between_runs_keeps_the_runs_before(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """The second run refused (its approach ends off a 1e-4 rad tolerance): the first is kept."""
+    file = scenario_file(tmp_path, "move", controllers=["classical", "time-scaling"])
+    out = tmp_path / "robot"
+    with franky_server():
+        code = main(["run", str(file), "--out", str(out), "-q", "--no-figures",
+                     "--start-tolerance", "1e-4"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "the approach ended there" in err[0], err
+    assert f"were written to {out}" in err[0]
+    assert set(load_run(out)) == {"classical"} and (out / "approach-time-scaling.npz").is_file()
+
+
+@pytest.mark.slow
 def test_adaptive_run_on_the_robot(tmp_path: Path) -> None:
     """``--adapt`` as it is today runs the move to its end; its loop statistics are reported."""
     file = scenario_file(tmp_path, "move", controllers=["time-scaling"])

@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..control import Controller
-from ..exceptions import ConfigError, RunStopped, StartRefused
+from ..exceptions import ConfigError, RunStopped, StartRefused, TsctlError
 from ..model_error import ModelError
 from ..result import Result
 from ..robot import Robot
@@ -156,20 +156,44 @@ def run_on_robot(scenario: Scenario, out_dir: str | Path, force: bool = False,
     device = connect(spec.host or "", spec.realtime)
     results: dict[str, Result] = {}
     staging = staging_folder(out)
+    stopped: Result | None = None
+    failed: BaseException | None = None
     try:
-        stopped = _run_each(device, controllers, arm, resolved, results)
+        try:
+            stopped = _run_each(device, controllers, arm, resolved, results)
+        except (TsctlError, KeyboardInterrupt) as error:  # between runs: keep the runs before
+            failed = error
         if results:
             _write(staging, resolved, results, build_reference(resolved, robot), notes,
                    figures, (robot, robot))
             publish(staging, out, force)
+        else:
+            shutil.rmtree(staging, ignore_errors=True)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     finally:
         device.close()
+    if failed is not None:
+        raise _between_runs(failed, results, out)
     if stopped is not None:
         raise _stopped(stopped, results, out if results else None)
     return results
+
+
+def _between_runs(error: BaseException, results: dict[str, Result], out: Path
+                  ) -> BaseException:
+    """The error raised between two runs (no motion under way), naming the runs written."""
+    if not results:
+        return error
+    steps = sum(r.t.size for r in results.values())
+    if isinstance(error, KeyboardInterrupt):
+        name = "SIGTERM" if type(error).__name__ == "Terminated" else "Ctrl-C"
+        return RunStopped(f"interrupted ({name}) between two runs, with no motion under way; "
+                          f"the runs before, {steps} steps, written to {out}", "interrupted",
+                          float("nan"), "none", str(out))
+    error.args = (f"{error}; the runs before it, {steps} steps, were written to {out}",)
+    return error
 
 
 def _run_each(device: Any, controllers: dict[str, Controller], arm: Any,
