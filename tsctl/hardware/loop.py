@@ -136,25 +136,23 @@ def _signals(stop: _Stop, clock: list[float]) -> Iterator[None]:
 
 @contextmanager
 def adaptation_worker(controller: Controller) -> Iterator[None]:
-    """Where the identification's worker is started before the loop and stopped after it.
+    """The identification's worker thread, started before the loop and stopped after it.
 
-    On the hook: an adaptation (``controller.adaptation``, ``--adapt``) that offers
-    ``start_worker()`` and ``stop_worker()`` (its model update computed on a thread of its
-    own and swapped in at a step boundary) has them called here, around the first and
-    after the last command. One without them (the in-loop update of
-    :class:`tsctl.identification.Adaptation`, one part per step) runs as in
-    :func:`tsctl.simulate`, inside the controller's step and read-back.
+    An adaptive controller (``--adapt``) computes each model update off the control
+    thread and swaps it in at a step boundary
+    (:meth:`tsctl.identification.Adaptation.threaded`); the loop only pushes the samples
+    (its ``read_back``) and lands the updates that are done. An update not done by its
+    landing step waits a step at a time (``Adaptation.late``, reported in
+    ``info["adaptation_late"]``), never the loop. pylibfranka holds the GIL while it
+    waits for a state, so the worker's Python parts run only while the loop computes:
+    updates land late rather than the loop missing periods.
     """
-    adaptation = controller.adaptation
-    start = getattr(adaptation, "start_worker", None)
-    if start is None:
+    threaded = getattr(controller.adaptation, "threaded", None)
+    if threaded is None:
         yield
         return
-    start()
-    try:
+    with threaded():
         yield
-    finally:
-        adaptation.stop_worker()
 
 
 def run_on_robot(controller: Controller, arm: FrankaArm, *, duration: float | None = None,
@@ -423,7 +421,10 @@ class _Loop:
         how = "robot" if s.now else "path" if self.controller.braking else "none"
         stop = {"kind": s.kind or "cap", "how": how,
                 "time": None if math.isnan(s.time) else s.time, "message": s.message}
-        return {"stop": stop, "gravity": self.options.gravity, "host": self.arm.host,
+        adaptation = self.controller.adaptation
+        late = {} if adaptation is None else {"adaptation_late": int(getattr(adaptation,
+                                                                             "late", 0))}
+        return {"stop": stop, **late, "gravity": self.options.gravity, "host": self.arm.host,
                 "libfranka": self.arm.version, "options": {
                     "stop_time": self.options.stop_time, "missed_limit": self.options.missed_limit,
                     "rest_timeout": self.options.rest_timeout}}
