@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tsctl.exceptions import RunStopped
 from tsctl.scenario import from_dict, run_on_robot
 
 from .cases import ROOT
@@ -30,6 +31,9 @@ Q0 = (0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785)  # franky-sim's initial pose [rad]
 GOAL = (0.3, 0.2, 0.0, -1.3, 0.0, 1.7, 0.785)
 CONTROLLERS = ("classical", "time-scaling", "lookahead")
 BEGIN, END = "<!-- BEGIN robot-loop -->", "<!-- END robot-loop -->"
+MISSED_LIMIT = 500  # periods per second: franky-sim accepts missed periods, and it shares
+# the machine's cores with the loop it serves (and with whatever else runs); the missed
+# periods are reported, and the stop on too many is tested on its own (tests)
 
 
 def scenario_data(kind: str, **run: Any) -> dict[str, Any]:
@@ -53,7 +57,8 @@ def scenario_data(kind: str, **run: Any) -> dict[str, Any]:
             "gains": {"kp": 400.0, "kv": 40.0}, "model_error": {"mass_scale": 1.0},
             "run": {"controllers": list(CONTROLLERS),
                     "duration": 10.0 if kind == "move" else 1.5, **run},
-            "hardware": {"host": HOST, "realtime": "ignore", "approach": True}}
+            "hardware": {"host": HOST, "realtime": "ignore", "approach": True,
+                         "missed_limit": MISSED_LIMIT}}
 
 
 CASES = (("move", {}), ("circle", {}),
@@ -70,9 +75,14 @@ def bench(out: Path) -> dict[str, Any]:
         try:
             for label, run in CASES:
                 scenario = from_dict(scenario_data(label.split()[0], **run))
-                results = run_on_robot(scenario, out / label.replace(" ", ""), figures=False)
-                report["cases"][label] = {name: result.info["loop"] for name, result
-                                          in results.items() if not name.startswith("approach")}
+                folder = out / label.replace(" ", "")
+                try:
+                    run_on_robot(scenario, folder, figures=False)
+                except RunStopped as stopped:  # reported: the runs recorded are kept
+                    report.setdefault("stopped", {})[label] = str(stopped)
+                runs = json.loads((folder / "summary.json").read_text()).get("robot_runs", {})
+                report["cases"][label] = {name: run["loop"] for name, run in runs.items()
+                                          if not name.startswith("approach")}
         finally:
             server.stop()
     return report
@@ -101,6 +111,8 @@ def block(report: dict[str, Any]) -> str:
                          f"{' / '.join(_cell(p[k]) for k in ('median', 'p99', 'max'))} | "
                          f"{' / '.join(_cell(c[k]) for k in ('median', 'p99', 'max'))} | "
                          f"{loop['missed_periods']} | {loop['late_steps']} |")
+    stopped = report.get("stopped", {})
+    lines += [f"\nStopped early: {label}: {why}" for label, why in stopped.items()]
     return "\n".join(lines + ["", END])
 
 

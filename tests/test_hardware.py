@@ -243,6 +243,37 @@ def test_a_control_exception_ends_the_run_with_its_steps() -> None:
     check_commands("preempted", result)
 
 
+class _Stalling(ComputedTorque):
+    """The classical controller; its step at t = 0.3 s takes 60 ms (a stalled loop)."""
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if abs(t - 0.3) < 1e-9:
+            time.sleep(0.06)
+        return super().step(t, q, v)
+
+
+@pytest.mark.slow
+def test_missed_periods_stop_the_run_on_its_path() -> None:
+    """A 60 ms stall (about 60 missed periods, limit 20): the run brakes on its path to rest."""
+    from tsctl.hardware import connect, run_on_robot
+
+    model = load_estimate(from_dict(scenario_data("move")))
+    reference = tsctl.Reference(PointToPoint(Q0, GOAL), RestToRest(1.0, 2.0, 1.5))
+    controller = _Stalling(model, reference, tsctl.TrackingGains(400.0, 40.0))
+    with franky_server():
+        arm = connect(HOST, "ignore")
+        try:
+            result = run_on_robot(controller, arm, options=LoopOptions(missed_limit=20))
+        finally:
+            arm.close()
+    stop = result.info["stop"]
+    report("stalled", result)
+    assert stop["kind"] == "deadline" and stop["how"] == "path", stop
+    assert 0.3 < stop["time"] < 0.5 and result.hardware["missed"].max() > 20
+    assert np.abs(result.v[-1]).max() < 0.05 and not result.finished
+    check_commands("stalled", result)
+
+
 @pytest.mark.slow
 def test_dry_run_and_the_start_check_move_nothing(tmp_path: Path) -> None:
     """``--dry-run`` reads one state and reports; a start 0.3 rad away is refused, no motion.
