@@ -4,7 +4,9 @@ Runs the two robot scenarios of ``tests/test_hardware.py`` (:func:`scenario_data
 move and a torque-limited circle on the FR3, each under classical, time-scaling and
 lookahead), then the move under ``--adapt`` as the identification is today, against a
 franky-sim started on 127.0.0.1 (:mod:`benchmarks.franky_sim`), and reports each run's
-loop: period and compute time (median, p99, max), missed periods, late steps. Not a test:
+loop: period and compute time (median, p99, max), missed periods, late steps (compute
+longer than a period), and with ``--adapt`` the model updates that landed late (steps an
+update waited past its landing step for the worker thread). Not a test:
 it reports numbers, never fails on a slow machine; franky-sim itself (a Python loop using
 about two thirds of a core) shares the machine with the loop it serves. ``--write-docs``
 rewrites the generated block of ``docs/hardware.md`` of this checkout.
@@ -81,11 +83,16 @@ def bench(out: Path) -> dict[str, Any]:
                 except RunStopped as stopped:  # reported: the runs recorded are kept
                     report.setdefault("stopped", {})[label] = str(stopped)
                 runs = json.loads((folder / "summary.json").read_text()).get("robot_runs", {})
-                report["cases"][label] = {name: run["loop"] for name, run in runs.items()
-                                          if not name.startswith("approach")}
+                report["cases"][label] = {
+                    name: {**run["loop"], "adaptation_late": run.get("adaptation_late")}
+                    for name, run in runs.items() if not name.startswith("approach")}
         finally:
             server.stop()
     return report
+
+
+def _count(x: int | None) -> str:
+    return "-" if x is None else str(x)
 
 
 def _cell(x: float | None) -> str:
@@ -102,15 +109,17 @@ def block(report: dict[str, Any]) -> str:
              f"franky-sim, load average {load[0]:.2f} at the start." if load else
              "One run (load unknown).", "",
              "| scenario | controller | steps | period median / p99 / max [ms] | "
-             "compute median / p99 / max [ms] | missed periods | late steps |",
-             "|---|---|---:|---|---|---:|---:|"]
+             "compute median / p99 / max [ms] | missed periods | late steps | "
+             "late model updates |",
+             "|---|---|---:|---|---|---:|---:|---:|"]
     for label, runs in report["cases"].items():
         for name, loop in runs.items():
             p, c = loop["period_ms"], loop["compute_ms"]
             lines.append(f"| {label} | {name} | {loop['steps']} | "
                          f"{' / '.join(_cell(p[k]) for k in ('median', 'p99', 'max'))} | "
                          f"{' / '.join(_cell(c[k]) for k in ('median', 'p99', 'max'))} | "
-                         f"{loop['missed_periods']} | {loop['late_steps']} |")
+                         f"{loop['missed_periods']} | {loop['late_steps']} | "
+                         f"{_count(loop['adaptation_late'])} |")
     stopped = report.get("stopped", {})
     lines += [f"\nStopped early: {label}: {why}" for label, why in stopped.items()]
     return "\n".join(lines + ["", END])

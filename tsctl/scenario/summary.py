@@ -23,7 +23,8 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
     """Gather the content of ``summary.json``: scenario, metrics by controller, warnings, files."""
     window = scenario.metrics_window
     first = next(iter(results.values()))
-    robot_runs = {name: {"loop": res.info["loop"], "stop": res.info.get("stop")}
+    robot_runs = {name: {"loop": res.info["loop"], "stop": res.info.get("stop"),
+                         "adaptation_late": res.info.get("adaptation_late")}
                   for name, res in results.items() if "loop" in res.info}
     return {
         "tsctl": __version__,
