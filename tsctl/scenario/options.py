@@ -19,7 +19,7 @@ from typing import Any
 from ..estimation import DEFAULT_BANDWIDTH
 from ..exceptions import ConfigError
 from .parse import from_dict
-from .spec import PATH_KINDS, TIMING_KINDS, Scenario, default_timing
+from .spec import PATH_KINDS, TIMING_KINDS, HardwareSpec, Scenario, default_timing
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,9 @@ OPTIONS: tuple[Option, ...] = (
     Option("--velocity-limit", "robot.velocity_limits", "joints", "v_max [rad/s] for all "
            "joints, or JOINT=VALUE (repeatable); overrides <limit velocity>", "[J=]V",
            group="robot"),
+    Option("--torque-rate-limit", "robot.torque_rate_limit", "joints", "|dtau/dt| max "
+           "[N·m/s] for all joints, or JOINT=VALUE (repeatable); overrides the sidecar's "
+           "(fr3, panda: 1000)", "[J=]RATE", group="robot"),
     Option("--path", "path.kind", "str", "path kind", "KIND", tuple(PATH_KINDS),
            group="path", show_default=True),
     Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
@@ -166,7 +169,31 @@ SENSING_OPTIONS: tuple[Option, ...] = (
     Option("--actuator-lag", "sensing.lag", "float", "first-order actuator time constant "
            "[s]", "S", group="sensing"),
 )
-OPTIONS = OPTIONS + SENSING_OPTIONS
+HARDWARE_OPTIONS: tuple[Option, ...] = (
+    Option("--robot-host", "hardware.host", "str", "drive the arm at this address through "
+           "libfranka instead of simulating (tsctl[franka]; docs/hardware.md)", "HOST",
+           group="robot run"),
+    Option("--arm", "hardware.arm", "str", "the arm whose limits are checked (default the "
+           "robot preset's)", "ARM", ("fr3", "panda"), group="robot run"),
+    Option("--gravity", "hardware.gravity", "str", "gravity taken out of the command: the "
+           "robot's model or the controllers' estimate (default robot)", "SOURCE",
+           ("robot", "estimate"), group="robot run"),
+    Option("--realtime", "hardware.realtime", "str", "libfranka's real-time kernel check "
+           "(default enforce; ignore for a simulator)", "MODE", ("enforce", "ignore"),
+           group="robot run"),
+    Option("--start-tolerance", "hardware.start_tolerance", "float", "largest distance "
+           "from the path's start at which a run starts [rad]", "RAD", group="robot run",
+           show_default=True, unset=HardwareSpec.start_tolerance),
+    Option("--approach", "hardware.approach", "flag", "move the arm slowly to the path's "
+           "start first (else a run away from it is refused)", group="robot run"),
+    Option("--stop-time", "hardware.stop_time", "float", "a stop brings the path speed to "
+           "0 within this time [s]", "S", group="robot run", show_default=True,
+           unset=HardwareSpec.stop_time),
+    Option("--missed-limit", "hardware.missed_limit", "int", "missed periods within one "
+           "second that stop the run on its path", "N", group="robot run",
+           show_default=True, unset=HardwareSpec.missed_limit),
+)
+OPTIONS = OPTIONS + SENSING_OPTIONS + HARDWARE_OPTIONS
 
 LABELS: dict[str, str] = {o.key: o.flag for o in OPTIONS}
 
@@ -191,7 +218,7 @@ def help_text(option: Option) -> str:
         value = f"{value:g}"
     return f"{option.help} (default {value})"
 _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
-                              "velocity_limits"),
+                              "velocity_limits", "torque_rate_limit"),
                     "gains": ("kp", "kv"),  # the paper's arm's: another robot gets its own
                     "model_error": ("payload_frame", "plant_urdf")}
 

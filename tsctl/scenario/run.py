@@ -29,7 +29,7 @@ import numpy as np
 
 from .._version import __version__
 from ..control import Controller
-from ..exceptions import MissingExtra, SimulationDiverged
+from ..exceptions import ConfigError, MissingExtra, SimulationDiverged
 from ..model_error import estimate_and_plant
 from ..reference import Reference
 from ..result import Result, jsonable
@@ -55,7 +55,8 @@ def load_estimate(scenario: Scenario) -> Robot:
                       torque_limits=per_joint_arg(spec.torque_limits),
                       command_gain=per_joint_arg(spec.command_gain),
                       command_limits=per_joint_arg(spec.command_limits),
-                      velocity_limits=per_joint_arg(spec.velocity_limits))
+                      velocity_limits=per_joint_arg(spec.velocity_limits),
+                      torque_rate_limits=per_joint_arg(spec.torque_rate_limit))
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,
@@ -75,6 +76,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     of the results; the others keep theirs, and ``summary.json`` names it under
     ``failed`` with the reason. If every controller fails, the first error is raised.
     """
+    if scenario.hardware.host:
+        raise ConfigError(f"the scenario drives the arm at {scenario.hardware.host} "
+                          "([hardware] host): run it with tsctl.scenario.run_on_robot (tsctl "
+                          "run does), or without its host to simulate it (tsctl run --simulate)")
     out = Path(out_dir).expanduser() if out_dir is not None else None
     if out is not None:
         check_target(out, force)
@@ -173,8 +178,11 @@ def plane_joints(scenario: Scenario) -> tuple[int, int]:
 def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            reference: Reference, notes: Sequence[str], figures: bool,
            models: tuple[Robot, Robot], failed: dict[str, str] | None = None) -> None:
+    host = scenario.hardware.host
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
-              "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
+              "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER" if host is None else
+              f"Run on the arm at {host}. tsctl run THIS_FILE --out NEW_FOLDER drives that arm "
+              "again; add --simulate to simulate it instead")
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
     files: dict[str, list[str]] = {"scenario": ["scenario.toml"], "results": [],
                                    "figures": []}
@@ -184,7 +192,9 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
     if figures:
         from ..plots import paper_figures, viable_sets
 
-        paths = paper_figures(results, folder / "figures", reference=reference,
+        task = {n: r for n, r in results.items()  # a robot run's approach moves: no figures
+                if not n.startswith("approach-")} or results
+        paths = paper_figures(task, folder / "figures", reference=reference,
                               joints=plane_joints(scenario),
                               last=scenario.metrics_window or 3.0,
                               sets=viable_sets(models[0], reference,
@@ -192,7 +202,7 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
         if scenario.adapt:  # estimate and plant: identified vs true M
             from ..plots import plot_identification
 
-            paths.append(plot_identification(results, *models,
+            paths.append(plot_identification(task, *models,
                                               folder / "figures" / "identification.png"))
         files["figures"] = [str(p.relative_to(folder)) for p in paths]
     text = json.dumps(jsonable(summary(scenario, results, notes, files, failed)), indent=2)
