@@ -151,29 +151,35 @@ def test_pseudo_inertia_matches_pinocchio():
     np.testing.assert_allclose(J, inertia.toPseudoInertia().toMatrix(), atol=1e-12)
 
 
-def test_stuck_joint_rows_are_excluded():
-    """A stuck joint's samples are excluded.
+def test_a_resting_joint_keeps_its_rows_with_its_static_friction_as_noise():
+    """A joint held at rest keeps its rows, their noise its static friction's bound.
 
-    A joint at rest (a Coulomb stick: its torque is whatever static friction takes) adds
-    no row; the moving joint's rows identify its torque exactly.
+    Joint 2 is held at rest by its Coulomb stick: its torque is the dynamics' plus
+    whatever static friction takes, within its bound f_c^M. Its rows are kept (the
+    torque still identifies its gravity and coupling), each with the standard deviation
+    ``rest_friction``; the moving joint's rows identify its torque exactly, and joint
+    2's residual is the static friction, within its bound.
     """
     r = robot("citedi_2dof")
     dt = 1e-3
     ident = Identifier(r, dt, IdentificationOptions(friction=False))
     model, data = r.model, r.model.createData()
     rng = np.random.default_rng(8)
+    bound = r.friction.static_bound()[1]
     q, v = np.array([0.2, 0.5]), np.array([0.5, 0.0])
     for k in range(2000):
         a = np.array([np.cos(3e-3 * k), 0.0])
         tau = pin.rnea(model, data, q, v, a) + r.friction.torque(v)
-        tau[1] = rng.uniform(-0.5, 0.5)  # the stick holds joint 2 whatever is applied
+        tau[1] = pin.rnea(model, data, q, v, a)[1] + rng.uniform(-bound, bound)  # the stick
         ident.observe(q, v, tau / r.command_gain)
         q, v = q + dt * v + 0.5 * dt * dt * a, v + dt * a
-    assert ident.rows_used > 300
-    assert not ident.filter.started[1]  # joint 2 never gave a row
+    assert ident.rows_per_joint[0] > 300 and ident.rows_per_joint[1] > 300
+    kept = ident._rows[:, 1]
+    np.testing.assert_allclose(ident._noise[kept, 1], ident.rest_friction[1], rtol=1e-9)
+    assert ident.rest_friction[1] >= bound
     residual = ident.residual_rms(ident.estimator.solve())
     assert residual[0] < 1e-4 * r.torque_limit[0]
-    assert residual[1] == 0.0  # no row of joint 2 kept
+    assert residual[1] < bound  # the static friction's part, uniform within +-bound
 
 
 def test_physical_mode_keeps_what_the_data_determined():

@@ -17,9 +17,11 @@ for :math:`G`. Both sides then pass through the same first-order low-pass
 :math:`(1-a)/(aT)\\,(P_j - F[P]_j)`, the filtered momentum form, and measurement noise
 in :math:`\\dot q` is never differentiated unfiltered.
 
-A joint's row is valid only while its Coulomb term is known: its velocity kept one sign
-with :math:`|\\dot q_i| > v_{stick}` over the whole interval. At a stick (or a
-reversal) the row's filter restarts from its next valid interval.
+A joint's row is kept while its Coulomb term is known, its velocity of one sign with
+:math:`|\\dot q_i| > v_{stick}` over the whole interval, or while the joint rests
+(:math:`|\\dot q_i| < v_{stick}` throughout: its static friction, unknown within its
+bound, is the row's noise). Between the two (a reversal, a start or a stop) the row's
+filter restarts from its next kept interval.
 """
 
 from __future__ import annotations

@@ -70,7 +70,7 @@ class MarginRule:
         k, standard deviations of the torque prediction charged against the margin.
     min_rows:
         Rows per joint before the evidence counts (:meth:`MarginRule.enough`: every
-        joint that moved; one that never left a Coulomb stick has no rows).
+        joint with rows; a joint between a stick and motion, at neither, has none).
     trust:
         Largest residual RMS, relative to :math:`\\tau^{max}`, of a model that is used.
     adopt_rows:
@@ -126,8 +126,8 @@ class MarginRule:
 
         ``rows`` (n,): rows per joint so far. With :attr:`per_joint`, every moving joint
         needs ``needed`` (``moving`` (n,) bool: the joints with rows among the recent
-        samples, default those with any; a joint at a Coulomb stick has no rows and is
-        not asked for any); else their total needs ``needed`` × n.
+        samples, default those with any; a joint with none, neither moving at one sign nor
+        resting, is not asked for any); else their total needs ``needed`` × n.
         """
         rows = np.asarray(rows)
         if not self.per_joint:
