@@ -323,23 +323,76 @@ def test_gains_can_be_changed_after_construction(controller):
         ctl.step(0.5, q.reshape(2, 1), v)
 
 
-@pytest.mark.skip(reason="the torque-rate bound on c̈ (time-scaling) and σ̈ (lookahead) goes into "
-                  "the controllers' compiled kernels, rewritten elsewhere; Robot."
-                  "torque_rate_limit carries the limit to them (docs/hardware.md)")
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["citedi_2dof", "panda"])
 @pytest.mark.parametrize("controller", [tsctl.TimeScalingController, tsctl.LookaheadController])
 def test_torque_rate_limit_is_kept_through_the_scaling(name, controller):
-    """With torque_rate_limit, every step's |Δu| is within it, and the task still advances.
+    """With torque_rate_limit, every step's |Δu| is within it, and the path is kept as well.
 
     The limit is half the largest |Δu|/Δt of the same run without it, so that it binds.
+    The run keeps its RMS error and its progress along the path; a clip counts as a
+    saturation.
     """
-    r = robot(name)
+    r = robot(name).replace(torque_rate_limit=None)
     reference = paper_reference() if name == "citedi_2dof" else circle_for(r, (1, 3))
     run = tsctl.simulate(controller(r, reference, velocity_limit=True), duration=4.0)
+    assert run.rate_limited is None
     step = np.abs(np.diff(run.u, axis=0)).max(axis=0) * run.rate * r.command_gain
     limited = r.replace(torque_rate_limit=0.5 * step)
     result = tsctl.simulate(controller(limited, reference, velocity_limit=True), duration=4.0)
     du = np.abs(np.diff(result.u, axis=0)) * limited.command_gain * result.rate
     assert np.all(du <= limited.torque_rate_limit * (1 + 1e-9)), name
-    assert result.metrics().progress > 0.5 and result.metrics().max_error < 0.05, name
+    free, kept = run.metrics(), result.metrics()
+    assert kept.rms_error <= 1.1 * free.rms_error + 1e-3, name
+    assert kept.progress >= 0.95 * free.progress, name
+    assert np.all(result.saturated[result.rate_limited]), name
+    assert kept.rate_limited_steps == int(result.rate_limited.any(axis=1).sum())
+
+
+def test_the_rate_band_in_the_kernels():
+    """rate_scaling_bounds, keep_command_rate and swing_time against their definitions."""
+    from tsctl.control.kernels import (
+        LAST_U,
+        RATE_CLIPPED,
+        STEP_MAX,
+        WORK_ROWS,
+        keep_command_rate,
+        swing_time,
+    )
+    from tsctl.control.scaling_bounds import rate_scaling_bounds
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n = 4
+        b1, b2, last = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+        step = rng.uniform(0.05, 1.0, n)
+        step[rng.random(n) < 0.2] = np.inf
+        last[rng.random(n) < 0.1] = np.nan
+        lo, hi = rate_scaling_bounds(b1, b2, last, step)
+        bound = np.isfinite(step) & ~np.isnan(last)
+
+        def inside(x: float, b1=b1, b2=b2, last=last, bound=bound, step=step) -> bool:
+            return bool(np.all(np.abs(b1 * x + b2 - last)[bound] <= step[bound] * (1 + 1e-12)))
+
+        if not bound.any():
+            assert (lo, hi) == (-np.inf, np.inf)
+        elif lo < hi:  # every x of the interval keeps every band, and none just outside it
+            assert all(inside(x) for x in np.linspace(lo, hi, 50))
+            width = 1e-6 * max(1.0, abs(lo), abs(hi))
+            assert not inside(lo - width) and not inside(hi + width)
+        else:  # disjoint bands: no x keeps them all; the midpoint of the gap
+            assert lo == hi
+            assert not any(inside(x) for x in np.linspace(lo - 1e3, lo + 1e3, 2001))
+        work = np.zeros((WORK_ROWS, n))
+        work[LAST_U], work[STEP_MAX] = last, step
+        x = rng.normal()
+        expected = np.nanmax(np.where(np.isfinite(step) & ~np.isnan(last),
+                                      np.abs(b2 + b1 * x - last) / step, 0.0)) * 1e-3
+        assert swing_time(b1, b2, x, work, 1e-3) == pytest.approx(expected, rel=1e-12, abs=0)
+        given = b1 * x + b2
+        want = np.where(np.isnan(last), given, np.clip(given, last - step, last + step))
+        cmd = given.copy()
+        keep_command_rate(cmd, work)
+        np.testing.assert_array_equal(cmd, want)
+        np.testing.assert_array_equal(work[LAST_U], want)
+        np.testing.assert_array_equal(work[RATE_CLIPPED] != 0, want != given)

@@ -249,11 +249,19 @@ def test_saturating_point_to_point_finishes_at_rest():
 @pytest.mark.filterwarnings("ignore:joint .* left its range")  # the classical check run
 @pytest.mark.parametrize("name", ["panda", "ur5"])
 def test_torque_limited_circles_of_other_arms(name):
-    """Panda and UR5 circles that the nominal timing makes torque-limited: unsaturated, on path."""
+    """Panda and UR5 circles that the nominal timing makes torque-limited: unsaturated, on path.
+
+    No command reaches the torque limits. Panda's torque-rate limit (1000 N·m/s) binds
+    through the path itself where the torque its curvature needs at the run's speed
+    changes faster than that: a clip there, in at most 0.5 % of the steps.
+    """
     tight, ref = tight_circle(name)
     assert tsctl.simulate(tsctl.ComputedTorque(tight, ref), duration=2.0).saturated.any()
     res = tsctl.simulate(LookaheadController(tight, ref), duration=4.0)
-    assert not res.saturated.any()
+    assert not (np.abs(res.u) > np.array(res.command_limit) * (1 + 1e-9)).any()
+    clipped = np.zeros_like(res.saturated) if res.rate_limited is None else res.rate_limited
+    np.testing.assert_array_equal(res.saturated, clipped)
+    assert res.metrics().rate_limited_steps <= 0.005 * res.t.size, res.metrics()
     assert res.metrics().rms_error <= 0.005, res.metrics().rms_error
 
 

@@ -15,7 +15,7 @@ array              shape     meaning
 ``e``              (N, n)    tracking error :math:`q_d(\\sigma) - q`, on the true ``q``
 ``u``              (N, n)    commanded :math:`u` [command unit]
 ``u_applied``      (N, n)    :math:`\\mathrm{sat}(u)` delivered by the actuator
-``saturated``      (N, n)    :math:`|u_i| > u_i^{max}` (relative tolerance 1e-9)
+``saturated``      (N, n)    :math:`|u_i| > u_i^{max}` (relative tolerance 1e-9), or rate-limited
 ``sigma``          (N,)      :math:`\\sigma = c s` (11)
 ``sigma_dot``      (N,)      :math:`\\dot\\sigma`
 ``c``, ``c_dot``   (N,)      time-scaling factor and velocity (22)
@@ -25,7 +25,7 @@ array              shape     meaning
 ``crossed``        (N,)      the bounds crossed, :math:`\\ddot c^{max} < \\ddot c^{min}`
 ``conflict``       (N,)      look-ahead bound below the torque bound (``lookahead`` only)
 ``rate_limited``   (N, n)    the step's command change was clipped to the torque-rate
-                             limit (a run on a robot, :mod:`tsctl.hardware`; else absent)
+                             limit (a robot with one; else absent), counted in ``saturated``
 =================  ========  ===============================================
 
 A run on a robot (:mod:`tsctl.hardware`) also keeps the signals of its loop in
@@ -118,7 +118,7 @@ class Result:
     q_measured: np.ndarray | None = None
     v_measured: np.ndarray | None = None
     conflict: np.ndarray | None = None  # (N,) bool, look-ahead controller only
-    rate_limited: np.ndarray | None = None  # (N, n) bool, a run on a robot only
+    rate_limited: np.ndarray | None = None  # (N, n) bool, a robot with a torque-rate limit
     controller: str = ""
     robot: str = ""
     joint_names: tuple[str, ...] = ()

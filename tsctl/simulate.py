@@ -95,7 +95,8 @@ def simulate(
             0 if sensing is None else int(sensing.delay), 0.5 / substeps)
     controller.reset()
     chain = _Chain(sensing, plant, controller.rate, steps, sim.q, sim.v)
-    run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures)
+    run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures,
+               estimate.torque_rate_limit is not None and controller.rate_clipped is not None)
     try:
         m, finished = _loop(controller, sim, run, chain, steps,
                             (vel_tol, int(round(settle_time * controller.rate))), progress)
@@ -142,13 +143,16 @@ class _Run:
 
     SIGNALS = ("q", "v", "q_ref", "v_ref", "u", "u_applied")
 
-    def __init__(self, n: int, steps: int, scalars: int, measured: bool) -> None:
+    def __init__(self, n: int, steps: int, scalars: int, measured: bool,
+                 rate_limited: bool = False) -> None:
         # q and v have a row more: the plant writes the state after the last step there
         self.rows = {name: np.empty((steps + 1 if name in ("q", "v") else steps, n))
                      for name in self.SIGNALS}
         self.measured = ({name: np.empty((steps, n)) for name in ("q_measured", "v_measured")}
                          if measured else {})
         self.S = np.empty((steps, scalars))  # the scalar diagnostics, one row per step
+        # the joints whose command the step clipped to the torque-rate limit, if it has one
+        self.clipped = np.zeros((steps, n)) if rate_limited else None
 
 
 def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, steps: int,
@@ -181,6 +185,7 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     S[:] = d.values  # what a step does not write keeps its value after reset()
     carry = controller.reads_last_scalars  # then a row starts as the one before
     rows = zip(range(steps), U, QR, VR, UA, Q[1:], V[1:], S, strict=True)
+    clipped, CL = controller.rate_clipped, run.clipped
     for k, u, q_ref, v_ref, u_applied, q_next, v_next, row in rows:
         t = k * dt
         if carry and k:
@@ -192,6 +197,8 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
             q_m, v_m = measure(q)
             QM[k], VM[k] = q_m, v_m
             control(t, q_m, v_m, u, q_ref, v_ref)
+        if CL is not None:
+            CL[k] = clipped
         if not -C_BOUND < row[c_index] < C_BOUND:  # NaN fails too: caught where it happens
             raise ControllerDiverged(controller.name, t, _state_text(d))
         try:
@@ -220,6 +227,9 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     estimate, reference, rows = controller.estimate.robot, controller.reference, run.rows
     limit = plant.command_limit  # saturated: the plant's actuator clipped the command
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
+    rate_limited = None if run.clipped is None else run.clipped[:m] != 0.0
+    if rate_limited is not None:  # or the step clipped it to the torque-rate limit
+        saturated |= rate_limited
     names = controller.diagnostics.SCALARS
     S = run.S
     arrays: dict[str, Any] = {name: array[:m] for name, array in rows.items()}
@@ -241,6 +251,7 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
         t=np.arange(m) * controller.dt,
         saturated=saturated,
         crossed=crossed,
+        rate_limited=rate_limited,
         **arrays,
         controller=controller.name,
         robot=estimate.name,

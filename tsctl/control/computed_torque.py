@@ -23,7 +23,10 @@ class ComputedTorque(TrackingGainRows, CompiledController):
 
     Pinocchio gives :math:`\\hat M` and :math:`\\hat C\\dot q + \\hat g` of the estimated
     model; the bracket is :math:`\\hat M\\ddot q_0` plus those, as RNEA would give it. The
-    command is not limited here: the actuator saturates in the plant, as on a real arm.
+    command is not limited to :math:`u^{max}` here: the actuator saturates in the plant,
+    as on a real arm. A torque-rate limit (:attr:`tsctl.Robot.torque_rate_limit`), which
+    an arm's interface refuses to exceed rather than saturate, clips its change per step
+    (:func:`tsctl.control.kernels.keep_command_rate`).
     """
 
     name = "classical"
@@ -32,6 +35,11 @@ class ComputedTorque(TrackingGainRows, CompiledController):
                  rate: float = 1000.0) -> None:
         self._init_gains(gains, robot, rate)
         super().__init__(robot, reference, rate)
+
+    def _reset_state(self) -> None:
+        """The base state, and no last command for the torque-rate limit."""
+        super()._reset_state()
+        self._reset_rows()
 
     def _step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                    q_ref: np.ndarray, v_ref: np.ndarray) -> None:

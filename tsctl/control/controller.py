@@ -270,6 +270,19 @@ class Controller(ABC):
         return self.adaptation is not None
 
     @property
+    def rate_clipped(self) -> np.ndarray | None:
+        """Per joint, 1.0 where the last step clipped its command to the torque-rate limit.
+
+        ``None``: the controller keeps no torque-rate limit (the compiled controllers do,
+        :meth:`tsctl.control.gains.TrackingGainRows.rate_clipped`).
+        """
+        return None
+
+    def set_last_command(self, u: np.ndarray) -> None:
+        """The last command as it reached the arm, for a torque-rate limit (none here)."""
+        return None
+
+    @property
     def reads_last_scalars(self) -> bool:
         """Whether a step may read the last step's scalars from ``diagnostics.values``.
 

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from .kernels import DISTURBANCE, LAST_ACC, LAST_V, WORK_ROWS
+from .kernels import DISTURBANCE, LAST_ACC, LAST_U, LAST_V, RATE_CLIPPED, STEP_MAX, WORK_ROWS
 
 STIFFNESS = 7.0  # [1/rad] κ: joint stiffness k_i = κ h_i of the default gains
 DAMPING = 1.0  # [-] ζ of the default gains
@@ -152,14 +152,41 @@ class TrackingGainRows:
         self._rows = np.zeros((2 + scratch, dof))
         self._rows[:2] = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
         self._gains, self._work = self._rows[:2], self._rows[2:]
+        if scratch == WORK_ROWS:  # the command's largest change per step (inf: no limit)
+            limit = robot.command_rate_limit
+            self._work[STEP_MAX] = np.inf if limit is None else limit / float(rate)
         self._reset_rows()
 
     def _reset_rows(self) -> None:
-        """The arm-speed barrier's state: no disturbance estimated, no last step."""
+        """No disturbance, last step or last command: the barrier and rate band at rest."""
         if self._work.shape[0] == WORK_ROWS:
             self._work[DISTURBANCE] = 0.0
             self._work[LAST_ACC] = 0.0
             self._work[LAST_V] = np.nan
+            self._work[LAST_U] = np.nan
+            self._work[RATE_CLIPPED] = 0.0
+
+    @property
+    def rate_clipped(self) -> np.ndarray | None:
+        """Per joint, 1.0 where the last step clipped its command to the torque-rate limit.
+
+        A view, rewritten every step (``None`` without work rows). The step keeps each
+        joint's command within :math:`\\Delta u^{max} =` :attr:`tsctl.Robot.command_rate_limit`
+        :math:`\\times\\Delta t` of the last one: the time-scaling and look-ahead steps by
+        a bound on :math:`\\ddot c` or :math:`\\ddot\\sigma`, and every step by a clip where
+        that bound cannot hold (:func:`tsctl.control.kernels.keep_command_rate`).
+        """
+        return self._work[RATE_CLIPPED] if self._work.shape[0] == WORK_ROWS else None
+
+    def set_last_command(self, u: np.ndarray) -> None:
+        """The last command as it reached the arm [command unit], for the torque-rate limit.
+
+        A step remembers its own command; a loop that changes the command on its way (the
+        gravity a Franka adds, :mod:`tsctl.hardware`) gives the last one here, in the
+        controller's terms, before the next step. NaN: no last command (no bound).
+        """
+        if self._work.shape[0] == WORK_ROWS:
+            self._work[LAST_U] = u
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,13 @@ Array layouts (all float64, C-contiguous):
     :data:`BETA1`, :data:`DQD`, :data:`DDQD`, :data:`COEF` (the arm-speed barrier's
     :math:`k`), :data:`SCRATCH_A`, :data:`SCRATCH_B`; then the barrier's state across
     steps: :data:`DISTURBANCE` (:math:`\\hat d`), :data:`LAST_ACC` (the last step's
-    commanded :math:`\\ddot q`), :data:`LAST_V` (its :math:`\\dot q`; NaN: none yet).
+    commanded :math:`\\ddot q`), :data:`LAST_V` (its :math:`\\dot q`; NaN: none yet);
+    then the torque-rate limit's: :data:`LAST_U` (the last command :math:`u^-`; NaN: none
+    yet, or set by the loop that sends it, :meth:`tsctl.control.Controller.set_last_command`),
+    :data:`STEP_MAX` (:math:`\\Delta u^{max}`, the robot's
+    :attr:`~tsctl.Robot.command_rate_limit` times :math:`\\Delta t`; ``inf``: none) and
+    :data:`RATE_CLIPPED` (1.0 where the step's command was clipped to its rate band,
+    :func:`keep_command_rate`).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
@@ -62,6 +68,7 @@ from .scaling_bounds import (
     arm_speed_bounds,
     forward_floor,
     limit_by_velocity,
+    rate_scaling_bounds,
     scaling_bounds,
     select_scaling_acceleration,
     update_disturbance,
@@ -73,8 +80,9 @@ KP, KV, WORK = range(3)  # rows of ``rows``; the work rows start at WORK
 C, C_DOT, R = range(3)
 (KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, SPEED_RATE, DISTURBANCE_GAIN,
  V_MAX) = range(10)  # V_MAX: the first of n
-ACC, BETA1, DQD, DDQD, COEF, SCRATCH_A, SCRATCH_B, DISTURBANCE, LAST_ACC, LAST_V = range(10)
-WORK_ROWS = 10  # rows of ``work``
+(ACC, BETA1, DQD, DDQD, COEF, SCRATCH_A, SCRATCH_B, DISTURBANCE, LAST_ACC, LAST_V, LAST_U,
+ STEP_MAX, RATE_CLIPPED) = range(13)
+WORK_ROWS = 13  # rows of ``work``
 STEP_DONE, BAD_MEASUREMENT = range(2)
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
  CROSSED) = range(9)
@@ -97,7 +105,8 @@ def classical_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     r"""One classical step (9)-(10): :func:`tracking_command` on :math:`q_d(s(t))`.
 
     ``s, s_dot, s_ddot``: the timing law at :math:`t`; writes ``u``, ``q_ref``,
-    ``v_ref`` and :math:`\sigma = s, \dot\sigma = \dot s` to ``diag``.
+    ``v_ref`` and :math:`\sigma = s, \dot\sigma = \dot s` to ``diag``. A torque-rate
+    limit clips the command (:func:`keep_command_rate`).
     """
     if not all_finite(q, v):
         return BAD_MEASUREMENT
@@ -106,6 +115,7 @@ def classical_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     path_at(path_kind, path_data, s, q_ref, dqd, ddqd)
     tracking_command(q, v, q_ref, dqd, ddqd, s_dot, s_ddot, nle, M, gains, model, u, v_ref,
                      work[ACC])
+    keep_command_rate(u, work)  # no time scaling to slow down with: the clip alone
     diag[SIGMA], diag[SIGMA_DOT] = s, s_dot
     return STEP_DONE
 
@@ -164,17 +174,14 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
     timing law at :math:`t`. ``homing``: a finite timing law has ended, :math:`r`
     relaxes to :math:`r^*` instead of following (25). ``ceiling``: a finite timing law is
     running, :math:`c \le 1`. See :class:`tsctl.control.TimeScalingController` for both.
-    With ``scaling[VELOCITY_LIMITED]`` set, the bounds (20)-(21) are narrowed so that the
-    next step's reference speeds stay within :math:`v^{max}` (``scaling[V_MAX:]``)
-    [rad/s] (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`), and so that
-    the arm's own speed, tracking error included, does
-    (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`). Once
+    The bounds (20)-(21) are narrowed by the torque-rate limit (:func:`command_bounds`)
+    and, with ``scaling[VELOCITY_LIMITED]`` set, by the joint speed limits
+    :math:`v^{max}` (``scaling[V_MAX:]``) [rad/s] (:func:`speed_bounds`). Once
     :math:`\sigma \ge s_f` (``scaling[S_END]``) the step holds :math:`q_d(s_f)` at rest
     (:func:`hold_command`).
     """
     if not all_finite(q, v):
         return BAD_MEASUREMENT
-    n = q.shape[0]
     gains, work = rows[:WORK], rows[WORK:]
     c, c_dot, r = state[C], state[C_DOT], state[R]
     sigma, s_end = c * s, scaling[S_END]  # (11)
@@ -185,52 +192,34 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
         hold_command(q, v, s_end, c, r, nle, M, gains, model, u, q_ref, v_ref, diag, work)
         return STEP_DONE
     path_at(path_kind, path_data, sigma, q_ref, dqd, ddqd)
-    kpc, kvc, kr, dt = scaling[KPC], scaling[KVC], scaling[KR], scaling[DT]
+    dt = scaling[DT]
     sigma_dot = c_dot * s + c * s_dot  # below (11)
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
     tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, gamma, nle, M, gains, model, u, v_ref,
                      work[ACC])
-    beta2 = u  # (19), in command space; u = beta1 c̈ + beta2 is completed below
-    beta1 = work[BETA1]
-    for i in range(n):
-        m_dqd = 0.0
-        for j in range(n):
-            m_dqd += M[i, j] * dqd[j]
-        beta1[i] = m_dqd * s * model[INV_GAIN, i]  # K⁻¹ M̂ q_d' s (18), (28)
-    c_min, c_max = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
-    if scaling[VELOCITY_LIMITED] != 0.0:  # |q_d' σ̇⁺| <= v_max at the next step
-        v_max = scaling[V_MAX:]
-        lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
-        c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
-        coef = work[COEF]
-        for i in range(n):
-            coef[i] = dqd[i] * s  # the arm's q̈ = a + q_d' s c̈ (+ d̂) under computed torque
-        update_disturbance(v, dt, scaling[DISTURBANCE_GAIN], work[DISTURBANCE],
-                           work[LAST_ACC], work[LAST_V])
-        lo, hi = arm_speed_bounds(coef, work[ACC], work[DISTURBANCE], v, v_max,
-                                  scaling[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
-        c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
-    if homing:  # finite path, timing law ended: home r to r* > 1
-        r_dot = kr * (scaling[HOMING_TARGET] - r)
-        r_ddot = -kr * r_dot
-    else:
-        r_dot = -kr * (r - c)  # (25)
-        r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
-    v_law = r_ddot + kvc * (r_dot - c_dot) + kpc * (r - c)  # (24)
+    beta2, beta1 = u, work[BETA1]  # (19) in command space; u = beta1 c̈ + beta2 below
+    path_gain(M, dqd, s, model, beta1)  # (18)
+    torque_lo, torque_hi = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
+    c_min, c_max = command_bounds(torque_lo, torque_hi, beta1, beta2, work)  # and the rate's
+    limited = scaling[VELOCITY_LIMITED] != 0.0
+    if limited:  # |q_d' σ̇⁺| and the arm's |q̇| within v_max at the next step
+        rate = swing_rate(scaling[SPEED_RATE], swing_time(beta1, beta2, torque_lo, work, dt))
+        c_min, c_max = speed_bounds(c_min, c_max, v, s, s_dot, s_ddot, c, c_dot, rate,
+                                    scaling, work)
+    v_law, r_dot = scaling_law(c, c_dot, r, homing, scaling)  # (24)-(25)
     c_ddot, crossed = select_scaling_acceleration(v_law, c_min, c_max)  # (26)
     if ceiling:  # finite task, timed: c <= 1
-        top = kpc * (1.0 - c) - kvc * c_dot
+        top = scaling[KPC] * (1.0 - c) - scaling[KVC] * c_dot
         if c_ddot > top:
             c_ddot, crossed = top, crossed or top < c_min
     floor = forward_floor(s, s_dot, s_ddot, c, c_dot, dt)  # σ̇ >= 0 at the next step, last
     if c_ddot < floor:  # the reference stops rather than run backwards (and blow up)
         c_ddot, crossed = floor, crossed or floor > c_max
-    for i in range(n):
+    for i in range(q.shape[0]):
         u[i] += beta1[i] * c_ddot  # (17)
-    if scaling[VELOCITY_LIMITED] != 0.0:  # the barrier's record of this step
-        for i in range(n):
-            work[LAST_ACC, i] = work[ACC, i] + work[COEF, i] * c_ddot
-            work[LAST_V, i] = v[i]
+    keep_command_rate(u, work)
+    if limited:
+        record_barrier(work, work[COEF], v, c_ddot)
     state[C] = c + dt * c_dot + 0.5 * dt * dt * c_ddot  # (22), c̈ held over the period
     state[C_DOT] = c_dot + dt * c_ddot  # (23)
     state[R] = r + dt * r_dot  # (25)
@@ -241,6 +230,149 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
 
 
 @njit(cache=True)
+def path_gain(M: np.ndarray, dqd: np.ndarray, scale: float, model: np.ndarray,
+              beta1: np.ndarray) -> None:
+    r"""``beta1`` :math:`= K^{-1}\hat M q_d'` times ``scale``: the command per unit scaling.
+
+    With ``scale`` :math:`= s` it is :math:`\beta_1` of (18), the gain of :math:`\ddot c`
+    in (17) (28); with 1 the gain of :math:`\ddot\sigma` of the look-ahead step.
+    """
+    n = dqd.shape[0]
+    for i in range(n):
+        m_dqd = 0.0
+        for j in range(n):
+            m_dqd += M[i, j] * dqd[j]
+        beta1[i] = m_dqd * scale * model[INV_GAIN, i]
+
+
+@njit(cache=True)
+def command_bounds(lo: float, hi: float, beta1: np.ndarray, beta2: np.ndarray,
+                   work: np.ndarray) -> tuple[float, float]:
+    r"""The torque bounds ``[lo, hi]`` (20)-(21) narrowed by every joint's torque-rate band.
+
+    :func:`~tsctl.control.scaling_bounds.rate_scaling_bounds` on the band around the last
+    command (rows :data:`LAST_U`, :data:`STEP_MAX`), for :math:`u = \beta_1 x + \beta_2`;
+    where the two do not meet, the torque limits win
+    (:func:`~tsctl.control.scaling_bounds.limit_by_velocity`), and the command is clipped
+    to its band (:func:`keep_command_rate`). Without a rate limit, ``[lo, hi]`` exactly.
+    """
+    rate_lo, rate_hi = rate_scaling_bounds(beta1, beta2, work[LAST_U], work[STEP_MAX])
+    return limit_by_velocity(lo, hi, rate_lo, rate_hi)
+
+
+@njit(cache=True)
+def swing_time(beta1: np.ndarray, beta2: np.ndarray, x: float, work: np.ndarray,
+               dt: float) -> float:
+    r"""Time [s] the torque-rate limit needs to bring the command from the last one to u(x).
+
+    :math:`\Delta t\max_i |\beta_{2i} + \beta_{1i}x - u_i^-| / \Delta u_i^{max}` over the
+    joints with a limit and a last command (rows :data:`LAST_U`, :data:`STEP_MAX`), 0
+    without. With ``x`` the hardest braking the torque allows, it is how much earlier
+    than at full torque a step must start braking: the look-ahead bound holds
+    :math:`\ddot\sigma` over it more
+    (:func:`tsctl.control.lookahead_kernels.lookahead_bound`), and the time-scaling
+    step's arm-speed barrier closes on the limits more slowly (:func:`swing_rate`).
+    """
+    swing = 0.0
+    if not math.isfinite(x):
+        return swing
+    for i in range(beta1.shape[0]):
+        step, last = work[STEP_MAX, i], work[LAST_U, i]
+        if step < math.inf and last == last:
+            swing = max(swing, abs(beta2[i] + beta1[i] * x - last) / step)
+    return swing * dt
+
+
+@njit(cache=True)
+def swing_rate(rate: float, swing: float) -> float:
+    r"""The arm-speed barrier's rate λ slowed by a torque swing: :math:`\lambda/(1 + \lambda T)`.
+
+    A barrier closing :math:`\lambda\Delta t` of its distance to the speed limit per step
+    needs about :math:`1/\lambda` to stop the approach at full torque; a rate-limited
+    torque first swings for ``swing`` :math:`= T` (:func:`swing_time`), so the approach
+    is slowed to take both. :math:`T = 0`: λ exactly. The time-scaling step's (which
+    otherwise overshot a Panda's speed limits by 2.8 % under its 1000 N·m/s limit); the
+    look-ahead step keeps its reference within μ v^max, a margin that absorbs the swing
+    (max 1.00 of the limits there), and its barrier is left at λ, which costs no speed.
+    """
+    return rate / (1.0 + rate * swing)
+
+
+@njit(cache=True)
+def keep_command_rate(u: np.ndarray, work: np.ndarray) -> None:
+    r"""Clip ``u`` to :math:`[u^- - \Delta u^{max}, u^- + \Delta u^{max}]`; remember it.
+
+    The last command :math:`u^-` and :math:`\Delta u^{max}` are the rows :data:`LAST_U`
+    and :data:`STEP_MAX` of ``work``; :data:`RATE_CLIPPED` records 1.0 for a joint
+    clipped, 0.0 otherwise, and :data:`LAST_U` becomes ``u``. No last command (NaN) or no
+    limit (``inf``): nothing is clipped; a NaN command stays NaN.
+    """
+    for i in range(u.shape[0]):
+        last, step, clipped = work[LAST_U, i], work[STEP_MAX, i], 0.0
+        if u[i] > last + step:
+            u[i], clipped = last + step, 1.0
+        elif u[i] < last - step:
+            u[i], clipped = last - step, 1.0
+        work[RATE_CLIPPED, i] = clipped
+        work[LAST_U, i] = u[i]
+
+
+@njit(cache=True)
+def speed_bounds(c_min: float, c_max: float, v: np.ndarray, s: float, s_dot: float,
+                 s_ddot: float, c: float, c_dot: float, rate: float, scaling: np.ndarray,
+                 work: np.ndarray) -> tuple[float, float]:
+    r"""The bounds on :math:`\ddot c` narrowed by the joint speed limits (torque first).
+
+    The reference's next speeds
+    (:func:`~tsctl.control.scaling_bounds.velocity_scaling_bounds`), then the arm's own,
+    tracking error and the disturbance estimate included
+    (:func:`~tsctl.control.scaling_bounds.update_disturbance`,
+    :func:`~tsctl.control.scaling_bounds.arm_speed_bounds`, with :math:`k = q_d's` in
+    the row :data:`COEF`, the barrier's rate ``rate`` λ), each by
+    :func:`~tsctl.control.scaling_bounds.limit_by_velocity`.
+    """
+    v_max, dt, dqd = scaling[V_MAX:], scaling[DT], work[DQD]
+    lo, hi = velocity_scaling_bounds(dqd, v_max, s, s_dot, s_ddot, c, c_dot, dt)
+    c_min, c_max = limit_by_velocity(c_min, c_max, lo, hi)
+    coef = work[COEF]
+    for i in range(v.shape[0]):
+        coef[i] = dqd[i] * s  # the arm's q̈ = a + q_d' s c̈ (+ d̂) under computed torque
+    update_disturbance(v, dt, scaling[DISTURBANCE_GAIN], work[DISTURBANCE], work[LAST_ACC],
+                       work[LAST_V])
+    lo, hi = arm_speed_bounds(coef, work[ACC], work[DISTURBANCE], v, v_max, rate,
+                              work[SCRATCH_A], work[SCRATCH_B])
+    return limit_by_velocity(c_min, c_max, lo, hi)
+
+
+@njit(cache=True)
+def record_barrier(work: np.ndarray, coefficient: np.ndarray, v: np.ndarray,
+                   x: float) -> None:
+    r"""The arm-speed barrier's record of the step: commanded :math:`\ddot q = a + k x`, q̇."""
+    for i in range(v.shape[0]):
+        work[LAST_ACC, i] = work[ACC, i] + coefficient[i] * x
+        work[LAST_V, i] = v[i]
+
+
+@njit(cache=True)
+def scaling_law(c: float, c_dot: float, r: float, homing: bool, scaling: np.ndarray
+                ) -> tuple[float, float]:
+    r"""The law's :math:`v` (24) and :math:`\dot r` of the estimator (25).
+
+    :math:`\dot r = -k_r(r - c)` (25), :math:`\ddot r` its derivative; ``homing`` (a
+    finite timing law has ended): :math:`\dot r = k_r(r^* - r)` instead, :math:`r`
+    homes to :math:`r^* > 1`.
+    """
+    kpc, kvc, kr = scaling[KPC], scaling[KVC], scaling[KR]
+    if homing:
+        r_dot = kr * (scaling[HOMING_TARGET] - r)
+        r_ddot = -kr * r_dot
+    else:
+        r_dot = -kr * (r - c)  # (25)
+        r_ddot = -kr * (r_dot - c_dot)  # derivative of (25)
+    return r_ddot + kvc * (r_dot - c_dot) + kpc * (r - c), r_dot  # (24)
+
+
+@njit(cache=True)
 def hold_command(q: np.ndarray, v: np.ndarray, s_end: float, c: float, r: float,
                  nle: np.ndarray, M: np.ndarray, gains: np.ndarray, model: np.ndarray,
                  u: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray, diag: np.ndarray,
@@ -248,12 +380,14 @@ def hold_command(q: np.ndarray, v: np.ndarray, s_end: float, c: float, r: float,
     r"""At the end :math:`s_f` of a finite path: computed torque on :math:`q_d(s_f)` at rest.
 
     ``q_ref`` and the rows :data:`DQD`, :data:`DDQD` of ``work`` hold the path at
-    :math:`s_f`; :func:`tracking_command` with :math:`\dot\sigma = \gamma = 0`. The
+    :math:`s_f`; :func:`tracking_command` with :math:`\dot\sigma = \gamma = 0` (within
+    the torque-rate limit, :func:`keep_command_rate`). The
     diagnostics: :math:`\sigma = s_f`, :math:`c, r` as given, :math:`\dot\sigma =
     \dot c = \ddot c = 0`, unbounded, not crossed.
     """
     tracking_command(q, v, q_ref, work[DQD], work[DDQD], 0.0, 0.0, nle, M, gains, model, u,
                      v_ref, work[ACC])
+    keep_command_rate(u, work)
     diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = s_end, 0.0, c, 0.0
     diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = 0.0, -math.inf, math.inf
     diag[DIAG_R], diag[CROSSED] = r, 0.0

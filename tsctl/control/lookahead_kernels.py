@@ -53,7 +53,6 @@ from .kernels import (
     DIAG_R,
     DISTURBANCE,
     DQD,
-    INV_GAIN,
     LAST_ACC,
     LAST_V,
     LIMIT,
@@ -64,6 +63,11 @@ from .kernels import (
     STEP_DONE,
     WORK,
     all_finite,
+    command_bounds,
+    keep_command_rate,
+    path_gain,
+    record_barrier,
+    swing_time,
     tracking_command,
 )
 from .scaling_bounds import (
@@ -178,7 +182,6 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     """
     if not all_finite(q, v):
         return BAD_MEASUREMENT
-    n = q.shape[0]
     gains, work = rows[:WORK], rows[WORK:]
     sigma, sigma_dot, dt = state[SIGMA_STATE], state[SIGMA_DOT_STATE], law[LAW_DT]
     dqd, ddqd = work[DQD], work[DDQD]
@@ -186,12 +189,11 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, 0.0, nle, M, gains, model, u, v_ref,
                      work[ACC])  # u = beta2 (19) with gamma = 0
     beta1 = work[BETA1]
-    for i in range(n):
-        m_dqd = 0.0
-        for j in range(n):
-            m_dqd += M[i, j] * dqd[j]
-        beta1[i] = m_dqd * model[INV_GAIN, i]  # K⁻¹ M̂ q_d'
-    lo, hi = scaling_bounds(beta1, u, model[LIMIT])
+    path_gain(M, dqd, 1.0, model, beta1)  # K⁻¹ M̂ q_d'
+    torque_lo, torque_hi = scaling_bounds(beta1, u, model[LIMIT])
+    lo, hi = command_bounds(torque_lo, torque_hi, beta1, u, work)  # and the rate's
+    evidence = torque_lo  # the bound a conflict is judged by: the rate's is no model error
+    swing = swing_time(beta1, u, torque_lo, work, dt)  # to brake at full torque
     limited = law[LIMITED] != 0.0
     if limited:  # the arm's speeds, tracking error included (q̈ = a + q_d' σ̈ + d̂)
         update_disturbance(v, dt, law[LAW_DISTURBANCE_GAIN], work[DISTURBANCE],
@@ -199,37 +201,68 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
         vlo, vhi = arm_speed_bounds(dqd, work[ACC], work[DISTURBANCE], v, law[LAW_V_MAX:],
                                     law[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
         lo, hi = limit_by_velocity(lo, hi, vlo, vhi)
+        evidence = limit_by_velocity(torque_lo, torque_hi, vlo, vhi)[0]
     rho = state[RHO_STATE]
-    bound = lookahead_bound(sigma, sigma_dot, dt, X, viable, rho)
+    horizon = dt + swing  # braking starts in time for the torque to swing
+    bound = lookahead_bound(sigma, sigma_dot, horizon, X, viable, rho)
     target = s_ddot + law[KV_SIGMA] * (s_dot - sigma_dot)
     if arrive:
         target = math.inf
     elif finite:
         target += law[KP_SIGMA] * (s - sigma)
     a, crossed, conflict = select_path_acceleration(target, lo, hi, bound)
+    conflict = conflict and bound < evidence
     a, floored = forward_floor(a, sigma_dot, dt, hi)
     crossed = crossed or floored
-    for i in range(n):
+    for i in range(q.shape[0]):
         u[i] += beta1[i] * a
-    if limited:  # the barrier's record of this step
-        for i in range(n):
-            work[LAST_ACC, i] = work[ACC, i] + dqd[i] * a
-            work[LAST_V, i] = v[i]
+    keep_command_rate(u, work)
+    if limited:
+        record_barrier(work, dqd, v, a)
     state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a
     state[SIGMA_DOT_STATE] = sigma_dot + dt * a
+    robustness_loop(state, law, crossed, conflict)
+    report(s, s_dot, s_ddot, sigma, sigma_dot, a, lo, hi, rho, crossed, conflict, state, diag)
+    return STEP_DONE
+
+
+@njit(cache=True)
+def robustness_loop(state: np.ndarray, law: np.ndarray, crossed: bool, conflict: bool
+                    ) -> None:
+    r"""The scale :math:`\rho` of the viable set after a step that crossed or conflicted, or not.
+
+    A step at the limits shrinks it, :math:`\dot\rho = -k_\downarrow\rho`, unless a
+    newly adopted set left the state outside (``G``: braking at the limits, :math:`\rho`
+    as it was); a quiet step lets it recover towards 1, at :math:`k_\Uparrow` once a new
+    model has been adopted and the quiet time exceeds :math:`T_q`, at :math:`k_\uparrow`
+    otherwise (module docstring).
+    """
+    rho, dt = state[RHO_STATE], law[LAW_DT]
     if conflict and not crossed and state[GRACE_STATE] != 0.0:
-        pass  # a new set left the state outside: braking at the limits, ρ as it was
-    elif crossed or conflict:  # robustness loop: the limits were reached, shrink the set
+        return  # a new set left the state outside: braking at the limits, ρ as it was
+    if crossed or conflict:  # the limits were reached: shrink the set
         state[RHO_STATE] = rho - dt * law[K_DOWN] * rho
         state[QUIET_STATE] = 0.0
         state[EVIDENCE_STATE] = 0.0
-    else:  # recover towards the whole set: fast once a new model's limits have sufficed
-        quiet = state[QUIET_STATE] + dt
-        state[QUIET_STATE] = quiet
-        fast = state[EVIDENCE_STATE] != 0.0 and quiet >= law[QUIET_TIME]
-        rate = law[K_RECOVER] if fast else law[K_UP]
-        state[RHO_STATE] = rho + dt * rate * (1.0 - rho)
-        state[GRACE_STATE] = 0.0
+        return
+    quiet = state[QUIET_STATE] + dt
+    state[QUIET_STATE] = quiet
+    fast = state[EVIDENCE_STATE] != 0.0 and quiet >= law[QUIET_TIME]
+    rate = law[K_RECOVER] if fast else law[K_UP]
+    state[RHO_STATE] = rho + dt * rate * (1.0 - rho)
+    state[GRACE_STATE] = 0.0
+
+
+@njit(cache=True)
+def report(s: float, s_dot: float, s_ddot: float, sigma: float, sigma_dot: float, a: float,
+           lo: float, hi: float, rho: float, crossed: bool, conflict: bool,
+           state: np.ndarray, diag: np.ndarray) -> None:
+    r"""The step in the paper's coordinates, into ``state[:3]`` and ``diag``.
+
+    :math:`c = \sigma/s`, :math:`\dot c = (\dot\sigma - c\dot s)/s`,
+    :math:`\ddot c = (\ddot\sigma - \gamma)/s` with :math:`\gamma` of (14), (13), the
+    bounds alike; :math:`r = \rho` (of the step, before the robustness loop's update).
+    """
     c = sigma / s
     c_dot = (sigma_dot - c * s_dot) / s
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
@@ -239,4 +272,3 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
         (hi - gamma) / s
     diag[DIAG_R], diag[CROSSED] = rho, 1.0 if crossed else 0.0
     diag[CONFLICT] = 1.0 if conflict else 0.0
-    return STEP_DONE

@@ -62,6 +62,37 @@ def scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, u_max: np.ndarray
     return c_min, c_max
 
 
+@njit(cache=True, error_model="numpy")
+def rate_scaling_bounds(beta1: np.ndarray, beta2: np.ndarray, last: np.ndarray,
+                        step_max: np.ndarray) -> tuple[float, float]:
+    r"""Interval of the scaling acceleration that keeps every command within its rate band.
+
+    With :math:`u = \beta_1 x + \beta_2` (:math:`x = \ddot c` (17), or :math:`\ddot\sigma`
+    of the look-ahead step) and the last command :math:`u^-` (``last``), the torque-rate
+    limit is :math:`|u_i - u_i^-| \le \Delta u_i^{max}` (``step_max``: the limit
+    :attr:`tsctl.Robot.command_rate_limit` times :math:`\Delta t`), the form of (20)-(21)
+    with the band :math:`[u_i^- - \Delta u_i^{max}, u_i^- + \Delta u_i^{max}]` for
+    :math:`[-u_i^{max}, u_i^{max}]`. A joint without a limit (``inf``), without a last
+    command (NaN: the first step after a reset) or without authority
+    (:math:`\beta_{1i} = 0`) does not bound it. Where two joints' bands ask for disjoint
+    intervals, no :math:`x` keeps both: the midpoint of the gap, which splits the excess
+    between them (the command is clipped to the band afterwards,
+    :func:`tsctl.control.kernels.keep_command_rate`). Compiled (numba).
+    """
+    lo, hi = -math.inf, math.inf
+    for i in range(beta1.shape[0]):
+        b1, step, u_last = beta1[i], step_max[i], last[i]
+        if b1 != 0.0 and step < math.inf and u_last == u_last:
+            upper = (u_last + step - beta2[i]) / b1
+            lower = (u_last - step - beta2[i]) / b1
+            if upper < lower:  # beta1_i < 0: the candidates swap
+                upper, lower = lower, upper
+            lo, hi = max(lo, lower), min(hi, upper)
+    if hi < lo:
+        lo = hi = 0.5 * (lo + hi)
+    return lo, hi
+
+
 @njit(cache=True)
 def next_path_speed(s: float, s_dot: float, s_ddot: float, c: float, c_dot: float,
                     dt: float) -> tuple[float, float]:

@@ -106,6 +106,15 @@ class ObservedController(Controller):
         """The wrapped controller's."""
         return self.inner.braking
 
+    @property
+    def rate_clipped(self) -> np.ndarray | None:
+        """The wrapped controller's."""
+        return self.inner.rate_clipped
+
+    def set_last_command(self, u: np.ndarray) -> None:
+        """The wrapped controller's :meth:`~tsctl.control.Controller.set_last_command`."""
+        self.inner.set_last_command(u)
+
     def adapt(self, options: Any = None) -> None:
         """The wrapped controller's :meth:`~tsctl.control.Controller.adapt`."""
         self.inner.adapt(options)

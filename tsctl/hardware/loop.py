@@ -225,6 +225,8 @@ class _Loop:
         self.tau_max = np.array(robot.torque_limit, dtype=float)
         rate = robot.torque_rate_limit
         self.step_max = np.full(robot.dof, np.inf) if rate is None else rate * controller.dt
+        # the controller keeps the rate limit itself, around the command the arm last got
+        self._last_u = None if rate is None else np.empty(robot.dof)
         self.stop, self.clock, self.finished = _Stop(), [0.0], False
         self.settle_steps = int(round(options.settle[1] * controller.rate))
         self.brake_end = math.inf  # when the braked law comes to rest [s]
@@ -354,6 +356,10 @@ class _Loop:
     def _command(self, k: int, t: float, last: np.ndarray) -> None:
         """The controller's step and the arm's command of step ``k`` (or a stop request)."""
         r, c, stop = self.record, self.controller, self.stop
+        if self._last_u is not None:  # the rate band around what the arm got, in u's terms
+            np.add(last, r.gravity[k], out=self._last_u)
+            self._last_u /= self.gain
+            c.set_last_command(self._last_u)
         try:
             c.step_into(t, r.q[k], r.v[k], r.u[k], r.q_ref[k], r.v_ref[k])
         except TsctlError as error:
