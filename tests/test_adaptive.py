@@ -222,14 +222,20 @@ def test_lookahead_adapt_optimistic_and_pessimistic(scale):
 def test_lookahead_adapt_panda_payload():
     """Panda with an unknown 3 kg payload at the tool meets the targets.
 
-    Torque-limited circle in joints 1 and 3: no saturated step after 3 s, RMS ≤ 0.01 rad,
-    optimum_ratio ≥ 0.9 (measured: 0, 0.0062 rad, 0.951).
+    Torque-limited circle in joints 1 and 3, with Panda's limits (speeds, as a scenario
+    keeps them, and its 1000 N·m/s torque rate): no saturated or rate-clipped step after
+    3 s, RMS ≤ 0.01 rad, optimum_ratio ≥ 0.9 (measured: 0, 0.0020 rad, 0.948). Without
+    the speed limits the arm runs at 1.7x them, where the torque the path's curvature
+    needs changes faster than the rate limit allows: 6.6 % of the steps clip
+    (docs/method.md, torque-rate limits).
     """
     r = robot("panda")
     est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(payload_mass=3.0))
     reference = tsctl.Reference(Circle(center=r.q_initial, radius=0.4, speed=12.0,
                                        joints=(0, 2)), PaperTiming())
-    res = _lookahead_adapt(est, plant, reference, gains=tsctl.TrackingGains(kp=400.0, kv=40.0))
+    res = _lookahead_adapt(est, plant, reference, gains=tsctl.TrackingGains(kp=400.0, kv=40.0),
+                           velocity_limit=True)
+    assert res.rate_limited is not None
     m = res.metrics(3.0)
     assert not res.saturated[res.t >= 3.0].any()
     assert m.rms_error <= 0.01, m.rms_error

@@ -289,7 +289,11 @@ def test_the_other_controllers_keep_their_results(tmp_path: Path, monkeypatch: p
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", [p.name for p in PRESETS])
 def test_default_circle_saturates_the_classical_controller(preset: str) -> None:
-    """Item 6: on every preset the default task is torque-limited under the nominal timing."""
+    """Item 6: on every preset the default task is torque-limited under the nominal timing.
+
+    The torque limits alone: a torque-rate limit (fr3, panda: 1000 N·m/s) is lifted out of
+    reach, since under it the saturating classical controller diverges on these arms.
+    """
     import warnings as w
 
     from tsctl.exceptions import DefaultPathWarning
@@ -297,7 +301,7 @@ def test_default_circle_saturates_the_classical_controller(preset: str) -> None:
 
     scenario = apply_overrides(Scenario.paper(), {
         "robot.spec": preset, "run.duration": 3.0, "run.controllers": ["classical"],
-        "model_error.mass_scale": 1.0})
+        "model_error.mass_scale": 1.0, "robot.torque_rate_limit": 1e9})
     with w.catch_warnings():
         w.simplefilter("error", DefaultPathWarning)  # the rule reached its demand
         results = run_scenario(scenario, figures=False)
