@@ -60,6 +60,23 @@ class JointError(TsctlError, ValueError):
         super().__init__(message)
 
 
+class PlantModelError(ConfigError):
+    """A model file cannot be the true plant (an MJCF, or a URDF MuJoCo compiles).
+
+    Attributes
+    ----------
+    path:
+        The model file.
+    joint:
+        The joint at fault, if one is.
+    """
+
+    def __init__(self, path: object, message: str, joint: str | None = None) -> None:
+        self.path = path
+        self.joint = joint
+        super().__init__(message)
+
+
 class FrameNotFound(TsctlError, LookupError):
     """A frame name is not in the model; ``valid`` lists the frames that are."""
 

@@ -1,8 +1,8 @@
 """The closed loop: controller and plant stepped at the control rate.
 
 :func:`simulate` is a pure function of its inputs: it resets the controller, runs it
-against a fresh :class:`~tsctl.simulation.Simulator` of the plant and returns a
-:class:`~tsctl.Result`.
+against a fresh :class:`~tsctl.simulation.Simulator` of the plant (or against the plant
+engine given, reset to the start) and returns a :class:`~tsctl.Result`.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from .robot import Robot
 from .robot.units import joint_kinds
 from .run_size import check_run_size
 from .simulation import Simulator
+from .simulation.engine import PlantEngine
 from .simulation.kernels import below
 from .simulation.sensing import Drive, Measurement, Sensing
 
@@ -35,7 +36,7 @@ SETTLE_TIME = 0.1  # [s] time at rest, after sigma reached s_f, that ends a fini
 
 def simulate(
     controller: Controller,
-    plant: Robot | None = None,
+    plant: Robot | PlantEngine | None = None,
     *,
     duration: float | None = None,
     q0: Sequence[float] | np.ndarray | None = None,
@@ -53,7 +54,11 @@ def simulate(
         A controller; its estimated model, reference and rate define the run.
     plant:
         The true robot; default the controller's estimate (no model error).
-        See :func:`tsctl.make_plant`.
+        See :func:`tsctl.make_plant`. Or a plant engine
+        (:class:`tsctl.simulation.engine.PlantEngine`, e.g. from
+        :func:`tsctl.model_error.make_plant_engine`: MuJoCo on the plant's URDF or on an
+        MJCF), reset to the start state; its rate must be the controller's, and its
+        substeps are the run's.
     duration:
         Length of the run [s]. A periodic task runs exactly this long (default 10 s).
         A finite task stops once the timing law has ended, :math:`\\sigma` has reached
@@ -63,7 +68,8 @@ def simulate(
     q0, v0:
         Initial plant state; default :math:`q_d(s_0)` at rest.
     substeps:
-        Plant integration steps per control period.
+        Plant integration steps per control period (a plant engine has its own: leave
+        this at 1 or give the same).
     settle:
         ``(speed [rad/s], time [s])``: a finite task has settled once every joint
         speed has stayed below ``speed`` for ``time`` seconds after :math:`\\sigma`
@@ -78,7 +84,8 @@ def simulate(
         ``v_measured``; errors are computed on the true ones.
     """
     estimate = controller.estimate.robot
-    plant = plant or estimate
+    sim, substeps = _engine(controller, plant, substeps)
+    plant = sim.robot if sim is not None else plant if isinstance(plant, Robot) else estimate
     if plant.dof != estimate.dof:
         raise ConfigError(f"the plant has {plant.dof} joints, the controller's model "
                           f"{estimate.dof}")
@@ -88,7 +95,8 @@ def simulate(
     if not (vel_tol > 0 and settle_time >= 0):
         raise ConfigError(f"settle tolerances must be > 0, got {settle}")
     q_start = reference.path.evaluate(reference.timing.s_start)[0] if q0 is None else q0
-    sim = Simulator(plant, rate=controller.rate, substeps=substeps)
+    if sim is None:
+        sim = Simulator(plant, rate=controller.rate, substeps=substeps)
     sim.reset(q_start, np.zeros(plant.dof) if v0 is None else v0)
     if getattr(controller, "adaptation", None) is not None:  # the identifier's sample times
         controller.adaptation.identifier.set_timing(
@@ -102,9 +110,27 @@ def simulate(
     finally:  # the last step's diagnostics, detached from the record (the loop wrote into it)
         d = controller.diagnostics
         d.values, d.q_ref, d.v_ref = d.values.copy(), d.q_ref.copy(), d.v_ref.copy()
-    result = _result(controller, plant, run, m, finished, substeps, sensing)
+    result = _result(controller, sim, run, m, finished, sensing)
     _warn_position_limits(result)
     return result
+
+
+def _engine(controller: Controller, plant: object, substeps: int
+            ) -> tuple[PlantEngine | None, int]:
+    """The plant engine given (checked against the controller's rate) and the substeps."""
+    if plant is None or isinstance(plant, Robot):
+        return None, substeps
+    if not isinstance(plant, PlantEngine):
+        raise ConfigError(f"plant must be a Robot or a plant engine, got "
+                          f"{type(plant).__name__}")
+    if not math.isclose(plant.rate, controller.rate, rel_tol=1e-12):
+        raise ConfigError(f"the plant engine steps at {plant.rate:g} Hz, the controller at "
+                          f"{controller.rate:g} Hz; build the engine with the controller's "
+                          "rate")
+    if substeps not in (1, plant.substeps):
+        raise ConfigError(f"the plant engine takes {plant.substeps} substeps per period; "
+                          f"substeps={substeps} does not apply to it")
+    return plant, plant.substeps
 
 
 def _step_count(controller: Controller, duration: float | None) -> int:
@@ -151,7 +177,7 @@ class _Run:
         self.S = np.empty((steps, scalars))  # the scalar diagnostics, one row per step
 
 
-def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, steps: int,
+def _loop(controller: Controller, sim: PlantEngine, run: _Run, chain: _Chain, steps: int,
           settle: tuple[float, int], progress: bool) -> tuple[int, bool]:
     """Step controller and plant; return the number of steps recorded and ``finished``."""
     reference = controller.reference
@@ -214,11 +240,12 @@ def _loop(controller: Controller, sim: Simulator, run: _Run, chain: _Chain, step
     return k + 1, finished
 
 
-def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: bool,
-            substeps: int, sensing: Sensing | None) -> Result:
+def _result(controller: Controller, sim: PlantEngine, run: _Run, m: int, finished: bool,
+            sensing: Sensing | None) -> Result:
     """The :class:`Result` of the first ``m`` recorded steps."""
     estimate, reference, rows = controller.estimate.robot, controller.reference, run.rows
-    limit = plant.command_limit  # saturated: the plant's actuator clipped the command
+    plant, substeps = sim.robot, sim.substeps
+    limit = sim.command_limit  # saturated: the plant's actuator (or model) clipped it
     saturated = np.abs(rows["u"][:m]) > limit * (1.0 + 1e-9)
     names = controller.diagnostics.SCALARS
     S = run.S
@@ -230,6 +257,7 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
     lower, upper = plant.position_limits
     adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
     info = {"tsctl": __version__, "substeps": substeps, "plant": plant.name,
+            "plant_model": sim.describe(),
             "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame,
             "joint_kinds": list(joint_kinds(estimate.model))}  # rad or m (tsctl.robot.units)
     if sensing is not None:
@@ -245,7 +273,7 @@ def _result(controller: Controller, plant: Robot, run: _Run, m: int, finished: b
         controller=controller.name,
         robot=estimate.name,
         joint_names=estimate.joint_names,
-        command_limit=tuple(float(x) for x in plant.command_limit),
+        command_limit=tuple(float(x) for x in limit),
         command_unit=estimate.command_unit,
         velocity_limit=tuple(float(x) for x in plant.velocity_limit),
         position_limits=(tuple(float(x) for x in lower), tuple(float(x) for x in upper)),

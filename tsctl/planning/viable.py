@@ -23,6 +23,12 @@ parameters :math:`\theta`):
 
 so :meth:`ViableSet.refresh` with new parameters is one matrix-vector product and one
 compiled pass, without RNEA calls (an adaptive law can refresh the set during a run).
+
+Pinocchio's regressor leaves out the armature :math:`a_r` (``model.armature``), which
+CRBA, RNEA and ABA add to :math:`M`'s diagonal. The rows add it:
+:math:`a \mathrel{+}= \mathrm{diag}(a_r) q_d'`, :math:`b \mathrel{+}= \mathrm{diag}(a_r)
+q_d''`, so that they are RNEA's (:func:`tsctl.planning.torque_rows`). The armature is
+the robot's, fixed: :math:`\theta` holds the inertial and friction parameters only.
 """
 
 from __future__ import annotations
@@ -71,6 +77,7 @@ class _Regressor:
     dq: np.ndarray  # q_d' on the grid (N, n)
     up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
     lo_negative: np.ndarray
+    armature: tuple[np.ndarray, np.ndarray] | None  # K^-1 diag(a_r) q_d', q_d'' (N, n)
 
 
 def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
@@ -87,8 +94,10 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
         Y[k, 2] = Yg
     columns = np.flatnonzero(np.any(Y.reshape(-1, Y.shape[-1]) != 0.0, axis=0))
     up_positive, lo_negative = coulomb_directions(dq)
+    scale = robot.armature / robot.command_gain  # the regressor's missing M + diag(a_r)
+    armature = (scale * dq, scale * ddq) if np.any(scale != 0.0) else None
     return _Regressor(np.ascontiguousarray(Y[..., columns]), columns,
-                      np.ascontiguousarray(dq), up_positive, lo_negative)
+                      np.ascontiguousarray(dq), up_positive, lo_negative, armature)
 
 
 class ViableSet:
@@ -201,6 +210,9 @@ class ViableSet:
                           self._inv_gain, R.dq[window], R.up_positive[window],
                           R.lo_negative[window], theta[inertial:].reshape(3, n),
                           *(r[window] for r in self._rows))
+        if R.armature is not None:  # diag(a_r) q_d', diag(a_r) q_d'' (module docstring)
+            self._rows[0][window] += R.armature[0][window]
+            self._rows[1][window] += R.armature[1][window]
         return self._rows
 
     def refresh(self, theta: np.ndarray, margin: float | None = None,

@@ -42,9 +42,12 @@ def known_robot_names() -> list[str]:
     return sorted(set(PRESET_NAMES) | set(erd.robots()))
 
 
-def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], what: str
-            ) -> dict[str, float]:
-    """Per-joint overrides from a mapping or one value for all joints."""
+def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], what: str,
+            minimum: float | None = None) -> dict[str, float]:
+    """Per-joint overrides from a mapping or one value for all joints.
+
+    Each value must be > 0, or >= ``minimum`` where one is given.
+    """
     if value is None:
         return {}
     if isinstance(value, Mapping):
@@ -56,8 +59,11 @@ def _as_map(value: Mapping[str, float] | float | None, joints: Sequence[str], wh
     else:
         items = {j: value for j in joints}
     for joint, v in items.items():
-        if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ConfigError(f"{what} of joint '{joint}' must be a finite number > 0, got {v!r}")
+        number = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if not number or (v < minimum if minimum is not None else v <= 0):
+            bound = "> 0" if minimum is None else f">= {minimum:g}"
+            raise ConfigError(f"{what} of joint '{joint}' must be a finite number {bound}, "
+                              f"got {v!r}")
     return {j: float(v) for j, v in items.items()}
 
 
@@ -90,6 +96,7 @@ def load_robot(
     q_initial: Sequence[float] | np.ndarray | None = None,
     command_unit: str | None = None,
     velocity_limits: Mapping[str, float] | float | None = None,
+    armature: Mapping[str, float] | float | None = None,
 ) -> Robot:
     """Load a fixed-base arm from a URDF file or a robot name.
 
@@ -122,6 +129,11 @@ def load_robot(
     velocity_limits:
         :math:`v^{max}` [rad/s or m/s] per joint (mapping) or for all; overrides the
         sidecar's ``velocity_limit`` and URDF ``<limit velocity>``.
+    armature:
+        Armature [kg·m² or kg] per joint (mapping) or for all, each >= 0: the rotor
+        inertia reflected through the gearbox, which no URDF holds; overrides the
+        sidecar's ``armature`` (default 0). Set into ``model.armature``, so that
+        :math:`M(q) + \\mathrm{diag}(a)` is the mass matrix of every algorithm.
 
     Raises
     ------
@@ -139,6 +151,7 @@ def load_robot(
     gain, u_max = _command_limits(model, names, side, torque_limits, command_gain,
                                   command_limits)
     counts = _joint_speed_and_counts(model, names, side, velocity_limits)
+    model.armature = _armature(names, side, armature)
     q0 = _initial_configuration(src.model, q_full, names, q_initial)
     if visual is None and src.visual_error:
         log.warning("no visual geometry for %s: %s", name, src.visual_error)
@@ -160,6 +173,7 @@ def load_robot(
         visual_error=src.visual_error,
         spec=os.fspath(spec),
         encoder_counts=counts,
+        locked_joints=_locked_values(src.model, lock_names, q_full),
     )
     check_inertias(model, robot.pin_q(robot.q_initial), src.urdf or name)  # M(q) regular
     return robot
@@ -320,6 +334,26 @@ def _friction(model: pin.Model, names: Sequence[str], side: Sidecar) -> Friction
         f_pos[i] = entry.get("coulomb_positive", f_pos[i])
         f_neg[i] = entry.get("coulomb_negative", entry.get("coulomb_positive", f_neg[i]))
     return Friction(visc, f_pos, f_neg)
+
+
+def _armature(names: Sequence[str], side: Sidecar,
+              armature: Mapping[str, float] | float | None) -> np.ndarray:
+    """Armature per joint [kg·m² or kg]: the argument, else the sidecar's, else 0."""
+    given = _as_map(armature, names, "armature", minimum=0.0)
+    return np.array([given.get(j, side.joints.get(j, {}).get("armature", 0.0))
+                     for j in names], dtype=float)
+
+
+def _locked_values(full: pin.Model, lock_names: Sequence[str], q_full: np.ndarray
+                   ) -> tuple[tuple[str, float], ...]:
+    """The locked joints and their values [rad or m] (continuous: the angle)."""
+    out = []
+    for jname in lock_names:
+        joint = full.joints[full.getJointId(jname)]
+        value = (math.atan2(q_full[joint.idx_q + 1], q_full[joint.idx_q]) if joint.nq == 2
+                 else q_full[joint.idx_q])
+        out.append((jname, float(value)))
+    return tuple(out)
 
 
 def _initial_configuration(full: pin.Model, q_full: np.ndarray, names: Sequence[str],

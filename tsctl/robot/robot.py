@@ -65,6 +65,13 @@ class Robot:
         Encoder counts per revolution (quadrature included; per metre for a prismatic
         joint) per joint, 0 where unknown; ``None`` if none is known. From the sidecar
         key ``encoder_counts``; read by :func:`tsctl.simulation.sensing.sensing_preset`.
+    locked_joints:
+        The joints of the source model that are not controlled, with the value [rad or
+        m] each is locked at (``pinocchio.buildReducedModel``), in model order.
+
+    The armature (rotor inertia reflected through the gearbox) of each joint lives in
+    the Pinocchio model, ``model.armature`` (:attr:`armature`): CRBA, RNEA, ABA and
+    ``computeMinverse`` add it to :math:`M`'s diagonal.
     """
 
     name: str
@@ -82,6 +89,7 @@ class Robot:
     visual_error: str | None = None
     spec: str = ""
     encoder_counts: tuple[float, ...] | None = None
+    locked_joints: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         n = self.model.nv
@@ -100,6 +108,12 @@ class Robot:
                 raise JointError(joint, f"{name} of joint '{joint}' must be > 0")
         if self.friction.dof != n:
             raise ConfigError(f"friction has {self.friction.dof} joints, the model {n}")
+        armature = np.asarray(self.model.armature, dtype=float)
+        bad = np.flatnonzero(~(np.isfinite(armature) & (armature >= 0)))
+        if bad.size:
+            joint = self.joint_names[bad[0]]
+            raise JointError(joint, f"armature of joint '{joint}' must be a finite number "
+                             f">= 0, got {armature[bad[0]]!r}")
         kinds = [self.model.joints[i].shortname().removeprefix("JointModel")
                  for i in range(1, self.model.njoints)]
         object.__setattr__(self, "_continuous", any(k in CONTINUOUS_JOINTS for k in kinds))
@@ -115,6 +129,11 @@ class Robot:
     def torque_limit(self) -> np.ndarray:
         """:math:`\\tau^{max} = K u^{max}` (2) [N·m]."""
         return self.command_gain * self.command_limit
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Armature per joint [kg·m² or kg], ``model.armature``: :math:`M + \\mathrm{diag}(a)`."""
+        return np.array(self.model.armature, dtype=float)
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:

@@ -20,6 +20,7 @@ automatically, or passed to :func:`tsctl.load_robot` as ``sidecar=``::
     coulomb_negative = 0.002  # |f_c| while qdot < 0 [N·m]
     velocity_limit = 3.0      # v_max [rad/s or m/s]; overrides <limit velocity>
     encoder_counts = 2000     # counts per revolution, quadrature included (sensing)
+    armature = 0.1            # rotor inertia through the gearbox [kg·m² or kg]: M + diag
 
 Every key is optional.
 """
@@ -44,6 +45,7 @@ JOINT_KEYS = frozenset(
         "coulomb_negative",
         "velocity_limit",
         "encoder_counts",
+        "armature",
     }
 )
 ROBOT_KEYS = frozenset(

@@ -24,15 +24,14 @@ solution is the explicit one, and one ABA call is the whole step.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, SimulationDiverged
 from ..robot import Robot
 from .actuator import Actuator
+from .engine import DEFAULT_VELOCITY_BOUND, PlantEngine
 from .kernels import (
     BOUND,
     F_NEG,
@@ -49,11 +48,13 @@ from .kernels import (
     implicit_advance,
 )
 
-DEFAULT_VELOCITY_BOUND = 50.0  # [rad/s] floor of the divergence bound
+__all__ = ["DEFAULT_VELOCITY_BOUND", "Simulator"]
 
 
-class Simulator:
-    """The true plant, stepped one control period at a time.
+class Simulator(PlantEngine):
+    """The true plant integrated by Pinocchio's ABA, stepped one control period at a time.
+
+    The ``"pinocchio"`` :class:`~tsctl.simulation.engine.PlantEngine`.
 
     Parameters
     ----------
@@ -69,33 +70,24 @@ class Simulator:
         at least 50.
     """
 
+    engine = "pinocchio"
     order = 1  # semi-implicit Euler
 
     def __init__(self, plant: Robot, rate: float = 1000.0, substeps: int = 1,
                  velocity_bound: float | np.ndarray | None = None) -> None:
-        if not (math.isfinite(rate) and rate > 0):
-            raise ConfigError(f"rate must be a finite number > 0 Hz, got {rate}")
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ConfigError(f"substeps must be an integer >= 1, got {substeps!r}")
+        bound = self._setup(plant, rate, substeps, velocity_bound)
         self.plant = plant
         self.model = plant.model
         self.data = plant.model.createData()
         self.actuator = Actuator(plant.command_gain, plant.command_limit)
-        self.dt = 1.0 / rate
-        self.substeps = substeps
-        self.h = self.dt / substeps
         self.friction = fr = plant.friction
-        if velocity_bound is None:
-            limit = plant.velocity_limit
-            limit = np.where(np.isfinite(limit) & (limit > 0), 10.0 * limit, 0.0)
-            velocity_bound = np.maximum(limit, DEFAULT_VELOCITY_BOUND)
         n = plant.dof
         # The kernels' constants, rows LIMIT, GAIN, VISCOUS, F_POS, F_NEG, BOUND.
         self._constants = np.empty((PLANT_ROWS, n))  # constants, then the work rows
         self._constants[LIMIT], self._constants[GAIN] = self.actuator.limit, self.actuator.gain
         self._constants[VISCOUS], self._constants[F_POS] = fr.viscous, fr.coulomb_positive
         self._constants[F_NEG] = fr.coulomb_negative
-        self._constants[BOUND] = np.broadcast_to(np.asarray(velocity_bound, dtype=float), (n,))
+        self._constants[BOUND] = bound
         self.velocity_bound = self._constants[BOUND]  # a view: edits reach the kernels
         self._tau_net = self._constants[TAU_NET]  # ABA's torque (a view), rewritten every step
         self._pin_q = plant.pin_q if plant.continuous_joints else None
@@ -108,27 +100,9 @@ class Simulator:
     def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
               t: float = 0.0) -> None:
         """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s]."""
-        q = np.array(q, dtype=float).reshape(-1)
-        v = np.array(v, dtype=float).reshape(-1)
-        n = self.plant.dof
-        if q.size != n or v.size != n:
-            raise ConfigError(f"initial state needs {n} positions and velocities, got "
-                              f"{q.size} and {v.size}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise ConfigError("initial state must be finite")
-        self.q, self.v, self.t = q, v, float(t)
-        self._f_warm = np.zeros(n)
-
-    def step(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Apply command ``u`` for one control period (ZOH); return the new ``q, v``.
-
-        The applied command :math:`\\mathrm{sat}(u)` is available as
-        :attr:`u_applied` afterwards. Each call returns new arrays.
-        """
-        n = self._n
-        q_next, v_next = np.empty(n), np.empty(n)
-        self.step_into(u, q_next, v_next, np.empty(n))
-        return q_next, v_next
+        self.q, self.v = self._initial_state(q, v)
+        self.t = float(t)
+        self._f_warm = np.zeros(self._n)
 
     def step_into(self, u: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
                   u_applied: np.ndarray) -> None:
@@ -171,27 +145,3 @@ class Simulator:
         """Finish a substep with Coulomb friction implicit (``implicit_advance``)."""
         W = self.h * pin.computeMinverse(self.model, self.data, pq)
         return implicit_advance(W, q, v, self.h, self._constants, self._f_warm, q_next, v_next)
-
-    def _as_command(self, u: object) -> np.ndarray:
-        """``u`` as a float array of one command per joint; a scalar applies to every joint."""
-        n = self.plant.dof
-        try:
-            array = np.asarray(u, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(f"the command must be {n} numbers, got {u!r}") from None
-        if array.ndim == 0:
-            return np.full(n, float(array))
-        if array.shape != (n,):
-            raise ConfigError(f"the command must have one entry per joint ({n}), got shape "
-                              f"{array.shape}")
-        return array
-
-    def _check_state(self, q: np.ndarray, v: np.ndarray, t: float) -> None:
-        """Raise :class:`~tsctl.SimulationDiverged` if the state at ``t`` is not finite or fast."""
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))):
-            raise SimulationDiverged(t, "the plant state is NaN or inf")
-        if np.any(np.abs(v) > self.velocity_bound):
-            i = int(np.argmax(np.abs(v) / self.velocity_bound))
-            raise SimulationDiverged(
-                t, f"joint '{self.plant.joint_names[i]}' speed {abs(v[i]):.3g} exceeds "
-                f"the bound {self.velocity_bound[i]:.3g}")
