@@ -112,7 +112,7 @@ def _add_option(group: Any, option: Option) -> None:
     if option.choices:
         kwargs["choices"] = option.choices
         kwargs["metavar"] = "{" + ",".join(option.choices) + "}"
-    if option.kind == "joints":
+    if option.kind in ("joints", "map"):
         kwargs["action"] = "append"
     if option.kind in ("flag", "off"):  # no value: sets true, or false
         kwargs["action"] = "store_true" if option.kind == "flag" else "store_false"

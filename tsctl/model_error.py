@@ -173,12 +173,16 @@ def make_plant(estimate: Robot, error: ModelError) -> Robot:
     """
     plant = estimate
     if error.plant_urdf is not None:
-        per_joint = dict.fromkeys(estimate.joint_names)
-        plant = load_robot(os.fspath(error.plant_urdf), joints=estimate.joint_names,
-                           command_gain=dict(zip(per_joint, estimate.command_gain.tolist())),
-                           command_limits=dict(zip(per_joint, estimate.command_limit.tolist())),
+        names = estimate.joint_names
+
+        def per_joint(values: np.ndarray) -> dict[str, float]:
+            return dict(zip(names, values.tolist(), strict=True))
+
+        plant = load_robot(os.fspath(error.plant_urdf), joints=names,
+                           command_gain=per_joint(estimate.command_gain),
+                           command_limits=per_joint(estimate.command_limit),
                            q_initial=estimate.q_initial,
-                           armature=dict(zip(per_joint, estimate.armature.tolist())))
+                           armature=per_joint(estimate.armature))
     model = plant.model
     if error.mass_scale != 1.0:
         model = scale_masses(model, error.mass_scale)

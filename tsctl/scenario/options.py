@@ -4,8 +4,10 @@
 flag to a scenario key (``--kp`` to ``gains.kp``). :func:`apply_overrides` merges the
 values given on the command line into a scenario and validates the result, so an error
 names the option. Changing the robot (or its controlled joints) drops what depended on
-the old one: the path's parameters, per-joint limit tables, the payload frame and plant
-URDF, and the name; changing a path or timing kind drops that kind's parameters.
+the old one: the path's parameters, per-joint limit and armature tables, the payload
+frame, the plant URDF or MJCF and its joint map, and the name; changing a path or timing
+kind drops that kind's parameters. A plant MJCF given on the command line brings its
+engine (MuJoCo) with it.
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ class Option:
     Kinds: ``flag`` (no value: sets true), ``off`` (no value: sets false), ``float``,
     ``int``, ``str``, ``file`` (a path, made absolute), ``list`` (comma-separated
     numbers), ``names`` (comma-separated names), ``gain`` (a number or comma-separated
-    numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``).
+    numbers), ``joints`` (``VALUE`` or repeated ``JOINT=VALUE``), ``map`` (repeated
+    ``NAME=OTHER``).
     """
 
     flag: str
@@ -59,6 +62,9 @@ OPTIONS: tuple[Option, ...] = (
     Option("--velocity-limit", "robot.velocity_limits", "joints", "v_max [rad/s] for all "
            "joints, or JOINT=VALUE (repeatable); overrides <limit velocity>", "[J=]V",
            group="robot"),
+    Option("--armature", "robot.armature", "joints", "armature [kg·m²] (rotor inertia "
+           "through the gearbox) for all joints, or JOINT=VALUE (repeatable): M + "
+           "diag(armature); overrides the sidecar's", "[J=]A", group="robot"),
     Option("--path", "path.kind", "str", "path kind", "KIND", tuple(PATH_KINDS),
            group="path", show_default=True),
     Option("--waypoints", "path.file", "file", "CSV or JSON waypoint file (implies --path "
@@ -138,6 +144,24 @@ OPTIONS: tuple[Option, ...] = (
            show_default=True),
     Option("--plant-urdf", "model_error.plant_urdf", "file", "a second URDF as the true "
            "plant", "FILE", group="model error"),
+    Option("--plant-armature", "model_error.plant_armature", "joints", "the plant's armature "
+           "[kg·m²] for all joints, or JOINT=VALUE (repeatable), instead of the estimate's "
+           "or the MJCF's", "[J=]A", group="model error"),
+    Option("--armature-scale", "model_error.armature_scale", "float", "plant armature = "
+           "estimate's (or --plant-armature, or the MJCF's) x this", "X",
+           group="model error", show_default=True),
+    Option("--plant-engine", "model_error.plant_engine", "str", "what integrates the plant: "
+           "pinocchio (ABA) or mujoco (the plant's URDF compiled by MuJoCo; tsctl[mujoco])",
+           "ENGINE", ("pinocchio", "mujoco"), group="model error", show_default=True),
+    Option("--plant-mjcf", "model_error.plant_mjcf", "file", "an MJCF file as the true plant "
+           "(MuJoCo; docs/plants.md)", "FILE", group="model error"),
+    Option("--plant-joint", "model_error.plant_joints", "map", "JOINT=PLANT_JOINT: the MJCF "
+           "joint of an estimate joint whose name does not match (repeatable)", "J=PJ",
+           group="model error"),
+    Option("--plant-actuators", "model_error.plant_actuators", "str", "required: every "
+           "controlled joint of the MJCF needs an actuator or actuatorfrcrange; optional: "
+           "one without has tsctl's limits only", "RULE", ("required", "optional"),
+           group="model error"),
 )
 
 SENSING_OPTIONS: tuple[Option, ...] = (
@@ -191,8 +215,9 @@ def help_text(option: Option) -> str:
         value = f"{value:g}"
     return f"{option.help} (default {value})"
 _ROBOT_DEPENDENT = {"robot": ("torque_limits", "command_gain", "command_limits",
-                              "velocity_limits"),
-                    "model_error": ("payload_frame", "plant_urdf")}
+                              "velocity_limits", "armature"),
+                    "model_error": ("payload_frame", "plant_urdf", "plant_armature",
+                                    "plant_mjcf", "plant_joints", "plant_actuators")}
 
 
 def parse_value(option: Option, raw: Any) -> Any:
@@ -200,6 +225,8 @@ def parse_value(option: Option, raw: Any) -> Any:
     flag = option.flag
     if option.kind == "joints":
         return _per_joint(flag, raw)
+    if option.kind == "map":
+        return _name_map(flag, raw)
     if option.kind in ("flag", "off"):
         return bool(raw)
     try:
@@ -240,6 +267,18 @@ def _per_joint(flag: str, items: Sequence[str]) -> float | dict[str, float]:
     return table
 
 
+def _name_map(flag: str, items: Sequence[str]) -> dict[str, str]:
+    """Repeated ``NAME=OTHER`` values as a table."""
+    table: dict[str, str] = {}
+    for item in items:
+        name, sep, other = (x.strip() for x in item.partition("="))
+        if not (sep and name and other):
+            raise ConfigError(f"{flag}: cannot read {item!r}; give JOINT=PLANT_JOINT (e.g. "
+                              f"{flag} joint1=robot0_joint1)")
+        table[name] = other
+    return table
+
+
 def _number(what: str, text: str, form: str) -> float:
     try:
         return float(text)
@@ -264,6 +303,8 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
         data["path"] = {"kind": data["path"]["kind"]}
         if robot_changed:
             data["robot"].pop("joints", None)
+    if "model_error.plant_mjcf" in new and "model_error.plant_engine" not in new:
+        data["model_error"].pop("plant_engine", None)  # an MJCF implies MuJoCo
     if "path.file" in new and "path.kind" not in new:
         new["path.kind"] = "waypoints"
     old_kind = data["path"]["kind"]

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..model_error import ModelError
+from ..model_error import PLANT_ACTUATORS, PLANT_ENGINES, ModelError
 from .controllers import expand_controllers
 from .spec import (
     ERROR_KEYS,
@@ -41,6 +41,7 @@ from .toml import (
     folder_name,
     gain,
     matrix,
+    name_map,
     names,
     number,
     per_joint,
@@ -127,6 +128,7 @@ def parse_robot(raw: dict[str, Any], base: Path | None, lab: Label) -> RobotSpec
         "command_gain": per_joint,
         "command_limits": per_joint,
         "velocity_limits": per_joint,
+        "armature": lambda key, value: per_joint(key, value, strict=False),
     }))
 
 
@@ -204,16 +206,31 @@ def parse_model_error(raw: dict[str, Any], base: Path | None, lab: Label) -> Mod
     def non_negative(key: str, value: Any) -> float:
         return number(key, value, strict=False)
 
-    return ModelError(
-        mass_scale=get("mass_scale", number),
-        payload_mass=get("payload_mass", non_negative),
-        payload_offset=get("payload_offset", lambda key, value: vector(key, value, 3)),
-        friction_scale=get("friction_scale", non_negative),
-        **optional(raw, "model_error", lab, {
-            "payload_frame": text,
-            "plant_urdf": lambda key, value: existing_file(key, value, base),
-        }),
-    )
+    plant = {key: value for key, value in optional(raw, "model_error", lab, {
+        "plant_armature": lambda key, value: per_joint(key, value, strict=False),
+        "plant_engine": lambda key, value: choice(key, value, PLANT_ENGINES),
+        "plant_mjcf": lambda key, value: existing_file(key, value, base),
+        "plant_joints": name_map,
+        "plant_actuators": lambda key, value: choice(key, value, PLANT_ACTUATORS),
+    }).items() if value is not None}
+    if plant.get("plant_engine") == "pinocchio" and "plant_mjcf" in plant:
+        raise ConfigError(f"{lab('model_error.plant_mjcf')} is integrated by MuJoCo: drop "
+                          f"{lab('model_error.plant_engine')} = \"pinocchio\" or the MJCF")
+    try:
+        return ModelError(
+            mass_scale=get("mass_scale", number),
+            payload_mass=get("payload_mass", non_negative),
+            payload_offset=get("payload_offset", lambda key, value: vector(key, value, 3)),
+            friction_scale=get("friction_scale", non_negative),
+            armature_scale=get("armature_scale", non_negative),
+            **optional(raw, "model_error", lab, {
+                "payload_frame": text,
+                "plant_urdf": lambda key, value: existing_file(key, value, base),
+            }),
+            **plant,
+        )
+    except ConfigError as error:  # a combination of keys: name the table
+        raise ConfigError(f"[model_error]: {error}") from None
 
 
 def parse_sensing(raw: dict[str, Any], lab: Label) -> SensingSpec:

@@ -30,7 +30,7 @@ import numpy as np
 from .._version import __version__
 from ..control import Controller
 from ..exceptions import MissingExtra, SimulationDiverged
-from ..model_error import estimate_and_plant
+from ..model_error import estimated, make_plant_engine
 from ..reference import Reference
 from ..result import Result, jsonable
 from ..robot import Robot, load_robot
@@ -55,7 +55,8 @@ def load_estimate(scenario: Scenario) -> Robot:
                       torque_limits=per_joint_arg(spec.torque_limits),
                       command_gain=per_joint_arg(spec.command_gain),
                       command_limits=per_joint_arg(spec.command_limits),
-                      velocity_limits=per_joint_arg(spec.velocity_limits))
+                      velocity_limits=per_joint_arg(spec.velocity_limits),
+                      armature=per_joint_arg(spec.armature))
 
 
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: bool = False,
@@ -86,7 +87,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     resolved = resolve(scenario, robot)
     reference = build_reference(resolved, robot)
     error = resolved.model_error
-    estimate, plant = estimate_and_plant(robot, error)
+    estimate = estimated(robot, error)
+    engine = make_plant_engine(robot, error, rate=resolved.rate, substeps=resolved.substeps)
+    plant = engine.robot
     controllers, notes = _build_controllers(resolved, estimate, reference)
     sensing = build_sensing(resolved, estimate)
     for note in notes:
@@ -97,10 +100,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
         failed: dict[str, SimulationDiverged] = {}
         for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
-            try:
-                results[name] = simulate(controller, plant, duration=resolved.duration,
-                                         substeps=resolved.substeps, progress=progress,
-                                         sensing=sensing)
+            try:  # the engine is reset by every run
+                results[name] = simulate(controller, engine, duration=resolved.duration,
+                                         progress=progress, sensing=sensing)
             except SimulationDiverged as error:  # the others still run and keep their files
                 log.error("%s failed: %s", name, error)
                 failed[name] = error

@@ -48,12 +48,13 @@ TIMING_ROLES: dict[str, str] = {
 """What each timing key sets, for the error naming a key of another timing law."""
 
 ROBOT_KEYS = ("spec", "joints", "torque_limits", "command_gain", "command_limits",
-              "velocity_limits")
+              "velocity_limits", "armature")
 RUN_KEYS = ("controllers", "duration", "rate", "substeps", "metrics_window", "adapt",
             "velocity_limits", "observer", "observer_bandwidth", "observer_delay")
 GAIN_KEYS = ("kp", "kv", "kpc", "kvc", "kr", "margin", "lookahead_margin", "lookahead_points")
 ERROR_KEYS = ("mass_scale", "payload_mass", "payload_frame", "payload_offset", "friction_scale",
-              "plant_urdf")
+              "plant_urdf", "armature_scale", "plant_armature", "plant_engine", "plant_mjcf",
+              "plant_joints", "plant_actuators")
 SENSING_KEYS = ("preset", "encoder_counts", "velocity", "cutoff", "filter_order", "noise",
                 "seed", "delay", "dac_bits", "dac_range", "lag")
 SECTIONS = ("robot", "path", "timing", "gains", "model_error", "sensing", "run")
@@ -69,6 +70,7 @@ class RobotSpec:
     command_gain: PerJoint = None  # K [N·m per command unit] (27)
     command_limits: PerJoint = None  # u_max [command unit] (40)
     velocity_limits: PerJoint = None  # v_max [rad/s]; overrides <limit velocity>
+    armature: PerJoint = None  # rotor inertia [kg·m²], M + diag(armature); overrides sidecar
 
 
 @dataclass(frozen=True)
@@ -245,6 +247,8 @@ class Scenario:
         error = table(self.model_error, ERROR_KEYS)
         if error.get("payload_offset") == (0.0, 0.0, 0.0):
             del error["payload_offset"]
+        if self.model_error.plant_mjcf is None:
+            del error["plant_actuators"]  # an MJCF's key, written only with one
         run = table(self, RUN_KEYS)
         if not self.adapt:
             del run["adapt"]  # written only when set

@@ -31,6 +31,7 @@ def summary(scenario: Scenario, results: dict[str, Result], notes: Sequence[str]
         "joint_kinds": list(first.info.get("joint_kinds") or []),
         "command_unit": first.command_unit,
         "command_limit": list(first.command_limit),
+        "plant": first.info.get("plant_model", {}),  # engine, model file, its own limits
         "metrics_window": window,
         "controllers": {name: res.metrics(window).to_dict() for name, res in results.items()},
         "warnings": list(notes),
@@ -99,6 +100,7 @@ def _head(summary: dict[str, Any], finite: bool) -> str:
         parts.append(f"plant friction x{error['friction_scale']:g}")
     if error.get("plant_urdf"):
         parts.append(f"plant from {error['plant_urdf']}")
+    parts += _plant_parts(summary.get("plant") or {}, error)
     if run.get("adapt"):
         parts.append("model identified online (--adapt)")
     if scn.get("sensing"):
@@ -108,6 +110,24 @@ def _head(summary: dict[str, Any], finite: bool) -> str:
     if run.get("velocity_limits") is False:  # written only when off (default on)
         parts.append("velocity limits off")
     return ", ".join(parts)
+
+
+def _plant_parts(plant: dict[str, Any], error: dict[str, Any]) -> list[str]:
+    """The header's words on the plant model: armature, the engine and its model file."""
+    parts = []
+    if error.get("plant_armature") is not None:
+        parts.append("plant armature given")
+    if error.get("armature_scale", 1.0) != 1.0:
+        parts.append(f"plant armature x{error['armature_scale']:g}")
+    engine = plant.get("engine") or error.get("plant_engine", "pinocchio")
+    if engine == "mujoco":
+        source = "MJCF" if plant.get("source") == "mjcf" else "URDF"
+        parts.append(f"plant engine mujoco ({source} {plant.get('model')}, "
+                     f"{plant.get('integrator', '?')})")
+        limited = plant.get("torque_limits") or {}
+        if limited:
+            parts.append(f"the model's torque limits on {len(limited)} joints")
+    return parts
 
 
 def _span(summary: dict[str, Any]) -> str:

@@ -123,16 +123,27 @@ def choice(key: str, value: Any, valid: Sequence[str]) -> str:
     return str(value)
 
 
-def per_joint(key: str, value: Any) -> PerJoint:
-    """Check a positive value for all joints, or a table ``{joint = value}`` of them."""
+def per_joint(key: str, value: Any, strict: bool = True) -> PerJoint:
+    """Check a value for all joints, or a table ``{joint = value}`` of them.
+
+    Each value > 0 (``strict``), else >= 0.
+    """
     if value is None:
         return None
     if isinstance(value, Mapping):
         if not value:
             raise ConfigError(f"{key} must not be an empty table")
-        return tuple((text(f"{key} joint name", j), number(f"{key}.{j}", v))
+        return tuple((text(f"{key} joint name", j), number(f"{key}.{j}", v, strict=strict))
                      for j, v in value.items())
-    return number(key, value)
+    return number(key, value, strict=strict)
+
+
+def name_map(key: str, value: Any) -> tuple[tuple[str, str], ...]:
+    """Check a table ``{name = "other name"}`` of non-empty strings."""
+    if not isinstance(value, Mapping) or not value:
+        raise ConfigError(f"{key} must be a table {{JOINT = \"PLANT_JOINT\"}}, got {value!r}")
+    return tuple((text(f"{key} joint name", j), text(f"{key}.{j}", v))
+                 for j, v in value.items())
 
 
 def per_joint_arg(value: PerJoint) -> float | dict[str, float] | None:

@@ -53,6 +53,15 @@ class PlantEngine(ABC):
 
     engine = ""
     order = 1  # order of the integrator in the step h
+    robot: Robot
+    dt: float
+    h: float
+    substeps: int
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    u_applied: np.ndarray
+    velocity_bound: np.ndarray
 
     def _setup(self, robot: Robot, rate: float, substeps: int,
                velocity_bound: float | np.ndarray | None) -> np.ndarray:

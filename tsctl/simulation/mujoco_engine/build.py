@@ -39,7 +39,7 @@ FRAME_TOLERANCE = 1e-9  # [m, rad] MuJoCo's and Pinocchio's joint frames must ag
 
 def urdf_plant(plant: Robot, *, rate: float = 1000.0, substeps: int = 1,
                velocity_bound: float | np.ndarray | None = None) -> MujocoPlant:
-    """tsctl's plant ``plant``, its URDF compiled by MuJoCo (module docstring).
+    """The plant ``plant`` of tsctl, its URDF compiled by MuJoCo (module docstring).
 
     The plant's Coulomb friction :math:`f_c^+, f_c^-` is MuJoCo's ``frictionloss``
     :math:`(f_c^+ + f_c^-)/2` plus the constant torque :math:`-(f_c^+ - f_c^-)/2`: the

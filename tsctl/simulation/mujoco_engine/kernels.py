@@ -44,7 +44,7 @@ def drive(u: np.ndarray, plant: np.ndarray, vadr: np.ndarray, qfrc: np.ndarray,
 @njit(cache=True)
 def read_state(qpos: np.ndarray, qvel: np.ndarray, qadr: np.ndarray, vadr: np.ndarray,
                plant: np.ndarray, q_next: np.ndarray, v_next: np.ndarray) -> int:
-    """Copy the controlled joints' ``qpos``, ``qvel`` out; :data:`STEP_BAD` if not finite or fast."""
+    """Copy the joints' ``qpos``, ``qvel`` out; :data:`STEP_BAD` if not finite or too fast."""
     state = STEP_OK
     for i in range(q_next.shape[0]):
         qi, vi = qpos[qadr[i]], qvel[vadr[i]]

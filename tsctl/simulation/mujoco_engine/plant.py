@@ -112,7 +112,7 @@ class MujocoPlant(PlantEngine):
 
     @property
     def command_limit(self) -> np.ndarray:
-        """:math:`u^{max}`, lowered where the model's torque bounds are tighter than :math:`K u^{max}`."""
+        """:math:`u^{max}`, lowered where the model's torque bounds are below :math:`K u^{max}`."""
         low, high = self.torque_bounds
         model_limit = np.minimum(-low, high) / self.robot.command_gain
         return np.minimum(self.robot.command_limit, model_limit)

@@ -131,7 +131,7 @@ def _rotate(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:
     return out
 
 
-def weld(spec: mujoco.MjSpec, values: Mapping[str, float], path: object) -> None:
+def weld(spec: mujoco.MjSpec, values: Mapping[str, float | None], path: object) -> None:
     """Weld the joints ``values`` names, each at its value [rad or m] (module docstring).
 
     Hinge and slide joints are welded at the value given (MuJoCo's ``qpos``); ball and
@@ -154,7 +154,7 @@ def weld(spec: mujoco.MjSpec, values: Mapping[str, float], path: object) -> None
 
 
 def _fold(spec: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody,
-          order: Sequence[str], names: set[str], values: Mapping[str, float],
+          order: Sequence[str], names: set[str], values: Mapping[str, float | None],
           ids: Mapping[str, int], path: object) -> None:
     """Fold the welded joints of ``body`` (in ``order``) into its frame."""
     welded = [n for n in order if n in names]
@@ -173,7 +173,9 @@ def _fold(spec: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody,
         kind = int(model.jnt_type[j])
         if kind in (HINGE, SLIDE):
             axis, anchor = model.jnt_axis[j], model.jnt_pos[j]
-            disp = float(values[name]) - float(model.qpos0[model.jnt_qposadr[j]])
+            value = values[name]
+            qpos0 = float(model.qpos0[model.jnt_qposadr[j]])
+            disp = (qpos0 if value is None else float(value)) - qpos0
             if kind == HINGE:
                 turn = np.empty(4)
                 mujoco.mju_axisAngle2Quat(turn, axis, disp)
