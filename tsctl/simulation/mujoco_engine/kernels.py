@@ -22,14 +22,16 @@ STEP_OK, STEP_BAD = 0, 1
 
 @njit(cache=True)
 def drive(u: np.ndarray, plant: np.ndarray, vadr: np.ndarray, qfrc: np.ndarray,
-          u_applied: np.ndarray) -> None:
+          u_applied: np.ndarray) -> int:
     r"""Write :math:`\tau = K\,\mathrm{sat}(u)`, within the model's bounds, to ``qfrc``.
 
     ``qfrc``: MuJoCo's ``qfrc_applied``; joint ``i`` is its entry ``vadr[i]``, which
     gets :math:`\tau_i` clipped to ``[plant[LOW, i], plant[HIGH, i]]`` plus
     ``plant[OFFSET, i]``. ``u_applied`` gets the command that torque is,
-    :math:`\tau_i / K_i`. A NaN command stays NaN.
+    :math:`\tau_i / K_i`. Returns :data:`STEP_BAD` if a command is NaN (MuJoCo would
+    apply no force for it, silently), else :data:`STEP_OK`.
     """
+    state = STEP_OK
     for i in range(u.shape[0]):
         gain = plant[GAIN, i]
         tau = gain * saturate(u[i], plant[LIMIT, i])
@@ -39,6 +41,9 @@ def drive(u: np.ndarray, plant: np.ndarray, vadr: np.ndarray, qfrc: np.ndarray,
             tau = plant[LOW, i]
         u_applied[i] = tau / gain
         qfrc[vadr[i]] = tau + plant[OFFSET, i]
+        if tau != tau:  # NaN
+            state = STEP_BAD
+    return state
 
 
 @njit(cache=True)

@@ -25,6 +25,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ...exceptions import SimulationDiverged
 from ...robot import Robot
 from ..engine import PlantEngine
 from .kernels import BOUND, GAIN, HIGH, LIMIT, LOW, OFFSET, ROWS, STEP_OK, drive, read_state
@@ -140,7 +141,8 @@ class MujocoPlant(PlantEngine):
         if not (type(u) is np.ndarray and u.shape == self._shape):
             u = self._as_command(u)
         qpos, qvel, qfrc = self._arrays
-        drive(u, self._constants, self._vadr, qfrc, u_applied)
+        if drive(u, self._constants, self._vadr, qfrc, u_applied) != STEP_OK:
+            raise SimulationDiverged(self.t + self.dt, "the command is NaN")
         mujoco.mj_step(self.model, self.data, self.substeps)
         state = read_state(qpos, qvel, self._qadr, self._vadr, self._constants, q_next, v_next)
         self.t += self.dt

@@ -6,7 +6,8 @@
   (``inertiafromgeom="false"``, no ``balanceinertia``, ``boundmass``,
   ``boundinertia``) and every link a body (``fusestatic="false"``).
 - :func:`mjcf_spec`: an MJCF file as written. Geometry that no moving body's inertia
-  depends on is dropped (its meshes need not exist; MuJoCo only integrates).
+  depends on is dropped (its meshes need not exist; MuJoCo only integrates), and so
+  are keyframes and sensors (tsctl sets the state itself and records it).
 - :func:`weld`: the joints the plant does not control are welded: the joint's
   displacement from ``qpos0`` is folded into its body's frame and the joint deleted,
   with the equalities, tendons and actuators that name it. The result is the model
@@ -71,6 +72,9 @@ def mjcf_spec(path: str | os.PathLike[str]) -> mujoco.MjSpec:
     except ValueError as error:
         raise PlantModelError(path, f"MuJoCo cannot read the plant MJCF {path}: "
                               f"{_first_line(error)}") from None
+    for items in (spec.keys, spec.sensors):
+        for item in list(items):
+            spec.delete(item)
     for k, joint in enumerate(spec.joints):  # every joint named, so that it can be welded
         if not joint.name:
             joint.name = f"{UNNAMED}{k}"
