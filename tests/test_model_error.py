@@ -5,7 +5,7 @@ from scenarios import robot
 
 import tsctl
 from tsctl.exceptions import ConfigError, FrameNotFound
-from tsctl.model_error import estimated
+from tsctl.model_error import ModelError, estimated, make_plant
 
 
 def test_mass_scale_scales_M_and_g():
@@ -89,3 +89,57 @@ def test_friction_left_out_of_the_estimate_changes_the_run():
     wrong = tsctl.simulate(tsctl.TimeScalingController(estimate, paper_reference()), plant,
                            duration=3.0)
     assert abs(wrong.metrics().rms_error - exact.metrics().rms_error) > 1e-3
+
+
+def test_plant_armature_and_its_scale():
+    """plant_armature replaces the estimate's armature per joint, armature_scale scales it."""
+    est = tsctl.load_robot("ur5", armature=0.1)
+    plant = make_plant(est, ModelError(plant_armature=(("elbow_joint", 0.5),),
+                                       armature_scale=2.0))
+    assert plant.armature.tolist() == [0.2, 0.2, 1.0, 0.2, 0.2, 0.2]
+    assert est.armature.tolist() == [0.1] * 6  # the estimate's model is untouched
+    assert make_plant(est, ModelError(mass_scale=1.5)).armature.tolist() == [0.1] * 6
+    assert make_plant(est, ModelError(plant_armature=0.0)).armature.tolist() == [0.0] * 6
+    with pytest.raises(tsctl.exceptions.JointError, match="'nope' is not a controlled"):
+        make_plant(est, ModelError(plant_armature=(("nope", 0.1),)))
+
+
+def test_plant_urdf_keeps_the_estimates_armature():
+    """A second URDF carries no armature: the plant keeps the estimate's."""
+    est = tsctl.load_robot("ur5", armature=0.07)
+    urdf = str(est.urdf_path)
+    assert make_plant(est, ModelError(plant_urdf=urdf)).armature.tolist() == [0.07] * 6
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"armature_scale": -1.0}, "armature_scale"),
+    ({"plant_armature": -0.1}, "plant_armature values"),
+    ({"plant_engine": "bullet"}, "plant_engine must be one of pinocchio, mujoco"),
+    ({"plant_joints": (("a", "b"),)}, "apply to a plant_mjcf only"),
+    ({"plant_urdf": "a.urdf", "plant_mjcf": "a.xml"}, "not both"),
+    ({"plant_mjcf": "a.xml", "plant_actuators": "maybe"}, "plant_actuators must be"),
+])
+def test_bad_plant_keys(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        ModelError(**kwargs)
+
+
+def test_an_mjcf_implies_the_mujoco_engine():
+    error = ModelError(plant_mjcf="arm.xml")
+    assert error.plant_engine == "mujoco" and not error.is_exact
+    assert not ModelError(plant_engine="mujoco").is_exact
+
+
+def test_pinocchio_engine_needs_no_mujoco(monkeypatch):
+    """The default engine is the Simulator; MuJoCo is asked for only when chosen."""
+    import sys
+
+    from tsctl.exceptions import MissingExtra
+    from tsctl.model_error import make_plant_engine
+    from tsctl.simulation import Simulator
+
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    r = tsctl.load_robot("citedi_2dof")
+    assert isinstance(make_plant_engine(r, ModelError()), Simulator)
+    with pytest.raises(MissingExtra, match=r"tsctl\[mujoco\]"):
+        make_plant_engine(r, ModelError(plant_engine="mujoco"))

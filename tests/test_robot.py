@@ -174,3 +174,72 @@ def test_sidecar_with_an_unknown_joint_is_refused(tmp_path):
     with pytest.raises(JointError, match=r"\[joints.jointl\] is not a movable joint.*"
                                          r"Valid joints: joint1, joint2"):
         tsctl.load_robot(urdf)
+
+
+@pytest.mark.parametrize("name", ["citedi_2dof", "ur5", "panda"])
+def test_armature_adds_diag_armature_to_the_mass_matrix(name):
+    """armature changes M̂ exactly by diag(armature), Pinocchio's model.armature."""
+    plain = tsctl.load_robot(name)
+    armature = np.linspace(0.05, 0.4, plain.dof)
+    geared = tsctl.load_robot(name, armature=dict(zip(plain.joint_names, armature)))
+    np.testing.assert_array_equal(geared.model.armature, armature)
+    np.testing.assert_array_equal(geared.armature, armature)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = plain.pin_q(plain.q_initial + rng.uniform(-1, 1, plain.dof))
+        M0 = pin.crba(plain.model, plain.model.createData(), q)
+        M1 = pin.crba(geared.model, geared.model.createData(), q)
+        np.testing.assert_allclose(M1 - M0, np.diag(armature), rtol=0, atol=1e-14)
+
+
+def test_armature_in_every_algorithm_tsctl_calls():
+    """CRBA, RNEA, ABA and computeMinverse include model.armature; the regressor does not.
+
+    RNEA adds diag(a) q̈, ABA solves (M + diag(a)) q̈ = τ - h, nonLinearEffects and gravity
+    do not see it (no q̈). tsctl's viable set adds the regressor's missing term itself.
+    """
+    plain = tsctl.load_robot("ur5")
+    armature = np.linspace(0.1, 0.6, 6)
+    geared = tsctl.load_robot("ur5", armature=dict(zip(plain.joint_names, armature)))
+    rng = np.random.default_rng(1)
+    q, v, a, tau = (rng.uniform(-1, 1, 6) for _ in range(4))
+    d0, d1 = plain.model.createData(), geared.model.createData()
+    m0, m1 = plain.model, geared.model
+    M = pin.crba(m0, d0, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(pin.rnea(m1, d1, q, v, a) - pin.rnea(m0, d0, q, v, a),
+                               armature * a, atol=1e-12)
+    np.testing.assert_allclose(pin.nonLinearEffects(m1, d1, q, v),
+                               pin.nonLinearEffects(m0, d0, q, v), atol=1e-14)
+    np.testing.assert_allclose(pin.aba(m1, d1, q, v, tau), np.linalg.solve(
+        M + np.diag(armature), tau - pin.nonLinearEffects(m0, d0, q, v)), atol=1e-10)
+    Minv = pin.computeMinverse(m1, d1, q)
+    Minv = np.triu(Minv) + np.triu(Minv, 1).T
+    np.testing.assert_allclose(Minv, np.linalg.inv(M + np.diag(armature)), atol=1e-10)
+    np.testing.assert_array_equal(pin.computeJointTorqueRegressor(m1, d1, q, v, a),
+                                  pin.computeJointTorqueRegressor(m0, d0, q, v, a))
+
+
+def test_armature_from_the_sidecar_and_its_checks(tmp_path):
+    """The sidecar's [joints.NAME] armature is read; the argument overrides it; < 0 is refused."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text((ROBOTS / "citedi_2dof.urdf").read_text())
+    side = (ROBOTS / "citedi_2dof.tsctl.toml").read_text()
+    (tmp_path / "arm.tsctl.toml").write_text(side.replace(
+        "[joints.joint1]", "[joints.joint1]\narmature = 0.25", 1))
+    assert tsctl.load_robot(urdf).armature.tolist() == [0.25, 0.0]
+    assert tsctl.load_robot(urdf, armature=0.1).armature.tolist() == [0.1, 0.1]
+    with pytest.raises(ConfigError, match="armature of joint 'joint2' must be a finite "
+                       "number >= 0"):
+        tsctl.load_robot(urdf, armature={"joint2": -0.1})
+    with pytest.raises(JointError, match="armature: 'nope'"):
+        tsctl.load_robot(urdf, armature={"nope": 0.1})
+
+
+def test_locked_joints_and_their_values_are_recorded():
+    r = tsctl.load_robot("ur5", joints=["shoulder_lift_joint", "elbow_joint"],
+                         locked={"wrist_1_joint": -0.5})
+    locked = dict(r.locked_joints)
+    assert set(locked) == {"shoulder_pan_joint", "wrist_1_joint", "wrist_2_joint",
+                           "wrist_3_joint"}
+    assert locked["wrist_1_joint"] == -0.5

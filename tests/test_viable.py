@@ -339,3 +339,25 @@ def test_points_without_admissible_motion_are_marked_and_cut_the_pass():
         ctl = tsctl.LookaheadController(weak, tsctl.Reference(path, tsctl.timing.PaperTiming()))
     res = tsctl.simulate(ctl, duration=0.3)  # runs; the actuator saturates where it must
     assert res.t.size == 300 and np.all(np.isfinite(res.u))
+
+
+@pytest.mark.parametrize("name, joints", [("panda", (1, 3)), ("citedi_2dof", (0, 1))])
+def test_regressor_rows_include_the_armature(name, joints):
+    """The regressor leaves out the armature; the set's rows add diag(a) q', diag(a) q''.
+
+    With armature, the regressor-based set equals the RNEA-based one (RNEA includes the
+    armature), and it is smaller than the set without armature.
+    """
+    plain = robot(name)
+    geared = tsctl.load_robot(name, armature=0.3 if name == "panda" else 0.02)
+    path = Circle(center=plain.q_initial, radius=0.3, speed=3.0, joints=joints)
+    a = ViableSet(geared, path, 1.0, margin=0.9, points=120)
+    b = ViableSet(geared, path, 1.0, margin=0.9, points=120, fixed=True)
+    np.testing.assert_allclose(b.x_max, a.x_max, rtol=1e-10)
+    rows_a = a.rows(model_parameters(geared))
+    for k in (0, 1):
+        np.testing.assert_allclose(rows_a[k], b._rows[k], rtol=1e-10, atol=1e-12)
+    light = ViableSet(plain, path, 1.0, margin=0.9, points=120)
+    assert np.all(a.x_max <= light.x_max * (1 + 1e-9)) and np.any(a.x_max < light.x_max)
+    a.refresh(model_parameters(geared))  # a refresh keeps the armature
+    np.testing.assert_allclose(a.x_max, b.x_max, rtol=1e-10)
