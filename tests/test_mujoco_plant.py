@@ -22,7 +22,7 @@ EXCITATIONS = 6  # seeded open-loop torque profiles per robot
 
 
 def open_loop(engine, r, seed, duration=0.5):
-    """q over ``duration`` s under gravity held at q(0) plus a seeded sine [rad].
+    """The joint values over ``duration`` s under gravity held at q(0) plus a seeded sine [rad].
 
     Amplitude :math:`a M_{ii}(q_0)` with :math:`a` of 1-4 rad/s², 0.5-2 Hz, random
     phases: on the paper arm the joints stick and slip on its Coulomb friction.
@@ -44,7 +44,7 @@ def open_loop(engine, r, seed, duration=0.5):
 
 
 def closed_loop(engine, r, joints, duration=1.5):
-    """q of the time-scaling controller on a circle, until its first bound crossing.
+    """The joint values of the time-scaling controller on a circle, until its first bound crossing.
 
     The estimate leaves Coulomb friction out (the plant keeps it): with it, a joint held
     by static friction is a discontinuity of the loop (test below).
@@ -199,7 +199,7 @@ def test_divergence_is_reported_not_reset():
 
 
 def test_a_controller_run_on_the_mujoco_plant_records_it():
-    """simulate runs on a MuJoCo engine; the result names the engine, file and limits."""
+    """A run of simulate on a MuJoCo engine: the result names the engine, file and limits."""
     r = robot("citedi_2dof")
     engine = make_plant_engine(r, ModelError(plant_engine="mujoco"))
     result = simulate(TimeScalingController(r, circle_for(r, (0, 1))), engine, duration=0.5)

@@ -178,10 +178,10 @@ def test_sidecar_with_an_unknown_joint_is_refused(tmp_path):
 
 @pytest.mark.parametrize("name", ["citedi_2dof", "ur5", "panda"])
 def test_armature_adds_diag_armature_to_the_mass_matrix(name):
-    """armature changes M̂ exactly by diag(armature), Pinocchio's model.armature."""
+    """The armature changes M̂ exactly by diag(armature), Pinocchio's model.armature."""
     plain = tsctl.load_robot(name)
     armature = np.linspace(0.05, 0.4, plain.dof)
-    geared = tsctl.load_robot(name, armature=dict(zip(plain.joint_names, armature)))
+    geared = tsctl.load_robot(name, armature=dict(zip(plain.joint_names, armature, strict=True)))
     np.testing.assert_array_equal(geared.model.armature, armature)
     np.testing.assert_array_equal(geared.armature, armature)
     rng = np.random.default_rng(5)
@@ -200,7 +200,7 @@ def test_armature_in_every_algorithm_tsctl_calls():
     """
     plain = tsctl.load_robot("ur5")
     armature = np.linspace(0.1, 0.6, 6)
-    geared = tsctl.load_robot("ur5", armature=dict(zip(plain.joint_names, armature)))
+    geared = tsctl.load_robot("ur5", armature=dict(zip(plain.joint_names, armature, strict=True)))
     rng = np.random.default_rng(1)
     q, v, a, tau = (rng.uniform(-1, 1, 6) for _ in range(4))
     d0, d1 = plain.model.createData(), geared.model.createData()
