@@ -65,6 +65,13 @@ def _load_text(machine: dict[str, Any]) -> str:
     return f"load average {start[0]:.2f} at the start" + (
         f", {end[0]:.2f} at the end" if end else "")
 
+def _mujoco_rows(r: dict[str, Any]) -> tuple[tuple[str, Any, Any, str], ...]:
+    """The MuJoCo plant's row of a robot, where MuJoCo was installed for the run."""
+    if "mujoco_plant_step" not in r:
+        return ()
+    return (("plant (mujoco)", r["mujoco_plant_step"], r["floor_mujoco"], "mj_step"),)
+
+
 def results_block(report: dict[str, Any]) -> str:
     """The step, closed-loop and shipped-scenario tables of ``docs/performance.md``."""
     m = report["machine"]
@@ -80,7 +87,8 @@ def results_block(report: dict[str, Any]) -> str:
         for name, x, floor, kind in (("classical", r["classical_step"], fc, "RNEA+CRBA"),
                                      ("time-scaling", r["time_scaling_step"], fc, ""),
                                      ("lookahead", r["lookahead_step"], fc, ""),
-                                     ("plant", r["plant_step"], fp, "ABA")):
+                                     ("plant", r["plant_step"], fp, "ABA"),
+                                     *_mujoco_rows(r)):
             floor_cell = _cell(floor["median_ns"]) + (f" ({kind})" if kind else "")
             lines.append(f"| {label} | {r['dof']} | {name} | {_cell(x['median_ns'])} | "
                          f"{_cell(x['q1_ns'])} | {_cell(x['q3_ns'])} | {floor_cell} | "
@@ -218,7 +226,10 @@ def format_report(report: dict[str, Any]) -> str:
                 ("time-scaling", r["time_scaling_step"], r["floor_controller"]),
                 ("lookahead", r["lookahead_step"], r["floor_controller"]),
                 ("floor ABA", r["floor_plant"], None),
-                ("plant", r["plant_step"], r["floor_plant"]))
+                ("plant", r["plant_step"], r["floor_plant"]),
+                *((("floor mj_step", r["floor_mujoco"], None),
+                   ("plant mujoco", r["mujoco_plant_step"], r["floor_mujoco"]))
+                  if "mujoco_plant_step" in r else ()))
         for name, x, floor in rows:
             fl = f"{_us(floor['median_ns']):>10}{x['floor_ratio']:7.2f}" if floor else ""
             lines.append(f"{label:<15}{r['dof']:>4} {name:<17}{_us(x['median_ns']):>10}"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from collections.abc import Callable
 from typing import Any
@@ -87,6 +88,48 @@ def bench_robot(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     out["lookahead_calls"] = _lookahead_calls(robot, reference, ts, qs, vs, pqs,
                                               number * repeat)
     out["plant_step"]["floor_ratio"] = out["plant_step"]["median_ns"] / floor_p
+    out.update(bench_mujoco_plant(plant, qs, vs, us, settings))
+    return out
+
+
+def bench_mujoco_plant(plant: Robot, qs: list[np.ndarray], vs: list[np.ndarray],
+                       us: list[np.ndarray], settings: Settings) -> dict[str, Any]:
+    """The MuJoCo engine's step (the plant's URDF, ``urdf_plant``) and its floor, one mj_step.
+
+    Empty where MuJoCo is not installed (the extra ``tsctl[mujoco]``). The step is
+    :meth:`~tsctl.simulation.mujoco_engine.MujocoPlant.step_into` on the replayed commands;
+    the floor is ``mujoco.mj_step`` alone on the same model and data with the torque held.
+    """
+    if importlib.util.find_spec("mujoco") is None:
+        return {}
+    import mujoco
+
+    from tsctl.simulation.mujoco_engine import urdf_plant
+
+    engine = urdf_plant(plant, rate=1000.0)
+    n_states, number, repeat = len(us), settings.number, settings.repeat
+    states = np.empty((2, 2, plant.dof))
+    u_applied = np.empty(plant.dof)
+    model, data = engine.model, engine.data
+
+    def floor(n: int) -> None:
+        step = mujoco.mj_step
+        for _ in range(n):
+            step(model, data)
+
+    def plant_loop(n: int) -> None:
+        step = engine.step_into
+        for k in range(n):
+            q_next, v_next = states[k % 2]
+            step(us[k % n_states], q_next, v_next, u_applied)
+
+    def reset() -> None:
+        engine.reset(qs[0], vs[0])
+
+    out = {"floor_mujoco": time_per_call(floor, number, repeat, setup=reset),
+           "mujoco_plant_step": time_per_call(plant_loop, number, repeat, setup=reset)}
+    out["mujoco_plant_step"]["floor_ratio"] = (out["mujoco_plant_step"]["median_ns"]
+                                               / out["floor_mujoco"]["median_ns"])
     return out
 
 def controller_floor(robot: Robot, pqs: list[np.ndarray], vs: list[np.ndarray]

@@ -39,8 +39,10 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
                     "lookahead_step", "plant_step"):
             assert STEP_KEYS <= set(r[key]), (label, key)
             assert r[key]["median_ns"] > 0, (label, key)
-        for key in ("classical_step", "time_scaling_step", "lookahead_step", "plant_step"):
+        for key in ("classical_step", "time_scaling_step", "lookahead_step", "plant_step",
+                    "mujoco_plant_step"):  # MuJoCo is in the test extra
             assert r[key]["floor_ratio"] > 0, (label, key)
+        assert r["floor_mujoco"]["median_ns"] > 0, label
         calls = r["lookahead_calls"]
         for part in ("step", "floor"):
             assert calls[part]["median_ns"] <= calls[part]["p99_ns"] <= calls[part]["max_ns"]
@@ -63,7 +65,8 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert f"| {slowest:.3g}× |" in block  # the target row states the measured figure
     rows = [line for line in block.splitlines() if line.startswith("| panda | 7 |")]
     assert [line.split(" | ")[2] for line in rows] == ["classical", "time-scaling",
-                                                        "lookahead", "plant"]
+                                                        "lookahead", "plant",
+                                                        "plant (mujoco)"]
 
 
 def test_write_docs_replaces_only_the_generated_block(tmp_path, monkeypatch):
