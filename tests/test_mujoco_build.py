@@ -153,3 +153,46 @@ def test_fr3_mjcf_against_its_urdf():
     Mp, _ = pinocchio_dynamics(est, q, np.zeros(7))
     gap = np.abs(M - np.diag(info["armature"]) - Mp).max() / np.abs(Mp).max()
     assert gap < 0.02, gap  # the hand's inertia differs between the two files
+    assert Mp[6, 6] < 0.003 < info["armature"][6]  # the wrist: armature dominates
+
+
+def fr3_runs(controllers=("lookahead",), adapt=True):
+    """The FR3 rows' circle and move (scripts/reproduce_plants.py): MJCF as written."""
+    import tempfile
+    from pathlib import Path
+
+    from scenarios import load_script
+
+    fr3_files()
+    script = load_script("reproduce_plants")
+    plant = next(p for p in script.PLANTS if p.label == "fr3.xml as written")
+    with tempfile.TemporaryDirectory() as folder:
+        tasks = script.scenarios(plant, Path(folder))
+        runs = {task: script.run_scenario(s.replace(controllers=controllers, adapt=adapt),
+                                          figures=False) for task, s in tasks.items()}
+    return script, tasks, runs
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:joint .* left its range")
+def test_fr3_mjcf_plant_saturates_only_at_the_start():
+    """lookahead --adapt on the FR3 MJCF: no saturated step after 3 s (circle) or 0.25 s (move)."""
+    script, tasks, runs = fr3_runs()
+    circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
+    assert script.saturated_after(circle, script.CIRCLE_SETTLE) == 0
+    assert script.saturated_after(move, script.START_UP) == 0
+    assert circle.info["plant_model"]["source"] == "mjcf"
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:joint .* left its range")
+@pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 7): the estimate "
+                   "has no armature, the identifier no armature column, and the default gains "
+                   "(Kp 70, Kv 3.5) leave the MJCF's 1.1 N·m frictionloss a ~1e-2 rad error: "
+                   "circle RMS 0.156 rad, goal error 5.3e-2 rad")
+def test_fr3_mjcf_plant_meets_the_tracking_targets():
+    """lookahead --adapt on the FR3 MJCF: circle RMS <= 0.01 rad, the goal within 2e-3 rad."""
+    script, tasks, runs = fr3_runs()
+    circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
+    assert circle.metrics(3.0).rms_error <= 0.01
+    assert np.abs(move.q[-1] - np.asarray(tasks["move"].path.goal)).max() <= 2e-3

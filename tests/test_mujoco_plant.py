@@ -161,6 +161,20 @@ def test_frictionloss_creep_at_rest_shrinks_with_the_step():
     assert 1.8 < speeds[0] / speeds[1] < 2.2 and 1.8 < speeds[1] / speeds[2] < 2.2, speeds
 
 
+@pytest.mark.slow
+def test_coulomb_compensation_switches_on_the_creep():
+    """With the estimate's Coulomb compensation the engines part after the first stick.
+
+    f̂_c(q̇) flips with the sign of the creep of a joint MuJoCo's soft frictionloss holds,
+    where Pinocchio keeps q̇ = 0: the gap is above 1e-2 rad at every step size.
+    """
+    r = robot("citedi_2dof")
+    for sub in SUBSTEPS:
+        runs = [simulate(TimeScalingController(r, circle_for(r, (0, 1), speed=3.0)), engine,
+                         duration=1.5).q for engine in engines(r, sub)]
+        assert np.abs(runs[0] - runs[1]).max() > 1e-2, sub
+
+
 def test_step_holds_the_torque_for_the_period():
     """qfrc_applied holds K sat(u) over every substep; time advances one period per step."""
     r = robot("ur5")
