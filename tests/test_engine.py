@@ -174,3 +174,13 @@ def test_changing_the_robot_drops_the_plant_model():
     changed = apply_overrides(base, {"robot.spec": "ur5"})
     assert changed.model_error.plant_mjcf is None and changed.model_error.plant_joints is None
     assert changed.model_error.plant_engine == "mujoco"
+
+
+def test_inspect_shows_the_armature(capsys):
+    """tsctl inspect lists the armature given, in the text and the JSON."""
+    code, out, err = run(capsys, "inspect", "ur5", "--armature", "elbow_joint=0.3")
+    assert code == 0, err
+    assert "armature: shoulder_pan_joint 0, shoulder_lift_joint 0, elbow_joint 0.3" in out
+    code, out, err = run(capsys, "inspect", "ur5", "--json")
+    assert "armature:" not in out
+    assert [j["armature"] for j in json.loads(out)["joints"]] == [0.0] * 6

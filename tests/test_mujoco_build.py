@@ -1,5 +1,7 @@
 """MuJoCo plants built from tsctl's plant URDF and from independent MJCF files."""
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -156,6 +158,7 @@ def test_fr3_mjcf_against_its_urdf():
     assert Mp[6, 6] < 0.003 < info["armature"][6]  # the wrist: armature dominates
 
 
+@functools.cache
 def fr3_runs(controllers=("lookahead",), adapt=True):
     """The FR3 rows' circle and move (scripts/reproduce_plants.py): MJCF as written."""
     import tempfile
@@ -176,7 +179,7 @@ def fr3_runs(controllers=("lookahead",), adapt=True):
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:joint .* left its range")
 def test_fr3_mjcf_plant_saturates_only_at_the_start():
-    """lookahead --adapt on the FR3 MJCF: no saturated step after 3 s (circle) or 0.25 s (move)."""
+    """On the FR3 MJCF, lookahead --adapt saturates no step after 3 s (circle), 0.25 s (move)."""
     script, tasks, runs = fr3_runs()
     circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
     assert script.saturated_after(circle, script.CIRCLE_SETTLE) == 0
@@ -191,7 +194,7 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
                    "(Kp 70, Kv 3.5) leave the MJCF's 1.1 N·m frictionloss a ~1e-2 rad error: "
                    "circle RMS 0.156 rad, goal error 5.3e-2 rad")
 def test_fr3_mjcf_plant_meets_the_tracking_targets():
-    """lookahead --adapt on the FR3 MJCF: circle RMS <= 0.01 rad, the goal within 2e-3 rad."""
+    """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3."""
     script, tasks, runs = fr3_runs()
     circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
     assert circle.metrics(3.0).rms_error <= 0.01

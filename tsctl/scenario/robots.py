@@ -129,7 +129,8 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
          "command_gain": float(robot.command_gain[i]),
          "command_limit": float(robot.command_limit[i]),
          "viscous": float(fr.viscous[i]), "coulomb_positive": float(fr.coulomb_positive[i]),
-         "coulomb_negative": float(fr.coulomb_negative[i]), "kind": kinds[i]}
+         "coulomb_negative": float(fr.coulomb_negative[i]), "kind": kinds[i],
+         "armature": float(robot.armature[i])}
         for i, name in enumerate(robot.joint_names)
     ]
     checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
@@ -188,6 +189,10 @@ def format_description(info: dict[str, Any]) -> str:
                      f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
                      f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
+    armature = [j.get("armature", 0.0) for j in info["joints"]]
+    if any(armature):  # only where given: no URDF holds one
+        lines.append("  armature: " + ", ".join(f"{j['name']} {a:.4g}" for j, a in
+                                                zip(info["joints"], armature, strict=True)))
     lines.append("")
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
