@@ -177,7 +177,7 @@ def test_changing_the_robot_drops_the_plant_model():
 
 
 def test_inspect_shows_the_armature(capsys):
-    """tsctl inspect lists the armature given, in the text and the JSON."""
+    """The armature given is in the text and the JSON of tsctl inspect."""
     code, out, err = run(capsys, "inspect", "ur5", "--armature", "elbow_joint=0.3")
     assert code == 0, err
     assert "armature: shoulder_pan_joint 0, shoulder_lift_joint 0, elbow_joint 0.3" in out

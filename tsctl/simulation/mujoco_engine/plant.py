@@ -102,6 +102,8 @@ class MujocoPlant(PlantEngine):
         self.velocity_bound = c[BOUND]  # a view: edits reach the kernels
         self._arrays = (self.data.qpos, self.data.qvel, self.data.qfrc_applied)  # views
         self._shape = (n,)
+        self._mj_step = (mujoco.mj_step, self.model, self.data)
+        self._substeps = range(self.substeps)
         self.info = dict(info or {})
         self.u_applied = np.zeros(n)
         self.reset(robot.q_initial, np.zeros(n))
@@ -143,7 +145,9 @@ class MujocoPlant(PlantEngine):
         qpos, qvel, qfrc = self._arrays
         if drive(u, self._constants, self._vadr, qfrc, u_applied) != STEP_OK:
             raise SimulationDiverged(self.t + self.dt, "the command is NaN")
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        step, model, data = self._mj_step
+        for _ in self._substeps:  # mj_step's own nstep argument costs more than the loop
+            step(model, data)
         state = read_state(qpos, qvel, self._qadr, self._vadr, self._constants, q_next, v_next)
         self.t += self.dt
         self.u_applied = u_applied
@@ -160,7 +164,7 @@ class MujocoPlant(PlantEngine):
         vadr = self._vadr
         m = self.model
         return {"engine": self.engine, **self.info,
-                "integrator": integrator_name(m),
+                "integrator": integrator_name(m), "gravity": [float(g) for g in m.opt.gravity],
                 "joints": dict(zip(self.robot.joint_names, self.joints, strict=True)),
                 "torque_limits": limits,
                 "armature": [float(x) for x in m.dof_armature[vadr]],

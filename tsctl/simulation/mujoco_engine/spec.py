@@ -21,7 +21,6 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -212,13 +211,3 @@ def _delete_dependents(spec: mujoco.MjSpec, names: set[str]) -> None:
     for items in (spec.keys, spec.sensors):
         for item in list(items):
             spec.delete(item)
-
-
-def joint_names(spec: mujoco.MjSpec) -> list[str]:
-    """The names of the spec's joints, in file order (unnamed joints as ``""``)."""
-    return [j.name for j in spec.joints]
-
-
-def resolve(path: str | os.PathLike[str]) -> Path:
-    """``path`` as an absolute path (links kept, so errors name the file as given)."""
-    return Path(os.path.abspath(Path(path).expanduser()))
