@@ -6,6 +6,7 @@ import pinocchio as pin
 import pytest
 
 import tsctl
+from tsctl.control.model import EstimatedModel
 from tsctl.exceptions import ConfigError, JointError, RobotNotFound, URDFError
 from tsctl.robot.presets import PRESETS
 
@@ -190,6 +191,10 @@ def test_armature_adds_diag_armature_to_the_mass_matrix(name):
         M0 = pin.crba(plain.model, plain.model.createData(), q)
         M1 = pin.crba(geared.model, geared.model.createData(), q)
         np.testing.assert_allclose(M1 - M0, np.diag(armature), rtol=0, atol=1e-14)
+        q_joint = plain.q_initial + 0.1  # the controllers' M̂, through their model access
+        M_hat = EstimatedModel(geared).mass_matrix(q_joint) - \
+            EstimatedModel(plain).mass_matrix(q_joint)
+        np.testing.assert_allclose(np.triu(M_hat), np.diag(armature), rtol=0, atol=1e-14)
 
 
 def test_armature_in_every_algorithm_tsctl_calls():
