@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Iterator
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -32,7 +31,7 @@ from .controller import (
     not_finite,
     path_into,
 )
-from .gains import TrackingGainRows, TrackingGains, _positive
+from .gains import TrackingGainRows, TrackingGains, _positive, barrier_rate, disturbance_gain
 from .kernels import BAD_MEASUREMENT
 
 END_TOLERANCE = 1e-9  # relative distance to s_f at which sigma is taken to have arrived
@@ -107,8 +106,14 @@ class LookaheadController(TrackingGainRows, CompiledController):
         holds, no step crosses and :math:`\rho = 1`; with an optimistic one, the set
         shrinks to where the limits suffice.
     velocity_limit:
-        Optional joint speed limits [rad/s] of the viable set, as
-        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the robot's).
+        Optional joint speed limits [rad/s], as
+        :func:`tsctl.robot.limits.resolve_velocity_limit` reads them (``True``: the
+        robot's): the viable set keeps the reference's speeds within them, and each
+        step keeps the arm's own measured speeds, tracking error included
+        (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`).
+    speed_rate:
+        λ [1/s] of that arm-speed barrier (default the control rate over
+        :data:`~tsctl.control.gains.SPEED_BARRIER_STEPS`).
     horizon:
         Finite path: path length of the receding horizon over which
         :meth:`model_updated` refreshes the set (at rest at its end), so that a refresh
@@ -134,8 +139,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
                  kp_sigma: float = 625.0, kv_sigma: float = 50.0, k_down: float = 10.0,
                  k_up: float = 0.1,
                  velocity_limit: bool | float | np.ndarray | None = None,
-                 horizon: float | None = None) -> None:
-        self._init_gains(gains, robot.dof)
+                 horizon: float | None = None, speed_rate: float | None = None) -> None:
+        self._init_gains(gains, robot, rate)
         super().__init__(robot, reference, rate)
         self._finite = reference.finite
         if self._finite and not self._s_end > reference.timing.s_start:
@@ -154,39 +159,49 @@ class LookaheadController(TrackingGainRows, CompiledController):
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
         self.horizon = horizon
-        self._law = np.array([_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma),
-                              self.dt, _positive("k_down", k_down), _positive("k_up", k_up)])
+        self.speed_rate = barrier_rate(self.rate, speed_rate)
+        limited = self.velocity_limit is not None
+        v_max = np.full(robot.dof, np.inf) if self.velocity_limit is None \
+            else self.velocity_limit
+        self._law = np.concatenate((
+            [_positive("kp_sigma", kp_sigma), _positive("kv_sigma", kv_sigma), self.dt,
+             _positive("k_down", k_down), _positive("k_up", k_up), 1.0 if limited else 0.0,
+             self.speed_rate, disturbance_gain(self.rate)], v_max))
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 
-    def model_updated(self, theta: np.ndarray, margin: float) -> None:
-        r"""Refresh the viable set for the new parameters ``theta`` and margin μ (adaptation).
+    def model_snapshot(self) -> float:
+        """:math:`\\sigma` now: where a receding horizon's refresh starts."""
+        return float(self.state[LK.SIGMA_STATE])
 
-        With a ``horizon``, only :math:`[\sigma, \sigma + h]` (receding horizon).
+    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
+        r"""The viable set for the new parameters ``theta`` and margin μ, not yet in use.
+
+        With a ``horizon``, only :math:`[\sigma, \sigma + h]` from the snapshot's
+        :math:`\sigma` (receding horizon). Computed into spare arrays
+        (:meth:`~tsctl.planning.ViableSet.prepare`): the steps keep the set in use until
+        :meth:`adopt_model`.
         """
-        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
-        self.viable.refresh(theta, margin, window)
-        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
+        sigma = self.model_snapshot() if snapshot is None else float(snapshot)
+        window = None if self.horizon is None else (sigma, self.horizon)
+        return self.viable.prepare(theta, margin, window), float(margin), \
+            np.array(theta, dtype=float)
+
+    def adopt_model(self, prepared: Any) -> None:
+        """Use the viable set of :meth:`prepare_model` from the next step on (a swap)."""
+        viable, margin, theta = prepared
+        self.viable.adopt(viable)
+        self.margin, self._theta = margin, theta
         self._refreshed = True
 
-    def model_update_parts(self, theta: np.ndarray, margin: float) -> Iterator[None]:
-        """:meth:`model_updated` in parts, one per control step.
-
-        The viable set's rows in slices, then its pass
-        (:meth:`~tsctl.planning.ViableSet.refresh_parts`).
-        """
-        window = None if self.horizon is None else (self.state[LK.SIGMA_STATE], self.horizon)
-        yield from self.viable.refresh_parts(theta, margin, window)
-        self.margin, self._theta = float(margin), np.array(theta, dtype=float)
-        self._refreshed = True
-
-    def reset(self) -> None:
+    def _reset_state(self) -> None:
         r"""Start at :math:`\sigma = s_0`, :math:`\dot\sigma = \dot s(0)`, :math:`c = 1`.
 
         A viable set refreshed by :meth:`model_updated` returns to the one of the model
         the controller was built with, so that a run does not depend on the one before.
         """
-        super().reset()
+        super()._reset_state()
+        self._reset_rows()
         if getattr(self, "_refreshed", False):
             theta, margin = self._initial
             self.viable.refresh(theta, margin)
@@ -234,10 +249,12 @@ class LookaheadController(TrackingGainRows, CompiledController):
 
         Called by :meth:`step_into` once :math:`\sigma` is within :math:`h/2` of the window's
         end, where the set is 0 (at rest): without it the reference would brake to rest
-        there whenever model updates stop. It costs one refresh of the window.
+        there whenever model updates stop. It costs one refresh of the window, in the
+        step (into new arrays, so that a model update preparing its set meanwhile is
+        not disturbed).
         """
         window = (self.state[LK.SIGMA_STATE], cast(float, self.horizon))
-        self.viable.refresh(self._theta, None, window)
+        self.viable.adopt(self.viable.prepare(self._theta, None, window, spare=False))
 
     def _hold(self, q: np.ndarray, v: np.ndarray, s: float, u: np.ndarray, q_ref: np.ndarray,
               v_ref: np.ndarray) -> None:

@@ -1,0 +1,617 @@
+r"""Compiled arithmetic of the identifier (numba, ``nogil``): no BLAS, no LAPACK.
+
+The identifier's small linear algebra (the information update, the Cholesky factor and
+its solves, the posterior's predictions, the physical mode's Gauss-Newton step, the
+filters and fits) runs here, in plain loops:
+
+- **No thread pools.** numpy's and scipy's calls go to OpenBLAS, which spreads even a
+  91 × 91 solve over every core and then waits for the slowest; on a shared machine
+  that wait is the tail of the control loop. These loops run on the calling thread.
+- **The same numbers on every machine.** OpenBLAS picks its kernels by CPU (Haswell,
+  SkylakeX, ...), and each rounds the last bits differently; an adaptive closed loop
+  turns such bits into another sequence of models. Plain loops in a fixed order, with
+  no fused multiply-add (numba's default, without ``fastmath``), give bit-identical
+  results on any x86-64 CPU (``tests/test_identification_kernels.py`` runs an adaptive
+  case under several OpenBLAS kernels and numpy dispatch levels and compares).
+- **Beside the control loop.** Every kernel releases the GIL (``nogil=True``), so the
+  model update runs on a worker thread in parallel with a real-time loop
+  (:mod:`tsctl.identification.updater`).
+
+Matrices are C-contiguous float64. A Cholesky factor ``L`` is lower triangular, with
+:math:`A = LL^T`; only the lower triangle of a symmetric matrix is read.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+BODY = 10  # dynamic parameters per body (Pinocchio's order)
+
+
+@njit(cache=True, nogil=True)
+def row_dot(X: np.ndarray, i: int, Y: np.ndarray, j: int, m: int) -> float:
+    """:math:`\\sum_{k<m} X_{ik}Y_{jk}`, in four interleaved partial sums (a fixed order).
+
+    Four independent chains of additions instead of one: the same bits on every CPU
+    (no reassociation by the compiler), about three times faster than one chain.
+    """
+    s0 = s1 = s2 = s3 = 0.0
+    k = 0
+    while k + 4 <= m:
+        s0 += X[i, k] * Y[j, k]
+        s1 += X[i, k + 1] * Y[j, k + 1]
+        s2 += X[i, k + 2] * Y[j, k + 2]
+        s3 += X[i, k + 3] * Y[j, k + 3]
+        k += 4
+    while k < m:
+        s0 += X[i, k] * Y[j, k]
+        k += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True, nogil=True)
+def cholesky(A: np.ndarray, L: np.ndarray) -> bool:
+    """Factor the symmetric ``A`` (its lower triangle) into ``L`` (lower); False if not PD.
+
+    The Cholesky-Banachiewicz order, row by row; ``L``'s upper triangle is zeroed.
+    """
+    p = A.shape[0]
+    for i in range(p):
+        for j in range(i + 1):
+            s = A[i, j] - row_dot(L, i, L, j, j)
+            if i == j:
+                if not s > 0.0:  # NaN too
+                    return False
+                L[i, i] = math.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+        for j in range(i + 1, p):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, nogil=True)
+def forward(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = :math:`L^{-1} b` (``out`` may be ``b``)."""
+    p = L.shape[0]
+    for i in range(p):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * out[k]
+        out[i] = s / L[i, i]
+
+
+@njit(cache=True, nogil=True)
+def backward(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = :math:`L^{-T} b` (``out`` may be ``b``)."""
+    p = L.shape[0]
+    for i in range(p - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, p):
+            s -= L[k, i] * out[k]
+        out[i] = s / L[i, i]
+
+
+@njit(cache=True, nogil=True)
+def cho_solve(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = :math:`(LL^T)^{-1} b`."""
+    forward(L, b, out)
+    backward(L, out, out)
+
+
+@njit(cache=True, nogil=True)
+def add_rows(info: np.ndarray, eta: np.ndarray, phi: np.ndarray, y: np.ndarray,
+             rows: np.ndarray, scale: np.ndarray, noise: np.ndarray, x0: np.ndarray,
+             forgetting: float, work: np.ndarray) -> int:
+    r"""Accumulate the rows ``rows`` (bool, n) of :math:`(\Phi, y)` into :math:`\Lambda_d, \eta`.
+
+    :math:`\tilde\Phi = \Phi\,\mathrm{diag}(s)/\sigma`, :math:`\tilde y = (y - \Phi x_0)/\sigma`;
+    :math:`\Lambda_d \leftarrow \rho\Lambda_d + \tilde\Phi^T\tilde\Phi` (lower triangle) and
+    :math:`\eta \leftarrow \rho\eta + \tilde\Phi^T\tilde y`, skipping the zero entries of
+    each row (a joint's torque does not depend on the bodies before it). ``work``: a (p,)
+    scratch. Returns the number of rows added (0: nothing changed, not even by ρ).
+    """
+    n, p = phi.shape
+    count = 0
+    for i in range(n):
+        if rows[i]:
+            count += 1
+    if count == 0:
+        return 0
+    if forgetting < 1.0:
+        for a in range(p):
+            eta[a] *= forgetting
+            for b in range(a + 1):
+                info[a, b] *= forgetting
+    index = np.empty(p, dtype=np.int64)
+    for i in range(n):
+        if not rows[i]:
+            continue
+        sigma = noise[i]
+        r = y[i]
+        nnz = 0
+        for a in range(p):
+            r -= phi[i, a] * x0[a]
+            v = phi[i, a] * scale[a] / sigma
+            work[a] = v
+            if v != 0.0:
+                index[nnz] = a
+                nnz += 1
+        r /= sigma
+        for u in range(nnz):
+            a = index[u]
+            wa = work[a]
+            eta[a] += wa * r
+            for w in range(u + 1):
+                b = index[w]
+                info[a, b] += wa * work[b]
+    return count
+
+
+@njit(cache=True, nogil=True)
+def posterior_mean(info: np.ndarray, eta: np.ndarray, L: np.ndarray, z: np.ndarray) -> bool:
+    r""":math:`\hat z = \Lambda^{-1}\eta`, :math:`\Lambda = I + \Lambda_d`; its factor in ``L``.
+
+    Returns False (``L``, ``z`` undefined) if :math:`\Lambda` is not positive definite.
+    """
+    p = info.shape[0]
+    for a in range(p):
+        info[a, a] += 1.0
+    ok = cholesky(info, L)
+    for a in range(p):
+        info[a, a] -= 1.0
+    if ok:
+        cho_solve(L, eta, z)
+    return ok
+
+
+@njit(cache=True, nogil=True)
+def prediction_std(L: np.ndarray, phi: np.ndarray, scale: np.ndarray, work: np.ndarray,
+                   out: np.ndarray) -> None:
+    r"""Posterior standard deviation of each row of :math:`\Phi x` (``out``, n) [N·m].
+
+    :math:`\sqrt{a\Lambda^{-1}a^T}` with :math:`a = \Phi_i\,\mathrm{diag}(s)`, i.e.
+    :math:`\|L^{-1}a^T\|` (``L`` the factor of :math:`\Lambda`); ``work`` a (p,) scratch.
+    """
+    n, p = phi.shape
+    for i in range(n):
+        for a in range(p):
+            work[a] = phi[i, a] * scale[a]
+        forward(L, work, work)
+        s = 0.0
+        for a in range(p):
+            s += work[a] * work[a]
+        out[i] = math.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def prior_std(phi: np.ndarray, scale: np.ndarray, out: np.ndarray) -> None:
+    r"""Prior standard deviation of each row of :math:`\Phi x`.
+
+    :math:`\|\Phi_i\,\mathrm{diag}(s)\|` per row.
+    """
+    n, p = phi.shape
+    for i in range(n):
+        s = 0.0
+        for a in range(p):
+            v = phi[i, a] * scale[a]
+            s += v * v
+        out[i] = math.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def window_rms(phi: np.ndarray, y: np.ndarray, rows: np.ndarray, x: np.ndarray,
+               noise: np.ndarray, residual: np.ndarray, noise_rms: np.ndarray) -> None:
+    r"""RMS per joint of :math:`y - \Phi x` and of the rows' noise, over the valid rows.
+
+    ``phi`` (W, n, p), ``y``, ``rows`` (bool), ``noise`` (W, n): the last W samples' rows;
+    a joint without a valid row gets 0.
+    """
+    count_w, n, p = phi.shape
+    for i in range(n):
+        r2 = 0.0
+        v2 = 0.0
+        count = 0
+        for k in range(count_w):
+            if not rows[k, i]:
+                continue
+            r = y[k, i]
+            for a in range(p):
+                r -= phi[k, i, a] * x[a]
+            r2 += r * r
+            v2 += noise[k, i] * noise[k, i]
+            count += 1
+        count = max(count, 1)
+        residual[i] = math.sqrt(r2 / count)
+        noise_rms[i] = math.sqrt(v2 / count)
+
+
+@njit(cache=True, nogil=True)
+def quadratic_form(lam: np.ndarray, d: np.ndarray, work: np.ndarray) -> float:
+    r""":math:`d^T\Lambda d` of the symmetric ``lam`` (lower triangle read); ``work`` (p,)."""
+    p = d.shape[0]
+    for a in range(p):
+        s = 0.0
+        for b in range(p):
+            s += (lam[a, b] if b <= a else lam[b, a]) * d[b]
+        work[a] = s
+    total = 0.0
+    for a in range(p):
+        total += d[a] * work[a]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def pseudo_inertia(theta: np.ndarray, J: np.ndarray) -> None:
+    r"""The pseudo-inertia :math:`J` (4×4) of one body's θ (10,), into ``J``.
+
+    :math:`J = [\Sigma, h; h^T, m]`, :math:`\Sigma = \tfrac12\mathrm{tr}(I)\mathbf 1 - I`
+    (:func:`tsctl.identification.consistency.pseudo_inertia`).
+    """
+    ixx, ixy, iyy, ixz, iyz, izz = theta[4], theta[5], theta[6], theta[7], theta[8], theta[9]
+    half = 0.5 * (ixx + iyy + izz)
+    J[0, 0], J[1, 1], J[2, 2] = half - ixx, half - iyy, half - izz
+    J[0, 1] = J[1, 0] = -ixy
+    J[0, 2] = J[2, 0] = -ixz
+    J[1, 2] = J[2, 1] = -iyz
+    for r in range(3):
+        J[r, 3] = J[3, r] = theta[1 + r]
+    J[3, 3] = theta[0]
+
+
+@njit(cache=True, nogil=True)
+def from_pseudo_inertia(J: np.ndarray, theta: np.ndarray) -> None:
+    """One body's θ (10,) of its pseudo-inertia ``J`` (inverse of :func:`pseudo_inertia`)."""
+    tr = J[0, 0] + J[1, 1] + J[2, 2]
+    theta[0] = J[3, 3]
+    for r in range(3):
+        theta[1 + r] = J[r, 3]
+    theta[4] = tr - J[0, 0]
+    theta[5] = -J[0, 1]
+    theta[6] = tr - J[1, 1]
+    theta[7] = -J[0, 2]
+    theta[8] = -J[1, 2]
+    theta[9] = tr - J[2, 2]
+
+
+@njit(cache=True, nogil=True)
+def is_physical(x: np.ndarray, eps: np.ndarray) -> bool:
+    r"""Whether every body of ``x`` has :math:`J_b - \varepsilon_b I \succ 0` (a Cholesky test)."""
+    J, L = np.empty((4, 4)), np.empty((4, 4))
+    for b in range(eps.shape[0]):
+        pseudo_inertia(x[BODY * b:BODY * b + BODY], J)
+        for r in range(4):
+            J[r, r] -= eps[b]
+        if not cholesky(J, L):
+            return False
+    return True
+
+@njit(cache=True, nogil=True)
+def friction_regressor(v: np.ndarray, out: np.ndarray) -> None:
+    r""":math:`Y_f(\dot q)` of :math:`F_v\dot q + f_c(\dot q)` into ``out`` (n, 3n), zeroed."""
+    n = v.shape[0]
+    for i in range(n):
+        for c in range(3 * n):
+            out[i, c] = 0.0
+        out[i, i] = v[i]
+        if v[i] >= 0.0:
+            out[i, n + i] = 1.0
+        else:
+            out[i, 2 * n + i] = -1.0
+
+
+@njit(cache=True, nogil=True)
+def filter_rows(P: np.ndarray, G: np.ndarray, P_last: np.ndarray, G_last: np.ndarray,
+                tau: np.ndarray, valid: np.ndarray, started: np.ndarray, a: float,
+                period: float, phi: np.ndarray, y: np.ndarray) -> None:
+    r"""One sample of the momentum filter (:class:`tsctl.identification.MomentumFilter`).
+
+    :math:`\Phi_j = (P_j - P_{j-1})/T + (G_{j-1} + G_j)/2`; a valid row that had
+    started is filtered, :math:`w \leftarrow a w + (1 - a)\Phi_j`, a valid row that had
+    not starts at :math:`\Phi_j`; ``started`` becomes ``valid``.
+    """
+    n, p = phi.shape
+    for i in range(n):
+        if not valid[i]:
+            started[i] = False
+            continue
+        if started[i]:
+            for c in range(p):
+                row = (P[i, c] - P_last[i, c]) / period + 0.5 * (G_last[i, c] + G[i, c])
+                phi[i, c] = a * phi[i, c] + (1.0 - a) * row
+            y[i] = a * y[i] + (1.0 - a) * tau[i]
+        else:
+            for c in range(p):
+                phi[i, c] = (P[i, c] - P_last[i, c]) / period + 0.5 * (G_last[i, c] + G[i, c])
+            y[i] = tau[i]
+        started[i] = True
+
+
+@njit(cache=True, nogil=True)
+def dot(a: np.ndarray, b: np.ndarray) -> float:
+    """:math:`a^T b` of two (m,) arrays, summed in order."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def convolve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The full discrete convolution of two (m,) and (k,) arrays (``numpy.convolve``)."""
+    out = np.zeros(a.shape[0] + b.shape[0] - 1)
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            out[i + j] += a[i] * b[j]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def weighted_rows(kernel: np.ndarray, ring: np.ndarray, first: int, out: np.ndarray) -> None:
+    r""":math:`\sum_j \kappa_j u_{first + j}` of the ring ``ring`` (size, n), into ``out``."""
+    size, n = ring.shape
+    for i in range(n):
+        out[i] = 0.0
+    for j in range(kernel.shape[0]):
+        row = (first + j) % size
+        w = kernel[j]
+        for i in range(n):
+            out[i] += w * ring[row, i]
+
+
+@njit(cache=True, nogil=True)
+def ring_window(ring: np.ndarray, first: int, width: int, out: np.ndarray) -> None:
+    """Rows ``first .. first + width - 1`` of the ring buffer ``ring``, oldest first."""
+    size = ring.shape[0]
+    for j in range(width):
+        row = (first + j) % size
+        for i in range(ring.shape[1]):
+            out[j, i] = ring[row, i]
+
+
+@njit(cache=True, nogil=True)
+def row_noise(M: np.ndarray, sigma_q: np.ndarray, gain: float, out: np.ndarray) -> None:
+    r""":math:`\|g\|\sqrt{\sum_j M_{ij}^2\hat\sigma_{q,j}^2}` per joint (M's upper triangle)."""
+    n = sigma_q.shape[0]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            m = M[i, j] if j >= i else M[j, i]
+            s += m * m * sigma_q[j] * sigma_q[j]
+        out[i] = gain * math.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def jacobi_eigh(A: np.ndarray, w: np.ndarray, V: np.ndarray) -> None:
+    """Eigenvalues ``w`` and eigenvectors (columns of ``V``) of a small symmetric ``A``.
+
+    Cyclic Jacobi rotations until the off-diagonal part is below 1e-15 of the norm.
+    """
+    m = A.shape[0]
+    B = A.copy()
+    for i in range(m):
+        for j in range(m):
+            V[i, j] = 1.0 if i == j else 0.0
+    norm = 0.0
+    for i in range(m):
+        for j in range(m):
+            norm += B[i, j] * B[i, j]
+    for _ in range(100):
+        off = 0.0
+        for i in range(m):
+            for j in range(i + 1, m):
+                off += B[i, j] * B[i, j]
+        if off <= 1e-30 * norm or off == 0.0:
+            break
+        for i in range(m):
+            for j in range(i + 1, m):
+                if B[i, j] == 0.0:
+                    continue
+                theta = (B[j, j] - B[i, i]) / (2.0 * B[i, j])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(m):  # B <- B R, then R^T B
+                    bki, bkj = B[k, i], B[k, j]
+                    B[k, i], B[k, j] = c * bki - s * bkj, s * bki + c * bkj
+                for k in range(m):
+                    bik, bjk = B[i, k], B[j, k]
+                    B[i, k], B[j, k] = c * bik - s * bjk, s * bik + c * bjk
+                for k in range(m):
+                    vki, vkj = V[k, i], V[k, j]
+                    V[k, i], V[k, j] = c * vki - s * vkj, s * vki + c * vkj
+    for i in range(m):
+        w[i] = B[i, i]
+
+
+@njit(cache=True, nogil=True)
+def _slack(z: np.ndarray, x0: np.ndarray, scale: np.ndarray, eps: np.ndarray, b: int,
+           S: np.ndarray, L: np.ndarray) -> bool:
+    r""":math:`S_b = J_b(x_0 + s z) - \varepsilon_b I` and its factor ``L``; False if not PD."""
+    theta = np.empty(BODY)
+    for k in range(BODY):
+        a = BODY * b + k
+        theta[k] = x0[a] + scale[a] * z[a]
+    pseudo_inertia(theta, S)
+    for r in range(4):
+        S[r, r] -= eps[b]
+    return cholesky(S, L)
+
+
+@njit(cache=True, nogil=True)
+def _barrier_value(z: np.ndarray, z_hat: np.ndarray, lam: np.ndarray, x0: np.ndarray,
+                   scale: np.ndarray, eps: np.ndarray, weight: float, work: np.ndarray
+                   ) -> float:
+    r""":math:`\tfrac12 d^T\Lambda d - t\sum_b \log\det S_b`, :math:`d = z - \hat z` (inf: out)."""
+    S, L = np.empty((4, 4)), np.empty((4, 4))
+    total = 0.0
+    for b in range(eps.shape[0]):
+        if not _slack(z, x0, scale, eps, b, S, L):
+            return math.inf
+        for r in range(4):
+            total -= 2.0 * weight * math.log(L[r, r])
+    d = z - z_hat
+    return total + 0.5 * quadratic_form(lam, d, work)
+
+
+@njit(cache=True, nogil=True)
+def _inverse4(L: np.ndarray, out: np.ndarray) -> None:
+    """:math:`(LL^T)^{-1}` of a 4×4 factor."""
+    e = np.empty(4)
+    for c in range(4):
+        for r in range(4):
+            e[r] = 1.0 if r == c else 0.0
+        cho_solve(L, e, e)
+        for r in range(4):
+            out[r, c] = e[r]
+
+
+@njit(cache=True, nogil=True)
+def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
+                      z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray, weight: float,
+                      H: np.ndarray, Lh: np.ndarray, g: np.ndarray, dz: np.ndarray) -> float:
+    r"""Newton's step ``dz`` of the barrier objective at ``z``; returns its decrement :math:`\lambda^2`.
+
+    Gradient :math:`\Lambda(z - \hat z) - t\,s_a\,\mathrm{tr}(S_b^{-1}E_a)` and Hessian
+    :math:`\Lambda + t\,s_a s_c\,\mathrm{tr}(S_b^{-1}E_aS_b^{-1}E_c)` within each body b;
+    :math:`\lambda^2 = -g^T dz`; NaN if the Hessian is not positive definite.
+    """
+    size = z.shape[0]
+    S, L, Si = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    SiE = np.empty((BODY, 4, 4))
+    for a in range(size):  # H = Λ (lower triangle), g = Λ(z − ẑ)
+        s = 0.0
+        for c in range(size):
+            s += (lam[a, c] if c <= a else lam[c, a]) * (z[c] - z_hat[c])
+        g[a] = s
+        for c in range(a + 1):
+            H[a, c] = lam[a, c]
+    for b in range(eps.shape[0]):  # the barrier's gradient and Hessian, body by body
+        _slack(z, x0, scale, eps, b, S, L)
+        _inverse4(L, Si)
+        for m in range(BODY):  # S⁻¹ E_m
+            for r in range(4):
+                for c in range(4):
+                    acc = 0.0
+                    for q in range(4):
+                        acc += Si[r, q] * basis[m, q, c]
+                    SiE[m, r, c] = acc
+        for m in range(BODY):
+            a = BODY * b + m
+            tr = 0.0
+            for r in range(4):
+                tr += SiE[m, r, r]
+            g[a] -= weight * scale[a] * tr
+            for j in range(m + 1):
+                tr2 = 0.0  # tr(S⁻¹E_m S⁻¹E_j)
+                for r in range(4):
+                    for c in range(4):
+                        tr2 += SiE[m, r, c] * SiE[j, c, r]
+                H[a, BODY * b + j] += weight * scale[a] * scale[BODY * b + j] * tr2
+    if not cholesky(H, Lh):
+        return math.nan
+    for a in range(size):
+        dz[a] = -g[a]
+    cho_solve(Lh, dz, dz)
+    decrement = 0.0
+    for a in range(size):
+        decrement -= g[a] * dz[a]
+    return decrement
+
+
+CENTRED = 1e-3  # a stage of the barrier method ends at λ² ≤ CENTRED · t (the last: 1e-6 t)
+STAGE = 10.0  # the barrier weight falls by this factor from one stage to the next
+
+
+@njit(cache=True, nogil=True)
+def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
+                  z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray, weight: float,
+                  steps: int, state: np.ndarray) -> int:
+    r"""The posterior's mode among physical parameters, by a log-barrier interior point method.
+
+    :math:`\min_z \tfrac12 (z - \hat z)^T\Lambda(z - \hat z) - t\sum_b \log\det
+    (J_b(x_0 + s z) - \varepsilon_b I)` (:mod:`.constrained`), convex since :math:`J_b` is
+    linear in z: damped Newton steps from ``z`` (strictly physical; updated in place),
+    each stage centred (:data:`CENTRED`) before the weight falls by :data:`STAGE`, down to
+    ``weight``. ``state[0]`` is the weight reached, kept across calls: a call starts at
+    the last weight, raised to :math:`\lambda^2/(4 n_b)` when the new :math:`\hat z`
+    leaves ``z`` far from centred (re-centring). At most ``steps`` Newton steps per call;
+    the next call goes on from there. ``basis`` (10, 4, 4): the pseudo-inertia of each unit
+    parameter. Returns the steps taken (0: ``z`` was the optimum).
+    """
+    size = z.shape[0]
+    H, Lh = np.zeros((size, size)), np.zeros((size, size))
+    g, dz, trial, work = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    t = max(state[0], weight)
+    dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    constraints = 4.0 * eps.shape[0]
+    if dec > 1e3 * CENTRED * t:  # far from the centre of this stage: a larger weight
+        t = min(max(t, dec / constraints), state[1])
+        dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    value = _barrier_value(z, z_hat, lam, x0, scale, eps, t, work)
+    taken = 0
+    while taken < steps:
+        if not dec >= 0.0:  # NaN: the Hessian failed
+            break
+        final = t <= weight
+        if dec <= (1e-6 if final else CENTRED) * t:
+            if final:
+                break
+            t = max(t / STAGE, weight)
+            dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+            value = _barrier_value(z, z_hat, lam, x0, scale, eps, t, work)
+            continue
+        step = 1.0
+        accepted = False
+        for _ in range(60):  # backtracking: stay physical, decrease the objective
+            for a in range(size):
+                trial[a] = z[a] + step * dz[a]
+            new = _barrier_value(trial, z_hat, lam, x0, scale, eps, t, work)
+            if new <= value - 0.25 * step * dec:
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
+            break
+        z[:] = trial
+        value = new
+        taken += 1
+        dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, t, H, Lh, g, dz)
+    state[0] = t
+    return taken
+
+
+@njit(cache=True, nogil=True)
+def stick_test(velocities: np.ndarray, centre_row: int, stick_velocity: float,
+               last_min: np.ndarray, last_sign: np.ndarray, valid: np.ndarray) -> None:
+    """Rows whose Coulomb term is known (:meth:`tsctl.identification.Identifier._sample`).
+
+    One sign, faster than ``stick_velocity``, over the interval's two windows; updates
+    ``last_min`` and ``last_sign`` (the window's minimum of sign·q̇ and its sign).
+    """
+    rows, n = velocities.shape
+    for i in range(n):
+        sign = 1.0 if velocities[centre_row, i] >= 0.0 else -1.0
+        low = math.inf
+        for r in range(rows):
+            low = min(low, velocities[r, i] * sign)
+        valid[i] = min(low, last_min[i]) > stick_velocity and sign == last_sign[i]
+        last_min[i], last_sign[i] = low, sign
+
+
+@njit(cache=True, nogil=True)
+def momentum_terms(y0: np.ndarray, y_plus: np.ndarray, y_minus: np.ndarray, y: np.ndarray,
+                   eps: float, p: int, P: np.ndarray, G: np.ndarray) -> None:
+    r"""Rows P = [Y_p, 0] and G = [Y_h, ·] of the momentum form (:mod:`.regressor`).
+
+    :math:`Y_p` = ``y0``, :math:`Y_h = Y - (Y_p(q + \epsilon\dot q) - Y_p(q -
+    \epsilon\dot q))/(2\epsilon)`; only the first ``p`` columns are written.
+    """
+    n = y0.shape[0]
+    for i in range(n):
+        for c in range(p):
+            P[i, c] = y0[i, c]
+            G[i, c] = y[i, c] - (y_plus[i, c] - y_minus[i, c]) / (2.0 * eps)
