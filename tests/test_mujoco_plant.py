@@ -9,7 +9,7 @@ pytest.importorskip("mujoco")
 from scenarios import circle_for, robot  # noqa: E402
 
 from tsctl import simulate  # noqa: E402
-from tsctl.control import TimeScalingController  # noqa: E402
+from tsctl.control import TimeScalingController, TrackingGains  # noqa: E402
 from tsctl.exceptions import ConfigError, ControllerDiverged, SimulationDiverged  # noqa: E402
 from tsctl.model_error import ModelError, estimated, make_plant_engine  # noqa: E402
 from tsctl.simulation import Simulator  # noqa: E402
@@ -166,12 +166,14 @@ def test_coulomb_compensation_switches_on_the_creep():
     """With the estimate's Coulomb compensation the engines part after the first stick.
 
     f̂_c(q̇) flips with the sign of the creep of a joint MuJoCo's soft frictionloss holds,
-    where Pinocchio keeps q̇ = 0: the gap is above 1e-2 rad at every step size.
+    where Pinocchio keeps q̇ = 0: with the paper's gains the gap is above 1e-2 rad at
+    every step size.
     """
     r = robot("citedi_2dof")
+    paper = TrackingGains(70.0, 3.5)  # (41)-(42)
     for sub in SUBSTEPS:
-        runs = [simulate(TimeScalingController(r, circle_for(r, (0, 1), speed=3.0)), engine,
-                         duration=1.5).q for engine in engines(r, sub)]
+        runs = [simulate(TimeScalingController(r, circle_for(r, (0, 1), speed=3.0), paper),
+                         engine, duration=1.5).q for engine in engines(r, sub)]
         assert np.abs(runs[0] - runs[1]).max() > 1e-2, sub
 
 
