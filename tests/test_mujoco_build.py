@@ -190,9 +190,9 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:joint .* left its range")
 @pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 7): the estimate "
-                   "has no armature, the identifier no armature column, and the default gains "
-                   "(Kp 70, Kv 3.5) leave the MJCF's 1.1 N·m frictionloss a ~1e-2 rad error: "
-                   "circle RMS 0.156 rad, goal error 5.3e-2 rad")
+                   "has no armature and the identifier no armature column, and MuJoCo's soft "
+                   "frictionloss creeps under the Coulomb compensation at rest: circle RMS "
+                   "0.0152 rad, goal error 5.5e-3 rad")
 def test_fr3_mjcf_plant_meets_the_tracking_targets():
     """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3."""
     script, tasks, runs = fr3_runs()
