@@ -136,6 +136,16 @@ def test_closed_loop_agrees_to_first_order_before_the_first_crossing(name, joint
     assert_first_order(name, [ratios(runs)])
 
 
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_frictionless_engines_agree_to_round_off(name):
+    """Without friction MuJoCo's Euler (damping explicit) is tsctl's update, to round-off."""
+    r = robot(name)
+    for sub in (1, 3):
+        pin_engine, mj_engine = engines(r, sub)
+        gap = np.abs(open_loop(pin_engine, r, 0, 0.2) - open_loop(mj_engine, r, 0, 0.2)).max()
+        assert gap < 1e-12, (name, sub, gap)
+
+
 def test_frictionloss_creep_at_rest_shrinks_with_the_step():
     """A joint held by static friction creeps in MuJoCo (a soft constraint), at a speed ∝ h.
 
