@@ -189,7 +189,7 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
 
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:joint .* left its range")
-@pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 7): the estimate "
+@pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 8): the estimate "
                    "has no armature and the identifier no armature column, and MuJoCo's soft "
                    "frictionloss creeps under the Coulomb compensation at rest: circle RMS "
                    "0.0152 rad, goal error 5.5e-3 rad")
