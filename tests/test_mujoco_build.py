@@ -192,7 +192,7 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
 @pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 8): the estimate "
                    "has no armature and the identifier no armature column, and MuJoCo's soft "
                    "frictionloss creeps under the Coulomb compensation at rest: circle RMS "
-                   "0.0152 rad, goal error 5.5e-3 rad")
+                   "0.0220 rad, goal error 1.2e-2 rad")
 def test_fr3_mjcf_plant_meets_the_tracking_targets():
     """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3."""
     script, tasks, runs = fr3_runs()
