@@ -68,6 +68,13 @@ class Robot:
     locked_joints:
         The joints of the source model that are not controlled, with the value [rad or
         m] each is locked at (``pinocchio.buildReducedModel``), in model order.
+    torque_rate_limit:
+        :math:`|\\dot\\tau_i|^{max}` [N·m/s] per joint, ``inf`` where a joint has none;
+        ``None`` if no joint has one. From the sidecar key ``torque_rate_limit`` or
+        ``load_robot(torque_rate_limits=...)`` (a Franka arm refuses a command whose
+        torque changes faster than 1000 N·m/s). The hardware loop
+        (:mod:`tsctl.hardware`) clips every step's change to it; see
+        :attr:`command_rate_limit` for the command's.
 
     The armature (rotor inertia reflected through the gearbox) of each joint lives in
     the Pinocchio model, ``model.armature`` (:attr:`armature`): CRBA, RNEA, ABA and
@@ -90,9 +97,18 @@ class Robot:
     spec: str = ""
     encoder_counts: tuple[float, ...] | None = None
     locked_joints: tuple[tuple[str, float], ...] = ()
+    torque_rate_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = self.model.nv
+        if self.torque_rate_limit is not None:
+            rate = np.array(self.torque_rate_limit, dtype=float).reshape(-1)
+            if rate.size != n or not np.all(rate > 0):  # NaN fails too
+                raise ConfigError(f"torque_rate_limit needs {n} values > 0 (inf: none on that "
+                                  f"joint), got {rate.tolist()}")
+            rate.setflags(write=False)
+            object.__setattr__(self, "torque_rate_limit",
+                               rate if np.any(np.isfinite(rate)) else None)
         for name in ("command_gain", "command_limit", "q_initial"):
             value = np.array(getattr(self, name), dtype=float).reshape(-1)
             if value.size != n:
@@ -134,6 +150,13 @@ class Robot:
     def armature(self) -> np.ndarray:
         """Armature per joint [kg·m² or kg], ``model.armature``: :math:`M + \\mathrm{diag}(a)`."""
         return np.array(self.model.armature, dtype=float)
+
+    @property
+    def command_rate_limit(self) -> np.ndarray | None:
+        """:math:`|\\dot u_i|^{max} = |\\dot\\tau_i|^{max} / K_i` [command unit/s], or ``None``."""
+        if self.torque_rate_limit is None:
+            return None
+        return self.torque_rate_limit / self.command_gain
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:

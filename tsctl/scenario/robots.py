@@ -148,6 +148,8 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
             "dof": robot.dof, "command_unit": robot.command_unit,
             "tool_frame": robot.tool_frame, "q_initial": [float(x) for x in robot.q_initial],
             "joints": table, "assumption_3_margin": margins, "rate": float(rate),
+            "torque_rate_limit": None if robot.torque_rate_limit is None else
+            [_num(x) for x in robot.torque_rate_limit],
             "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
             "default_circle": _circle(robot)}
 
@@ -205,6 +207,11 @@ def format_description(info: dict[str, Any]) -> str:
     lines += ["", f"  Kp, Kv: the default gains at {info.get('rate', 1000.0):g} Hz "
               "(TrackingGains.for_robot: bandwidth sqrt(7 headroom / M_ii(q0)),",
               "  critically damped; docs/method.md, \"Default gains\")", ""]
+    torque_rate = info.get("torque_rate_limit")
+    if torque_rate is not None:
+        shown = sorted({x for x in torque_rate if x is not None})
+        lines += [f"  torque-rate limit: {', '.join(f'{x:g}' for x in shown)} {effort}/s"
+                  + (" (some joints: none)" if None in torque_rate else ""), ""]
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
         worst = int(np.argmin(margin))
