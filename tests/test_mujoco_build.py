@@ -199,3 +199,15 @@ def test_fr3_mjcf_plant_meets_the_tracking_targets():
     circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
     assert circle.metrics(3.0).rms_error <= 0.01
     assert np.abs(move.q[-1] - np.asarray(tasks["move"].path.goal)).max() <= 2e-3
+
+
+def test_fr3_mjcf_against_the_fr3_preset_by_prefix():
+    """The fr3 preset's joint1..7 find the MJCF's fr3_joint1..7 under the prefix 'fr3_'."""
+    _, xml = fr3_files()
+    est = load_robot("fr3")
+    plant = mjcf_plant(xml, est)
+    info = plant.describe()
+    assert info["joints"] == {f"joint{i}": f"fr3_joint{i}" for i in range(1, 8)}
+    M, _ = dynamics(plant, est.q_initial, np.zeros(7))
+    Mp, _ = pinocchio_dynamics(est, est.q_initial, np.zeros(7))
+    assert np.abs(M - np.diag(info["armature"]) - Mp).max() / np.abs(Mp).max() < 0.02
