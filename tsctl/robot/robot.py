@@ -65,6 +65,9 @@ class Robot:
         Encoder counts per revolution (quadrature included; per metre for a prismatic
         joint) per joint, 0 where unknown; ``None`` if none is known. From the sidecar
         key ``encoder_counts``; read by :func:`tsctl.simulation.sensing.sensing_preset`.
+    locked_joints:
+        The joints of the source model that are not controlled, with the value [rad or
+        m] each is locked at (``pinocchio.buildReducedModel``), in model order.
     torque_rate_limit:
         :math:`|\\dot\\tau_i|^{max}` [N·m/s] per joint, ``inf`` where a joint has none;
         ``None`` if no joint has one. From the sidecar key ``torque_rate_limit`` or
@@ -72,6 +75,10 @@ class Robot:
         torque changes faster than 1000 N·m/s). The hardware loop
         (:mod:`tsctl.hardware`) clips every step's change to it; see
         :attr:`command_rate_limit` for the command's.
+
+    The armature (rotor inertia reflected through the gearbox) of each joint lives in
+    the Pinocchio model, ``model.armature`` (:attr:`armature`): CRBA, RNEA, ABA and
+    ``computeMinverse`` add it to :math:`M`'s diagonal.
     """
 
     name: str
@@ -89,6 +96,7 @@ class Robot:
     visual_error: str | None = None
     spec: str = ""
     encoder_counts: tuple[float, ...] | None = None
+    locked_joints: tuple[tuple[str, float], ...] = ()
     torque_rate_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
@@ -116,6 +124,12 @@ class Robot:
                 raise JointError(joint, f"{name} of joint '{joint}' must be > 0")
         if self.friction.dof != n:
             raise ConfigError(f"friction has {self.friction.dof} joints, the model {n}")
+        armature = np.asarray(self.model.armature, dtype=float)
+        bad = np.flatnonzero(~(np.isfinite(armature) & (armature >= 0)))
+        if bad.size:
+            joint = self.joint_names[bad[0]]
+            raise JointError(joint, f"armature of joint '{joint}' must be a finite number "
+                             f">= 0, got {armature[bad[0]]!r}")
         kinds = [self.model.joints[i].shortname().removeprefix("JointModel")
                  for i in range(1, self.model.njoints)]
         object.__setattr__(self, "_continuous", any(k in CONTINUOUS_JOINTS for k in kinds))
@@ -131,6 +145,11 @@ class Robot:
     def torque_limit(self) -> np.ndarray:
         """:math:`\\tau^{max} = K u^{max}` (2) [N·m]."""
         return self.command_gain * self.command_limit
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Armature per joint [kg·m² or kg], ``model.armature``: :math:`M + \\mathrm{diag}(a)`."""
+        return np.array(self.model.armature, dtype=float)
 
     @property
     def command_rate_limit(self) -> np.ndarray | None:

@@ -132,7 +132,8 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
          "command_gain": float(robot.command_gain[i]),
          "command_limit": float(robot.command_limit[i]),
          "viscous": float(fr.viscous[i]), "coulomb_positive": float(fr.coulomb_positive[i]),
-         "coulomb_negative": float(fr.coulomb_negative[i]), "kind": kinds[i]}
+         "coulomb_negative": float(fr.coulomb_negative[i]), "kind": kinds[i],
+         "armature": float(robot.armature[i])}
         for i, name in enumerate(robot.joint_names)
     ]
     checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
@@ -199,6 +200,10 @@ def format_description(info: dict[str, Any]) -> str:
                      f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g} "
                      f"{j['kp']:>8.0f} {j['kv']:>6.1f}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
+    armature = [j.get("armature", 0.0) for j in info["joints"]]
+    if any(armature):  # only where given: no URDF holds one
+        lines.append("  armature: " + ", ".join(f"{j['name']} {a:.4g}" for j, a in
+                                                zip(info["joints"], armature, strict=True)))
     lines += ["", f"  Kp, Kv: the default gains at {info.get('rate', 1000.0):g} Hz "
               "(TrackingGains.for_robot: bandwidth sqrt(7 headroom / M_ii(q0)),",
               "  critically damped; docs/method.md, \"Default gains\")", ""]
