@@ -490,3 +490,63 @@ def test_example_scenarios_load_and_resolve(file: Path) -> None:
 def test_docs_paper_scenario_is_the_main_job() -> None:
     """docs/scenarios/paper.toml describes exactly Scenario.paper()."""
     assert load_scenario(EXAMPLES[0].with_name("paper.toml")) == Scenario.paper()
+
+
+def test_a_run_folder_says_what_it_is(tmp_path: Path) -> None:
+    """OUT/tsctl-folder.json marks a results folder of tsctl run (kind, scenario name)."""
+    run_scenario(short(Scenario.paper()), tmp_path / "a", figures=False)
+    marker = json.loads((tmp_path / "a" / "tsctl-folder.json").read_text())
+    assert marker["kind"] == "run" and marker["name"] == "paper"
+    assert marker["tsctl"] == tsctl.__version__
+
+
+def test_force_never_replaces_a_sweep_folder(tmp_path: Path) -> None:
+    """A folder whose marker says sweep (or a table of tsctl sweep) is not replaced by force."""
+    for marker in ('{"kind": "sweep", "name": "s"}', None):
+        out = tmp_path / "sweep"
+        out.mkdir()
+        (out / "runs.csv").write_text("run,run_id,point,sample,controller\n")
+        (out / "summary.json").write_text(json.dumps(
+            {"tsctl": tsctl.__version__, "scenario": "paper", "controllers": {},
+             "table": "runs.csv", "runs": 0}))
+        if marker is not None:
+            (out / "tsctl-folder.json").write_text(marker)
+        assert not results_folder(out)
+        with pytest.raises(ConfigError, match="is a sweep folder"):
+            run_scenario(short(Scenario.paper()), out, force=True, figures=False)
+        assert (out / "runs.csv").is_file()
+        for path in out.iterdir():
+            path.unlink()
+        out.rmdir()
+
+
+def test_two_runs_never_share_a_results_folder(tmp_path: Path) -> None:
+    """While one `tsctl run` writes OUT, a second run into OUT is refused at once."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "tsctl", "run", "--duration", "300",
+                                "--no-figures", "--out", str(out)], stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob(".out.partial-*")) and time.monotonic() < deadline:
+            assert process.poll() is None, process.stderr.read() if process.stderr else ""
+            time.sleep(0.05)
+        start = time.monotonic()
+        with pytest.raises(ConfigError, match="being written by another tsctl process"):
+            run_scenario(short(Scenario.paper(), 0.2), out, force=True, figures=False)
+        assert time.monotonic() - start < 10.0  # refused before it runs, not after
+        assert not out.exists()
+    finally:
+        process.kill()
+        process.wait(timeout=60)
+
+
+def test_a_stale_run_lock_is_taken_over(tmp_path: Path) -> None:
+    """A lock file left by a killed run (no process holds it) does not block OUT."""
+    (tmp_path / ".out.lock").write_text("pid 999999999 on this host\n")
+    run_scenario(short(Scenario.paper()), tmp_path / "out", figures=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

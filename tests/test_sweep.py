@@ -291,3 +291,164 @@ def test_figures_from_a_table(tmp_path, axes):
     names = {p.name for p in paths}
     assert "success_map.png" in names and "metrics_vs_gains_kp.png" in names
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+# ---- the sweep folder: what it is, who owns it, who writes it -------------------------
+
+TINY = """
+name = "tiny"
+[set]
+"run.duration" = 0.05
+"run.metrics_window" = 0.0
+controller = "classical"
+[axes]
+"gains.kp" = [60.0, 70.0]
+"""
+"""Two 50-ms runs of the classical controller: a whole sweep folder in a few seconds."""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A finished sweep folder of TINY, written with --save-runs (copy it before changing)."""
+    folder = tmp_path_factory.mktemp("tiny")
+    sweep = write(folder, TINY)
+    run_sweep(sweep, folder / "out", workers=1, save_runs=True, figures=False)
+    return sweep, folder / "out"
+
+
+def copy_of(tiny, tmp_path: Path) -> tuple[Path, Path]:
+    """The tiny sweep file and a copy of its finished folder, in ``tmp_path``."""
+    import shutil
+
+    sweep, out = tiny
+    shutil.copytree(out, tmp_path / "out")
+    return write(tmp_path, sweep.read_text()), tmp_path / "out"
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file below ``folder`` and its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_a_sweep_folder_says_what_it_is_and_which_sweep_owns_it(tiny):
+    """OUT/tsctl-folder.json names the kind, the sweep, its runs and its [success]."""
+    import json
+
+    marker = json.loads((tiny[1] / "tsctl-folder.json").read_text())
+    assert marker["kind"] == "sweep" and marker["name"] == "tiny" and marker["runs"] == 2
+    assert marker["success"] == {"startup": 1.0, "rms": 0.05} and len(marker["identity"]) >= 12
+
+
+def test_run_force_never_deletes_a_sweep_folder(tiny, tmp_path, capsys):
+    """`tsctl run --out SWEEP --force` is a usage error that names the folder's kind."""
+    _, out = copy_of(tiny, tmp_path)
+    before = snapshot(out)
+    code = main(["run", "--duration", "0.05", "--no-figures", "--out", str(out), "--force"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "sweep folder" in err and len(err.splitlines()) == 1, err
+    assert snapshot(out) == before
+
+
+def test_sweep_never_writes_into_a_run_folder(tmp_path, capsys):
+    """`tsctl sweep --out RUN_DIR` (a results folder of tsctl run) is refused; nothing changes."""
+    run_dir = tmp_path / "run"
+    assert main(["run", "--duration", "0.05", "--no-figures", "--out", str(run_dir),
+                 "-q"]) == 0
+    before = snapshot(run_dir)
+    for extra in ([], ["--resume"]):
+        code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(run_dir),
+                     "--no-figures", *extra])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and "results folder of tsctl run" in err, err
+        assert len(err.splitlines()) == 1
+    assert snapshot(run_dir) == before
+
+
+def test_sweep_never_writes_into_a_foreign_folder(tmp_path, capsys):
+    """A non-empty folder tsctl did not write is not a sweep folder: refused, kept."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(mine), "--no-figures"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "not a sweep folder" in err and len(err.splitlines()) == 1, err
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_resume_refuses_a_changed_success_criterion(tiny, tmp_path):
+    """--resume with another [success] would mix two criteria in one table: refused."""
+    sweep, out = copy_of(tiny, tmp_path)
+    sweep.write_text(TINY + "[success]\nrms = 0.2\n")
+    before = snapshot(out)
+    with pytest.raises(ConfigError, match=r"\[success\]") as caught:
+        run_sweep(sweep, out, resume=True, workers=1, figures=False)
+    assert "\n" not in str(caught.value) and snapshot(out) == before
+
+
+def test_resume_refuses_a_sweep_whose_runs_changed(tiny, tmp_path):
+    """--resume after an axis gained a value (run indices shift): refused, not mixed."""
+    sweep, out = copy_of(tiny, tmp_path)
+    sweep.write_text(TINY.replace("[60.0, 70.0]", "[50.0, 60.0, 70.0]"))
+    with pytest.raises(ConfigError, match="another sweep"):
+        run_sweep(sweep, out, resume=True, workers=1, figures=False)
+
+
+def test_resume_reruns_the_runs_whose_npz_a_kill_left_without_a_row(tiny, tmp_path):
+    """Killed after a run's .npz was written but before its row: --resume reruns it, ok."""
+    sweep, out = copy_of(tiny, tmp_path)
+    table = out / "runs.csv"
+    lines = table.read_text().splitlines(keepends=True)
+    table.write_text("".join(lines[:-1]))  # the last run's row never made it to disk
+    lost = read_rows(tiny[1] / "runs.csv")[-1]
+    assert (out / "runs" / f"{lost['run_id']}.npz").is_file()
+    summary = run_sweep(sweep, out, resume=True, workers=1, save_runs=True, figures=False)
+    rows = read_rows(table)
+    assert summary["ran"] == 1 and [r["status"] for r in rows] == ["ok", "ok"], rows
+    assert rows[-1]["run_id"] == lost["run_id"] and rows[-1]["npz"] == lost["npz"]
+
+
+def test_resume_refuses_a_foreign_csv_as_its_table(tmp_path, capsys):
+    """A runs.csv that tsctl did not write: one usage-error line, no 'bug in tsctl'."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "runs.csv").write_text("a,b\n1,2\n")
+    code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(out), "--resume",
+                 "--no-figures"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "runs.csv" in err and "bug" not in err, err
+    assert len(err.splitlines()) == 1
+    assert (out / "runs.csv").read_text() == "a,b\n1,2\n"
+
+
+@pytest.mark.slow
+def test_two_writers_never_share_a_sweep_folder(tmp_path):
+    """While a sweep writes OUT, a second sweep (even --resume) and a run into OUT are refused."""
+    sweep = write(tmp_path, TINY.replace("0.05", "4.0"))
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "tsctl", "sweep", str(sweep), "--out",
+                                str(out), "--workers", "1", "--no-figures", "--quiet"],
+                               start_new_session=True, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + BOUND
+        while not (out / "runs.csv").exists() and time.monotonic() < deadline:
+            assert process.poll() is None, process.stderr.read() if process.stderr else ""
+            time.sleep(0.05)
+        with pytest.raises(ConfigError, match="being written by another tsctl process"):
+            run_sweep(sweep, out, resume=True, workers=1, figures=False)
+        with pytest.raises(ConfigError, match="being written by another tsctl process"):
+            run_sweep(sweep, out, workers=1, figures=False)
+        assert process.wait(timeout=BOUND) == 0
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    rows = read_rows(out / "runs.csv")
+    assert [int(r["run"]) for r in rows] == [0, 1]  # each run once
+
+
+def test_a_stale_lock_of_a_dead_writer_is_taken_over(tmp_path):
+    """A lock file left by a killed writer (its process gone) does not block the folder."""
+    sweep, out = write(tmp_path, TINY), tmp_path / "out"
+    (tmp_path / ".out.lock").write_text("pid 999999999 on this host\n")
+    summary = run_sweep(sweep, out, workers=1, figures=False)
+    assert summary["runs"] == 2 and not (tmp_path / ".out.lock").exists()
