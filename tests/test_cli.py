@@ -76,7 +76,8 @@ def test_main_job_writes_the_paper_folder(tmp_path: Path, capsys: Cap) -> None:
     assert code == 0, err
     names = sorted(p.name for p in out.iterdir())
     assert names == ["classical.metrics.json", "classical.npz", "figures", "scenario.toml",
-                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz"]
+                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz",
+                     "tsctl-folder.json"]
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
         "commands.png", "errors.png", "joint_space.png", "phase_plane.png", "scaling.png"]
     summary = json.loads((out / "summary.json").read_text())

@@ -257,7 +257,8 @@ def test_run_writes_a_folder_whose_scenario_reproduces_the_run(tmp_path: Path) -
     first = run_scenario(scenario, tmp_path / "a", figures=False)
     files = sorted(p.name for p in (tmp_path / "a").iterdir())
     assert files == ["classical.metrics.json", "classical.npz", "scenario.toml",
-                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz"]
+                     "summary.json", "time-scaling.metrics.json", "time-scaling.npz",
+                     "tsctl-folder.json"]
     again = run_scenario(load_scenario(tmp_path / "a" / "scenario.toml"), None)
     for name, res in first.items():
         np.testing.assert_array_equal(res.u, again[name].u, err_msg=name)
@@ -296,9 +297,11 @@ def test_force_never_replaces_a_folder_tsctl_did_not_write(tmp_path: Path) -> No
 
 
 def test_results_folder_recognises_what_tsctl_writes(tmp_path: Path) -> None:
-    """A folder with tsctl's summary.json, or its scenario.toml beside *.npz, is replaceable."""
+    """A run's marker, or (an earlier tsctl) its summary.json, or scenario.toml beside *.npz."""
     run_scenario(short(Scenario.paper()), tmp_path / "a", figures=False)
     assert results_folder(tmp_path / "a")
+    (tmp_path / "a" / "tsctl-folder.json").unlink()
+    assert results_folder(tmp_path / "a")  # tsctl's summary.json of a run
     (tmp_path / "a" / "summary.json").unlink()
     assert results_folder(tmp_path / "a")  # scenario.toml with tsctl's header, and *.npz
     for npz in (tmp_path / "a").glob("*.npz"):

@@ -40,7 +40,7 @@ from ..simulation.sensing import Sensing, sensing_preset
 from .build import build_reference
 from .controllers import make_controller
 from .defaults import resolve
-from .folder import check_target, publish, staging_folder
+from .folder import check_target, folder_lock, publish, staging_folder, write_marker
 from .spec import Scenario
 from .summary import summary
 from .toml import per_joint_arg
@@ -76,8 +76,17 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     ``failed`` with the reason. If every controller fails, the first error is raised.
     """
     out = Path(out_dir).expanduser() if out_dir is not None else None
-    if out is not None:
+    if out is None:
+        return _run(scenario, None, force, progress, figures)
+    check_target(out, force)
+    with folder_lock(out):  # no other tsctl process writes OUT meanwhile
         check_target(out, force)
+        return _run(scenario, out, force, progress, figures)
+
+
+def _run(scenario: Scenario, out: Path | None, force: bool, progress: bool, figures: bool
+         ) -> dict[str, Result]:
+    """:func:`run_scenario` once ``out`` (if any) is checked and locked."""
     if out is not None and figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     robot = load_estimate(scenario)
@@ -175,6 +184,7 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
            models: tuple[Robot, Robot], failed: dict[str, str] | None = None) -> None:
     header = (f"tsctl {__version__}: resolved scenario '{scenario.name}'.",
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER")
+    write_marker(folder, "run", name=scenario.name)
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
     files: dict[str, list[str]] = {"scenario": ["scenario.toml"], "results": [],
                                    "figures": []}

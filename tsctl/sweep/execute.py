@@ -31,7 +31,10 @@ from typing import Any
 
 from ..exceptions import ConfigError, MissingExtra, SweepInterrupted, TsctlError
 from ..result import Metrics
+from ..scenario import Scenario
+from ..scenario.folder import folder_lock
 from .expand import base_scenario, expand
+from .folder import claim
 from .spec import Run, SweepSpec
 from .table import TABLE_NAME, Table, columns, finished_ids
 from .task import Task, one_line, run_one
@@ -73,10 +76,22 @@ def metric_names() -> tuple[str, ...]:
 
 def execute(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
             workers: int | None = None, resume: bool = False, save_runs: bool = False,
-            progress: bool = False) -> Outcome:
-    """Run the sweep's runs missing from ``out/runs.csv``; the table ends sorted."""
+            progress: bool = False, source: Path | None = None) -> Outcome:
+    """Run the sweep's runs missing from ``out/runs.csv``; the table ends sorted.
+
+    ``out`` is locked meanwhile and must be empty, new, or this sweep's folder
+    (:func:`tsctl.sweep.folder.claim`, which copies ``source``, the sweep file, there).
+    """
     base = base_scenario(spec)
     runs = expand(spec, base)
+    with folder_lock(out):
+        claim(out, spec, runs, source)
+        return _execute(spec, out, runs, base, scheduler, workers, resume, save_runs, progress)
+
+
+def _execute(spec: SweepSpec, out: Path, runs: list[Run], base: Scenario,
+             scheduler: str | None, workers: int | None, resume: bool, save_runs: bool,
+             progress: bool) -> Outcome:
     path = out / TABLE_NAME
     done = finished_ids(path)
     if done and not resume:

@@ -2,6 +2,7 @@
 
 The output folder::
 
+    OUT/tsctl-folder.json what the folder is: kind sweep, the sweep's identity (tsctl.sweep.folder)
     OUT/sweep.toml       the sweep file (when run from a file)
     OUT/runs.csv         one row per run (tsctl.sweep.table), appended as runs complete
     OUT/summary.json     what ran and how it went, per controller (tsctl.sweep.summary)
@@ -12,11 +13,11 @@ The output folder::
 from __future__ import annotations
 
 import importlib.util
-import shutil
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import MissingExtra
+from ..scenario.folder import folder_lock
 from .execute import execute
 from .expand import expand
 from .figures import sweep_figures
@@ -49,18 +50,17 @@ def run_sweep(sweep: SweepSpec | str | Path, out: str | Path, *, scheduler: str 
     if figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     spec = load_sweep(sweep) if isinstance(sweep, (str, Path)) else sweep
-    out.mkdir(parents=True, exist_ok=True)
-    if isinstance(sweep, (str, Path)) and not (out / "sweep.toml").exists():
-        shutil.copyfile(Path(sweep).expanduser(), out / "sweep.toml")
-    outcome = execute(spec, out, scheduler=scheduler, workers=workers, resume=resume,
-                      save_runs=save_runs, progress=progress)
-    paths = sweep_figures(spec, out / TABLE_NAME, out / "figures") if figures else []
-    info = {"ran": outcome.ran, "skipped": outcome.skipped, "wall_s": outcome.wall_s,
-            "runs_per_s": outcome.ran / outcome.wall_s if outcome.ran else None,
-            "workers": outcome.workers, "scheduler": outcome.scheduler,
-            "figures": [str(p.relative_to(out)) for p in paths]}
-    summary = summarize(spec, out / TABLE_NAME, info)
-    write_summary(summary, out)
+    source = Path(sweep).expanduser() if isinstance(sweep, (str, Path)) else None
+    with folder_lock(out):  # no other tsctl process writes OUT meanwhile
+        outcome = execute(spec, out, scheduler=scheduler, workers=workers, resume=resume,
+                          save_runs=save_runs, progress=progress, source=source)
+        paths = sweep_figures(spec, out / TABLE_NAME, out / "figures") if figures else []
+        info = {"ran": outcome.ran, "skipped": outcome.skipped, "wall_s": outcome.wall_s,
+                "runs_per_s": outcome.ran / outcome.wall_s if outcome.ran else None,
+                "workers": outcome.workers, "scheduler": outcome.scheduler,
+                "figures": [str(p.relative_to(out)) for p in paths]}
+        summary = summarize(spec, out / TABLE_NAME, info)
+        write_summary(summary, out)
     return summary
 
 

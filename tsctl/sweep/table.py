@@ -64,8 +64,8 @@ class Table:
     def __init__(self, path: Path, names: Sequence[str]) -> None:
         self.path, self.columns = Path(path), tuple(names)
         if self.path.exists():
+            header = _own_header(self.path)
             _drop_partial_line(self.path)
-            header = read_header(self.path)
             if header != self.columns and not read_rows(self.path):  # no run yet: renew
                 self._write(self.columns, mode="w")
             elif header != self.columns:
@@ -103,23 +103,61 @@ class Table:
 
 
 def read_header(path: Path) -> tuple[str, ...]:
-    """The column names of the table at ``path``."""
-    with open(path, newline="", encoding="utf-8") as stream:
-        return tuple(next(csv.reader(stream), []))
+    """The column names of the table at ``path`` (``()`` for an empty file)."""
+    try:
+        with open(path, newline="", encoding="utf-8") as stream:
+            return tuple(next(csv.reader(stream), []))
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise _foreign(path, f"it is not UTF-8 CSV text ({error})") from None
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
-    """Every complete row of the table at ``path``, as text cells."""
-    with open(path, newline="", encoding="utf-8") as stream:
-        return list(csv.DictReader(stream))
+    """Every complete row of the table at ``path``, as text cells.
+
+    Raises :class:`~tsctl.exceptions.ConfigError` for a file that is not a sweep table
+    of tsctl: other first columns than :data:`HEAD`, or a row whose ``run`` is no index.
+    """
+    try:
+        with open(path, newline="", encoding="utf-8") as stream:
+            reader = csv.DictReader(stream)
+            header = tuple(reader.fieldnames or ())
+            rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise _foreign(path, f"it is not UTF-8 CSV text ({error})") from None
+    if not header:
+        return []
+    _check_head(path, header)
+    for line, row in enumerate(rows, start=2):
+        if not (row.get("run") or "").isdigit() or not row.get("run_id"):
+            raise _foreign(path, f"line {line} has no run index and run id")
+    return rows
+
+
+def _foreign(path: Path, why: str) -> ConfigError:
+    return ConfigError(f"{path} is not a sweep table of tsctl: {why}; choose another --out")
 
 
 def finished_ids(path: Path) -> dict[str, int]:
     """Run id to run index of the rows already in the table (for ``--resume``)."""
     if not path.exists():
         return {}
+    _own_header(path)  # a file of another program is left as it is
     _drop_partial_line(path)
     return {row["run_id"]: int(row["run"]) for row in read_rows(path)}
+
+
+def _own_header(path: Path) -> tuple[str, ...]:
+    """The header of the table at ``path``; ConfigError unless it is a sweep table's."""
+    header = read_header(path)
+    if header:
+        _check_head(path, header)
+    return header
+
+
+def _check_head(path: Path, header: tuple[str, ...]) -> None:
+    if header[:len(HEAD)] != HEAD:
+        raise _foreign(path, f"its first columns are {', '.join(header[:len(HEAD)])}, not "
+                       f"{', '.join(HEAD)}")
 
 
 def _drop_partial_line(path: Path) -> None:

@@ -67,8 +67,9 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
             result = run_scenario(scenario, figures=False)[run.controller]
         row.update(outcome(result, scenario.metrics_window, task.success))
         if task.npz_dir is not None:
-            npz, _ = result.save(Path(task.npz_dir) / f"{run.run_id}.npz",
-                                 metrics_window=scenario.metrics_window)
+            npz, _ = result.save(Path(task.npz_dir) / f"{run.run_id}.npz",  # a rerun after
+                                 metrics_window=scenario.metrics_window,  # a kill: the same
+                                 overwrite=True)
             row["npz"] = npz.name
     except SimulationDiverged as error:
         row.update(status="diverged", reason=one_line(error), success=False)
