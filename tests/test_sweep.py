@@ -250,7 +250,7 @@ def test_resume_after_kill_completes_without_repeats(local, tmp_path):
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
     before = {r["run_id"]: r for r in read_rows(table)}
-    assert code == 130 and "--resume" in message, message
+    assert code == 143 and "--resume" in message, message  # SIGTERM: 143, as for tsctl run
     assert 3 <= len(before) < 16, f"killed after {len(before)} of 16 runs"
     summary = run_sweep(sweep, out, resume=True, workers=1, figures=False)
     after = read_rows(table)
@@ -452,3 +452,26 @@ def test_a_stale_lock_of_a_dead_writer_is_taken_over(tmp_path):
     (tmp_path / ".out.lock").write_text("pid 999999999 on this host\n")
     summary = run_sweep(sweep, out, workers=1, figures=False)
     assert summary["runs"] == 2 and not (tmp_path / ".out.lock").exists()
+
+
+def test_one_exit_code_per_signal_whether_or_not_the_cluster_is_up(tmp_path, monkeypatch,
+                                                                    capsys):
+    """SIGTERM is 143 and Ctrl-C 130, before the cluster is up as while it runs."""
+    import tsctl.sweep as sweep_package
+    from tsctl.exceptions import SweepInterrupted, Terminated
+    from tsctl.sweep.execute import _sigterm_as_interrupt
+
+    with pytest.raises(Terminated), _sigterm_as_interrupt():  # while the cluster runs
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+    file = str(write(tmp_path, TINY))
+    for raised, code in ((SweepInterrupted(1, 2, "t", terminated=True), 143),
+                         (SweepInterrupted(1, 2, "t"), 130), (Terminated(), 143),
+                         (KeyboardInterrupt(), 130)):
+        def stop(*args, error=raised, **kwargs):
+            raise error
+
+        monkeypatch.setattr(sweep_package, "run_sweep", stop)
+        assert main(["sweep", file, "--out", str(tmp_path / "o")]) == code, raised
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tsctl: "), err

@@ -7,9 +7,9 @@ Each subcommand is a thin layer over one API call: ``run`` over
 success, 2 usage error (bad option, scenario or sweep value, unknown robot or joint,
 missing input file, existing output folder or HTML file without ``--force``,
 ``--force`` on a folder that tsctl did not write), 1 runtime error (unreadable URDF,
-output not writable, diverged simulation, missing extra), 130 interrupted (a sweep
-keeps its finished rows). Errors are one line on stderr, with a traceback only under
-``--debug``. See ``docs/cli.md``.
+output not writable, diverged simulation, missing extra), 130 interrupted (Ctrl-C),
+143 terminated (SIGTERM); a sweep keeps its finished rows either way. Errors are one
+line on stderr, with a traceback only under ``--debug``. See ``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from .exceptions import (
     MissingExtra,
     PathError,
     RobotNotFound,
+    Terminated,
     TsctlError,
 )
 from .scenario import (
@@ -249,10 +250,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, so that it unwinds as on Ctrl-C."""
-
-
 def _on_sigterm(signum: int, frame: object) -> None:
     raise Terminated()
 
@@ -419,9 +416,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                   save_runs=args.save_runs,
                                   progress=sys.stderr.isatty() and not args.quiet,
                                   figures=not args.no_figures)
-    except SweepInterrupted as stopped:
+    except SweepInterrupted as stopped:  # SIGTERM 143, Ctrl-C 130, as before the cluster
         print(f"tsctl: {stopped}", file=sys.stderr)
-        return 130
+        return 143 if stopped.terminated else 130
     summary["out"] = str(out)
     if args.json:
         print(json.dumps(summary, indent=2))

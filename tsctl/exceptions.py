@@ -134,15 +134,24 @@ class ViewerError(TsctlError):
     """A written HTML animation does not render in a browser (see ``tsctl.viewer.browser``)."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it unwinds as on Ctrl-C.
+
+    The command line exits with 143 on it, and with 130 on Ctrl-C (``docs/cli.md``).
+    """
+
+
 class SweepInterrupted(TsctlError):
-    """A sweep stopped by Ctrl-C or SIGTERM; its finished rows are on disk.
+    """A sweep stopped by Ctrl-C or SIGTERM (``terminated``); its finished rows are on disk.
 
     ``done`` rows of ``total`` are in ``table``; ``--resume`` completes the sweep.
     """
 
-    def __init__(self, done: int, total: int, table: str) -> None:
+    def __init__(self, done: int, total: int, table: str, terminated: bool = False) -> None:
         self.done, self.total, self.table = done, total, table
-        super().__init__(f"sweep interrupted: {done} of {total} runs in {table}; finish it "
+        self.terminated = terminated
+        stopped = "terminated" if terminated else "interrupted"
+        super().__init__(f"sweep {stopped}: {done} of {total} runs in {table}; finish it "
                          "with --resume")
 
 

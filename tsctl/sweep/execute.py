@@ -29,7 +29,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, MissingExtra, SweepInterrupted, TsctlError
+from ..exceptions import ConfigError, MissingExtra, SweepInterrupted, Terminated, TsctlError
 from ..result import Metrics
 from ..scenario import Scenario
 from ..scenario.folder import folder_lock
@@ -139,9 +139,10 @@ def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | Non
                 done += 1
                 if bar is not None:
                     bar.update()
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as stop:  # Ctrl-C, or SIGTERM (Terminated)
             client.cancel(list(futures))
-            raise SweepInterrupted(done, total, str(table.path)) from None
+            raise SweepInterrupted(done, total, str(table.path),
+                                   terminated=isinstance(stop, Terminated)) from None
         finally:
             if bar is not None:
                 bar.close()
@@ -224,13 +225,17 @@ def _ignore_interrupts() -> None:
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt while the sweep runs (main thread only)."""
+    """Turn SIGTERM into :class:`~tsctl.exceptions.Terminated` while the sweep runs.
+
+    (Main thread only.) It is a KeyboardInterrupt, so the sweep stops as on Ctrl-C, and
+    :class:`~tsctl.exceptions.SweepInterrupted` says which of the two stopped it.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+        raise Terminated
 
     previous = signal.signal(signal.SIGTERM, interrupt)
     try:
