@@ -252,3 +252,65 @@ def test_a_bad_sidecar_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[st
     code, err = cli(capsys, "inspect", str(urdf))
     assert code == 2 and f"sidecar file {side} {WORDS[kind]}" in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+# ---- sizes a user can type: checked against what the run can hold, before any work ----
+
+BOUNDED = 60.0  # [s] each absurd size must be refused well within this
+MEMORY = 6 * 2**30  # [bytes] address space of the subprocess: a run of 11-16 GB cannot hide
+
+
+def bounded_tsctl(tmp_path: Path, *argv: str) -> tuple[int, str]:
+    """Exit code and stderr of ``tsctl argv`` in a subprocess of bounded time and memory."""
+    import resource
+    import subprocess
+    import sys
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
+
+    done = subprocess.run([sys.executable, "-m", "tsctl", *argv], capture_output=True,
+                          text=True, timeout=BOUNDED, cwd=tmp_path, preexec_fn=limit)
+    return done.returncode, done.stderr
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--observer", "--observer-delay", "1000000000"], "--observer-delay"),
+    (["--delay", "1e9"], "--delay"),
+    (["--controller", "lookahead", "--lookahead-points", "10000000"], "--lookahead-points"),
+    (["--substeps", "1000000000"], "--substeps"),
+    (["--observer", "--observer-delay", "20000", "--duration", "10"], "--observer-delay"),
+    (["--duration", "1e7"], "--duration"),
+], ids=["observer-delay", "delay", "lookahead-points", "substeps", "delay-over-run",
+        "duration"])
+def test_absurd_sizes_are_refused_before_any_work(tmp_path: Path, argv: list[str],
+                                                  needle: str) -> None:
+    """Class: every size a user types is checked up front: exit 2, one line naming it."""
+    code, err = bounded_tsctl(tmp_path, "run", *argv, "--no-figures", "--out", "o")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and needle in lines[0], err
+    assert "bug" not in err and not (tmp_path / "o").exists()
+
+
+def test_absurd_sizes_are_refused_through_the_python_api() -> None:
+    """The same checks where the API reads the values: viable set, sensing, observer, simulate."""
+    from tsctl.estimation import ObserverOptions, observed
+    from tsctl.paths import Circle
+    from tsctl.simulation import Sensing
+    from tsctl.timing import PaperTiming
+
+    robot = tsctl.load_robot("citedi_2dof")
+    reference = tsctl.Reference(Circle(), PaperTiming())
+    with pytest.raises(tsctl.exceptions.ConfigError, match="points"):
+        tsctl.LookaheadController(robot, reference, points=10**7)
+    with pytest.raises(tsctl.exceptions.ConfigError, match="delay"):
+        Sensing(delay=1e9)
+    with pytest.raises(tsctl.exceptions.ConfigError, match="delay"):
+        ObserverOptions(delay=10**9)
+    controller = tsctl.ComputedTorque(robot, reference)
+    with pytest.raises(tsctl.exceptions.ConfigError, match="delay"):  # longer than the run
+        tsctl.simulate(controller, robot, duration=1.0, sensing=Sensing(delay=5000))
+    with pytest.raises(tsctl.exceptions.ConfigError, match="delay"):
+        tsctl.simulate(observed(controller, ObserverOptions(delay=5000)), robot, duration=1.0)
+    with pytest.raises(tsctl.exceptions.ConfigError, match="substeps"):
+        tsctl.simulate(controller, robot, duration=10.0, substeps=10**5)

@@ -475,3 +475,137 @@ def test_one_exit_code_per_signal_whether_or_not_the_cluster_is_up(tmp_path, mon
         assert main(["sweep", file, "--out", str(tmp_path / "o")]) == code, raised
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("tsctl: "), err
+
+
+# ---- sweeps of absurd size, and addresses that are not a Dask scheduler -------------------
+
+HUGE = [
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, num = 50000 }\n'
+     '"gains.kv" = { start = 1.0, stop = 2.0, num = 50000 }', "2.5e+09 runs"),
+    ('[random]\nn = 1000000000\n"gains.kp" = { uniform = [50.0, 70.0] }', "[random] n"),
+    ('[axes]\n"gains.kp" = { start = 0.0, stop = 1e12, step = 1.0 }', '"gains.kp"'),
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, num = 1000000000000 }', '"gains.kp"'),
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, step = 1e-300 }', '"gains.kp"'),
+]
+
+
+def bounded_tsctl(cwd: Path, *argv: str, seconds: float = 60.0) -> tuple[int, str, float]:
+    """Exit code, stderr and wall time of ``tsctl argv`` in a subprocess of bounded memory.
+
+    4 GiB of address space: a sweep that tries to hold billions of runs fails instead of
+    taking the machine; ``seconds`` bounds a hang (the test then fails on the timeout).
+    """
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "tsctl", *argv], capture_output=True,
+                          text=True, timeout=seconds, cwd=cwd, preexec_fn=limit)
+    return done.returncode, done.stderr, time.monotonic() - start
+
+
+@pytest.mark.parametrize("text, needle", HUGE, ids=["grid", "random", "range-step",
+                                                    "range-num", "tiny-step"])
+def test_absurd_sweep_sizes_are_refused_at_once(tmp_path, text, needle):
+    """A sweep of billions of runs: --dry-run and a run refuse it in one line, at once."""
+    file = str(write(tmp_path, text))
+    for extra in (["--dry-run"], ["--no-figures"]):
+        code, err, wall = bounded_tsctl(tmp_path, "sweep", file, "--out", "o", *extra)
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and needle in lines[0], err
+        assert "bug" not in err and wall < 30.0, wall
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "100000"])
+def test_workers_out_of_bounds_are_refused(tmp_path, workers):
+    """--workers below 1, or far more processes than this machine holds: a usage error."""
+    code, err, _ = bounded_tsctl(tmp_path, "sweep", str(write(tmp_path, TINY)), "--out", "o",
+                                 "--workers", workers, "--no-figures")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "--workers" in lines[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def _server(kind: str):  # type: ignore[no-untyped-def]
+    """A TCP server on 127.0.0.1 that is no Dask scheduler: silent, HTTP, or garbage."""
+    import socket
+    import threading
+    from http.server import BaseHTTPRequestHandler, HTTPServer
+
+    if kind == "http":
+        class Hello(BaseHTTPRequestHandler):
+            def do_GET(self) -> None:  # noqa: N802
+                self.send_response(200)
+                self.end_headers()
+
+            def log_message(self, *args) -> None:  # type: ignore[no-untyped-def]
+                pass
+
+        http = HTTPServer(("127.0.0.1", 0), Hello)
+        threading.Thread(target=http.serve_forever, daemon=True).start()
+        return http.server_address[1], http.shutdown
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    kept = []
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = listener.accept()
+            except OSError:
+                return
+            kept.append(conn)
+            if kind == "garbage":
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n" * 10)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return listener.getsockname()[1], listener.close
+
+
+@pytest.mark.parametrize("kind", ["silent", "http", "garbage"])
+def test_a_scheduler_address_that_is_no_scheduler_is_one_line(tmp_path, kind):
+    """--scheduler at a server that answers but is no Dask scheduler: one line, bounded."""
+    port, stop = _server(kind)
+    try:
+        code, err, _ = bounded_tsctl(tmp_path, "sweep", str(write(tmp_path, TINY)), "--out",
+                                     "o", "--scheduler", f"tcp://127.0.0.1:{port}",
+                                     "--no-figures", seconds=BOUND)
+    finally:
+        stop()
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "not a Dask scheduler" in err, err
+    assert "bug" not in err
+
+
+@pytest.mark.slow
+def test_a_scheduler_without_workers_is_one_line(tmp_path, monkeypatch):
+    """A real scheduler that has no worker: the sweep says so after a bounded wait."""
+    import importlib
+
+    from tsctl.exceptions import TsctlError
+
+    execute_module = importlib.import_module("tsctl.sweep.execute")  # not the function
+
+    file = tmp_path / "scheduler.json"
+    scheduler = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file",
+                                  str(file)], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + BOUND
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        import json
+
+        address = json.loads(file.read_text())["address"]
+        monkeypatch.setattr(execute_module, "WORKER_TIMEOUT", 2.0)
+        with pytest.raises(TsctlError, match="no worker"):
+            run_sweep(write(tmp_path, TINY), tmp_path / "o", scheduler=address,
+                      figures=False)
+    finally:
+        scheduler.terminate()
+        scheduler.wait(timeout=20)

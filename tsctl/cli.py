@@ -407,8 +407,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(sweep.format_plan(sweep.plan(spec)))
         return 0
-    if args.workers is not None and (args.workers < 1 or args.scheduler):
-        raise ConfigError("--workers must be >= 1, and applies to the local cluster only")
+    sweep.check_workers(args.workers, args.scheduler)
     out = Path(args.out) if args.out else Path("runs") / f"{spec.name}-sweep"
     try:
         summary = sweep.run_sweep(args.sweep, out, scheduler=args.scheduler,

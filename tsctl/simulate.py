@@ -83,7 +83,7 @@ def simulate(
         raise ConfigError(f"the plant has {plant.dof} joints, the controller's model "
                           f"{estimate.dof}")
     reference = controller.reference
-    steps = _step_count(controller, duration)
+    steps = _step_count(controller, duration, substeps, sensing)
     vel_tol, settle_time = settle
     if not (vel_tol > 0 and settle_time >= 0):
         raise ConfigError(f"settle tolerances must be > 0, got {settle}")
@@ -107,8 +107,14 @@ def simulate(
     return result
 
 
-def _step_count(controller: Controller, duration: float | None) -> int:
-    """Control steps of the run; ``duration`` defaults as :func:`simulate` documents."""
+def _step_count(controller: Controller, duration: float | None, substeps: int = 1,
+                sensing: Sensing | None = None) -> int:
+    """Control steps of the run; ``duration`` defaults as :func:`simulate` documents.
+
+    The run's size is checked (:func:`tsctl.run_size.check_run_size`) before anything
+    is allocated: its steps, its plant substeps, the sensing chain's and the state
+    observer's delays, its memory.
+    """
     reference = controller.reference
     if duration is None:
         duration = (2.0 * reference.nominal_duration + 5.0) if reference.finite \
@@ -118,8 +124,11 @@ def _step_count(controller: Controller, duration: float | None) -> int:
     steps = int(round(duration * controller.rate))
     if steps < 1:
         raise ConfigError(f"duration {duration} s is shorter than one control period")
+    observer = getattr(controller, "observer", None)  # an observed controller's
     check_run_size(duration, controller.rate, controller.estimate.robot.dof,
-                   controller.diagnostics.values.size)  # before anything is allocated
+                   controller.diagnostics.values.size, substeps=substeps,
+                   delay=float(sensing.delay) if sensing is not None else 0.0,
+                   observer_delay=int(getattr(observer, "delay", 0)))
     return steps
 
 

@@ -50,6 +50,7 @@ from numba import njit
 from ..control.kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
 from ..control.model import EstimatedModel
 from ..exceptions import ConfigError
+from ..run_size import MAX_STEPS, check_count, check_memory
 from ..simulation.kernels import saturate
 
 DEFAULT_BANDWIDTH = 20.0  # [Hz] f_o of the observer's error dynamics (three poles)
@@ -85,6 +86,8 @@ class ObserverOptions:
                 and self.delay >= 0 and float(self.delay).is_integer()):
             raise ConfigError(f"observer delay must be a whole number of periods >= 0, got "
                               f"{self.delay!r}")
+        check_count("the observer's delay --observer-delay (run.observer_delay)", self.delay,
+                    MAX_STEPS, "a delay longer than any run the control loop can hold")
 
     def check_rate(self, rate: float) -> None:
         """Raise :class:`~tsctl.ConfigError` unless the bandwidth is below ``rate / 2`` [Hz]."""
@@ -143,6 +146,9 @@ class StateObserver:
         self.estimate = estimate
         self.dt = dt
         self.delay = int(options.delay)
+        check_memory(f"the observer's command history of {self.delay + 1} periods",
+                     8.0 * (self.delay + 1) * estimate.robot.dof,
+                     "lower --observer-delay (run.observer_delay)")
         self.gains = observer_gains(options.bandwidth, dt)
         self.reset()
 

@@ -41,12 +41,28 @@ from ..paths import Path
 from ..reference import check_path_joints
 from ..robot import Robot
 from ..robot.limits import resolve_velocity_limit
+from ..run_size import MAX_POINTS, check_count, check_memory
 from . import viable_kernels as vk
 from .toppra_planner import path_period, torque_rows
 from .torque_model import coulomb_directions
 
 DEFAULT_MARGIN = 0.95  # μ of the look-ahead's viable set: the rest of the limits is feedback's
 DEFAULT_POINTS = 400  # grid points of a viable set (over one period or [s_0, s_f])
+POINTS_FIX = "lower --lookahead-points (gains.lookahead_points)"
+
+
+def check_grid_size(points: int, robot: Robot | None = None) -> None:
+    """Refuse more grid points than :data:`~tsctl.run_size.MAX_POINTS`, or than fit in memory.
+
+    Per point the set keeps the regressor slices of three torques (3 n × 10 bodies)
+    and its rows (about 8 n + 4 numbers); ``robot`` ``None``: the count only.
+    """
+    check_count("the viable set's grid points", points, MAX_POINTS, POINTS_FIX)
+    if robot is not None:
+        n = robot.dof
+        per_point = 8 * (3 * n * BODY * (robot.model.njoints - 1) + 8 * n + 4)
+        check_memory(f"a viable set of {points} grid points on {n} joints", points * per_point,
+                     POINTS_FIX)
 
 
 def model_parameters(robot: Robot) -> np.ndarray:
@@ -147,6 +163,7 @@ class ViableSet:
                  fixed: bool = False) -> None:
         if not (isinstance(points, int) and points >= 9):
             raise ConfigError(f"viable-set points must be an integer >= 9, got {points!r}")
+        check_grid_size(points, robot)
         s_start = _finite_number("s_start", s_start)
         self.periodic = path.periodic
         if self.periodic:

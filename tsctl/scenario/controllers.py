@@ -76,16 +76,26 @@ def observer_options(scenario: Scenario) -> ObserverOptions:
     The chain's delay is ``sensing.delay`` if set, else its preset's (one period for
     ``realistic``), else none.
     """
+    bandwidth = scenario.observer_bandwidth
+    return ObserverOptions(DEFAULT_BANDWIDTH if bandwidth is None else bandwidth,
+                           int(delays(scenario)[1]))
+
+
+def delays(scenario: Scenario) -> tuple[float, float]:
+    """The sensing chain's delay and the state observer's [periods].
+
+    The chain's is ``sensing.delay`` if set, else its preset's (one period for
+    ``realistic``), else none; the observer's is ``run.observer_delay`` if set, else the
+    chain's, and 0 without the observer.
+    """
     from ..simulation.sensing import REALISTIC
 
-    delay: float | None = scenario.observer_delay
     sensing = scenario.sensing
-    if delay is None:
-        delay = sensing.delay
+    delay = sensing.delay
     if delay is None:
         delay = cast(float, REALISTIC["delay"]) if sensing.preset == "realistic" else 0.0
-    bandwidth = scenario.observer_bandwidth
-    return ObserverOptions(DEFAULT_BANDWIDTH if bandwidth is None else bandwidth, int(delay))
+    observer = scenario.observer_delay if scenario.observer_delay is not None else delay
+    return float(delay), float(observer) if scenario.observer else 0.0
 
 
 def _lookahead(robot: Robot, reference: Reference, scenario: Scenario) -> Controller:

@@ -14,7 +14,8 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..model_error import ModelError
-from .controllers import expand_controllers
+from ..run_size import MAX_POINTS, check_count, check_run_size
+from .controllers import delays, expand_controllers
 from .spec import (
     ERROR_KEYS,
     GAIN_KEYS,
@@ -95,7 +96,7 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
     name = folder_name(lab("name"), text(lab("name"), data.get("name", Scenario.name)))
     robot = parse_robot(table["robot"], base, lab)
     path = parse_path(table["path"], base, lab)
-    return Scenario(
+    scenario = Scenario(
         name=name,
         robot=robot,
         path=path,
@@ -106,6 +107,10 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         base_dir=base,
         **parse_run(table["run"], lab),
     )
+    delay, observer_delay = delays(scenario)  # before any work: the robot is not loaded yet
+    check_run_size(scenario.duration, scenario.rate, substeps=scenario.substeps, delay=delay,
+                   observer_delay=observer_delay)
+    return scenario
 
 
 def optional(raw: Mapping[str, Any], section: str, lab: Label,
@@ -190,6 +195,8 @@ def parse_gains(raw: dict[str, Any], lab: Label) -> GainSpec:
     if gains.lookahead_points < 9:
         raise ConfigError(f"{lab('gains.lookahead_points')} must be >= 9, got "
                           f"{gains.lookahead_points}")
+    check_count(lab("gains.lookahead_points"), gains.lookahead_points, MAX_POINTS,
+                "a viable set of that many points takes minutes to build and more memory")
     return gains
 
 

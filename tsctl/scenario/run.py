@@ -38,7 +38,7 @@ from ..run_size import check_run_size
 from ..simulate import simulate
 from ..simulation.sensing import Sensing, sensing_preset
 from .build import build_reference
-from .controllers import make_controller
+from .controllers import delays, make_controller
 from .defaults import resolve
 from .folder import check_target, folder_lock, publish, staging_folder, write_marker
 from .spec import Scenario
@@ -90,8 +90,9 @@ def _run(scenario: Scenario, out: Path | None, force: bool, progress: bool, figu
     if out is not None and figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     robot = load_estimate(scenario)
-    check_run_size(scenario.duration, scenario.rate, robot.dof,
-                   runs=len(scenario.controllers))  # too long or too large: refused now
+    delay, observer_delay = delays(scenario)
+    check_run_size(scenario.duration, scenario.rate, robot.dof, runs=len(scenario.controllers),
+                   substeps=scenario.substeps, delay=delay, observer_delay=observer_delay)
     resolved = resolve(scenario, robot)
     reference = build_reference(resolved, robot)
     error = resolved.model_error

@@ -50,6 +50,7 @@ from numba import njit
 
 from ..exceptions import ConfigError
 from ..robot.limits import per_joint
+from ..run_size import MAX_STEPS, check_count
 
 VELOCITY_ESTIMATORS = ("difference", "observer")
 SETTLING_CONSTANTS = 5.0  # [-] time constants per stage counted as settled (e^-5 < 1 %)
@@ -118,6 +119,8 @@ class Sensing:
                 and self.delay >= 0 and float(self.delay).is_integer()):
             raise ConfigError(f"measurement delay must be a whole number of periods >= 0, got "
                               f"{self.delay!r}")
+        check_count("the measurement delay --delay (sensing.delay)", self.delay, MAX_STEPS,
+                    "a delay longer than any run the control loop can hold")
         if self.dac_bits is not None and not (isinstance(self.dac_bits, int)
                                               and 1 <= self.dac_bits <= 32):
             raise ConfigError(f"D/A bits must be an integer in [1, 32], got {self.dac_bits!r}")

@@ -15,7 +15,7 @@ Dask is imported only when runs execute (extra ``tsctl[sweep]``). This package o
 re-exports them.
 """
 
-from .execute import Outcome, default_workers, execute
+from .execute import Outcome, check_workers, default_workers, execute, probe_scheduler
 from .expand import expand
 from .parse import load_sweep, parse_sweep
 from .run import format_plan, format_summary, plan, run_sweep
@@ -30,6 +30,7 @@ __all__ = [
     "Success",
     "SweepSpec",
     "TABLE_NAME",
+    "check_workers",
     "default_workers",
     "execute",
     "expand",
@@ -38,6 +39,7 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "plan",
+    "probe_scheduler",
     "read_rows",
     "run_one",
     "run_sweep",

@@ -31,6 +31,7 @@ from typing import Any
 
 from ..exceptions import ConfigError, MissingExtra, SweepInterrupted, Terminated, TsctlError
 from ..result import Metrics
+from ..run_size import check_memory
 from ..scenario import Scenario
 from ..scenario.folder import folder_lock
 from .expand import base_scenario, expand
@@ -41,7 +42,10 @@ from .task import Task, one_line, run_one
 
 WARM_UP_DURATION = 0.005  # [s] of each controller's first run, to compile the kernels
 _FIRST = 64  # runs searched for each controller's first one
-CONNECT_TIMEOUT = "10s"  # to reach an existing scheduler
+CONNECT_TIMEOUT = 10.0  # [s] to reach an existing scheduler and hear it answer
+WORKER_TIMEOUT = 120.0  # [s] for the first worker of a scheduler, or the local cluster's
+WORKERS_PER_CORE = 8  # local worker processes per core above which --workers is refused
+WORKER_BYTES = 300e6  # [bytes] memory of one local worker process (Dask, numba, Pinocchio)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +73,29 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def check_workers(workers: int | None, scheduler: str | None) -> None:
+    """Raise :class:`~tsctl.exceptions.ConfigError` for a ``--workers`` this sweep cannot use.
+
+    At least 1; for the local cluster only; at most :data:`WORKERS_PER_CORE` per core
+    and as many processes as the memory available holds (:data:`WORKER_BYTES` each).
+    """
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None:
+        raise ConfigError("--workers applies to the local cluster only; a --scheduler has "
+                          "its own workers (dask worker ADDRESS)")
+    cores = default_workers()
+    limit = WORKERS_PER_CORE * cores
+    if workers > limit:
+        raise ConfigError(f"--workers {workers} is more than {WORKERS_PER_CORE} worker "
+                          f"processes per core of this machine ({cores} cores): give at "
+                          f"most {limit}, or use a cluster (--scheduler)")
+    check_memory(f"--workers {workers}: {workers} worker processes", workers * WORKER_BYTES,
+                 "give fewer --workers")
+
+
 def metric_names() -> tuple[str, ...]:
     """The metrics of ``metrics.json``, one table column each."""
     return tuple(f.name for f in dataclasses.fields(Metrics))
@@ -82,6 +109,7 @@ def execute(spec: SweepSpec, out: Path, *, scheduler: str | None = None,
     ``out`` is locked meanwhile and must be empty, new, or this sweep's folder
     (:func:`tsctl.sweep.folder.claim`, which copies ``source``, the sweep file, there).
     """
+    check_workers(workers, scheduler)
     base = base_scenario(spec)
     runs = expand(spec, base)
     with folder_lock(out):
@@ -123,10 +151,11 @@ def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | Non
              workers: int, progress: bool, total: int, done: int) -> tuple[int, float]:
     """Submit every run, append rows as they complete; workers used, time of submission."""
     distributed = _distributed()
+    if scheduler is not None:
+        probe_scheduler(scheduler)  # before anything waits on it
     warm_up(todo, task)
     with _client(distributed, scheduler, workers) as client, _sigterm_as_interrupt():
-        if scheduler is None:
-            client.wait_for_workers(workers)
+        _wait_for_workers(client, scheduler, workers)
         client.run(warm_up, todo[:_FIRST], task)  # each worker loads the compiled kernels
         ready = time.perf_counter()
         token = uuid.uuid4().hex[:8]
@@ -195,7 +224,7 @@ def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[A
     """
     if scheduler is not None:
         try:
-            client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
+            client = distributed.Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
         except (OSError, TimeoutError, ValueError) as error:
             raise TsctlError(f"cannot reach the Dask scheduler at {scheduler}: "
                              f"{one_line(error)}") from None
@@ -211,6 +240,66 @@ def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[A
     with cluster, distributed.Client(cluster) as client:
         client.run(_ignore_interrupts)
         yield client
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Raise :class:`~tsctl.exceptions.TsctlError` unless ``address`` is a Dask scheduler.
+
+    Connects with Dask's own protocol and asks the server who it is (``identity``),
+    all within ``timeout`` [s]: an address that does not answer, answers in another
+    protocol (an HTTP server) or sends what Dask cannot read is one line, never a hang
+    or an allocation of what garbage reads as a frame length. Runs in a thread of its
+    own, so that it works beside a running event loop too.
+    """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    async def ask() -> Any:
+        from distributed.comm import connect
+
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def run() -> Any:
+        return asyncio.run(asyncio.wait_for(ask(), timeout))
+
+    where = f"--scheduler {address}"
+    with ThreadPoolExecutor(1) as pool:
+        try:
+            reply = pool.submit(run).result(timeout + 5.0)
+        except (asyncio.TimeoutError, TimeoutError):
+            raise TsctlError(f"{where} is not a Dask scheduler: no answer in Dask's protocol "
+                             f"within {timeout:g} s (an HTTP server? give the scheduler's "
+                             "tcp://HOST:PORT that `dask scheduler` prints)") from None
+        except ValueError as error:  # a malformed address
+            raise TsctlError(f"{where}: {one_line(error)}; give tcp://HOST:PORT") from None
+        except OSError as error:
+            raise TsctlError(f"cannot reach the Dask scheduler at {address}: "
+                             f"{one_line(error)}") from None
+        except Exception as error:  # noqa: BLE001 - what it sent is not Dask's protocol
+            raise TsctlError(f"{where} is not a Dask scheduler: what it sent is not Dask's "
+                             f"protocol ({type(error).__name__})") from None
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise TsctlError(f"{where} is not a Dask scheduler: it answered as "
+                         f"{reply.get('type') if isinstance(reply, dict) else 'something else'}"
+                         "; give the scheduler's address")
+
+
+def _wait_for_workers(client: Any, scheduler: str | None, workers: int) -> None:
+    """Wait (at most :data:`WORKER_TIMEOUT`) for the local workers, or a cluster's first."""
+    try:
+        client.wait_for_workers(1 if scheduler else workers, timeout=WORKER_TIMEOUT)
+    except TimeoutError:
+        if scheduler is None:
+            raise TsctlError(f"the local cluster did not start its {workers} workers within "
+                             f"{WORKER_TIMEOUT:g} s; give fewer --workers") from None
+        raise TsctlError(f"the Dask scheduler at {scheduler} has no worker (none joined "
+                         f"within {WORKER_TIMEOUT:g} s): start one with `dask worker "
+                         f"{scheduler}`") from None
 
 
 def _ignore_interrupts() -> None:

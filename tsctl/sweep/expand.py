@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..scenario import Scenario, from_toml
+from .parse import check_sweep_size
 from .spec import CONTROLLER_KEY, Distribution, Run, SweepSpec
 
 
@@ -36,6 +37,7 @@ def expand(spec: SweepSpec, base: Scenario | None = None) -> list[Run]:
     fixed = dict(spec.fixed)
     grid = [(k, v) for k, v in spec.axes if k != CONTROLLER_KEY]
     controllers = _controllers(spec, base)
+    check_sweep_size(spec, len(controllers))  # the base scenario's controllers counted
     zipped = [(k, v) for k, v in spec.zipped if k != CONTROLLER_KEY]
     zip_rows = list(zip(*(v for _, v in spec.zipped), strict=True)) or [()]
     samples = sample(spec)

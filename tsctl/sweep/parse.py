@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..run_size import MAX_RUNS, RUN_BYTES, check_count, check_memory
 from ..scenario import expand_controllers
 from ..scenario import spec as layout
 from ..scenario.toml import check_keys, finite, number, read_toml, text
@@ -86,7 +87,36 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
         base_dir=base_dir,
     )
     _check_repeats(spec)
+    check_sweep_size(spec)
     return spec
+
+
+def check_sweep_size(spec: SweepSpec, controllers: int | None = None) -> None:
+    """Refuse, before it is expanded, a sweep too large to expand or to wait for.
+
+    That is more than :data:`~tsctl.run_size.MAX_RUNS` runs, or an expansion that would
+    not fit in memory.
+
+    ``controllers``: the runs per point (the base scenario's controllers); by default
+    the ``controller`` axis or ``[set]`` value, else one.
+    """
+    sizes = [(key, len(values)) for key, values in spec.axes]
+    if spec.zipped:
+        sizes.append(("[zip]", len(spec.zipped[0][1])))
+    if spec.samples:
+        sizes.append(("[random] n", spec.samples))
+    if controllers is None and CONTROLLER_KEY in dict(spec.fixed):
+        controllers = len(dict(spec.fixed)[CONTROLLER_KEY])
+    if controllers is not None and CONTROLLER_KEY not in dict(spec.axes):
+        sizes.append(("controllers", controllers))
+    total = math.prod(n for _, n in sizes)
+    detail = " x ".join(f"{n} ({key})" for key, n in sizes)
+    if total > MAX_RUNS:
+        raise ConfigError(f"the sweep has {total:.3g} runs ({detail}), more than "
+                          f"{MAX_RUNS:.0e}: give its axes fewer values, or split it into "
+                          "several sweeps")
+    check_memory(f"the sweep's {total} runs ({detail})", total * RUN_BYTES,
+                 "give its axes fewer values, or split it into several sweeps")
 
 
 def _key(table: str, key: Any) -> str:
@@ -149,8 +179,10 @@ def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
         raise ConfigError(f"{where}: a range needs start, stop and one of num or step")
     start, stop = finite(f"{where} start", table["start"]), finite(f"{where} stop",
                                                                     table["stop"])
+    fix = f"a sweep holds at most {MAX_RUNS:.0e} runs: give fewer values, or split the sweep"
     if "num" in table:
         num = int(number(f"{where} num", table["num"], minimum=1, strict=False, integer=True))
+        check_count(f"{where}: the range's num", num, MAX_RUNS, fix)
         grid: np.ndarray = np.linspace(start, stop, num)
     else:
         step = finite(f"{where} step", table["step"])
@@ -158,6 +190,8 @@ def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
         if not (step != 0 and count >= 0):
             raise ConfigError(f"{where}: step {step:g} does not lead from {start:g} to "
                               f"{stop:g}")
+        check_count(f"{where}: the number of values from {start:g} to {stop:g} in steps of "
+                    f"{step:g}", count + 1, MAX_RUNS, fix)
         grid = start + step * np.arange(int(math.floor(count + 1e-9)) + 1)
     return tuple(float(f"{x:.12g}") for x in grid)
 
@@ -183,6 +217,8 @@ def _random(table: Mapping[str, Any]) -> tuple[int, tuple[Distribution, ...]]:
     if "n" not in table:
         raise ConfigError("[random] needs n, the number of samples")
     n = int(number("[random] n", table["n"], minimum=1, strict=False, integer=True))
+    check_count("[random] n", n, MAX_RUNS, f"a sweep holds at most {MAX_RUNS:.0e} runs: "
+                "draw fewer samples, or split the sweep")
     return n, tuple(_distribution(_key("random", k), v) for k, v in axes.items())
 
 
