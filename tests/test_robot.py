@@ -174,3 +174,73 @@ def test_sidecar_with_an_unknown_joint_is_refused(tmp_path):
     with pytest.raises(JointError, match=r"\[joints.jointl\] is not a movable joint.*"
                                          r"Valid joints: joint1, joint2"):
         tsctl.load_robot(urdf)
+
+
+# ---- numeric faults of a URDF or sidecar: refused, naming the element and the file ------
+
+PAPER_URDF = ROBOTS / "citedi_2dof.urdf"
+FAULTS = [
+    ('<mass value="0.780521952805"/>', '<mass value="nan"/>', "link 'link1'", "mass"),
+    ('<mass value="0.780521952805"/>', '<mass value="inf"/>', "link 'link1'", "mass"),
+    ('<mass value="0.101912205968"/>', '<mass value="-inf"/>', "link 'link2'", "mass"),
+    ('ixx="0.000710257563287"', 'ixx="inf"', "link 'link1'", "ixx"),
+    ('izz="0.00137047844827"', 'izz="nan"', "link 'link2'", "izz"),
+    ('<origin xyz="0.299149412317 0 -0.0305052841692"',
+     '<origin xyz="0.299149412317 nan -0.0305052841692"', "link 'link1'", "origin"),
+    ('lower="-3.14159265359" upper="3.14159265359" effort="4"',
+     'lower="1" upper="-1" effort="4"', "joint 'joint1'", "lower"),
+]
+
+
+@pytest.mark.parametrize("good, bad, element, key", FAULTS,
+                         ids=[f"{e} {b}" for _, b, e, _ in FAULTS])
+def test_a_non_finite_or_inverted_urdf_value_is_refused(tmp_path, capsys, good, bad, element,
+                                                        key):
+    """Class: nan/inf masses, inertias, origins and lower > upper: one line, link/joint, file."""
+    text = PAPER_URDF.read_text()
+    assert good in text
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace(good, bad, 1))
+    with pytest.raises(URDFError) as caught:
+        tsctl.load_robot(path)
+    message = str(caught.value)
+    assert element in message and key in message and str(path) in message, message
+    assert "\n" not in message
+    from tsctl.cli import main
+
+    code = main(["run", "--robot", str(path), "--duration", "0.1", "--no-figures", "--out",
+                 str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and element in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+SIDE_FAULTS = [
+    ("[joints.joint1]\ncommand_gain = 0.0\n", "joints.joint1.command_gain"),
+    ("[joints.joint1]\ncommand_limit = 0.0\n", "joints.joint1.command_limit"),
+    ("[joints.joint2]\ntorque_limit = 0.0\n", "joints.joint2.torque_limit"),
+    ("[robot]\ninitial_configuration = [nan, 0.0]\n", "initial_configuration"),
+    ('[robot]\ninitial_configuration = ["a", 0.0]\n', "initial_configuration"),
+    ("[robot]\ninitial_configuration = [10.0, 0.0]\n", "initial_configuration"),
+    ('[robot]\ncontrolled_joints = "joint1"\n', "controlled_joints"),
+    ("[robot]\nname = 5\n", "name"),
+    ("[robot]\ncommand_unit = 2.0\n", "command_unit"),
+]
+
+
+@pytest.mark.parametrize("side, key", SIDE_FAULTS, ids=[k for _, k in SIDE_FAULTS])
+def test_a_bad_sidecar_value_is_refused_naming_the_key_and_file(tmp_path, capsys, side, key):
+    """Class: a sidecar value that is no usable number or name: one line, key and file."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(PAPER_URDF.read_text())
+    sidecar = tmp_path / "arm.tsctl.toml"
+    sidecar.write_text(side)
+    with pytest.raises(ConfigError) as caught:
+        tsctl.load_robot(path)
+    message = str(caught.value)
+    assert key in message and str(sidecar) in message and "\n" not in message, message
+    from tsctl.cli import main
+
+    code = main(["inspect", str(path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "bug" not in err[0], err

@@ -609,3 +609,16 @@ def test_a_scheduler_without_workers_is_one_line(tmp_path, monkeypatch):
     finally:
         scheduler.terminate()
         scheduler.wait(timeout=20)
+
+
+@pytest.mark.parametrize("key", ["gains.kp", "model_error.mass_scale", "run.duration",
+                                 "sensing.noise", "controller"])
+def test_seed_key_must_name_a_seed(tmp_path, capsys, key):
+    """Class: seed_key at a gain, a mass or any key that is no seed: one usage-error line."""
+    code = main(["sweep", str(write(tmp_path, f'seed_key = "{key}"\n')), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "seed_key" in err and "sensing.seed" in err, err
+    assert len(err.splitlines()) == 1
+    spec = parse_sweep({"seed_key": "sensing.seed", "axes": {"gains.kp": [60.0, 70.0]}})
+    assert [r.scenario["sensing"]["seed"] for r in expand(spec)][::2] == [
+        r.seed for r in expand(spec)][::2]

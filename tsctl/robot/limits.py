@@ -20,8 +20,9 @@ from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
+import pinocchio as pin
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, URDFError
 from .robot import Robot
 
 PerJointValue = float | Sequence[float] | np.ndarray | None
@@ -51,6 +52,23 @@ def per_joint(value: PerJointValue, n: int, what: str, *,
         must = "> 0 (inf: no limit)" if unlimited else "finite and > 0"
         raise ConfigError(f"{what} must be {must}, got {array.tolist()}")
     return array
+
+
+def check_joint_ranges(model: pin.Model, what: object) -> None:
+    """Raise :class:`~tsctl.exceptions.URDFError` for a joint whose range is inverted or NaN.
+
+    Every one-coordinate joint of ``model`` (a continuous joint has none): lower must
+    not be above upper. ``what``: the robot or file, for the message.
+    """
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nq != 1:
+            continue
+        low, high = float(lower[joint.idx_q]), float(upper[joint.idx_q])
+        if not low <= high:  # NaN too
+            raise URDFError(f"{what}: joint '{model.names[j]}' has the position range "
+                            f"[{low:g}, {high:g}], lower not below upper; fix its <limit>")
 
 
 def resolve_velocity_limit(robot: Robot,

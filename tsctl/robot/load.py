@@ -23,6 +23,7 @@ from ..inputs import read_bytes
 from . import erd
 from .friction import Friction
 from .inertia import check_inertias
+from .limits import check_joint_ranges
 from .presets import PRESET_NAMES, find_preset
 from .robot import CONTINUOUS_JOINTS, SIMPLE_JOINTS, Robot
 from .sidecar import Sidecar, read_sidecar, sidecar_path_for
@@ -131,7 +132,9 @@ def load_robot(
     side = _find_sidecar(spec, sidecar, src.urdf)
     name = side.robot.get("name", src.name)
     movable = _movable_joints(src.model, src.urdf or name)
+    check_joint_ranges(src.model, src.urdf or name)  # every source, not only URDF files
     wanted, posture = _controlled_joints(spec, joints, side, movable, name)
+    _check_posture(src.model, posture, side)
     lock_names = [j for j in movable if j not in wanted]
     q_full = _locked_posture(src, {**posture, **_check_locked(locked, lock_names)})
     model, visual = _reduce(src.model, src.visual, lock_names, q_full)
@@ -243,6 +246,20 @@ def _controlled_joints(spec: str | os.PathLike[str], joints: Sequence[str] | Non
     if len(set(wanted)) != len(wanted):
         raise ConfigError(f"controlled joints repeat a name: {list(wanted)}")
     return wanted, posture
+
+
+def _check_posture(full: pin.Model, posture: Mapping[str, float], side: Sidecar) -> None:
+    """The sidecar's initial configuration must lie in each joint's position range."""
+    for jname, value in posture.items():
+        joint = full.joints[full.getJointId(jname)]
+        if joint.nq != 1:
+            continue  # a continuous joint: any angle
+        low = float(full.lowerPositionLimit[joint.idx_q])
+        high = float(full.upperPositionLimit[joint.idx_q])
+        if not low - 1e-9 <= value <= high + 1e-9:
+            raise ConfigError(f"sidecar {side.path}: initial_configuration of joint '{jname}' "
+                              f"is {value:g}, outside its range [{low:g}, {high:g}]; fix the "
+                              "sidecar")
 
 
 def _check_locked(locked: Mapping[str, float] | None, lock_names: list[str]

@@ -66,18 +66,28 @@ def sidecar_path_for(urdf: Path) -> Path:
     return urdf.with_name(urdf.name.removesuffix(".urdf") + ".tsctl.toml")
 
 
+POSITIVE = frozenset({"command_gain", "command_limit", "torque_limit", "velocity_limit"})
+"""Joint keys that must be > 0 (the others >= 0: friction, and encoder counts 0 for none)."""
+TEXT_KEYS = ("name", "description", "command_unit", "tool_frame")
+
+
 def read_sidecar(path: Path) -> Sidecar:
-    """Parse and validate a sidecar file."""
+    """Parse and validate a sidecar file; every bad value is a one-line ConfigError.
+
+    The message names the file and the key (``joints.joint1.command_gain``).
+    """
     raw = parse_toml(path, "sidecar file", usage=True)
     unknown = set(raw) - {"robot", "joints"}
     if unknown:
         raise ConfigError(f"sidecar {path}: unknown section(s) {sorted(unknown)}")
-    robot = dict(raw.get("robot", {}))
+    robot = _table(path, "robot", raw.get("robot", {}))
     bad = set(robot) - ROBOT_KEYS
     if bad:
         raise ConfigError(f"sidecar {path}: unknown [robot] key(s) {sorted(bad)}")
+    _check_robot(path, robot)
     joints: dict[str, dict[str, float]] = {}
-    for joint, entries in raw.get("joints", {}).items():
+    for joint, entries in _table(path, "joints", raw.get("joints", {})).items():
+        entries = _table(path, f"joints.{joint}", entries)
         bad = set(entries) - JOINT_KEYS
         if bad:
             raise ConfigError(
@@ -85,10 +95,41 @@ def read_sidecar(path: Path) -> Sidecar:
                 f"valid keys: {', '.join(sorted(JOINT_KEYS))}"
             )
         for key, value in entries.items():
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            positive = key in POSITIVE
+            if not _number(value) or not math.isfinite(value) or value < 0 or (
+                    positive and value == 0):
                 raise ConfigError(
-                    f"sidecar {path}: joints.{joint}.{key} must be a finite number >= 0, "
-                    f"got {value!r}"
+                    f"sidecar {path}: joints.{joint}.{key} must be a finite number "
+                    f"{'> 0' if positive else '>= 0'}, got {value!r}"
                 )
         joints[joint] = {k: float(v) for k, v in entries.items()}
     return Sidecar(path=path, robot=robot, joints=joints)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _table(path: Path, name: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"sidecar {path}: [{name}] must be a table, got {value!r}")
+    return dict(value)
+
+
+def _check_robot(path: Path, robot: dict[str, Any]) -> None:
+    """The [robot] values: texts, a list of joint names, a list of finite numbers."""
+    for key in TEXT_KEYS:
+        if key in robot and not (isinstance(robot[key], str) and
+                                 (robot[key] or key == "description")):
+            raise ConfigError(f"sidecar {path}: robot.{key} must be a non-empty string, got "
+                              f"{robot[key]!r}")
+    names = robot.get("controlled_joints")
+    if names is not None and not (isinstance(names, list) and names and all(
+            isinstance(n, str) and n for n in names) and len(set(names)) == len(names)):
+        raise ConfigError(f"sidecar {path}: robot.controlled_joints must be a list of "
+                          f"distinct joint names, got {names!r}")
+    q = robot.get("initial_configuration")
+    if q is not None and not (isinstance(q, list) and all(
+            _number(x) and math.isfinite(x) for x in q)):
+        raise ConfigError(f"sidecar {path}: robot.initial_configuration must be a list of "
+                          f"finite numbers [rad or m], got {q!r}")

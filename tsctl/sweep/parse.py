@@ -51,6 +51,9 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
 """Keys a sweep may set or vary, by scenario section: the scenario file format's tables
 (``tsctl.scenario.spec``). A section without a table here accepts any key; the scenario
 parser checks it when the runs are built."""
+SEED_KEYS = tuple(f"{section}.{key}" for section, keys in SECTION_KEYS.items() for key in keys
+                  if key == "seed" or key.endswith("_seed"))
+"""The scenario keys that hold an integer seed: those ``seed_key`` may name."""
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
@@ -83,7 +86,7 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
         seed=int(number("seed", data.get("seed", 0), strict=False, integer=True)),
         fixed=fixed, axes=axes, zipped=zipped, samples=samples, random=random,
         success=_success(data.get("success", {})),
-        seed_key=_key("seed_key", data["seed_key"]) if "seed_key" in data else None,
+        seed_key=_seed_key(data["seed_key"]) if "seed_key" in data else None,
         base_dir=base_dir,
     )
     _check_repeats(spec)
@@ -140,6 +143,15 @@ def _key(table: str, key: Any) -> str:
         except ConfigError as error:
             raise ConfigError(f"{where}: {error}") from None
     return key
+
+
+def _seed_key(key: Any) -> str:
+    """``seed_key``: a scenario key that holds an integer seed (:data:`SEED_KEYS`)."""
+    if key not in SEED_KEYS:
+        raise ConfigError(f"seed_key must name a scenario key that holds an integer seed "
+                          f"({', '.join(SEED_KEYS)}), got {key!r}: each run's seed (a large "
+                          "integer) would otherwise become that value")
+    return str(key)
 
 
 def _fixed(key: str, value: Any) -> Any:
