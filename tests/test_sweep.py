@@ -622,3 +622,47 @@ def test_seed_key_must_name_a_seed(tmp_path, capsys, key):
     spec = parse_sweep({"seed_key": "sensing.seed", "axes": {"gains.kp": [60.0, 70.0]}})
     assert [r.scenario["sensing"]["seed"] for r in expand(spec)][::2] == [
         r.seed for r in expand(spec)][::2]
+
+
+@pytest.mark.parametrize("name", ["../../x", "a/b", "/tmp/x", "..", ".hidden", "a\\\\b",
+                                  "x\\u0000y", ""])
+def test_a_sweep_name_never_leaves_runs(tmp_path, capsys, monkeypatch, name):
+    """Class: a sweep name that would write outside runs/ (or hide its folder) is refused."""
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    file = write(tmp_path, f'name = "{name}"\n' + TINY.split("\n", 2)[2])
+    for extra in (["--dry-run"], ["--no-figures"]):
+        code = main(["sweep", str(file), *extra])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and "name" in err and len(err.splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cwd", "sweep.toml"]
+    assert list((tmp_path / "cwd").iterdir()) == []
+    with pytest.raises(ConfigError, match="name"):
+        parse_sweep({"name": name})
+
+
+def test_a_sweep_file_stem_that_cannot_name_a_folder_asks_for_a_name(tmp_path, capsys):
+    """The default name is the file's stem; one that cannot name a folder says to set name."""
+    code = main(["sweep", str(write(tmp_path, TINY.split("\n", 2)[2], ".x.toml")),
+                 "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "name =" in err and len(err.splitlines()) == 1, err
+
+
+def test_a_folder_given_as_the_sweep_file_says_what_to_give(tiny, tmp_path, capsys):
+    """`tsctl sweep DIR`: DIR is a folder; for a sweep folder, the command that resumes it."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code = main(["sweep", str(empty), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err and "SWEEP.toml" in err, err
+    code = main(["sweep", str(tiny[1])])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err and len(err.splitlines()) == 1, err
+    assert f"tsctl sweep {tiny[1] / 'sweep.toml'} --out {tiny[1]} --resume" in err, err
+    scenario_dir = tmp_path / "scenario_dir"
+    scenario_dir.mkdir()
+    code = main(["sweep", str(write(tmp_path, f'scenario = "{scenario_dir}"\n')),
+                 "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err, err

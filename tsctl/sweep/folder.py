@@ -20,11 +20,9 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..scenario.folder import KINDS, MARKER, folder_kind, read_marker, write_marker
+from .parse import SWEEP_FILE
 from .spec import Run, SweepSpec
 from .table import TABLE_NAME, finished_ids
-
-SWEEP_FILE = "sweep.toml"
-"""The copy of the sweep file a sweep folder keeps."""
 
 
 def identity(spec: SweepSpec, runs: Sequence[Run]) -> dict[str, Any]:

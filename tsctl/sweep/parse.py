@@ -35,9 +35,18 @@ from ..exceptions import ConfigError
 from ..run_size import MAX_RUNS, RUN_BYTES, check_count, check_memory
 from ..scenario import expand_controllers
 from ..scenario import spec as layout
-from ..scenario.toml import check_keys, finite, number, read_toml, text
+from ..scenario.toml import (
+    check_keys,
+    existing_file,
+    finite,
+    folder_name,
+    number,
+    read_toml,
+    text,
+)
 from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
 
+SWEEP_FILE = "sweep.toml"  # the copy of its sweep file a sweep folder keeps
 TOP_KEYS = ("name", "scenario", "seed", "seed_key", "set", "axes", "zip", "random", "success")
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     **{section: getattr(layout, f"{section.upper()}_KEYS") for section in layout.SECTIONS
@@ -59,6 +68,11 @@ SEED_KEYS = tuple(f"{section}.{key}" for section, keys in SECTION_KEYS.items() f
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check the sweep file at ``path``."""
     path = Path(path).expanduser()
+    if path.is_dir():
+        hint = (f"{path} is the folder of a sweep; to complete it: tsctl sweep "
+                f"{path / SWEEP_FILE} --out {path} --resume" if (path / SWEEP_FILE).is_file()
+                else "give the sweep file: tsctl sweep SWEEP.toml")
+        raise ConfigError(f"sweep file {path} is a folder, not a file: {hint}")
     if not path.is_file():
         raise ConfigError(f"sweep file {path} does not exist")
     try:
@@ -81,7 +95,7 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
     _check_zip(zipped)
     samples, random = _random(data.get("random", {}))
     spec = SweepSpec(
-        name=text("name", data.get("name", default_name)),
+        name=_name(data.get("name"), default_name),
         scenario=_scenario(data.get("scenario"), base_dir),
         seed=int(number("seed", data.get("seed", 0), strict=False, integer=True)),
         fixed=fixed, axes=axes, zipped=zipped, samples=samples, random=random,
@@ -143,6 +157,18 @@ def _key(table: str, key: Any) -> str:
         except ConfigError as error:
             raise ConfigError(f"{where}: {error}") from None
     return key
+
+
+def _name(value: Any, stem: str) -> str:
+    """The sweep's name: it names ``runs/<name>-sweep``, so it must stay one folder there."""
+    if value is not None:
+        return folder_name("name", text("name", value))
+    try:
+        return folder_name("name", stem)
+    except ConfigError:
+        raise ConfigError(f"the sweep file's stem {stem!r}, its default name, cannot name its "
+                          "folder runs/<name>-sweep: set name = \"...\" in the file (no '/', "
+                          "'\\', '..' or leading '.')") from None
 
 
 def _seed_key(key: Any) -> str:
@@ -272,12 +298,7 @@ def _success(table: Mapping[str, Any]) -> Success:
 def _scenario(value: Any, base_dir: Path | None) -> Path | None:
     if value is None:
         return None
-    path = Path(text("scenario", value)).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
-    if not path.is_file():
-        raise ConfigError(f"scenario: file {path} does not exist")
-    return path
+    return Path(existing_file("scenario", value, base_dir))  # a folder or missing: refused
 
 
 def _check_repeats(spec: SweepSpec) -> None:
