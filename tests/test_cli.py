@@ -539,3 +539,39 @@ def test_option_help_takes_its_defaults_from_the_default_scenario():
             assert help_text(option).endswith(f"(default {text})"), option.flag
             shown += 1
     assert shown >= 15
+
+
+# ---- "this is a bug in tsctl" is for bugs only: every user-caused failure has its line ----
+
+USER_FAULTS = [
+    ["run", "--velocity-limit", "1e-300"],
+    ["run", "--path", "point-to-point", "--move-time", "1e-300"],
+    ["run", "--path", "point-to-point", "--move-time", "1e-320"],
+    ["run", "--timing", "paper", "--ramp-time", "1e-320"],
+    ["run", "--controller", "toppra", "--toppra-margin", "1e-300"],
+    ["run", "--radius", "1e308"],
+    ["run", "--center", "1e308,1e308"],
+]
+
+
+@pytest.mark.parametrize("argv", USER_FAULTS, ids=[" ".join(a[1:]) for a in USER_FAULTS])
+def test_user_caused_failures_never_report_a_bug(argv: list[str], tmp_path: Path,
+                                                 capsys: Cap) -> None:
+    """Class: an input that cannot work is a one-line error (exit 1 or 2), never a 'bug'."""
+    code, _, err = run(capsys, *argv, "--duration", "0.05", "--no-figures", "--out",
+                       str(tmp_path / "o"))
+    if code != 0:
+        assert code in (1, 2) and "bug in tsctl" not in err, err
+        error_line(err)
+
+
+def test_out_of_memory_is_one_line_not_a_bug(monkeypatch: MP, capsys: Cap) -> None:
+    """Memory the machine lacks is a runtime error of one line, not a bug of tsctl."""
+    import tsctl.cli as cli
+
+    def exhausted(args):  # type: ignore[no-untyped-def]
+        raise MemoryError("Unable to allocate 3.00 EiB for an array")
+
+    monkeypatch.setattr(cli, "cmd_robots", exhausted)
+    code, _, err = run(capsys, "robots")
+    assert code == 1 and "bug" not in err and "memory" in error_line(err), err

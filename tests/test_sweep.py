@@ -75,6 +75,9 @@ BAD = [
     ('[axes]\ncontroller = ["clasical"]', "unknown controller 'clasical'"),
     ('[axes]\n"gains.kp" = { start = 1.0, stop = 0.0, step = 0.5 }', '"gains.kp": step'),
     ('[set]\n"gains.kp" = 1.0\n[axes]\n"gains.kp" = [1.0]', '"gains.kp" is also in [set]'),
+    ('[axes]\n"gains.kp" = [50.0, nan]', '[axes] "gains.kp": nan is not a finite number'),
+    ('[set]\n"gains.kp" = [50.0, inf]', '[set] "gains.kp": inf is not a finite number'),
+    ('[zip]\n"gains.kp" = [50.0, 60.0]\n"gains.kv" = [3.0, -inf]', '"gains.kv": -inf'),
 ]
 
 

@@ -234,6 +234,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tsctl: interrupted", file=sys.stderr)
         return 130
+    except MemoryError as error:  # the machine's limit, not a bug: one line, exit 1
+        if args.debug:
+            traceback.print_exc()
+        print(f"tsctl: error: out of memory ({_one_line(error)}); give smaller sizes "
+              "(--duration, --rate, sweep axes) or free memory", file=sys.stderr)
+        return 1
     except Exception as error:  # every error ends here, as one line
         if args.debug:
             traceback.print_exc()

@@ -332,7 +332,12 @@ class ViableSet:
         x = np.empty_like(self.x_max)
         start = self.x_max[0] if self.periodic else 0.0
         for _ in range(100 if self.periodic else 1):
-            time = vk.forward_pass(start, delta, self.x_max, *rows, limit, x, self._work)  # type: ignore[call-arg]
+            try:
+                time = vk.forward_pass(start, delta, self.x_max, *rows, limit, x, self._work)  # type: ignore[call-arg]
+            except ZeroDivisionError:  # the speed is zero at two grid points in a row
+                raise PlanningError("the path cannot be traversed under these limits: the "
+                                    "time-optimal speed is zero along a segment (a velocity "
+                                    "limit too small?): no optimum") from None
             if abs(x[-1] - start) <= 1e-9 * max(1.0, start):
                 break
             start = x[-1]

@@ -180,10 +180,24 @@ def _seed_key(key: Any) -> str:
     return str(key)
 
 
+def _no_nan(where: str, value: Any) -> Any:
+    """``value``, unless a number in it (lists and tables too) is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{where}: {value!r} is not a finite number, which no scenario key "
+                          "takes; give finite values")
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            _no_nan(where, item)
+    if isinstance(value, Mapping):
+        for item in value.values():
+            _no_nan(where, item)
+    return value
+
+
 def _fixed(key: str, value: Any) -> Any:
     """A ``[set]`` value; ``controller`` becomes its tuple of names (aliases expanded)."""
     if key != CONTROLLER_KEY:
-        return value
+        return _no_nan(f"[set] \"{key}\"", value)
     names = value if isinstance(value, list) else [value]
     if not names or not all(isinstance(v, str) for v in names):
         raise ConfigError(f"[set] \"{key}\" must name controllers, got {value!r}")
@@ -203,6 +217,7 @@ def _values(table: str, key: str, value: Any) -> tuple[Any, ...]:
                           f"{{ start, stop, num }}, got {value!r}")
     if not values:
         raise ConfigError(f"{where}: the axis is empty")
+    _no_nan(where, values)
     if key == CONTROLLER_KEY:
         if not all(isinstance(v, str) for v in values):
             raise ConfigError(f"{where} must list controller names")

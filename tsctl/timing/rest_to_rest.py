@@ -22,6 +22,11 @@ class RestToRest(TimingLaw):
             raise PathError(f"need a finite s_end > s_start, got [{s_start}, {s_end}]")
         if not (math.isfinite(duration) and duration > 0):
             raise PathError(f"duration must be > 0, got {duration}")
+        square = duration * duration
+        peak = 5.78 * (s_end - s_start) / square if square > 0 else math.inf  # max |s_ddot|
+        if not math.isfinite(peak):
+            raise PathError(f"duration {duration:g} s is too short for a rest-to-rest motion: "
+                            "its acceleration is not a finite number; give a longer one")
         self.s_start, self.s_end, self.t_end = float(s_start), float(s_end), float(duration)
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
