@@ -187,3 +187,45 @@ def test_missing_toppra_names_the_extra(citedi, monkeypatch):
     monkeypatch.setitem(sys.modules, "toppra", None)
     with pytest.raises(MissingExtra, match=r"tsctl\[toppra\]"):
         plan_toppra(citedi, Circle(), 1.0)
+
+
+@pytest.mark.parametrize("move", [1e-2, 1e-4, 1e-6])
+def test_a_tiny_move_is_planned_at_its_bang_bang_time(citedi, move):
+    """A move of `move` rad of joint 1 takes 2 sqrt(d / a_max), as bang-bang says.
+
+    Without friction, on the horizontal arm (g = 0), along a straight joint-space line
+    from q = 0 (q2 stays 0, so M is constant and the velocity terms are of order d),
+    the fastest motion accelerates at a_max = min_i mu tau_i / |M_i1| half way and
+    brakes the other half. With friction and the joint speed limits the plan is
+    feasible too, within 0.1 % of that time.
+    """
+    import pinocchio as pin
+
+    bare = citedi.replace(friction=Friction.zero(2))
+    M = pin.crba(bare.model, bare.model.createData(), np.zeros(2))
+    a_max = min(0.9 * bare.torque_limit[i] / abs(M[i, 0]) for i in range(2))
+    path = PointToPoint((0.0, 0.0), (move, 0.0))
+    plan = plan_toppra(bare, path, 1.0, 2.0)
+    assert plan.duration == pytest.approx(2.0 * math.sqrt(move / a_max), rel=1e-3)
+    full = plan_toppra(citedi, path, 1.0, 2.0, velocity_limit=True)
+    tau = planned_torques(citedi, path, full.timing, np.linspace(0.0, full.duration, 2001))
+    assert np.max(np.abs(tau) / (0.9 * citedi.torque_limit)) <= 1.002
+    assert full.duration == pytest.approx(2.0 * math.sqrt(move / a_max), rel=2e-3)
+
+
+def test_a_planner_that_finds_no_timing_fails_that_controller_only(tmp_path, capsys):
+    """TOPP-RA's failure is one controller's failure: the others run and keep their files."""
+    import json
+
+    from tsctl.cli import main
+
+    out = tmp_path / "o"
+    code = main(["run", "--controller", "classical,toppra", "--toppra-margin", "1e-300",
+                 "--duration", "0.5", "--no-figures", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 1, captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["controllers"]) == ["classical"]
+    assert "TOPP-RA" in summary["failed"]["toppra"]
+    assert (out / "classical.npz").is_file() and not (out / "toppra.npz").exists()
+    assert "FAILED: toppra" in captured.out

@@ -141,6 +141,26 @@ def _toppra():  # type: ignore[no-untyped-def]
     return toppra
 
 
+def normalized_rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, F: np.ndarray,
+                    g: np.ndarray) -> tuple[np.ndarray | None, ...]:
+    r"""The stage rows :math:`F(a u + b x + c) \le g` as unit rows :math:`A u + B x + C \le 0`.
+
+    Each row of each stage is divided by :math:`\sqrt{A^2 + B^2}` (the same set of
+    :math:`(u, x)`). toppra's Seidel solver walks along a row's line in steps of its
+    coefficients, within :math:`\pm 10^{10}` and with absolute tolerances of
+    :math:`10^{-10}`: on a short move (:math:`|q_d'| = 10^{-4}` rad per unit of s)
+    the torque rows' :math:`a = M q_d'` is about :math:`10^{-6}`, so reaching the
+    :math:`x \approx 10^5` such a move needs leaves that range and the plan fails as
+    "not controllable". Returns ``A, B, C`` (N + 1, k), ``F`` = I and ``g`` = 0, and no
+    bounds on u and x (toppra's ``compute_constraint_params`` layout).
+    """
+    A, B, C = a @ F.T, b @ F.T, c @ F.T - g
+    norm = np.hypot(A, B)
+    scale = np.where(norm > 0.0, 1.0 / np.where(norm > 0.0, norm, 1.0), 1.0)
+    k = A.shape[1]
+    return A * scale, B * scale, C * scale, np.eye(k), np.zeros(k), None, None
+
+
 def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
            x_hat: np.ndarray | None, v_max: np.ndarray | None = None) -> np.ndarray:
     r"""One TOPP-RA pass from rest to rest; returns :math:`\dot s_k` on ``grid``."""
@@ -158,8 +178,9 @@ def _solve(robot: Robot, path: Path, grid: np.ndarray, limit: np.ndarray,
             self.set_discretization_type(ta.constraint.DiscretizationType.Interpolation)
 
         def compute_constraint_params(self, _path, gridpoints, *args, **kwargs):  # noqa: D102
-            return canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
+            rows = canlinear_colloc_to_interpolate(a, b, c, F, g, None, None, gridpoints,
                                                    identical=True)
+            return normalized_rows(*rows[:5])
 
     class _Exact(ta.interpolator.AbstractGeometricPath):  # type: ignore[misc, name-defined]
         """tsctl's path with its exact derivatives, on the planned window."""

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._version import __version__
 from ..control import Controller
-from ..exceptions import MissingExtra, SimulationDiverged
+from ..exceptions import MissingExtra, PlanningError, SimulationDiverged, TsctlError
 from ..model_error import estimate_and_plant
 from ..reference import Reference
 from ..result import Result, jsonable
@@ -97,14 +97,13 @@ def _run(scenario: Scenario, out: Path | None, force: bool, progress: bool, figu
     reference = build_reference(resolved, robot)
     error = resolved.model_error
     estimate, plant = estimate_and_plant(robot, error)
-    controllers, notes = _build_controllers(resolved, estimate, reference)
+    controllers, notes, failed = _build_controllers(resolved, estimate, reference)
     sensing = build_sensing(resolved, estimate)
     for note in notes:
         log.warning("%s", note)
     staging = staging_folder(out) if out is not None else None
     try:
         results: dict[str, Result] = {}
-        failed: dict[str, SimulationDiverged] = {}
         for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
             try:
@@ -136,24 +135,33 @@ def build_sensing(scenario: Scenario, robot: Robot) -> Sensing | None:
 
 
 def _build_controllers(scenario: Scenario, estimate: Robot, reference: Reference
-                       ) -> tuple[dict[str, Controller], list[str]]:
+                       ) -> tuple[dict[str, Controller], list[str], dict[str, TsctlError]]:
     """Build the scenario's controllers; their warnings become notes, each given once.
 
     The controllers check assumption (3) when built, so every controller of a run
     gives the same warnings; the notes keep one copy of each message, in order.
     Warnings other than :class:`UserWarning` (deprecations) are passed on unchanged.
+    A controller whose planner finds no feasible timing for the task
+    (:class:`~tsctl.exceptions.PlanningError`, ``toppra``) is that controller's failure,
+    returned with it, as a diverged run is: the others still run.
     """
+    controllers: dict[str, Controller] = {}
+    failed: dict[str, TsctlError] = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        controllers = {name: make_controller(name, estimate, reference, scenario)
-                       for name in scenario.controllers}
+        for name in scenario.controllers:
+            try:
+                controllers[name] = make_controller(name, estimate, reference, scenario)
+            except PlanningError as error:
+                log.error("%s failed: %s", name, error)
+                failed[name] = error
     notes: list[str] = []
     for w in caught:
         if issubclass(w.category, UserWarning):
             notes.append(str(w.message))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return controllers, list(dict.fromkeys(notes))
+    return controllers, list(dict.fromkeys(notes)), failed
 
 
 def plane_joints(scenario: Scenario) -> tuple[int, int]:
