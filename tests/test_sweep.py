@@ -669,3 +669,25 @@ def test_a_folder_given_as_the_sweep_file_says_what_to_give(tiny, tmp_path, caps
                  "--dry-run"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "is a folder" in err, err
+
+
+def test_play_says_how_to_replay_a_run_of_a_sweep(tiny, capsys):
+    """`tsctl play SWEEP_DIR`: one line naming a saved run's file to give instead."""
+    code = main(["play", str(tiny[1])])
+    err = capsys.readouterr().err.strip()
+    saved = sorted((tiny[1] / "runs").glob("*.npz"))[0]
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "sweep folder" in err and f"tsctl play {saved}" in err, err
+
+
+def test_play_replays_one_saved_run_of_a_sweep(tiny, tmp_path, capsys):
+    """`tsctl play SWEEP/runs/ID.npz --html F` writes that run's animation."""
+    pytest.importorskip("meshcat")
+    saved = sorted((tiny[1] / "runs").glob("*.npz"))[0]
+    assert saved.with_name(f"{saved.stem}.scenario.toml").is_file()
+    page = tmp_path / "run.html"
+    code = main(["play", str(saved), "--html", str(page), "--no-page-check"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert page.is_file() and page.stat().st_size > 10_000
+    assert "classical" in page.read_text(encoding="utf-8")

@@ -18,6 +18,7 @@ import argparse
 import importlib
 import json
 import logging
+import math
 import signal
 import sys
 import threading
@@ -57,6 +58,7 @@ from .scenario import (
     parse_value,
     run_scenario,
 )
+from .scenario.folder import folder_kind
 from .viewer.playback import check_html_target  # no meshcat needed
 
 PAGE_CHECK_HELP = ("do not load the written --html page in headless Chromium to check "
@@ -170,7 +172,8 @@ def _add_play(sub: Any, common: _Parser) -> None:
     """The ``play`` subcommand: a results folder, live or as HTML."""
     play = sub.add_parser("play", parents=[common], help="replay a results folder in "
                           "Meshcat, or write it as HTML")
-    play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl run")
+    play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl "
+                      "run, or one result file (a sweep's saved run: OUT/runs/ID.npz)")
     play.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
     play.add_argument("--ghost", action="store_true", help="show the reference as a ghost arm")
     play.add_argument("--html", metavar="FILE", help="write an HTML animation instead")
@@ -383,12 +386,15 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    """``tsctl play RESULT_DIR``: :func:`tsctl.viewer.play_run` or ``write_run_html``."""
-    folder = Path(args.result_dir)
-    if not (folder / "summary.json").is_file():
-        raise ConfigError(f"{folder} is not a results folder of tsctl run (no summary.json)")
-    if not (args.speed > 0 and args.fps > 0):
-        raise ConfigError("--speed and --fps must be > 0")
+    """``tsctl play RESULT_DIR``: :func:`tsctl.viewer.play_run` or ``write_run_html``.
+
+    ``RESULT_DIR`` may be one result file too (a sweep's saved run, ``OUT/runs/ID.npz``).
+    """
+    folder = _play_target(Path(args.result_dir))
+    for name in ("speed", "fps"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"--{name} must be a finite number > 0, got {value:g}")
     if args.html:
         check_html_target(Path(args.html), args.force)
     viewer = _viewer()
@@ -402,6 +408,28 @@ def cmd_play(args: argparse.Namespace) -> int:
         viewer.play_run(folder, speed=args.speed, ghost=args.ghost,
                         controllers=args.controller)
     return 0
+
+
+def _play_target(path: Path) -> Path:
+    """What ``tsctl play`` replays: a results folder of tsctl run, or one ``.npz`` file.
+
+    A sweep folder is no results folder: the one-line error says how to replay a run.
+    """
+    if path.is_file() and path.suffix == ".npz":
+        return path
+    if folder_kind(path) == "sweep":
+        saved = sorted((path / "runs").glob("*.npz"))
+        example = saved[0] if saved else path / "runs" / "RUN_ID.npz"
+        how = "" if saved else " (a sweep keeps them with --save-runs)"
+        raise ConfigError(f"{path} is a sweep folder, not a run's results folder: replay one "
+                          f"of its saved runs with tsctl play {example}{how}; the run ids are "
+                          f"in {path / 'runs.csv'}")
+    if not (path / "summary.json").is_file():
+        saved = sorted(path.glob("*.npz")) if path.is_dir() else []
+        hint = f"; give one of its result files, e.g. tsctl play {saved[0]}" if saved else ""
+        raise ConfigError(f"{path} is not a results folder of tsctl run (no summary.json)"
+                          f"{hint}")
+    return path
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

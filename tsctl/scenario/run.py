@@ -111,10 +111,11 @@ def _run(scenario: Scenario, out: Path | None, force: bool, progress: bool, figu
                                          substeps=resolved.substeps, progress=progress,
                                          sensing=sensing)
             except SimulationDiverged as error:  # the others still run and keep their files
-                log.error("%s failed: %s", name, error)
                 failed[name] = error
         if not results:
-            raise next(iter(failed.values()))
+            raise next(iter(failed.values()))  # the one line of the error, no log besides
+        for name, why in failed.items():
+            log.error("%s failed: %s", name, why)
         if staging is not None and out is not None:
             _write(staging, resolved, results, reference, notes, figures, (estimate, plant),
                    {n: str(e) for n, e in failed.items()})
@@ -153,7 +154,6 @@ def _build_controllers(scenario: Scenario, estimate: Robot, reference: Reference
             try:
                 controllers[name] = make_controller(name, estimate, reference, scenario)
             except PlanningError as error:
-                log.error("%s failed: %s", name, error)
                 failed[name] = error
     notes: list[str] = []
     for w in caught:

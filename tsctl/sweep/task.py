@@ -70,6 +70,9 @@ def run_one(run: Run, task: Task) -> dict[str, Any]:
             npz, _ = result.save(Path(task.npz_dir) / f"{run.run_id}.npz",  # a rerun after
                                  metrics_window=scenario.metrics_window,  # a kill: the same
                                  overwrite=True)
+            npz.with_name(f"{run.run_id}.scenario.toml").write_text(scenario.to_toml((
+                f"tsctl: run {run.index} ({run.controller}) of a sweep; its robot for "
+                f"tsctl play {npz.name}",)))  # the robot as the run loaded it
             row["npz"] = npz.name
     except SimulationDiverged as error:
         row.update(status="diverged", reason=one_line(error), success=False)

@@ -38,12 +38,20 @@ def _meshcat():
     return meshcat
 
 
+MAX_PLAYBACK = 86_400.0  # [s] of wall time a live playback may last (a day)
+
+
 def _check(results: Sequence[Result], robot: Robot, rate: float, what: str) -> list[Result]:
     results = list(results)
     if not results:
         raise ConfigError("no result to show; give at least one Result")
     if not (math.isfinite(rate) and rate > 0):
         raise ConfigError(f"{what} must be a finite number > 0, got {rate}")
+    longest = max(res.duration for res in results)
+    if what == "speed" and longest / rate > MAX_PLAYBACK:
+        raise ConfigError(f"speed {rate:g} would play {longest:g} s of motion in "
+                          f"{longest / rate / 3600:.3g} h; give a speed above "
+                          f"{longest / MAX_PLAYBACK:.2g}")
     for res in results:
         if res.t.size == 0:
             raise ConfigError(f"result '{res.controller}' is empty: nothing to show")
@@ -60,7 +68,8 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
     Parameters
     ----------
     result_dir:
-        A folder written by ``tsctl run``.
+        A folder written by ``tsctl run``, or one result file ``*.npz`` (a run of a
+        sweep saved with ``--save-runs``: ``OUT/runs/<run id>.npz``).
     controllers:
         Controller names to keep, in this order; default all, time-scaling first.
 
@@ -73,6 +82,8 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
         No result in the folder, or the results come from different robots.
     """
     result_dir = Path(result_dir)
+    if result_dir.is_file() and result_dir.suffix == ".npz":
+        return _load_file(result_dir, controllers)
     if not result_dir.is_dir():
         raise TsctlError(f"{result_dir} is not a folder; give the output folder of 'tsctl run'")
     found: dict[str, Result] = {}
@@ -97,6 +108,24 @@ def load_run(result_dir: Path, controllers: Sequence[str] | None = None
                          f"{sorted(s for s, _ in specs)}; choose some with controllers=")
     spec, joints = specs.pop()
     return results, _run_robot(result_dir, spec, joints)
+
+
+def _load_file(path: Path, controllers: Sequence[str] | None) -> tuple[list[Result], Robot]:
+    """One result file and the robot it ran on.
+
+    From ``<stem>.scenario.toml`` beside it (a sweep's saved run), else the
+    ``scenario.toml`` of its folder (a run's), else the robot the result names.
+    """
+    result = Result.load(path)
+    if controllers and list(controllers) != [result.controller]:
+        raise ConfigError(f"{path} holds the result of controller '{result.controller}' only")
+    spec = result.info.get("robot_spec") or result.robot
+    own = path.with_name(f"{path.stem}.scenario.toml")
+    if own.is_file():
+        from ..scenario import from_toml, load_estimate
+
+        return [result], load_estimate(from_toml(own))
+    return [result], _run_robot(path.parent, spec, result.joint_names)
 
 
 def _run_robot(result_dir: Path, spec: str, joints: Sequence[str]) -> Robot:
@@ -155,6 +184,7 @@ def write_html(results: Sequence[Result], robot: Robot, html_path: Path,
     check_html_target(html_path, force)
     meshcat = _meshcat()
     results = _check(results, robot, fps, "fps")
+    fps = min(fps, max(res.rate for res in results))  # a frame per recorded step at most
     from .html import HtmlWindow, animation_command, legend_html
     from .scene import build_scene
 
@@ -201,6 +231,7 @@ def play(results: Sequence[Result], robot: Robot, *, speed: float = 1.0,
     meshcat = _meshcat()
     results = _check(results, robot, speed, "speed")
     _check(results, robot, fps, "fps")
+    fps = min(fps, max(res.rate for res in results))  # a frame per recorded step at most
     from .scene import build_scene
 
     vis = viewer if viewer is not None else meshcat.Visualizer()
