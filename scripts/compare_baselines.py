@@ -311,7 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.margin != 0.9 or args.robot:
             parser.error("--check compares the preset cases with the default margin")
         if _block(DOCS.read_text(), "table") != text:
-            print(f"{DOCS.relative_to(ROOT)} is out of date: run with --all --write-docs",
+            print(f"{DOCS.relative_to(ROOT)} differs from a fresh run: first check that the "
+                  "difference is intended (a change of the code you meant); one you did not "
+                  "mean is a bug to fix, not a doc to regenerate with --all --write-docs",
                   file=sys.stderr)
             return 1
         return 0

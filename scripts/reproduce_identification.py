@@ -288,6 +288,10 @@ def main(argv: list[str] | None = None) -> int:
                 "committed", "fresh run"))
         if not stale:
             print("docs/results.md and docs/method.md (identification) are up to date")
+        else:
+            print("the docs differ from a fresh run: first check that the difference is "
+                  "intended (a change of the code you meant); one you did not mean is a bug "
+                  "to fix, not a doc to regenerate with --write-docs", file=sys.stderr)
         return 1 if stale else 0
     print(block)
     print(chains)

@@ -556,6 +556,11 @@ def write_figures(study: Study, out: Path) -> list[Path]:
     return written
 
 
+INTENDED = ("first check that the difference is intended (a change of the code you "
+            "meant); one you did not mean is a bug to fix, not a doc to regenerate with "
+            "--write-docs")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the reproduction; write figures, print, write or ``--check`` the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -578,6 +583,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.writelines(difflib.unified_diff(
             (old + "\n").splitlines(keepends=True), (block + "\n").splitlines(keepends=True),
             "docs/results.md (committed)", "docs/results.md (fresh run)"))
+        print(f"docs/results.md differs from a fresh run: {INTENDED}", file=sys.stderr)
         return 1
     print(block)
     if not args.no_figures:

@@ -103,6 +103,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
                                                    "docs/sweeps.md", "generated"))
+        print("docs/sweeps.md differs from a fresh run: first check that the difference is "
+              "intended (a change of the code you meant); one you did not mean is a bug to "
+              "fix, not a doc to regenerate with --write-docs", file=sys.stderr)
         return 1
     if args.write_docs:
         DOC.write_text(text.replace(old, new), encoding="utf-8")

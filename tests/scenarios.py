@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 import sys
 from functools import cache
 from pathlib import Path
@@ -72,3 +73,34 @@ def timing_laws() -> dict[str, tsctl.timing.TimingLaw]:
         "custom": CustomTiming(lambda t: 1.0 + t + 0.1 * np.sin(t), lambda t: 1 + 0.1 * np.cos(t),
                                lambda t: -0.1 * np.sin(t), t_end=4.0),
     }
+
+
+def hand_made_result(finite: bool) -> tsctl.Result:
+    """Ten steps at 10 Hz of a 2-joint run whose every array is chosen by hand."""
+    t = np.arange(10) / 10.0
+    q = np.column_stack([np.linspace(0.0, 0.9, 10), np.zeros(10)])
+    q_ref = q + np.column_stack([np.full(10, 0.3), np.full(10, 0.4)])  # |e| = 0.5
+    q_ref[9] = q[9] + (0.6, 0.8)  # the last step |e| = 1.0
+    v = np.column_stack([np.full(10, 1.0), np.array([0, 0, 0, 0, 0, -3.0, 0, 0, 0, 0])])
+    u = np.tile([1.0, -0.5], (10, 1))
+    u[2] = (3.0, 1.0)  # joint 0 saturated (limit 2)
+    u[4] = (2.5, -1.5)  # both saturated (limits 2, 1)
+    u[7] = (1.0, 1.2)  # joint 1 saturated
+    saturated = np.abs(u) > np.array([2.0, 1.0])
+    sigma = 1.0 + np.array([0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.5])
+    sigma_dot = np.array([0.0, 1.0, 2.0, -1.0, 2.0, 2.0, 1.0, 2.0, 2.0, 1.0])
+    crossed = np.zeros(10, bool)
+    crossed[[3, 4]] = True
+    conflict = np.zeros(10, bool)
+    conflict[5] = True
+    zeros = np.zeros(10)
+    return tsctl.Result(
+        t=t, q=q, v=v, q_ref=q_ref, v_ref=np.zeros((10, 2)), u=u,
+        u_applied=np.clip(u, [-2.0, -1.0], [2.0, 1.0]), saturated=saturated, sigma=sigma,
+        sigma_dot=sigma_dot, c=np.linspace(1.0, 0.7, 10), c_dot=zeros, c_ddot=zeros,
+        c_ddot_min=zeros, c_ddot_max=zeros, r=zeros, crossed=crossed, conflict=conflict,
+        command_limit=(2.0, 1.0), velocity_limit=(2.0, math.inf),
+        position_limits=((-1.0, -0.2), (0.8, 1.0)), rate=10.0, s_start=1.0,
+        s_end=2.15 if finite else math.inf, s_nominal_final=3.0, nominal_time=0.4 if finite
+        else math.inf, finished=finite, optimum_mean_speed=math.nan if finite else 4.0,
+        optimum_time=0.35 if finite else math.nan)

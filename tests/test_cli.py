@@ -575,3 +575,102 @@ def test_out_of_memory_is_one_line_not_a_bug(monkeypatch: MP, capsys: Cap) -> No
     monkeypatch.setattr(cli, "cmd_robots", exhausted)
     code, _, err = run(capsys, "robots")
     assert code == 1 and "bug" not in err and "memory" in error_line(err), err
+
+
+# ---- every bound of every option: a value just past it refused, the bound itself taken ----
+
+P2P = {"path.kind": "point-to-point"}
+OBSERVER = {"run.observer": True}
+BOUNDS: dict[str, tuple[list[str], list[str], dict[str, object]]] = {
+    # flag: (refused, accepted, other options the value needs)
+    "--radius": (["0", "-1", "nan", "inf"], ["0.1"], {}),
+    "--speed": (["0", "-1", "nan"], ["1"], {}),
+    "--center": (["nan,0", "0,inf"], ["0,0", "-0.5,0.5"], {}),
+    "--start": (["nan,0"], ["0,0"], P2P),
+    "--goal": (["0,inf"], ["0.5,0"], P2P),
+    "--s-end": (["0", "-1", "nan"], ["2.5"], P2P),
+    "--s0": (["0", "-1", "nan"], ["0.5"], {}),
+    "--ramp-time": (["0", "-1", "nan"], ["0.5"], {}),
+    "--path-speed": (["0", "-1", "inf"], ["0.5"], {}),
+    "--move-time": (["0", "-1", "inf"], ["0.5"], P2P),
+    "--duration": (["0", "-1", "nan", "inf", "1e12"], ["0.01"], {}),
+    "--rate": (["0", "-1", "nan"], ["10"], {}),
+    "--substeps": (["0", "-1", "1000000000"], ["1", "4"], {}),
+    "--metrics-window": (["-1", "nan"], ["0", "1"], {}),
+    "--observer-bandwidth": (["0", "-1", "500", "nan"], ["499"], OBSERVER),
+    "--observer-delay": (["-1", "10000", "1000000000"], ["0", "100"], OBSERVER),
+    "--kp": (["0", "-1", "nan", "inf"], ["1e-3", "50,70"], {}),
+    "--kv": (["0", "-1", "nan"], ["1e-3", "3,4"], {}),
+    "--kpc": (["0", "-1", "nan"], ["1e-3"], {}),
+    "--kvc": (["0", "-1", "nan"], ["1e-3"], {}),
+    "--kr": (["0", "-1", "nan"], ["1e-3"], {}),
+    "--toppra-margin": (["0", "-0.5", "1.0001", "nan"], ["1", "1e-3"], {}),
+    "--lookahead-margin": (["0", "1.0001", "nan"], ["1", "1e-3"], {}),
+    "--lookahead-points": (["8", "-1", "1000001"], ["9", "1000"], {}),
+    "--plant-mass-scale": (["0", "-1", "nan"], ["0.1"], {}),
+    "--payload-mass": (["-1", "nan", "inf"], ["0", "0.5"], {}),
+    "--payload-offset": (["1,2", "nan,0,0"], ["0,0,0.1"], {}),
+    "--friction-scale": (["-1", "nan"], ["0", "2"], {}),
+    "--torque-limit": (["0", "-1", "nan", "inf"], ["1", "joint1=1"], {}),
+    "--command-gain": (["0", "-1", "inf"], ["1", "joint2=0.5"], {}),
+    "--command-limit": (["0", "-1", "nan"], ["1"], {}),
+    "--velocity-limit": (["0", "-1", "nan"], ["1", "joint1=2"], {}),
+    "--encoder-counts": (["0", "-1", "nan"], ["1000", "1000,2000"], {}),
+    "--velocity-cutoff": (["0", "-1", "nan"], ["10"], {}),
+    "--filter-order": (["0", "3"], ["1", "2"], {}),
+    "--position-noise": (["-1", "nan"], ["0", "1e-4"], {}),
+    "--noise-seed": (["-1"], ["0", "12345"], {}),
+    "--delay": (["-1", "0.5", "nan", "1e9", "10000"], ["0", "3"], {}),
+    "--dac-bits": (["0", "33"], ["1", "32"], {}),
+    "--dac-range": (["0", "-1", "nan"], ["1"], {}),
+    "--actuator-lag": (["0", "-1", "nan"], ["0.001"], {}),
+}
+"""Every numeric option of tsctl run (the test below checks that none is left out)."""
+NUMERIC = ("float", "int", "gain", "list", "joints")
+
+
+def test_every_numeric_option_has_its_bounds_tried():
+    """A numeric option added to OPTIONS without its bounds in BOUNDS fails here."""
+    from tsctl.scenario import OPTIONS
+
+    numeric = {o.flag for o in OPTIONS if o.kind in NUMERIC}
+    assert numeric == set(BOUNDS), sorted(numeric ^ set(BOUNDS))
+
+
+@pytest.mark.parametrize("flag", sorted(BOUNDS))
+def test_every_bound_of_a_numeric_option_is_tried(flag: str) -> None:
+    """Class: a value past a bound is refused in one line naming the option; the bound taken.
+
+    The scenario is the main job (10 s at 1 kHz, the paper's arm) with the value set.
+    """
+    from tsctl.exceptions import ConfigError
+    from tsctl.scenario import OPTIONS, Scenario, apply_overrides, parse_value
+
+    option = next(o for o in OPTIONS if o.flag == flag)
+    refused, accepted, needs = BOUNDS[flag]
+
+    def scenario(raw: str):  # type: ignore[no-untyped-def]
+        items = raw.split(" ") if option.kind == "joints" else raw
+        return apply_overrides(Scenario.paper(), {**needs, option.key: parse_value(
+            option, items if option.kind != "joints" else [items] if isinstance(items, str)
+            else items)})
+
+    for raw in refused:
+        with pytest.raises(ConfigError) as caught:
+            scenario(raw)
+        message = str(caught.value)
+        assert flag in message and "\n" not in message, (raw, message)
+    for raw in accepted:
+        scenario(raw)
+
+
+@pytest.mark.parametrize("argv", [["--speed", "0"], ["--speed", "-1"], ["--speed", "nan"],
+                                  ["--speed", "inf"], ["--fps", "0"], ["--fps", "nan"],
+                                  ["--fps", "inf"]])
+def test_play_bounds_are_tried(argv: list[str], tmp_path: Path, capsys: Cap) -> None:
+    """Play's --speed and --fps past their bounds are usage errors of one line."""
+    out = tmp_path / "r"
+    assert run(capsys, "run", "--duration", "0.05", "--no-figures", "--out", str(out),
+               "-q")[0] == 0
+    code, _, err = run(capsys, "play", str(out), *argv)
+    assert code == 2 and argv[0] in error_line(err), err

@@ -335,3 +335,43 @@ def test_momentum_terms_take_four_regressor_calls(monkeypatch):
     M = pin.crba(r.model, r.model.createData(), r.pin_q(q))
     M = np.triu(M) + np.triu(M, 1).T
     np.testing.assert_allclose(y_p @ dynamic_parameters(r.model), M @ v, atol=1e-9)
+
+
+def test_forgetting_discounts_the_data_and_never_the_prior():
+    """Forgetting ρ < 1 weights the rows by ρ^(age) and the prior by 1: unseen, it stays.
+
+    The estimate is the ρ-weighted least squares of the rows, with the prior at full
+    weight; a direction no row excites keeps its prior mean and variance. One parameter
+    is seen by rows y_k = φ_k x + e, the other never: in the normalised
+    coordinate z = (x - x0)/s the posterior is z = Σ ρ^(N-k) a_k b_k / (1 + Σ ρ^(N-k) a_k²),
+    a_k = φ_k s / σ, b_k = (y_k - φ_k x0) / σ, variance s² / (1 + Σ ρ^(N-k) a_k²); the
+    unseen one keeps x0 and s². Forgetting the prior too would shrink its 1 by ρ^N.
+    """
+    x0, scale, sigma, rho = np.array([2.0, -1.0]), np.array([0.5, 3.0]), 0.1, 0.8
+    est = ParameterEstimator(x0, scale, np.array([sigma]), forgetting=rho)
+    rng = np.random.default_rng(7)
+    phi = rng.uniform(0.5, 1.5, 40)
+    y = np.where(np.arange(40) < 20, 2.6, 1.4) * phi  # the parameter changes half way
+    for p, target in zip(phi, y, strict=True):
+        est.add(np.array([[p, 0.0]]), np.array([target]), np.ones(1, bool))
+    x, cov = est.solve(), est.covariance()
+    w = rho ** np.arange(39, -1, -1)  # weight of row k after the last update
+    a, b = phi * scale[0] / sigma, (y - phi * x0[0]) / sigma
+    info = 1.0 + np.sum(w * a * a)
+    assert x[0] == pytest.approx(x0[0] + scale[0] * np.sum(w * a * b) / info, rel=1e-12)
+    assert cov[0, 0] == pytest.approx(scale[0] ** 2 / info, rel=1e-12)
+    assert x[1] == x0[1] and cov[1, 1] == pytest.approx(scale[1] ** 2, rel=1e-12)
+    assert abs(x[0] - 1.4) < abs(x[0] - 2.6)  # ρ = 0.8 follows the recent rows
+    steady = ParameterEstimator(x0, scale, np.array([sigma]))  # ρ = 1: every row alike
+    for p, target in zip(phi, y, strict=True):
+        steady.add(np.array([[p, 0.0]]), np.array([target]), np.ones(1, bool))
+    assert steady.solve()[0] > x[0] + 0.3
+
+
+def test_the_identifier_forgets_per_sample_as_its_option_says():
+    """IdentificationOptions.forgetting ρ per sample reaches the estimator as ρ^decimation."""
+    r = robot("citedi_2dof")
+    identifier = Identifier(r, 1e-3, IdentificationOptions(forgetting=0.99))
+    assert identifier.decimation == 5  # 200 Hz samples of a 1 kHz loop
+    assert identifier.estimator.forgetting == pytest.approx(0.99 ** 5)
+    assert Identifier(r, 1e-3).estimator.forgetting == 1.0

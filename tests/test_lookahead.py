@@ -16,7 +16,6 @@ from tsctl.control.lookahead_kernels import (
     select_path_acceleration,
 )
 from tsctl.exceptions import ConfigError
-from tsctl.planning.viable_kernels import interpolate
 
 PAPER_PLANT_ERROR = tsctl.ModelError(mass_scale=1.2)
 
@@ -134,16 +133,26 @@ def test_receding_horizon_slides_when_updates_stop():
 
 @pytest.mark.parametrize("sigma_dot", [0.0, 0.3, 2.0])
 def test_lookahead_bound_puts_the_next_state_on_the_boundary(sigma_dot):
-    """With the bound held one period, the next state lies in the set; a bit more leaves it."""
+    """With the bound held one period, the next state lies in the set; a bit more leaves it.
+
+    The set's boundary X(sigma) is read with numpy.interp on the grid points (not with the
+    kernel's own interpolation, which the bound uses): X_k at sigma_0 + k Delta, linear
+    between, 0 from the end on.
+    """
     X = np.array([4.0, 3.5, 3.0, 2.0, 1.0, 0.0])
     grid = np.array([1.0, 0.01, 0.0])  # sigma_0, Delta, finite
+    points = 1.0 + 0.01 * np.arange(X.size)
+
+    def boundary(s: float) -> float:
+        return float(np.interp(s, points, X, right=0.0))
+
     dt, sigma = 1e-3, 1.022
-    x_now = min(sigma_dot**2, interpolate(X, 1.0, 0.01, False, sigma)[0])
+    x_now = min(sigma_dot**2, boundary(sigma))
     sd = math.sqrt(x_now)
     bound = lookahead_bound(sigma, sd, dt, X, grid, 1.0)
     for a, inside in ((bound, True), (bound + 1e-3 * max(1.0, abs(bound)), False)):
         nxt = sigma + sd * dt + 0.5 * a * dt * dt
-        gap = (sd + a * dt) ** 2 - interpolate(X, 1.0, 0.01, False, nxt)[0]
+        gap = (sd + a * dt) ** 2 - boundary(nxt)
         assert (gap <= 1e-12) == inside, (a, gap)
 
 

@@ -30,11 +30,22 @@ def study(script: ModuleType):  # type: ignore[no-untyped-def]
     return script.run_study()
 
 
+STALE = ("docs/results.md differs from a fresh run (diff below). First find out why: a "
+         "change of these numbers you did not mean (a metric, a controller, a default) is a "
+         "bug to fix, and regenerating the doc would only write the wrong numbers in. Only "
+         "once the change is intended and understood, run python scripts/reproduce_paper.py "
+         "--write-docs and say in the commit what changed and why.\n")
+"""The failure message of the snapshot: check that the change is intended before anything."""
+
+
 def test_results_doc_matches_a_fresh_run(script: ModuleType, study) -> None:  # type: ignore[no-untyped-def]
     """The generated block of docs/results.md is what the script produces now."""
+    import difflib
+
     doc = RESULTS_DOC.read_text(encoding="utf-8")
-    assert script.current_block(doc) == script.render_block(study), (
-        "docs/results.md is stale: run python scripts/reproduce_paper.py --write-docs")
+    old, new = script.current_block(doc), script.render_block(study)
+    assert old == new, STALE + "".join(difflib.unified_diff(
+        old.splitlines(True), new.splitlines(True), "committed", "fresh run"))
 
 
 def test_check_mode_flags_a_stale_doc(script: ModuleType, study, tmp_path: Path,  # type: ignore[no-untyped-def]

@@ -1,8 +1,9 @@
 import json
+import math
 
 import numpy as np
 import pytest
-from scenarios import paper_reference, robot
+from scenarios import hand_made_result, paper_reference, robot
 
 import tsctl
 from tsctl.exceptions import TsctlError
@@ -66,3 +67,54 @@ def test_load_rejects_other_files(tmp_path):
     np.savez(bad, a=np.zeros(3))
     with pytest.raises(TsctlError, match="not a tsctl result"):
         tsctl.Result.load(bad)
+
+
+@pytest.mark.parametrize("finite", [True, False], ids=["finite", "periodic"])
+def test_every_metric_equals_its_definition(finite):
+    """Each field of Metrics, on arrays chosen by hand, is what its definition says.
+
+    Over the last 0.5 s (steps 5-9): RMS and max of |e|; saturation per joint and with
+    every joint at once (step 4 only: 1 of 10); the peak |u|; crossings and conflicts;
+    c and sigma at the end; the mean path speed over the window; the steps moving back;
+    the finish (sigma >= s_f first at step 7, t = 0.7 s) against the nominal 0.4 s; the
+    optimum against the run: T*/finish on a finite path, the window's mean speed over
+    the optimum's on a periodic one; speeds and positions against their limits.
+    """
+    m = hand_made_result(finite).metrics(last=0.5)
+    expected = {
+        "window": (0.5, 0.9),
+        "rms_error": math.sqrt((4 * 0.25 + 1.0) / 5),
+        "max_error": 1.0,
+        "saturation_fraction": (0.2, 0.2),
+        "both_saturated_fraction": 0.1,
+        "max_abs_u": (3.0, 1.5),
+        "crossed_fraction": 0.2,
+        "crossed_steps": 2,
+        "c_final": 0.7,
+        "sigma_final": 2.5,
+        "mean_sigma_dot": 1.6,
+        "backward_fraction": 0.1,
+        "finished": finite,
+        "finish_time": 0.7 if finite else None,
+        "nominal_time": 0.4 if finite else None,
+        "time_ratio": 0.7 / 0.4 if finite else None,
+        "progress": 1.5 / 2.0,
+        "conflict_steps": 1,
+        "optimum_ratio": 0.35 / 0.7 if finite else 1.6 / 4.0,
+        "max_velocity_ratio": 0.5,
+        "velocity_ratio": (0.5, None),
+        "position_excess": (0.1, 0.0),
+    }
+    from dataclasses import fields
+
+    assert {f.name for f in fields(m)} == set(expected), "a metric without its definition here"
+    for name, value in expected.items():
+        got = getattr(m, name)
+        if isinstance(value, tuple):
+            assert len(got) == len(value), name
+            for g, v in zip(got, value, strict=True):
+                assert g == v if v is None else g == pytest.approx(v, abs=1e-12), (name, got)
+        elif isinstance(value, float):
+            assert got == pytest.approx(value, abs=1e-12), (name, got, value)
+        else:
+            assert got == value, (name, got, value)

@@ -691,3 +691,55 @@ def test_play_replays_one_saved_run_of_a_sweep(tiny, tmp_path, capsys):
     assert code == 0, captured.err
     assert page.is_file() and page.stat().st_size > 10_000
     assert "classical" in page.read_text(encoding="utf-8")
+
+
+def test_every_identity_column_of_a_run_is_its_definition():
+    """index, point, sample, controller, axis values and seed, as docs/sweeps.md defines them.
+
+    Points are the grid (last axis fastest) x samples; each point runs once per
+    controller; a run's seed is SeedSequence([seed, point]) (so it differs between grid
+    points of one sample index), shared by the point's controllers, and is what
+    seed_key receives; samples are default_rng(seed) draws, one column per axis.
+    """
+    spec = parse_sweep({"seed": 9, "seed_key": "sensing.seed",
+                        "axes": {"gains.kp": [50.0, 70.0],
+                                 "controller": ["classical", "time-scaling"]},
+                        "random": {"n": 3,
+                                   "model_error.payload_mass": {"uniform": [0.0, 0.4]}}})
+    runs = expand(spec)
+    drawn = np.random.default_rng(9).uniform(0.0, 0.4, 3)
+    assert len(runs) == 2 * 3 * 2
+    for k, run in enumerate(runs):
+        point = k // 2
+        assert (run.index, run.point, run.sample) == (k, point, point % 3), run
+        assert run.controller == ("classical", "time-scaling")[k % 2]
+        values = dict(run.values)
+        assert values["gains.kp"] == (50.0, 70.0)[point // 3]
+        assert values["model_error.payload_mass"] == drawn[run.sample]
+        assert run.seed == int(np.random.SeedSequence([9, point]).generate_state(1)[0])
+        assert run.scenario["sensing"]["seed"] == run.seed
+        assert run.scenario["run"]["controllers"] == [run.controller]
+    same_sample = [r.seed for r in runs if r.sample == 0 and r.controller == "classical"]
+    assert len(set(same_sample)) == len(same_sample) == 2  # grid points differ
+
+
+def test_a_row_records_its_run_and_its_outcome_by_definition():
+    """A row's saturated_steps and success are what [success] defines.
+
+    saturated_steps counts the steps with any joint saturated at t >= startup; success
+    is status ok, none of those steps and an RMS error below rms.
+    """
+    from scenarios import hand_made_result
+
+    from tsctl.sweep.spec import Success
+    from tsctl.sweep.task import outcome
+
+    result = hand_made_result(True)  # saturated at t = 0.2 (joint 0), 0.4 (both), 0.7
+    assert outcome(result, None, Success(0.0, 10.0))["saturated_steps"] == 3
+    assert outcome(result, None, Success(0.3, 10.0))["saturated_steps"] == 2
+    assert outcome(result, None, Success(0.5, 10.0))["saturated_steps"] == 1
+    late = outcome(result, 0.5, Success(0.8, 0.7))
+    assert late["saturated_steps"] == 0 and late["status"] == "ok"
+    assert late["rms_error"] == pytest.approx(np.sqrt(0.4)) and late["success"] is True
+    assert outcome(result, 0.5, Success(0.8, 0.6))["success"] is False  # RMS above rms
+    assert outcome(result, 0.5, Success(0.5, 0.7))["success"] is False  # a saturated step

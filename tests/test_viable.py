@@ -339,3 +339,40 @@ def test_points_without_admissible_motion_are_marked_and_cut_the_pass():
         ctl = tsctl.LookaheadController(weak, tsctl.Reference(path, tsctl.timing.PaperTiming()))
     res = tsctl.simulate(ctl, duration=0.3)  # runs; the actuator saturates where it must
     assert res.t.size == 300 and np.all(np.isfinite(res.u))
+
+
+def test_interpolate_is_piecewise_linear_on_the_grid_points():
+    """The viable set's X(sigma) is piecewise linear through X_k at s0 + k delta.
+
+    With the slope of its segment; X_0 before s0, 0 from the end on (finite), modulo the
+    period (periodic), and no bound (inf, 0) on a segment with an infeasible end.
+    Oracle: numpy.interp on the same grid.
+    """
+    from tsctl.planning.viable_kernels import interpolate
+
+    X = np.array([0.0, 1.0, 4.0, 9.0, 16.0, 25.0])
+    s0, delta = 1.0, 0.5
+    grid = s0 + delta * np.arange(X.size)
+    for k in range(X.size - 1):
+        for frac in (0.0, 0.25, 0.5, 0.999):
+            sigma = s0 + (k + frac) * delta
+            x, slope = interpolate(X, s0, delta, False, sigma)
+            assert x == pytest.approx(np.interp(sigma, grid, X), abs=1e-12), (k, frac)
+            assert slope == pytest.approx((X[k + 1] - X[k]) / delta), (k, frac)
+    rng = np.random.default_rng(2)
+    for sigma in rng.uniform(s0, grid[-1], 200):
+        assert interpolate(X, s0, delta, False, sigma)[0] == pytest.approx(
+            np.interp(sigma, grid, X), abs=1e-12)
+    assert interpolate(X, s0, delta, False, s0 - 0.3) == (0.0, 2.0)  # X_0, first slope
+    assert interpolate(X, s0, delta, False, grid[-1]) == (0.0, 0.0)  # at rest at the end
+    assert interpolate(X, s0, delta, False, grid[-1] + 1.0) == (0.0, 0.0)
+    period = grid[-1] - s0
+    for sigma in (s0 + 0.3 * delta, s0 + 3.6 * delta):
+        for turns in (-2, 1, 3):
+            wrapped = interpolate(X, s0, delta, True, sigma + turns * period)
+            assert wrapped[0] == pytest.approx(np.interp(sigma, grid, X), abs=1e-9)
+    holed = X.copy()
+    holed[2] = -1.0  # infeasible point: its two segments give no bound
+    for sigma in (s0 + 1.5 * delta, s0 + 2.5 * delta):
+        assert interpolate(holed, s0, delta, False, sigma) == (math.inf, 0.0)
+    assert interpolate(holed, s0, delta, False, s0 + 3.5 * delta)[0] == pytest.approx(12.5)

@@ -252,6 +252,11 @@ def parse_sensing(raw: dict[str, Any], lab: Label) -> SensingSpec:
     try:  # the values together, as the run will combine them (encoder counts aside)
         Sensing(**{**base, **spec.overrides()})
     except ConfigError as error:
+        for key, value in spec.overrides().items():  # a value bad on its own is named
+            try:
+                Sensing(**{**base, key: value})
+            except ConfigError as own:
+                raise ConfigError(f"{lab('sensing.' + key)}: {own}") from None
         raise ConfigError(f"[sensing]: {error}") from None
     return spec
 
