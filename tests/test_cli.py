@@ -606,7 +606,7 @@ BOUNDS: dict[str, tuple[list[str], list[str], dict[str, object]]] = {
     "--kr": (["0", "-1", "nan"], ["1e-3"], {}),
     "--toppra-margin": (["0", "-0.5", "1.0001", "nan"], ["1", "1e-3"], {}),
     "--lookahead-margin": (["0", "1.0001", "nan"], ["1", "1e-3"], {}),
-    "--lookahead-points": (["8", "-1", "1000001"], ["9", "1000"], {}),
+    "--lookahead-points": (["8", "-1", "100001"], ["9", "1000"], {}),
     "--plant-mass-scale": (["0", "-1", "nan"], ["0.1"], {}),
     "--payload-mass": (["-1", "nan", "inf"], ["0", "0.5"], {}),
     "--payload-offset": (["1,2", "nan,0,0"], ["0,0,0.1"], {}),

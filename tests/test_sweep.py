@@ -743,3 +743,37 @@ def test_a_row_records_its_run_and_its_outcome_by_definition():
     assert late["rms_error"] == pytest.approx(np.sqrt(0.4)) and late["success"] is True
     assert outcome(result, 0.5, Success(0.8, 0.6))["success"] is False  # RMS above rms
     assert outcome(result, 0.5, Success(0.5, 0.7))["success"] is False  # a saturated step
+
+
+@pytest.mark.slow
+def test_a_scheduler_lost_mid_sweep_stops_it_and_keeps_the_finished_rows(tmp_path, cluster):
+    """The scheduler going away is no run's fault: one line, exit 1, no `error` rows."""
+    text = TINY.replace('"run.duration" = 0.05', '"run.duration" = 100.0').replace(
+        '"gains.kp" = [60.0, 70.0]', '"gains.kp" = { start = 50.0, stop = 70.0, num = 40 }')
+    sweep, out = write(tmp_path, text), tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "tsctl", "sweep", str(sweep), "--out",
+                                str(out), "--scheduler", cluster, "--no-figures", "--quiet"],
+                               start_new_session=True, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + BOUND
+        while time.monotonic() < deadline and process.poll() is None:
+            if (out / "runs.csv").exists() and len(read_rows(out / "runs.csv")) >= 1:
+                break
+            time.sleep(0.05)
+        import json
+
+        from dask.distributed import Client
+
+        with Client(cluster, timeout="10s") as client:  # the scheduler goes away
+            client.retire_workers()
+            client.shutdown()
+        code = process.wait(timeout=BOUND)
+        err = process.stderr.read() if process.stderr else ""
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    lines = [line for line in err.strip().splitlines() if line]
+    assert code == 1 and len(lines) == 1 and "--resume" in lines[0], err
+    rows = read_rows(out / "runs.csv")
+    assert 1 <= len(rows) < 40 and {r["status"] for r in rows} == {"ok"}, json.dumps(
+        [r["reason"] for r in rows if r["status"] != "ok"][:3])

@@ -29,9 +29,10 @@ STEP_COST = 15e-6
 """Rough cost of one closed-loop step on a 7-DOF arm [s] (``docs/performance.md``)."""
 MEMORY_SHARE = 0.8
 """Share of the available memory a run's arrays may take [-]."""
-MAX_POINTS = 1_000_000
-"""Grid points of a viable set above which it is refused [-] (its build alone costs
-minutes: three regressors per point)."""
+MAX_POINTS = 100_000
+"""Grid points of a viable set above which it is refused [-]: 250 times the default 400;
+its build costs three regressors per point (seconds at this size on a 7-DOF arm), its
+memory 3 n × 10 bodies numbers per point (1.2 GB on Panda)."""
 MAX_RUNS = 100_000
 """Runs of one sweep above which it is refused [-]: about 85 µs and 3 kB each to expand,
 and at the measured 47 s per 1,000 runs on 2 workers a day and a half of computing."""

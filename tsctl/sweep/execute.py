@@ -164,6 +164,8 @@ def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | Non
         bar = _bar(total, done, progress)
         try:
             for future in distributed.as_completed(futures):
+                if future.cancelled():  # not by us: the scheduler went away, or cancelled it
+                    raise _lost(future, scheduler, done, total, table)
                 table.append(_row(future, futures[future]))
                 done += 1
                 if bar is not None:
@@ -176,6 +178,19 @@ def _run_all(todo: Sequence[Run], task: Task, table: Table, scheduler: str | Non
             if bar is not None:
                 bar.close()
         return len(client.scheduler_info().get("workers", {})) or workers, ready
+
+
+def _lost(future: Any, scheduler: str | None, done: int, total: int, table: Table
+          ) -> TsctlError:
+    """The error of a run cancelled by the cluster (no run's fault, so no row of it)."""
+    try:
+        future.result()
+        why = "cancelled"
+    except Exception as error:  # noqa: BLE001 - its reason, whatever the cluster says
+        why = getattr(error, "reason", None) or one_line(error)
+    where = f"the Dask scheduler at {scheduler}" if scheduler else "the local cluster"
+    return TsctlError(f"{where} stopped the sweep ({why}); {done} of {total} runs are kept "
+                      f"in {table.path}: finish it with --resume once the cluster is back")
 
 
 def _row(future: Any, run: Run) -> dict[str, Any]:
@@ -228,7 +243,7 @@ def _client(distributed: Any, scheduler: str | None, workers: int) -> Iterator[A
         except (OSError, TimeoutError, ValueError) as error:
             raise TsctlError(f"cannot reach the Dask scheduler at {scheduler}: "
                              f"{one_line(error)}") from None
-        with client:
+        with _quiet_dask(), client:  # quiet until the client has closed
             yield client
         return
     import dask
@@ -300,6 +315,27 @@ def _wait_for_workers(client: Any, scheduler: str | None, workers: int) -> None:
         raise TsctlError(f"the Dask scheduler at {scheduler} has no worker (none joined "
                          f"within {WORKER_TIMEOUT:g} s): start one with `dask worker "
                          f"{scheduler}`") from None
+
+
+@contextlib.contextmanager
+def _quiet_dask() -> Iterator[None]:
+    """Dask's own log lines off (a lost scheduler's reconnect errors): tsctl says it once.
+
+    Dask configures its loggers with their own stderr handlers (``distributed``,
+    ``distributed.client``, ...); each logger under ``distributed`` is silenced, and
+    restored after.
+    """
+    loggers = [logging.getLogger(name) for name in
+               ["distributed", *logging.root.manager.loggerDict]
+               if name == "distributed" or name.startswith("distributed.")]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels, strict=True):
+            logger.setLevel(level)
 
 
 def _ignore_interrupts() -> None:
