@@ -553,3 +553,19 @@ def test_a_stale_run_lock_is_taken_over(tmp_path: Path) -> None:
     (tmp_path / ".out.lock").write_text("pid 999999999 on this host\n")
     run_scenario(short(Scenario.paper()), tmp_path / "out", figures=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_folders_of_tsctl_are_never_nested_or_replaced_with_their_contents(
+        tmp_path: Path) -> None:
+    """A run's folder is not written inside another tsctl folder, and --force never
+    replaces a results folder that holds another tsctl folder (it would go with it)."""
+    outer = tmp_path / "outer"
+    run_scenario(short(Scenario.paper()), outer, figures=False)
+    with pytest.raises(ConfigError, match="inside"):
+        run_scenario(short(Scenario.paper()), outer / "inner", figures=False)
+    assert not (outer / "inner").exists()
+    (outer / "sweep").mkdir()  # a sweep folder someone wrote inside it
+    (outer / "sweep" / "tsctl-folder.json").write_text('{"kind": "sweep", "name": "s"}')
+    with pytest.raises(ConfigError, match="holds another folder of tsctl"):
+        run_scenario(short(Scenario.paper()), outer, force=True, figures=False)
+    assert (outer / "sweep" / "tsctl-folder.json").is_file()

@@ -296,7 +296,8 @@ def _configure_logging(verbose: int, quiet: bool) -> logging.Handler:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``tsctl run``: :func:`tsctl.scenario.run_scenario` on the scenario and options."""
-    base = load_scenario(args.scenario) if args.scenario else Scenario.paper()
+    base = load_scenario(_scenario_file(Path(args.scenario))) if args.scenario else \
+        Scenario.paper()
     overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in OPTIONS
                  if hasattr(args, o.key)}
     if args.controller is not None:
@@ -325,6 +326,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         if note:
             print(note)
     return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
+
+
+def _scenario_file(path: Path) -> Path:
+    """The scenario file of ``tsctl run``; a folder of tsctl given instead says what to give."""
+    if path.is_dir() and (path / "scenario.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: to rerun the run "
+                          f"it holds, give tsctl run {path / 'scenario.toml'} --out NEW_FOLDER")
+    if path.is_dir() and (path / "sweep.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: it is a sweep's; to "
+                          f"complete it: tsctl sweep {path / 'sweep.toml'} --out {path} "
+                          "--resume")
+    return path
 
 
 def _write_html(viewer: Any, folder: Path, args: argparse.Namespace, **options: Any
@@ -424,6 +437,9 @@ def _play_target(path: Path) -> Path:
         raise ConfigError(f"{path} is a sweep folder, not a run's results folder: replay one "
                           f"of its saved runs with tsctl play {example}{how}; the run ids are "
                           f"in {path / 'runs.csv'}")
+    if path.is_file():
+        raise ConfigError(f"{path} is a file, not a results folder: give the folder tsctl run "
+                          "wrote, or one result file (.npz)")
     if not (path / "summary.json").is_file():
         saved = sorted(path.glob("*.npz")) if path.is_dir() else []
         hint = f"; give one of its result files, e.g. tsctl play {saved[0]}" if saved else ""

@@ -102,6 +102,31 @@ def folder_kind(path: Path) -> str | None:
     return "run" if header.startswith("# tsctl ") and any(path.glob("*.npz")) else None
 
 
+def enclosing_folder(path: Path) -> Path | None:
+    """The nearest folder above ``path`` that tsctl wrote (it holds a marker), if any."""
+    for parent in Path(path).absolute().parents:
+        if (parent / MARKER).is_file():
+            return parent
+    return None
+
+
+def check_not_nested(out: Path) -> None:
+    """Raise unless ``out`` is outside every folder tsctl wrote (none holds another)."""
+    outer = enclosing_folder(out)
+    if outer is not None:
+        what = KINDS.get(folder_kind(outer) or "", "a folder of tsctl")
+        raise ConfigError(f"--out {out} is inside {outer}, {what}: a folder of tsctl is never "
+                          "written into another; choose another --out")
+
+
+def _inner_folder(path: Path) -> Path | None:
+    """A folder of tsctl, or a writer's lock, anywhere below ``path``."""
+    for found in path.rglob(MARKER):
+        if found.parent != path:
+            return found.parent
+    return next(iter(path.rglob(".*.lock")), None)
+
+
 def results_folder(path: Path) -> bool:
     """Whether ``path`` is a results folder of tsctl run, which ``force`` may replace."""
     return folder_kind(path) == "run"
@@ -217,7 +242,11 @@ def _alive(pid: int) -> bool:
 
 
 def check_target(out: Path, force: bool) -> None:
-    """Raise unless ``out`` may be written: absent, or (with ``force``) replaceable."""
+    """Raise unless ``out`` may be written: absent, or (with ``force``) replaceable.
+
+    Never inside another folder of tsctl; never over one that holds another.
+    """
+    check_not_nested(out)
     if not (out.exists() or out.is_symlink()):
         return
     if folder_kind(out) == "sweep":
@@ -229,6 +258,11 @@ def check_target(out: Path, force: bool) -> None:
                           "replace it, or choose another folder")
     if out.is_dir() and not out.is_symlink() and not any(out.iterdir()):
         return
+    inner = _inner_folder(out) if results_folder(out) else None
+    if inner is not None:
+        raise ConfigError(f"output folder {out} holds another folder of tsctl ({inner}), so "
+                          "--force does not replace it: move that out first, or choose "
+                          "another folder")
     if not results_folder(out):
         what = ("is a symbolic link, not" if out.is_symlink() else
                 "is a file, not" if not out.is_dir() else "is not")

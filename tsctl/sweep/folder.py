@@ -19,7 +19,14 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError
-from ..scenario.folder import KINDS, MARKER, folder_kind, read_marker, write_marker
+from ..scenario.folder import (
+    KINDS,
+    MARKER,
+    check_not_nested,
+    folder_kind,
+    read_marker,
+    write_marker,
+)
 from .parse import SWEEP_FILE
 from .spec import Run, SweepSpec
 from .table import TABLE_NAME, finished_ids
@@ -44,6 +51,7 @@ def claim(out: Path, spec: SweepSpec, runs: Sequence[Run], source: Path | None =
     Raises :class:`~tsctl.exceptions.ConfigError` (see the module docstring).
     """
     own = identity(spec, runs)
+    check_not_nested(out)
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise ConfigError(f"--out {out} is {'a link' if out.is_symlink() else 'a file'}, not "
                           "a folder: choose a folder for the sweep")
