@@ -551,6 +551,7 @@ USER_FAULTS = [
     ["run", "--controller", "toppra", "--toppra-margin", "1e-300"],
     ["run", "--radius", "1e308"],
     ["run", "--center", "1e308,1e308"],
+    ["run", "--metrics-window", "1e-300"],
 ]
 
 
@@ -596,7 +597,7 @@ BOUNDS: dict[str, tuple[list[str], list[str], dict[str, object]]] = {
     "--duration": (["0", "-1", "nan", "inf", "1e12"], ["0.01"], {}),
     "--rate": (["0", "-1", "nan"], ["10"], {}),
     "--substeps": (["0", "-1", "1000000000"], ["1", "4"], {}),
-    "--metrics-window": (["-1", "nan"], ["0", "1"], {}),
+    "--metrics-window": (["-1", "nan", "1e-300", "0.0009"], ["0", "0.001", "1"], {}),
     "--observer-bandwidth": (["0", "-1", "500", "nan"], ["499"], OBSERVER),
     "--observer-delay": (["-1", "10000", "1000000000"], ["0", "100"], OBSERVER),
     "--kp": (["0", "-1", "nan", "inf"], ["1e-3", "50,70"], {}),

@@ -557,8 +557,11 @@ def test_a_stale_run_lock_is_taken_over(tmp_path: Path) -> None:
 
 def test_folders_of_tsctl_are_never_nested_or_replaced_with_their_contents(
         tmp_path: Path) -> None:
-    """A run's folder is not written inside another tsctl folder, and --force never
-    replaces a results folder that holds another tsctl folder (it would go with it)."""
+    """A folder of tsctl is never written inside another, nor replaced with one inside.
+
+    --force does not replace a results folder that holds another folder of tsctl (it
+    would go with it).
+    """
     outer = tmp_path / "outer"
     run_scenario(short(Scenario.paper()), outer, figures=False)
     with pytest.raises(ConfigError, match="inside"):

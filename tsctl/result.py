@@ -156,7 +156,10 @@ class Result:
             return np.ones(self.t.size, dtype=bool)
         if not (math.isfinite(last) and last > 0):
             raise ConfigError(f"metrics window must be > 0 s, got {last}")
-        return self.t >= self.t[-1] - last + 0.5 / self.rate
+        mask = self.t >= self.t[-1] - last + 0.5 / self.rate
+        if self.t.size and not mask.any():  # shorter than a period: the last step
+            mask[-1] = True
+        return mask
 
     def metrics(self, last: float | None = None) -> Metrics:
         """Metrics, with the error and speed metrics over the last ``last`` seconds."""

@@ -268,6 +268,9 @@ def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
     window = number(lab("run.metrics_window"), raw.get("metrics_window",
                                                       default.metrics_window), strict=False)
     rate = number(lab("run.rate"), raw.get("rate", default.rate))
+    if 0 < window < 1.0 / rate:
+        raise ConfigError(f"{lab('run.metrics_window')} must be 0 (the whole run) or at least "
+                          f"one control period ({1.0 / rate:g} s), got {window:g}")
     return {
         "controllers": expand_controllers(
             names(lab("run.controllers"), raw.get("controllers", default.controllers)),
