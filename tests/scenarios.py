@@ -16,6 +16,8 @@ from tsctl.paths import Circle, CustomPath, PointToPoint, Spline
 from tsctl.timing import ConstantSpeed, CustomTiming, PaperTiming, RestToRest
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+PAPER_GAINS = tsctl.TrackingGains()
+"""K_p = 70, K_v = 3.5 (41)-(42): the paper's experiment, not the robot's default gains."""
 
 
 def load_script(name: str) -> ModuleType:
@@ -93,12 +95,15 @@ def hand_made_result(finite: bool) -> tsctl.Result:
     crossed[[3, 4]] = True
     conflict = np.zeros(10, bool)
     conflict[5] = True
+    rate_limited = np.zeros((10, 2), bool)
+    rate_limited[1, 0] = rate_limited[6] = True  # two steps, one with both joints
     zeros = np.zeros(10)
     return tsctl.Result(
         t=t, q=q, v=v, q_ref=q_ref, v_ref=np.zeros((10, 2)), u=u,
         u_applied=np.clip(u, [-2.0, -1.0], [2.0, 1.0]), saturated=saturated, sigma=sigma,
         sigma_dot=sigma_dot, c=np.linspace(1.0, 0.7, 10), c_dot=zeros, c_ddot=zeros,
         c_ddot_min=zeros, c_ddot_max=zeros, r=zeros, crossed=crossed, conflict=conflict,
+        rate_limited=rate_limited,
         command_limit=(2.0, 1.0), velocity_limit=(2.0, math.inf),
         position_limits=((-1.0, -0.2), (0.8, 1.0)), rate=10.0, s_start=1.0,
         s_end=2.15 if finite else math.inf, s_nominal_final=3.0, nominal_time=0.4 if finite

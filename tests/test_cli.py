@@ -582,6 +582,7 @@ def test_out_of_memory_is_one_line_not_a_bug(monkeypatch: MP, capsys: Cap) -> No
 
 P2P = {"path.kind": "point-to-point"}
 OBSERVER = {"run.observer": True}
+ROBOT = {"hardware.host": "127.0.0.1"}  # parsed only: nothing connects
 BOUNDS: dict[str, tuple[list[str], list[str], dict[str, object]]] = {
     # flag: (refused, accepted, other options the value needs)
     "--radius": (["0", "-1", "nan", "inf"], ["0.1"], {}),
@@ -625,6 +626,10 @@ BOUNDS: dict[str, tuple[list[str], list[str], dict[str, object]]] = {
     "--dac-bits": (["0", "33"], ["1", "32"], {}),
     "--dac-range": (["0", "-1", "nan"], ["1"], {}),
     "--actuator-lag": (["0", "-1", "nan"], ["0.001"], {}),
+    "--torque-rate-limit": (["0", "-1", "nan", "inf"], ["1000", "joint1=500"], {}),
+    "--start-tolerance": (["0", "-1", "nan"], ["0.01"], ROBOT),
+    "--stop-time": (["0", "-1", "inf"], ["0.2"], ROBOT),
+    "--missed-limit": (["-1"], ["0", "10"], ROBOT),
 }
 """Every numeric option of tsctl run (the test below checks that none is left out)."""
 NUMERIC = ("float", "int", "gain", "list", "joints")

@@ -170,9 +170,12 @@ def test_the_observer_reads_the_model_in_use():
     tsctl.simulate(c, plant, duration=2.0, sensing=sensing_preset("realistic", plant))
     q, v, u = np.array([0.3, -0.2]), np.array([1.0, 0.5]), np.array([0.5, -0.2])
     got = c.observer.acceleration(q, v, u)
+    in_use = StateObserver(inner.estimate, c.dt).acceleration(q, v, u)
     want = StateObserver(EstimatedModel(plant), c.dt).acceleration(q, v, u)
     start = StateObserver(EstimatedModel(est), c.dt).acceleration(q, v, u)
-    assert np.abs(got - want).max() < 0.1 * np.abs(start - want).max()
+    np.testing.assert_allclose(got, in_use, rtol=1e-12, atol=1e-12)
+    # the model in use is the identified one (noisy sensing: about 2.5% off the plant)
+    assert np.abs(got - want).max() < 0.2 * np.abs(start - want).max()
 
 
 @pytest.mark.parametrize("kwargs, text", [

@@ -77,7 +77,7 @@ def test_filter_keeps_the_equation():
     filt.sample(P_prev, np.zeros((2, 4)), np.zeros(2), np.ones(2, bool))
     for _ in range(20):
         P, G = rng.normal(size=(2, 4)), rng.normal(size=(2, 4))
-        phi = (P - P_prev) / 0.005 + 0.5 * (filt._last[1] + G)
+        phi = (P - P_prev) / 0.005 + 0.5 * (filt._G_last + G)
         rows = filt.sample(P, G, phi @ x, np.array([True, rng.random() > 0.3]))
         P_prev = P
         np.testing.assert_allclose(filt.phi[rows] @ x, filt.y[rows], rtol=1e-12, atol=1e-12)
@@ -250,6 +250,34 @@ def test_margin_rule_follows_the_evidence():
         MarginRule(low=0.96)
 
 
+def test_a_clearly_better_model_is_trusted_whatever_its_absolute_residual():
+    """A model leaving half the residual of the model in use is adopted, even above trust.
+
+    The model in use explains the recent rows to 0.5 N·m on joint 1 (12 % of its limit):
+    a model leaving 0.2 N·m is trusted although 0.2 exceeds trust × τ^max = 0.04; one
+    leaving 0.3 (more than half) is not, nor one whose uncertainty is that large, nor any
+    when the model in use is itself within the bound (nothing to correct). Its residual
+    still narrows the margin.
+    """
+    from tsctl.identification import MarginRule
+
+    rule = MarginRule(trust=0.01, adopt_rows=50, sigmas=3.0)
+    limit, rows = np.array([4.0, 1.0]), np.array([50, 50])
+    in_use = np.array([0.5, 0.005])
+    assert rule.trusted(np.array([0.2, 0.004]), limit, rows, residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, rows)  # no comparison given
+    assert not rule.trusted(np.array([0.3, 0.004]), limit, rows, residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, rows, std=np.array([0.1, 0.0]),
+                            residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.2, 0.004]), limit, np.array([10, 10]),
+                            residual_in_use=in_use)  # not enough rows
+    assert not rule.trusted(np.array([0.05, 0.004]), limit, rows,
+                            residual_in_use=np.array([0.03, 0.005]))
+    # trusted, but its residual is charged against the margin: 0.95 - 0.2 / 4
+    assert rule.margin(np.zeros(2), np.array([0.2, 0.004]), limit, np.array([300, 300])) \
+        == pytest.approx(0.90)
+
+
 @pytest.mark.parametrize("make", [
     lambda m: m.AdaptationOptions(update_period="x"),
     lambda m: m.AdaptationOptions(identification={"cutoff": 5.0}),
@@ -311,7 +339,11 @@ def test_adapt_on_a_point_mass_link(tmp_path):
         r, tsctl.Reference(Circle(center=np.zeros(2), radius=0.5, speed=2.0), PaperTiming()))
     controller.adapt()
     res = tsctl.simulate(controller, duration=0.5)
-    assert res.adaptation["theta"].shape[0] == 10
+    # updates start every 50 steps and land `latency` steps later: the 10th, started at
+    # the run's last step, has not landed
+    assert res.adaptation["theta"].shape[0] == 9
+    latency = controller.adaptation.options.latency
+    np.testing.assert_allclose(res.adaptation["t"], (np.arange(1, 10) * 50 + latency) * 1e-3)
     for theta in res.adaptation["theta"]:  # physical: J ⪰ 0 (the prior's is singular)
         for b in range(2):
             assert np.linalg.eigvalsh(pseudo_inertia(theta[10 * b:10 * b + 10])).min() > -1e-12

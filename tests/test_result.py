@@ -41,6 +41,7 @@ def test_metrics_by_hand(result):
     assert m.c_final == result.c[-1]
     assert m.crossed_steps == int(result.crossed.sum())
     assert m.window[1] - m.window[0] == pytest.approx(1.0 - 1e-3)
+    assert m.final_error == np.linalg.norm(result.q_ref[-1] - result.q[result.t.size - 1])
 
 
 def test_save_and_load_round_trip(result, tmp_path):
@@ -100,10 +101,12 @@ def test_every_metric_equals_its_definition(finite):
         "time_ratio": 0.7 / 0.4 if finite else None,
         "progress": 1.5 / 2.0,
         "conflict_steps": 1,
+        "rate_limited_steps": 2,  # steps with any joint's command change clipped
         "optimum_ratio": 0.35 / 0.7 if finite else 1.6 / 4.0,
         "max_velocity_ratio": 0.5,
         "velocity_ratio": (0.5, None),
         "position_excess": (0.1, 0.0),
+        "final_error": 1.0,  # |e| at the last step
     }
     from dataclasses import fields
 

@@ -296,6 +296,58 @@ def test_figures_from_a_table(tmp_path, axes):
     assert all(p.stat().st_size > 1000 for p in paths)
 
 
+def test_success_rule_with_speed_and_final_error():
+    """[success] velocity_ratio and final_error narrow success, each by its own metric."""
+    from types import SimpleNamespace
+
+    from tsctl.sweep.spec import Success
+    from tsctl.sweep.task import outcome
+
+    def fake(rms: float, ratio: float, final: float):
+        metrics = SimpleNamespace(to_dict=lambda: {"rms_error": rms, "max_velocity_ratio": ratio,
+                                                   "final_error": final})
+        return SimpleNamespace(metrics=lambda window: metrics, t=np.arange(3) * 1e-3,
+                               saturated=np.zeros((3, 2), dtype=bool))
+
+    rule = Success(startup=0.0, rms=0.01, velocity_ratio=1.02, final_error=0.005)
+    assert outcome(fake(0.005, 1.0, 0.001), None, rule)["success"]
+    assert not outcome(fake(0.005, 1.03, 0.001), None, rule)["success"]
+    assert not outcome(fake(0.005, 1.0, 0.006), None, rule)["success"]
+    assert not outcome(fake(0.02, 1.0, 0.001), None, rule)["success"]
+    assert outcome(fake(0.005, 1.5, 0.5), None, Success(startup=0.0, rms=0.01))["success"]
+    spec = parse_sweep({"success": {"velocity_ratio": 1.02, "final_error": 0.005}})
+    assert (spec.success.velocity_ratio, spec.success.final_error) == (1.02, 0.005)
+    for key in ("velocity_ratio", "final_error"):
+        with pytest.raises(ConfigError, match=f"success.{key}"):
+            parse_sweep({"success": {key: 0.0}})
+
+
+def test_a_zipped_controller_axis_keeps_its_repeats():
+    """[zip] controller may name a controller twice, each paired with its own values."""
+    spec = parse_sweep({"zip": {"controller": ["lookahead", "time-scaling", "time-scaling"],
+                                "run.adapt": [True, True, False]}})
+    runs = expand(spec)
+    assert [(r.controller, dict(r.values)["run.adapt"]) for r in runs] == [
+        ("lookahead", True), ("time-scaling", True), ("time-scaling", False)]
+    with pytest.raises(ConfigError, match="stands for several controllers"):
+        parse_sweep({"zip": {"controller": ["both", "lookahead"], "run.adapt": [True, False]}})
+
+
+def test_a_sweep_never_drives_a_robot(tmp_path: Path) -> None:
+    """[hardware] keys are refused in a sweep; a robot run's scenario.toml is simulated."""
+    with pytest.raises(ConfigError, match="a sweep simulates its runs"):
+        parse_sweep({"axes": {"hardware.host": ["127.0.0.1"]}})
+    from tsctl.scenario import Scenario, apply_overrides
+    from tsctl.sweep.expand import base_scenario
+
+    robot_run = apply_overrides(Scenario.paper(), {"hardware.host": "127.0.0.1"})
+    file = tmp_path / "scenario.toml"
+    file.write_text(robot_run.to_toml())
+    spec = parse_sweep({"scenario": str(file), "axes": {"gains.kp": [50.0, 70.0]}})
+    assert base_scenario(spec).hardware.host is None
+    assert all("hardware" not in run.scenario for run in expand(spec))
+
+
 # ---- the sweep folder: what it is, who owns it, who writes it -------------------------
 
 TINY = """
@@ -340,7 +392,8 @@ def test_a_sweep_folder_says_what_it_is_and_which_sweep_owns_it(tiny):
 
     marker = json.loads((tiny[1] / "tsctl-folder.json").read_text())
     assert marker["kind"] == "sweep" and marker["name"] == "tiny" and marker["runs"] == 2
-    assert marker["success"] == {"startup": 1.0, "rms": 0.05} and len(marker["identity"]) >= 12
+    assert (marker["success"]["startup"], marker["success"]["rms"]) == (1.0, 0.05)
+    assert len(marker["identity"]) >= 12
 
 
 def test_run_force_never_deletes_a_sweep_folder(tiny, tmp_path, capsys):
@@ -382,11 +435,13 @@ def test_sweep_never_writes_into_a_foreign_folder(tmp_path, capsys):
 def test_resume_refuses_a_changed_success_criterion(tiny, tmp_path):
     """--resume with another [success] would mix two criteria in one table: refused."""
     sweep, out = copy_of(tiny, tmp_path)
-    sweep.write_text(TINY + "[success]\nrms = 0.2\n")
     before = snapshot(out)
-    with pytest.raises(ConfigError, match=r"\[success\]") as caught:
-        run_sweep(sweep, out, resume=True, workers=1, figures=False)
-    assert "\n" not in str(caught.value) and snapshot(out) == before
+    for change in ("rms = 0.2", "startup = 0.5", "final_error = 0.01"):
+        sweep.write_text(TINY + f"[success]\n{change}\n")
+        with pytest.raises(ConfigError, match=r"\[success\]") as caught:
+            run_sweep(sweep, out, resume=True, workers=1, figures=False)
+        assert "\n" not in str(caught.value) and change.split()[0] in str(caught.value)
+    assert snapshot(out) == before
 
 
 def test_resume_refuses_a_sweep_whose_runs_changed(tiny, tmp_path):

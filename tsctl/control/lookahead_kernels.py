@@ -3,13 +3,26 @@ r"""Compiled arithmetic of the look-ahead step (numba), one call per step.
 Layouts as in :mod:`tsctl.control.kernels`, plus:
 
 ``state``
-    ``[c, ċ, r, σ, σ̇, ρ]``: the first three as every controller reports them
-    (:math:`r = \rho`), then the integrated path position and speed and the scale
-    :math:`\rho` of the viable set (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`,
-    :data:`RHO_STATE`).
+    ``[c, ċ, r, σ, σ̇, ρ, T, E, G]``: the first three as every controller reports them
+    (:math:`r = \rho`), then the integrated path position and speed, the scale
+    :math:`\rho` of the viable set, the time T [s] since the last step that crossed or
+    conflicted, E = 1 when a new model has been adopted since then (new evidence: the
+    controller's ``adopt_model`` sets it), else 0, and G = 1 from a new set's adoption to
+    the first step without a conflict: a state the new set leaves outside brakes at the
+    limits without shrinking ρ (the conflict is the plan's change, not evidence against
+    the model) (:data:`SIGMA_STATE`, :data:`SIGMA_DOT_STATE`, :data:`RHO_STATE`,
+    :data:`QUIET_STATE`, :data:`EVIDENCE_STATE`, :data:`GRACE_STATE`).
 ``law``
-    ``[k_pσ, k_vσ, Δt, k_↓, k_↑]`` (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`,
-    :data:`K_DOWN`, :data:`K_UP`).
+    ``[k_pσ, k_vσ, Δt, k_↓, k_↑, limited, λ, β, k_⇑, T_q, v_1^max, ..., v_n^max]``
+    (:data:`KP_SIGMA`, :data:`KV_SIGMA`, :data:`LAW_DT`, :data:`K_DOWN`, :data:`K_UP`,
+    :data:`LIMITED`, :data:`SPEED_RATE`, :data:`LAW_DISTURBANCE_GAIN`,
+    :data:`K_RECOVER`, :data:`QUIET_TIME`, :data:`LAW_V_MAX` the first of n): ρ recovers
+    at :math:`k_\Uparrow` once a new model has been adopted since the last conflict and
+    T exceeds :math:`T_q` (the evidence that the shrunk set's limits were the old
+    model's), at :math:`k_\uparrow` otherwise; with ``limited`` 1.0 the arm's measured
+    speeds are kept within :math:`v^{max}` by the barrier of rate λ
+    (:func:`tsctl.control.scaling_bounds.arm_speed_bounds`) with its disturbance
+    estimate of gain β (:func:`tsctl.control.scaling_bounds.update_disturbance`).
 ``viable``
     ``[σ_0, Δ, periodic]`` of the viable set's grid; ``X`` its :math:`X_k`.
 ``diag``
@@ -38,9 +51,14 @@ from .kernels import (
     DIAG_C,
     DIAG_C_DOT,
     DIAG_R,
+    DISTURBANCE,
     DQD,
     INV_GAIN,
+    LAST_ACC,
+    LAST_V,
     LIMIT,
+    SCRATCH_A,
+    SCRATCH_B,
     SIGMA,
     SIGMA_DOT,
     STEP_DONE,
@@ -48,10 +66,16 @@ from .kernels import (
     all_finite,
     tracking_command,
 )
-from .scaling_bounds import scaling_bounds
+from .scaling_bounds import (
+    arm_speed_bounds,
+    limit_by_velocity,
+    scaling_bounds,
+    update_disturbance,
+)
 
-SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE = 3, 4, 5
-KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP = range(5)
+SIGMA_STATE, SIGMA_DOT_STATE, RHO_STATE, QUIET_STATE, EVIDENCE_STATE, GRACE_STATE = range(3, 9)
+(KP_SIGMA, KV_SIGMA, LAW_DT, K_DOWN, K_UP, LIMITED, SPEED_RATE, LAW_DISTURBANCE_GAIN,
+ K_RECOVER, QUIET_TIME, LAW_V_MAX) = range(11)
 GRID_START, GRID_STEP, GRID_PERIODIC = range(3)
 CONFLICT = 9
 
@@ -168,6 +192,13 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
             m_dqd += M[i, j] * dqd[j]
         beta1[i] = m_dqd * model[INV_GAIN, i]  # K⁻¹ M̂ q_d'
     lo, hi = scaling_bounds(beta1, u, model[LIMIT])
+    limited = law[LIMITED] != 0.0
+    if limited:  # the arm's speeds, tracking error included (q̈ = a + q_d' σ̈ + d̂)
+        update_disturbance(v, dt, law[LAW_DISTURBANCE_GAIN], work[DISTURBANCE],
+                           work[LAST_ACC], work[LAST_V])
+        vlo, vhi = arm_speed_bounds(dqd, work[ACC], work[DISTURBANCE], v, law[LAW_V_MAX:],
+                                    law[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
+        lo, hi = limit_by_velocity(lo, hi, vlo, vhi)
     rho = state[RHO_STATE]
     bound = lookahead_bound(sigma, sigma_dot, dt, X, viable, rho)
     target = s_ddot + law[KV_SIGMA] * (s_dot - sigma_dot)
@@ -180,12 +211,25 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     crossed = crossed or floored
     for i in range(n):
         u[i] += beta1[i] * a
+    if limited:  # the barrier's record of this step
+        for i in range(n):
+            work[LAST_ACC, i] = work[ACC, i] + dqd[i] * a
+            work[LAST_V, i] = v[i]
     state[SIGMA_STATE] = sigma + dt * sigma_dot + 0.5 * dt * dt * a
     state[SIGMA_DOT_STATE] = sigma_dot + dt * a
-    if crossed or conflict:  # robustness loop: the limits were reached, shrink the set
+    if conflict and not crossed and state[GRACE_STATE] != 0.0:
+        pass  # a new set left the state outside: braking at the limits, ρ as it was
+    elif crossed or conflict:  # robustness loop: the limits were reached, shrink the set
         state[RHO_STATE] = rho - dt * law[K_DOWN] * rho
-    else:  # recover towards the whole set
-        state[RHO_STATE] = rho + dt * law[K_UP] * (1.0 - rho)
+        state[QUIET_STATE] = 0.0
+        state[EVIDENCE_STATE] = 0.0
+    else:  # recover towards the whole set: fast once a new model's limits have sufficed
+        quiet = state[QUIET_STATE] + dt
+        state[QUIET_STATE] = quiet
+        fast = state[EVIDENCE_STATE] != 0.0 and quiet >= law[QUIET_TIME]
+        rate = law[K_RECOVER] if fast else law[K_UP]
+        state[RHO_STATE] = rho + dt * rate * (1.0 - rho)
+        state[GRACE_STATE] = 0.0
     c = sigma / s
     c_dot = (sigma_dot - c * s_dot) / s
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)

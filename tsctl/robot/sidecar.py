@@ -20,6 +20,7 @@ automatically, or passed to :func:`tsctl.load_robot` as ``sidecar=``::
     coulomb_negative = 0.002  # |f_c| while qdot < 0 [N·m]
     velocity_limit = 3.0      # v_max [rad/s or m/s]; overrides <limit velocity>
     encoder_counts = 2000     # counts per revolution, quadrature included (sensing)
+    torque_rate_limit = 1000  # |dtau/dt| max [N·m/s] (a Franka arm's); default none
 
 Every key is optional.
 """
@@ -44,6 +45,7 @@ JOINT_KEYS = frozenset(
         "coulomb_negative",
         "velocity_limit",
         "encoder_counts",
+        "torque_rate_limit",
     }
 )
 ROBOT_KEYS = frozenset(
@@ -66,8 +68,10 @@ def sidecar_path_for(urdf: Path) -> Path:
     return urdf.with_name(urdf.name.removesuffix(".urdf") + ".tsctl.toml")
 
 
-POSITIVE = frozenset({"command_gain", "command_limit", "torque_limit", "velocity_limit"})
-"""Joint keys that must be > 0 (the others >= 0: friction, and encoder counts 0 for none)."""
+POSITIVE = frozenset({"command_gain", "command_limit", "torque_limit", "velocity_limit",
+                      "torque_rate_limit"})
+"""Joint keys that must be > 0 (a limit or gain of 0 would forbid every motion); the
+others >= 0 (friction, and encoder counts 0 for none)."""
 TEXT_KEYS = ("name", "description", "command_unit", "tool_frame")
 
 

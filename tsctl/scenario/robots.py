@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.gains import TrackingGains, default_bandwidth
 from ..exceptions import TsctlError
 from ..robot import Robot, erd, load_robot
 from ..robot.presets import PRESETS
@@ -112,11 +113,13 @@ def _wrap(names: Sequence[str], width: int = 88) -> list[str]:
     return lines + [line.rstrip(",")] if line.strip() else lines
 
 
-def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] | None = None
-                   ) -> dict[str, Any]:
-    """Joints, limits, friction, command gain, assumption (3) and default circle.
+def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] | None = None,
+                   rate: float = 1000.0) -> dict[str, Any]:
+    """Joints, limits, friction, command gain, default gains, assumption (3), default circle.
 
-    ``spec``: a robot, or what :func:`tsctl.load_robot` takes (with ``joints``).
+    ``spec``: a robot, or what :func:`tsctl.load_robot` takes (with ``joints``);
+    ``rate``: the control rate [Hz] of the default gains
+    (:meth:`tsctl.control.TrackingGains.for_robot`).
     """
     robot = spec if isinstance(spec, Robot) else load_robot(spec, joints=joints)
     lower, upper = robot.position_limits
@@ -135,10 +138,17 @@ def describe_robot(spec: str | os.PathLike[str] | Robot, joints: Sequence[str] |
     checks = {"q = 0": np.zeros(robot.dof), "q_initial": robot.q_initial}
     margins = {label: [float(x) for x in static_margin(robot, q)] for label, q in
                checks.items()}
+    gains = TrackingGains.for_robot(robot, rate)
+    headroom, omega = default_bandwidth(robot, rate)
+    for i, row in enumerate(table):
+        row.update(kp=float(gains.kp[i]), kv=float(gains.kv[i]), bandwidth=float(omega[i]),  # type: ignore[index]
+                   headroom=float(headroom[i]))
     return {"name": robot.name, "spec": robot.spec, "urdf": str(robot.urdf_path or ""),
             "dof": robot.dof, "command_unit": robot.command_unit,
             "tool_frame": robot.tool_frame, "q_initial": [float(x) for x in robot.q_initial],
-            "joints": table, "assumption_3_margin": margins,
+            "joints": table, "assumption_3_margin": margins, "rate": float(rate),
+            "torque_rate_limit": None if robot.torque_rate_limit is None else
+            [_num(x) for x in robot.torque_rate_limit],
             "assumption_3_holds": {k: bool(min(v) > 0) for k, v in margins.items()},
             "default_circle": _circle(robot)}
 
@@ -176,9 +186,9 @@ def format_description(info: dict[str, Any]) -> str:
              f"'{info['tool_frame']}'", f"  model: {info['urdf'] or info['spec']}", "",
              f"  {'joint':<22} {'q range' if mixed else f'q range [{q_unit}]':>17} "
              f"{'v max':>6} {'tau_max':>8} {'K':>7} {'u_max':>7} {'F_v':>8} {'f_c+':>7} "
-             f"{'f_c-':>7}" + ("  units" if mixed else ""),
+             f"{'f_c-':>7} {'Kp':>8} {'Kv':>6}" + ("  units" if mixed else ""),
              f"  {'':<22} {'':>17} {v_unit:>6} {effort:>8} {effort + '/' + unit:>7} "
-             f"{unit:>7} {damping:>8} {effort:>7} {effort:>7}"]
+             f"{unit:>7} {damping:>8} {effort:>7} {effort:>7} {'1/s2':>8} {'1/s':>6}"]
     if mixed:  # revolute and prismatic joints: each row names its units
         lines.pop()
     for j in info["joints"]:
@@ -186,9 +196,17 @@ def format_description(info: dict[str, Any]) -> str:
         lines.append(f"  {j['name']:<22} {rng:>17} {j['velocity_limit']:>6.3g} "
                      f"{j['torque_limit']:>8.4g} {j['command_gain']:>7.4g} "
                      f"{j['command_limit']:>7.4g} {j['viscous']:>8.3g} "
-                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g}"
+                     f"{j['coulomb_positive']:>7.3g} {j['coulomb_negative']:>7.3g} "
+                     f"{j['kp']:>8.0f} {j['kv']:>6.1f}"
                      + (f"  {_row_units(j['kind'], unit)}" if mixed else ""))
-    lines.append("")
+    lines += ["", f"  Kp, Kv: the default gains at {info.get('rate', 1000.0):g} Hz "
+              "(TrackingGains.for_robot: bandwidth sqrt(7 headroom / M_ii(q0)),",
+              "  critically damped; docs/method.md, \"Default gains\")", ""]
+    torque_rate = info.get("torque_rate_limit")
+    if torque_rate is not None:
+        shown = sorted({x for x in torque_rate if x is not None})
+        lines += [f"  torque-rate limit: {', '.join(f'{x:g}' for x in shown)} {effort}/s"
+                  + (" (some joints: none)" if None in torque_rate else ""), ""]
     names = [j["name"] for j in info["joints"]]
     for label, margin in info["assumption_3_margin"].items():
         worst = int(np.argmin(margin))

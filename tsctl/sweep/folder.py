@@ -11,6 +11,7 @@ not write, and the folder of another sweep, or of this one with another ``[succe
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import shutil
@@ -36,7 +37,7 @@ def identity(spec: SweepSpec, runs: Sequence[Run]) -> dict[str, Any]:
     """What makes a sweep's table mean what it means (the marker's fields, JSON-ready)."""
     expansion = hashlib.sha256("\n".join(f"{r.index} {r.run_id}" for r in runs).encode()
                                ).hexdigest()[:16]
-    success = {"startup": spec.success.startup, "rms": spec.success.rms}
+    success = dataclasses.asdict(spec.success)  # every field of the criterion
     whole = json.dumps({"expansion": expansion, "success": success}, sort_keys=True)
     return {"name": spec.name, "identity": hashlib.sha256(whole.encode()).hexdigest()[:16],
             "runs": len(runs), "expansion": expansion, "axes": list(spec.axis_keys),
@@ -83,13 +84,15 @@ def _same_sweep(out: Path, own: dict[str, Any]) -> None:
         raise ConfigError(f"--out {out} holds another sweep ('{name}', {marker.get('runs')} "
                           "runs): this sweep file defines other runs (its scenario, [set], "
                           "axes, samples or seed differ); choose another --out")
-    theirs = marker.get("success")
-    if theirs is not None and theirs != own["success"]:
-        raise ConfigError(
-            f"--out {out} was started with another [success] (rms {theirs['rms']:g} rad, "
-            f"startup {theirs['startup']:g} s) than this sweep file's (rms "
-            f"{own['success']['rms']:g} rad, startup {own['success']['startup']:g} s): "
-            "its table would mix two criteria; restore [success], or choose another --out")
+    theirs = marker.get("success") or {}
+    changed = [key for key in theirs if key in own["success"]
+               and theirs[key] != own["success"][key]]
+    if changed:
+        there = ", ".join(f"{key} {theirs[key]}" for key in changed)
+        here = ", ".join(f"{key} {own['success'][key]}" for key in changed)
+        raise ConfigError(f"--out {out} was started with another [success] ({there}) than this "
+                          f"sweep file's ({here}): its table would mix two criteria; restore "
+                          "[success], or choose another --out")
 
 
 def _earlier(out: Path) -> dict[str, Any]:
@@ -97,7 +100,9 @@ def _earlier(out: Path) -> dict[str, Any]:
     try:
         data = json.loads((out / "summary.json").read_text(encoding="utf-8"))
         criterion = data["success_criterion"]
+        names = {"startup_s": "startup", "rms_rad": "rms", "velocity_ratio": "velocity_ratio",
+                 "final_error_rad": "final_error"}
         return {"name": data.get("name", "?"), "success": {
-            "startup": float(criterion["startup_s"]), "rms": float(criterion["rms_rad"])}}
+            key: criterion[old] for old, key in names.items() if old in criterion}}
     except (OSError, ValueError, KeyError, TypeError):
         return {}

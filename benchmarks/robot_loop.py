@@ -1,0 +1,153 @@
+"""The 1 kHz loop on a libfranka arm against franky-sim: ``python -m benchmarks.robot_loop``.
+
+Runs the two robot scenarios of ``tests/test_hardware.py`` (:func:`scenario_data`: a slow
+move and a torque-limited circle on the FR3, each under classical, time-scaling and
+lookahead), then the move under ``--adapt`` as the identification is today, against a
+franky-sim started on 127.0.0.1 (:mod:`benchmarks.franky_sim`), and reports each run's
+loop: period and compute time (median, p99, max), missed periods, late steps (compute
+longer than a period), and with ``--adapt`` the model updates that landed late (steps an
+update waited past its landing step for the worker thread). Not a test:
+it reports numbers, never fails on a slow machine; franky-sim itself (a Python loop using
+about two thirds of a core) shares the machine with the loop it serves. ``--write-docs``
+rewrites the generated block of ``docs/hardware.md`` of this checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from tsctl.exceptions import RunStopped
+from tsctl.scenario import from_dict, run_on_robot
+
+from .cases import ROOT
+from .franky_sim import HOST, Server, machine_lock, port_open
+from .timing import machine
+
+Q0 = (0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785)  # franky-sim's initial pose [rad]
+GOAL = (0.3, 0.2, 0.0, -1.3, 0.0, 1.7, 0.785)
+CONTROLLERS = ("classical", "time-scaling", "lookahead")
+BEGIN, END = "<!-- BEGIN robot-loop -->", "<!-- END robot-loop -->"
+MISSED_LIMIT = 500  # periods per second: franky-sim accepts missed periods, and it shares
+# the machine's cores with the loop it serves (and with whatever else runs); the missed
+# periods are reported, and the stop on too many is tested on its own (tests)
+
+
+def scenario_data(kind: str, **run: Any) -> dict[str, Any]:
+    """A robot scenario on the FR3 at 127.0.0.1: ``move`` (slow) or ``circle`` (torque-limited).
+
+    The move starts at franky-sim's initial pose; the circle lies around it (0.2 rad
+    away: the arm approaches it first) with the scenario's torque limits of joints 2 and
+    4 lowered to 40 and 30 N·m (gravity there is 30 and 22 N·m), so that the classical
+    controller saturates and the time-scaling ones slow down. ``run``: ``[run]`` keys.
+    """
+    if kind == "move":
+        path: dict[str, Any] = {"kind": "point-to-point", "start": list(Q0), "goal": list(GOAL)}
+        timing: dict[str, Any] = {"kind": "rest-to-rest", "move_time": 1.5}
+        robot: dict[str, Any] = {"spec": "fr3"}
+    else:
+        path = {"kind": "circle", "joints": ["joint2", "joint4"], "center": list(Q0),
+                "radius": 0.2, "speed": 2.5}
+        timing = {"kind": "paper", "ramp_time": 0.5}
+        robot = {"spec": "fr3", "torque_limits": {"joint2": 40.0, "joint4": 30.0}}
+    return {"name": f"fr3-{kind}", "robot": robot, "path": path, "timing": timing,
+            "gains": {"kp": 400.0, "kv": 40.0}, "model_error": {"mass_scale": 1.0},
+            "run": {"controllers": list(CONTROLLERS),
+                    "duration": 10.0 if kind == "move" else 1.5, **run},
+            "hardware": {"host": HOST, "realtime": "ignore", "approach": True,
+                         "missed_limit": MISSED_LIMIT}}
+
+
+CASES = (("move", {}), ("circle", {}),
+         ("move --adapt", {"adapt": True, "controllers": ["time-scaling", "lookahead"]}))
+
+
+def bench(out: Path) -> dict[str, Any]:
+    """Run :data:`CASES` against one franky-sim; the loop statistics by case and controller."""
+    report: dict[str, Any] = {"machine": machine(), "cases": {}}
+    with machine_lock():
+        if port_open():
+            raise SystemExit(f"another process serves {HOST}:1337; stop it first")
+        server = Server()
+        try:
+            for label, run in CASES:
+                scenario = from_dict(scenario_data(label.split()[0], **run))
+                folder = out / label.replace(" ", "")
+                try:
+                    run_on_robot(scenario, folder, figures=False)
+                except RunStopped as stopped:  # reported: the runs recorded are kept
+                    report.setdefault("stopped", {})[label] = str(stopped)
+                runs = json.loads((folder / "summary.json").read_text()).get("robot_runs", {})
+                report["cases"][label] = {
+                    name: {**run["loop"], "adaptation_late": run.get("adaptation_late")}
+                    for name, run in runs.items() if not name.startswith("approach")}
+        finally:
+            server.stop()
+    return report
+
+
+def _count(x: int | None) -> str:
+    return "-" if x is None else str(x)
+
+
+def _cell(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}"
+
+
+def block(report: dict[str, Any]) -> str:
+    """The Markdown table of ``docs/hardware.md``, between its markers."""
+    m = report["machine"]
+    load = m.get("loadavg_start")
+    lines = [BEGIN, "<!-- Generated by python -m benchmarks.robot_loop --write-docs; do not "
+             "edit. -->", "",
+             f"One run: {m.get('Model name', '?')}, {m.get('cpu_count', '?')} CPUs shared with "
+             f"franky-sim, load average {load[0]:.2f} at the start." if load else
+             "One run (load unknown).", "",
+             "| scenario | controller | steps | period median / p99 / max [ms] | "
+             "compute median / p99 / max [ms] | missed periods | late steps | "
+             "late model updates |",
+             "|---|---|---:|---|---|---:|---:|---:|"]
+    for label, runs in report["cases"].items():
+        for name, loop in runs.items():
+            p, c = loop["period_ms"], loop["compute_ms"]
+            lines.append(f"| {label} | {name} | {loop['steps']} | "
+                         f"{' / '.join(_cell(p[k]) for k in ('median', 'p99', 'max'))} | "
+                         f"{' / '.join(_cell(c[k]) for k in ('median', 'p99', 'max'))} | "
+                         f"{loop['missed_periods']} | {loop['late_steps']} | "
+                         f"{_count(loop['adaptation_late'])} |")
+    stopped = report.get("stopped", {})
+    lines += [f"\nStopped early: {label}: {why}" for label, why in stopped.items()]
+    return "\n".join(lines + ["", END])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark; print it, and with ``--write-docs`` splice it into the docs."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="FILE", help="write the report as JSON to FILE")
+    parser.add_argument("--write-docs", action="store_true",
+                        help="rewrite the generated block of docs/hardware.md")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="tsctl-robot-loop-") as folder:
+        report = bench(Path(folder))
+    text = block(report)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    if args.write_docs:
+        doc = ROOT / "docs" / "hardware.md"
+        head, found, rest = doc.read_text(encoding="utf-8").partition(BEGIN)
+        if not found or END not in rest:
+            raise SystemExit(f"{doc} has no {BEGIN} ... {END} block")
+        doc.write_text(head + text + rest.partition(END)[2], encoding="utf-8")
+        print(f"wrote {doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    raise SystemExit(main())
