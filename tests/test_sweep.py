@@ -75,6 +75,9 @@ BAD = [
     ('[axes]\ncontroller = ["clasical"]', "unknown controller 'clasical'"),
     ('[axes]\n"gains.kp" = { start = 1.0, stop = 0.0, step = 0.5 }', '"gains.kp": step'),
     ('[set]\n"gains.kp" = 1.0\n[axes]\n"gains.kp" = [1.0]', '"gains.kp" is also in [set]'),
+    ('[axes]\n"gains.kp" = [50.0, nan]', '[axes] "gains.kp": nan is not a finite number'),
+    ('[set]\n"gains.kp" = [50.0, inf]', '[set] "gains.kp": inf is not a finite number'),
+    ('[zip]\n"gains.kp" = [50.0, 60.0]\n"gains.kv" = [3.0, -inf]', '"gains.kv": -inf'),
 ]
 
 
@@ -250,7 +253,7 @@ def test_resume_after_kill_completes_without_repeats(local, tmp_path):
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
     before = {r["run_id"]: r for r in read_rows(table)}
-    assert code == 130 and "--resume" in message, message
+    assert code == 143 and "--resume" in message, message  # SIGTERM: 143, as for tsctl run
     assert 3 <= len(before) < 16, f"killed after {len(before)} of 16 runs"
     summary = run_sweep(sweep, out, resume=True, workers=1, figures=False)
     after = read_rows(table)
@@ -343,3 +346,489 @@ def test_a_sweep_never_drives_a_robot(tmp_path: Path) -> None:
     spec = parse_sweep({"scenario": str(file), "axes": {"gains.kp": [50.0, 70.0]}})
     assert base_scenario(spec).hardware.host is None
     assert all("hardware" not in run.scenario for run in expand(spec))
+
+
+# ---- the sweep folder: what it is, who owns it, who writes it -------------------------
+
+TINY = """
+name = "tiny"
+[set]
+"run.duration" = 0.05
+"run.metrics_window" = 0.0
+controller = "classical"
+[axes]
+"gains.kp" = [60.0, 70.0]
+"""
+"""Two 50-ms runs of the classical controller: a whole sweep folder in a few seconds."""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A finished sweep folder of TINY, written with --save-runs (copy it before changing)."""
+    folder = tmp_path_factory.mktemp("tiny")
+    sweep = write(folder, TINY)
+    run_sweep(sweep, folder / "out", workers=1, save_runs=True, figures=False)
+    return sweep, folder / "out"
+
+
+def copy_of(tiny, tmp_path: Path) -> tuple[Path, Path]:
+    """The tiny sweep file and a copy of its finished folder, in ``tmp_path``."""
+    import shutil
+
+    sweep, out = tiny
+    shutil.copytree(out, tmp_path / "out")
+    return write(tmp_path, sweep.read_text()), tmp_path / "out"
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file below ``folder`` and its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_a_sweep_folder_says_what_it_is_and_which_sweep_owns_it(tiny):
+    """OUT/tsctl-folder.json names the kind, the sweep, its runs and its [success]."""
+    import json
+
+    marker = json.loads((tiny[1] / "tsctl-folder.json").read_text())
+    assert marker["kind"] == "sweep" and marker["name"] == "tiny" and marker["runs"] == 2
+    assert (marker["success"]["startup"], marker["success"]["rms"]) == (1.0, 0.05)
+    assert len(marker["identity"]) >= 12
+
+
+def test_run_force_never_deletes_a_sweep_folder(tiny, tmp_path, capsys):
+    """`tsctl run --out SWEEP --force` is a usage error that names the folder's kind."""
+    _, out = copy_of(tiny, tmp_path)
+    before = snapshot(out)
+    code = main(["run", "--duration", "0.05", "--no-figures", "--out", str(out), "--force"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "sweep folder" in err and len(err.splitlines()) == 1, err
+    assert snapshot(out) == before
+
+
+def test_sweep_never_writes_into_a_run_folder(tmp_path, capsys):
+    """`tsctl sweep --out RUN_DIR` (a results folder of tsctl run) is refused; nothing changes."""
+    run_dir = tmp_path / "run"
+    assert main(["run", "--duration", "0.05", "--no-figures", "--out", str(run_dir),
+                 "-q"]) == 0
+    before = snapshot(run_dir)
+    for extra in ([], ["--resume"]):
+        code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(run_dir),
+                     "--no-figures", *extra])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and "results folder of tsctl run" in err, err
+        assert len(err.splitlines()) == 1
+    assert snapshot(run_dir) == before
+
+
+def test_sweep_never_writes_into_a_foreign_folder(tmp_path, capsys):
+    """A non-empty folder tsctl did not write is not a sweep folder: refused, kept."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(mine), "--no-figures"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "not a sweep folder" in err and len(err.splitlines()) == 1, err
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_resume_refuses_a_changed_success_criterion(tiny, tmp_path):
+    """--resume with another [success] would mix two criteria in one table: refused."""
+    sweep, out = copy_of(tiny, tmp_path)
+    before = snapshot(out)
+    for change in ("rms = 0.2", "startup = 0.5", "final_error = 0.01"):
+        sweep.write_text(TINY + f"[success]\n{change}\n")
+        with pytest.raises(ConfigError, match=r"\[success\]") as caught:
+            run_sweep(sweep, out, resume=True, workers=1, figures=False)
+        assert "\n" not in str(caught.value) and change.split()[0] in str(caught.value)
+    assert snapshot(out) == before
+
+
+def test_resume_refuses_a_sweep_whose_runs_changed(tiny, tmp_path):
+    """--resume after an axis gained a value (run indices shift): refused, not mixed."""
+    sweep, out = copy_of(tiny, tmp_path)
+    sweep.write_text(TINY.replace("[60.0, 70.0]", "[50.0, 60.0, 70.0]"))
+    with pytest.raises(ConfigError, match="another sweep"):
+        run_sweep(sweep, out, resume=True, workers=1, figures=False)
+
+
+def test_resume_reruns_the_runs_whose_npz_a_kill_left_without_a_row(tiny, tmp_path):
+    """Killed after a run's .npz was written but before its row: --resume reruns it, ok."""
+    sweep, out = copy_of(tiny, tmp_path)
+    table = out / "runs.csv"
+    lines = table.read_text().splitlines(keepends=True)
+    table.write_text("".join(lines[:-1]))  # the last run's row never made it to disk
+    lost = read_rows(tiny[1] / "runs.csv")[-1]
+    assert (out / "runs" / f"{lost['run_id']}.npz").is_file()
+    summary = run_sweep(sweep, out, resume=True, workers=1, save_runs=True, figures=False)
+    rows = read_rows(table)
+    assert summary["ran"] == 1 and [r["status"] for r in rows] == ["ok", "ok"], rows
+    assert rows[-1]["run_id"] == lost["run_id"] and rows[-1]["npz"] == lost["npz"]
+
+
+def test_resume_refuses_a_foreign_csv_as_its_table(tmp_path, capsys):
+    """A runs.csv that tsctl did not write: one usage-error line, no 'bug in tsctl'."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "runs.csv").write_text("a,b\n1,2\n")
+    code = main(["sweep", str(write(tmp_path, TINY)), "--out", str(out), "--resume",
+                 "--no-figures"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "runs.csv" in err and "bug" not in err, err
+    assert len(err.splitlines()) == 1
+    assert (out / "runs.csv").read_text() == "a,b\n1,2\n"
+
+
+@pytest.mark.slow
+def test_two_writers_never_share_a_sweep_folder(tmp_path):
+    """While a sweep writes OUT, a second sweep (even --resume) and a run into OUT are refused."""
+    sweep = write(tmp_path, TINY.replace("0.05", "4.0"))
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "tsctl", "sweep", str(sweep), "--out",
+                                str(out), "--workers", "1", "--no-figures", "--quiet"],
+                               start_new_session=True, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + BOUND
+        while not (out / "runs.csv").exists() and time.monotonic() < deadline:
+            assert process.poll() is None, process.stderr.read() if process.stderr else ""
+            time.sleep(0.05)
+        with pytest.raises(ConfigError, match="being written by another tsctl process"):
+            run_sweep(sweep, out, resume=True, workers=1, figures=False)
+        with pytest.raises(ConfigError, match="being written by another tsctl process"):
+            run_sweep(sweep, out, workers=1, figures=False)
+        assert process.wait(timeout=BOUND) == 0
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    rows = read_rows(out / "runs.csv")
+    assert [int(r["run"]) for r in rows] == [0, 1]  # each run once
+
+
+def test_a_stale_lock_of_a_dead_writer_is_taken_over(tmp_path):
+    """A lock file left by a killed writer (its process gone) does not block the folder."""
+    sweep, out = write(tmp_path, TINY), tmp_path / "out"
+    (tmp_path / ".out.lock").write_text("pid 999999999 on this host\n")
+    summary = run_sweep(sweep, out, workers=1, figures=False)
+    assert summary["runs"] == 2 and not (tmp_path / ".out.lock").exists()
+
+
+def test_one_exit_code_per_signal_whether_or_not_the_cluster_is_up(tmp_path, monkeypatch,
+                                                                    capsys):
+    """SIGTERM is 143 and Ctrl-C 130, before the cluster is up as while it runs."""
+    import tsctl.sweep as sweep_package
+    from tsctl.exceptions import SweepInterrupted, Terminated
+    from tsctl.sweep.execute import _sigterm_as_interrupt
+
+    with pytest.raises(Terminated), _sigterm_as_interrupt():  # while the cluster runs
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+    file = str(write(tmp_path, TINY))
+    for raised, code in ((SweepInterrupted(1, 2, "t", terminated=True), 143),
+                         (SweepInterrupted(1, 2, "t"), 130), (Terminated(), 143),
+                         (KeyboardInterrupt(), 130)):
+        def stop(*args, error=raised, **kwargs):
+            raise error
+
+        monkeypatch.setattr(sweep_package, "run_sweep", stop)
+        assert main(["sweep", file, "--out", str(tmp_path / "o")]) == code, raised
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tsctl: "), err
+
+
+# ---- sweeps of absurd size, and addresses that are not a Dask scheduler -------------------
+
+HUGE = [
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, num = 50000 }\n'
+     '"gains.kv" = { start = 1.0, stop = 2.0, num = 50000 }', "2.5e+09 runs"),
+    ('[random]\nn = 1000000000\n"gains.kp" = { uniform = [50.0, 70.0] }', "[random] n"),
+    ('[axes]\n"gains.kp" = { start = 0.0, stop = 1e12, step = 1.0 }', '"gains.kp"'),
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, num = 1000000000000 }', '"gains.kp"'),
+    ('[axes]\n"gains.kp" = { start = 1.0, stop = 2.0, step = 1e-300 }', '"gains.kp"'),
+]
+
+
+def bounded_tsctl(cwd: Path, *argv: str, seconds: float = 60.0) -> tuple[int, str, float]:
+    """Exit code, stderr and wall time of ``tsctl argv`` in a subprocess of bounded memory.
+
+    4 GiB of address space: a sweep that tries to hold billions of runs fails instead of
+    taking the machine; ``seconds`` bounds a hang (the test then fails on the timeout).
+    """
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "tsctl", *argv], capture_output=True,
+                          text=True, timeout=seconds, cwd=cwd, preexec_fn=limit)
+    return done.returncode, done.stderr, time.monotonic() - start
+
+
+@pytest.mark.parametrize("text, needle", HUGE, ids=["grid", "random", "range-step",
+                                                    "range-num", "tiny-step"])
+def test_absurd_sweep_sizes_are_refused_at_once(tmp_path, text, needle):
+    """A sweep of billions of runs: --dry-run and a run refuse it in one line, at once."""
+    file = str(write(tmp_path, text))
+    for extra in (["--dry-run"], ["--no-figures"]):
+        code, err, wall = bounded_tsctl(tmp_path, "sweep", file, "--out", "o", *extra)
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and needle in lines[0], err
+        assert "bug" not in err and wall < 30.0, wall
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "100000"])
+def test_workers_out_of_bounds_are_refused(tmp_path, workers):
+    """--workers below 1, or far more processes than this machine holds: a usage error."""
+    code, err, _ = bounded_tsctl(tmp_path, "sweep", str(write(tmp_path, TINY)), "--out", "o",
+                                 "--workers", workers, "--no-figures")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "--workers" in lines[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def _server(kind: str):  # type: ignore[no-untyped-def]
+    """A TCP server on 127.0.0.1 that is no Dask scheduler: silent, HTTP, or garbage."""
+    import socket
+    import threading
+    from http.server import BaseHTTPRequestHandler, HTTPServer
+
+    if kind == "http":
+        class Hello(BaseHTTPRequestHandler):
+            def do_GET(self) -> None:  # noqa: N802
+                self.send_response(200)
+                self.end_headers()
+
+            def log_message(self, *args) -> None:  # type: ignore[no-untyped-def]
+                pass
+
+        http = HTTPServer(("127.0.0.1", 0), Hello)
+        threading.Thread(target=http.serve_forever, daemon=True).start()
+        return http.server_address[1], http.shutdown
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    kept = []
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = listener.accept()
+            except OSError:
+                return
+            kept.append(conn)
+            if kind == "garbage":
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\n\r\n" * 10)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return listener.getsockname()[1], listener.close
+
+
+@pytest.mark.parametrize("kind", ["silent", "http", "garbage"])
+def test_a_scheduler_address_that_is_no_scheduler_is_one_line(tmp_path, kind):
+    """--scheduler at a server that answers but is no Dask scheduler: one line, bounded."""
+    port, stop = _server(kind)
+    try:
+        code, err, _ = bounded_tsctl(tmp_path, "sweep", str(write(tmp_path, TINY)), "--out",
+                                     "o", "--scheduler", f"tcp://127.0.0.1:{port}",
+                                     "--no-figures", seconds=BOUND)
+    finally:
+        stop()
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "not a Dask scheduler" in err, err
+    assert "bug" not in err
+
+
+@pytest.mark.slow
+def test_a_scheduler_without_workers_is_one_line(tmp_path, monkeypatch):
+    """A real scheduler that has no worker: the sweep says so after a bounded wait."""
+    import importlib
+
+    from tsctl.exceptions import TsctlError
+
+    execute_module = importlib.import_module("tsctl.sweep.execute")  # not the function
+
+    file = tmp_path / "scheduler.json"
+    scheduler = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file",
+                                  str(file)], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + BOUND
+        while not file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        import json
+
+        address = json.loads(file.read_text())["address"]
+        monkeypatch.setattr(execute_module, "WORKER_TIMEOUT", 2.0)
+        with pytest.raises(TsctlError, match="no worker"):
+            run_sweep(write(tmp_path, TINY), tmp_path / "o", scheduler=address,
+                      figures=False)
+    finally:
+        scheduler.terminate()
+        scheduler.wait(timeout=20)
+
+
+@pytest.mark.parametrize("key", ["gains.kp", "model_error.mass_scale", "run.duration",
+                                 "sensing.noise", "controller"])
+def test_seed_key_must_name_a_seed(tmp_path, capsys, key):
+    """Class: seed_key at a gain, a mass or any key that is no seed: one usage-error line."""
+    code = main(["sweep", str(write(tmp_path, f'seed_key = "{key}"\n')), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "seed_key" in err and "sensing.seed" in err, err
+    assert len(err.splitlines()) == 1
+    spec = parse_sweep({"seed_key": "sensing.seed", "axes": {"gains.kp": [60.0, 70.0]}})
+    assert [r.scenario["sensing"]["seed"] for r in expand(spec)][::2] == [
+        r.seed for r in expand(spec)][::2]
+
+
+@pytest.mark.parametrize("name", ["../../x", "a/b", "/tmp/x", "..", ".hidden", "a\\\\b",
+                                  "x\\u0000y", ""])
+def test_a_sweep_name_never_leaves_runs(tmp_path, capsys, monkeypatch, name):
+    """Class: a sweep name that would write outside runs/ (or hide its folder) is refused."""
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")
+    file = write(tmp_path, f'name = "{name}"\n' + TINY.split("\n", 2)[2])
+    for extra in (["--dry-run"], ["--no-figures"]):
+        code = main(["sweep", str(file), *extra])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and "name" in err and len(err.splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cwd", "sweep.toml"]
+    assert list((tmp_path / "cwd").iterdir()) == []
+    with pytest.raises(ConfigError, match="name"):
+        parse_sweep({"name": name})
+
+
+def test_a_sweep_file_stem_that_cannot_name_a_folder_asks_for_a_name(tmp_path, capsys):
+    """The default name is the file's stem; one that cannot name a folder says to set name."""
+    code = main(["sweep", str(write(tmp_path, TINY.split("\n", 2)[2], ".x.toml")),
+                 "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "name =" in err and len(err.splitlines()) == 1, err
+
+
+def test_a_folder_given_as_the_sweep_file_says_what_to_give(tiny, tmp_path, capsys):
+    """`tsctl sweep DIR`: DIR is a folder; for a sweep folder, the command that resumes it."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code = main(["sweep", str(empty), "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err and "SWEEP.toml" in err, err
+    code = main(["sweep", str(tiny[1])])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err and len(err.splitlines()) == 1, err
+    assert f"tsctl sweep {tiny[1] / 'sweep.toml'} --out {tiny[1]} --resume" in err, err
+    scenario_dir = tmp_path / "scenario_dir"
+    scenario_dir.mkdir()
+    code = main(["sweep", str(write(tmp_path, f'scenario = "{scenario_dir}"\n')),
+                 "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "is a folder" in err, err
+
+
+def test_play_says_how_to_replay_a_run_of_a_sweep(tiny, capsys):
+    """`tsctl play SWEEP_DIR`: one line naming a saved run's file to give instead."""
+    code = main(["play", str(tiny[1])])
+    err = capsys.readouterr().err.strip()
+    saved = sorted((tiny[1] / "runs").glob("*.npz"))[0]
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "sweep folder" in err and f"tsctl play {saved}" in err, err
+
+
+def test_play_replays_one_saved_run_of_a_sweep(tiny, tmp_path, capsys):
+    """`tsctl play SWEEP/runs/ID.npz --html F` writes that run's animation."""
+    pytest.importorskip("meshcat")
+    saved = sorted((tiny[1] / "runs").glob("*.npz"))[0]
+    assert saved.with_name(f"{saved.stem}.scenario.toml").is_file()
+    page = tmp_path / "run.html"
+    code = main(["play", str(saved), "--html", str(page), "--no-page-check"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert page.is_file() and page.stat().st_size > 10_000
+    assert "classical" in page.read_text(encoding="utf-8")
+
+
+def test_every_identity_column_of_a_run_is_its_definition():
+    """index, point, sample, controller, axis values and seed, as docs/sweeps.md defines them.
+
+    Points are the grid (last axis fastest) x samples; each point runs once per
+    controller; a run's seed is SeedSequence([seed, point]) (so it differs between grid
+    points of one sample index), shared by the point's controllers, and is what
+    seed_key receives; samples are default_rng(seed) draws, one column per axis.
+    """
+    spec = parse_sweep({"seed": 9, "seed_key": "sensing.seed",
+                        "axes": {"gains.kp": [50.0, 70.0],
+                                 "controller": ["classical", "time-scaling"]},
+                        "random": {"n": 3,
+                                   "model_error.payload_mass": {"uniform": [0.0, 0.4]}}})
+    runs = expand(spec)
+    drawn = np.random.default_rng(9).uniform(0.0, 0.4, 3)
+    assert len(runs) == 2 * 3 * 2
+    for k, run in enumerate(runs):
+        point = k // 2
+        assert (run.index, run.point, run.sample) == (k, point, point % 3), run
+        assert run.controller == ("classical", "time-scaling")[k % 2]
+        values = dict(run.values)
+        assert values["gains.kp"] == (50.0, 70.0)[point // 3]
+        assert values["model_error.payload_mass"] == drawn[run.sample]
+        assert run.seed == int(np.random.SeedSequence([9, point]).generate_state(1)[0])
+        assert run.scenario["sensing"]["seed"] == run.seed
+        assert run.scenario["run"]["controllers"] == [run.controller]
+    same_sample = [r.seed for r in runs if r.sample == 0 and r.controller == "classical"]
+    assert len(set(same_sample)) == len(same_sample) == 2  # grid points differ
+
+
+def test_a_row_records_its_run_and_its_outcome_by_definition():
+    """A row's saturated_steps and success are what [success] defines.
+
+    saturated_steps counts the steps with any joint saturated at t >= startup; success
+    is status ok, none of those steps and an RMS error below rms.
+    """
+    from scenarios import hand_made_result
+
+    from tsctl.sweep.spec import Success
+    from tsctl.sweep.task import outcome
+
+    result = hand_made_result(True)  # saturated at t = 0.2 (joint 0), 0.4 (both), 0.7
+    assert outcome(result, None, Success(0.0, 10.0))["saturated_steps"] == 3
+    assert outcome(result, None, Success(0.3, 10.0))["saturated_steps"] == 2
+    assert outcome(result, None, Success(0.5, 10.0))["saturated_steps"] == 1
+    late = outcome(result, 0.5, Success(0.8, 0.7))
+    assert late["saturated_steps"] == 0 and late["status"] == "ok"
+    assert late["rms_error"] == pytest.approx(np.sqrt(0.4)) and late["success"] is True
+    assert outcome(result, 0.5, Success(0.8, 0.6))["success"] is False  # RMS above rms
+    assert outcome(result, 0.5, Success(0.5, 0.7))["success"] is False  # a saturated step
+
+
+@pytest.mark.slow
+def test_a_scheduler_lost_mid_sweep_stops_it_and_keeps_the_finished_rows(tmp_path, cluster):
+    """The scheduler going away is no run's fault: one line, exit 1, no `error` rows."""
+    text = TINY.replace('"run.duration" = 0.05', '"run.duration" = 100.0').replace(
+        '"gains.kp" = [60.0, 70.0]', '"gains.kp" = { start = 50.0, stop = 70.0, num = 40 }')
+    sweep, out = write(tmp_path, text), tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "tsctl", "sweep", str(sweep), "--out",
+                                str(out), "--scheduler", cluster, "--no-figures", "--quiet"],
+                               start_new_session=True, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + BOUND
+        while time.monotonic() < deadline and process.poll() is None:
+            if (out / "runs.csv").exists() and len(read_rows(out / "runs.csv")) >= 1:
+                break
+            time.sleep(0.05)
+        import json
+
+        from dask.distributed import Client
+
+        with Client(cluster, timeout="10s") as client:  # the scheduler goes away
+            client.retire_workers()
+            client.shutdown()
+        code = process.wait(timeout=BOUND)
+        err = process.stderr.read() if process.stderr else ""
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    lines = [line for line in err.strip().splitlines() if line]
+    assert code == 1 and len(lines) == 1 and "--resume" in lines[0], err
+    rows = read_rows(out / "runs.csv")
+    assert 1 <= len(rows) < 40 and {r["status"] for r in rows} == {"ok"}, json.dumps(
+        [r["reason"] for r in rows if r["status"] != "ok"][:3])

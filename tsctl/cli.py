@@ -7,9 +7,9 @@ Each subcommand is a thin layer over one API call: ``run`` over
 success, 2 usage error (bad option, scenario or sweep value, unknown robot or joint,
 missing input file, existing output folder or HTML file without ``--force``,
 ``--force`` on a folder that tsctl did not write), 1 runtime error (unreadable URDF,
-output not writable, diverged simulation, missing extra), 130 interrupted (a sweep
-keeps its finished rows). Errors are one line on stderr, with a traceback only under
-``--debug``. See ``docs/cli.md``.
+output not writable, diverged simulation, missing extra), 130 interrupted (Ctrl-C),
+143 terminated (SIGTERM); a sweep keeps its finished rows either way. Errors are one
+line on stderr, with a traceback only under ``--debug``. See ``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import argparse
 import importlib
 import json
 import logging
+import math
 import signal
 import sys
 import threading
@@ -37,6 +38,7 @@ from .exceptions import (
     PathError,
     RobotNotFound,
     RunStopped,
+    Terminated,
     TsctlError,
 )
 from .scenario import (
@@ -61,6 +63,7 @@ from .scenario import (
     run_on_robot,
     run_scenario,
 )
+from .scenario.folder import folder_kind
 from .viewer.playback import check_html_target  # no meshcat needed
 
 PAGE_CHECK_HELP = ("do not load the written --html page in headless Chromium to check "
@@ -180,7 +183,8 @@ def _add_play(sub: Any, common: _Parser) -> None:
     """The ``play`` subcommand: a results folder, live or as HTML."""
     play = sub.add_parser("play", parents=[common], help="replay a results folder in "
                           "Meshcat, or write it as HTML")
-    play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl run")
+    play.add_argument("result_dir", metavar="RESULT_DIR", help="a folder written by tsctl "
+                      "run, or one result file (a sweep's saved run: OUT/runs/ID.npz)")
     play.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
     play.add_argument("--ghost", action="store_true", help="show the reference as a ghost arm")
     play.add_argument("--html", metavar="FILE", help="write an HTML animation instead")
@@ -244,6 +248,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tsctl: interrupted", file=sys.stderr)
         return 130
+    except MemoryError as error:  # the machine's limit, not a bug: one line, exit 1
+        if args.debug:
+            traceback.print_exc()
+        print(f"tsctl: error: out of memory ({_one_line(error)}); give smaller sizes "
+              "(--duration, --rate, sweep axes) or free memory", file=sys.stderr)
+        return 1
     except Exception as error:  # every error ends here, as one line
         if args.debug:
             traceback.print_exc()
@@ -258,10 +268,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         log.removeHandler(handler)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is, so that it unwinds as on Ctrl-C."""
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
@@ -301,7 +307,8 @@ def _configure_logging(verbose: int, quiet: bool) -> logging.Handler:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``tsctl run``: :func:`tsctl.scenario.run_scenario` on the scenario and options."""
-    base = load_scenario(args.scenario) if args.scenario else Scenario.paper()
+    base = load_scenario(_scenario_file(Path(args.scenario))) if args.scenario else \
+        Scenario.paper()
     overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in OPTIONS
                  if hasattr(args, o.key)}
     if args.controller is not None:
@@ -320,7 +327,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             run_on_robot(scenario, out_dir=out, force=args.force, figures=not args.no_figures)
         except RunStopped as stopped:  # the steps recorded are on disk: one line says so
             print(f"tsctl: {_one_line(stopped)}", file=sys.stderr)
-            return 130 if stopped.kind == "interrupted" else 1
+            if stopped.kind == "interrupted":  # SIGTERM 143, Ctrl-C 130, as for any run
+                return 143 if stopped.terminated else 130
+            return 1
     else:
         run_scenario(scenario, out_dir=out, force=args.force, progress=progress,
                      figures=not args.no_figures)
@@ -341,6 +350,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         if note:
             print(note)
     return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
+
+
+def _scenario_file(path: Path) -> Path:
+    """The scenario file of ``tsctl run``; a folder of tsctl given instead says what to give."""
+    if path.is_dir() and (path / "scenario.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: to rerun the run "
+                          f"it holds, give tsctl run {path / 'scenario.toml'} --out NEW_FOLDER")
+    if path.is_dir() and (path / "sweep.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: it is a sweep's; to "
+                          f"complete it: tsctl sweep {path / 'sweep.toml'} --out {path} "
+                          "--resume")
+    return path
 
 
 def _dry_run(scenario: Scenario, args: argparse.Namespace) -> int:
@@ -412,12 +433,15 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    """``tsctl play RESULT_DIR``: :func:`tsctl.viewer.play_run` or ``write_run_html``."""
-    folder = Path(args.result_dir)
-    if not (folder / "summary.json").is_file():
-        raise ConfigError(f"{folder} is not a results folder of tsctl run (no summary.json)")
-    if not (args.speed > 0 and args.fps > 0):
-        raise ConfigError("--speed and --fps must be > 0")
+    """``tsctl play RESULT_DIR``: :func:`tsctl.viewer.play_run` or ``write_run_html``.
+
+    ``RESULT_DIR`` may be one result file too (a sweep's saved run, ``OUT/runs/ID.npz``).
+    """
+    folder = _play_target(Path(args.result_dir))
+    for name in ("speed", "fps"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"--{name} must be a finite number > 0, got {value:g}")
     if args.html:
         check_html_target(Path(args.html), args.force)
     viewer = _viewer()
@@ -433,6 +457,31 @@ def cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _play_target(path: Path) -> Path:
+    """What ``tsctl play`` replays: a results folder of tsctl run, or one ``.npz`` file.
+
+    A sweep folder is no results folder: the one-line error says how to replay a run.
+    """
+    if path.is_file() and path.suffix == ".npz":
+        return path
+    if folder_kind(path) == "sweep":
+        saved = sorted((path / "runs").glob("*.npz"))
+        example = saved[0] if saved else path / "runs" / "RUN_ID.npz"
+        how = "" if saved else " (a sweep keeps them with --save-runs)"
+        raise ConfigError(f"{path} is a sweep folder, not a run's results folder: replay one "
+                          f"of its saved runs with tsctl play {example}{how}; the run ids are "
+                          f"in {path / 'runs.csv'}")
+    if path.is_file():
+        raise ConfigError(f"{path} is a file, not a results folder: give the folder tsctl run "
+                          "wrote, or one result file (.npz)")
+    if not (path / "summary.json").is_file():
+        saved = sorted(path.glob("*.npz")) if path.is_dir() else []
+        hint = f"; give one of its result files, e.g. tsctl play {saved[0]}" if saved else ""
+        raise ConfigError(f"{path} is not a results folder of tsctl run (no summary.json)"
+                          f"{hint}")
+    return path
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``tsctl sweep SWEEP.toml``: :func:`tsctl.sweep.run_sweep` (``--dry-run``: its plan)."""
     from . import sweep
@@ -442,8 +491,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(sweep.format_plan(sweep.plan(spec)))
         return 0
-    if args.workers is not None and (args.workers < 1 or args.scheduler):
-        raise ConfigError("--workers must be >= 1, and applies to the local cluster only")
+    sweep.check_workers(args.workers, args.scheduler)
     out = Path(args.out) if args.out else Path("runs") / f"{spec.name}-sweep"
     try:
         summary = sweep.run_sweep(args.sweep, out, scheduler=args.scheduler,
@@ -451,9 +499,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                   save_runs=args.save_runs,
                                   progress=sys.stderr.isatty() and not args.quiet,
                                   figures=not args.no_figures)
-    except SweepInterrupted as stopped:
+    except SweepInterrupted as stopped:  # SIGTERM 143, Ctrl-C 130, as before the cluster
         print(f"tsctl: {stopped}", file=sys.stderr)
-        return 130
+        return 143 if stopped.terminated else 130
     summary["out"] = str(out)
     if args.json:
         print(json.dumps(summary, indent=2))

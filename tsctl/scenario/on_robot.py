@@ -35,7 +35,7 @@ from ..result import Result
 from ..robot import Robot
 from .build import build_reference
 from .defaults import resolve
-from .folder import check_target, publish, staging_folder
+from .folder import check_target, folder_lock, publish, staging_folder
 from .spec import Scenario
 
 log = logging.getLogger(__name__)
@@ -63,7 +63,9 @@ def prepare(scenario: Scenario) -> tuple[Scenario, Robot, dict[str, Controller],
     robot = load_estimate(scenario)
     resolved = resolve(scenario, robot).replace(model_error=ModelError(), substeps=1)
     reference = build_reference(resolved, robot)
-    controllers, built = _build_controllers(resolved, robot, reference)
+    controllers, built, failed = _build_controllers(resolved, robot, reference)
+    if failed:  # a planner without a timing: refused before any motion
+        raise next(iter(failed.values()))
     arm = arm_limits(resolved.hardware.arm, robot)
     notes += built
     for controller in controllers.values():
@@ -144,11 +146,19 @@ def run_on_robot(scenario: Scenario, out_dir: str | Path, force: bool = False,
     :class:`~tsctl.exceptions.RobotError` when the arm cannot be reached, and
     :class:`~tsctl.exceptions.RunStopped` after the folder is written when a run ended early.
     """
+    out = Path(out_dir).expanduser()
+    check_target(out, force)
+    with folder_lock(out):  # no other tsctl process writes OUT meanwhile
+        check_target(out, force)
+        return _on_robot(scenario, out, force, figures)
+
+
+def _on_robot(scenario: Scenario, out: Path, force: bool, figures: bool
+              ) -> dict[str, Result]:
+    """:func:`run_on_robot` once ``out`` is checked and locked."""
     from ..hardware import connect
     from .run import _write
 
-    out = Path(out_dir).expanduser()
-    check_target(out, force)
     resolved, robot, controllers, arm, notes = prepare(scenario)
     for note in notes:
         log.warning("%s", note)

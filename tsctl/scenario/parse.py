@@ -14,7 +14,8 @@ from typing import Any
 
 from ..exceptions import ConfigError
 from ..model_error import PLANT_ACTUATORS, PLANT_ENGINES, ModelError
-from .controllers import expand_controllers
+from ..run_size import MAX_POINTS, check_count, check_run_size
+from .controllers import delays, expand_controllers
 from .spec import (
     ERROR_KEYS,
     GAIN_KEYS,
@@ -98,7 +99,7 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
     name = folder_name(lab("name"), text(lab("name"), data.get("name", Scenario.name)))
     robot = parse_robot(table["robot"], base, lab)
     path = parse_path(table["path"], base, lab)
-    return Scenario(
+    scenario = Scenario(
         name=name,
         robot=robot,
         path=path,
@@ -110,6 +111,10 @@ def parse_scenario(data: Mapping[str, Any], base: Path | None,
         base_dir=base,
         **parse_run(table["run"], lab),
     )
+    delay, observer_delay = delays(scenario)  # before any work: the robot is not loaded yet
+    check_run_size(scenario.duration, scenario.rate, substeps=scenario.substeps, delay=delay,
+                   observer_delay=observer_delay)
+    return scenario
 
 
 def optional(raw: Mapping[str, Any], section: str, lab: Label,
@@ -196,6 +201,8 @@ def parse_gains(raw: dict[str, Any], lab: Label) -> GainSpec:
     if gains.lookahead_points < 9:
         raise ConfigError(f"{lab('gains.lookahead_points')} must be >= 9, got "
                           f"{gains.lookahead_points}")
+    check_count(lab("gains.lookahead_points"), gains.lookahead_points, MAX_POINTS,
+                "a viable set of that many points takes minutes to build and more memory")
     return gains
 
 
@@ -266,6 +273,11 @@ def parse_sensing(raw: dict[str, Any], lab: Label) -> SensingSpec:
     try:  # the values together, as the run will combine them (encoder counts aside)
         Sensing(**{**base, **spec.overrides()})
     except ConfigError as error:
+        for key, value in spec.overrides().items():  # a value bad on its own is named
+            try:
+                Sensing(**{**base, key: value})
+            except ConfigError as own:
+                raise ConfigError(f"{lab('sensing.' + key)}: {own}") from None
         raise ConfigError(f"[sensing]: {error}") from None
     return spec
 
@@ -311,6 +323,9 @@ def parse_run(raw: dict[str, Any], lab: Label) -> dict[str, Any]:
     window = number(lab("run.metrics_window"), raw.get("metrics_window",
                                                       default.metrics_window), strict=False)
     rate = number(lab("run.rate"), raw.get("rate", default.rate))
+    if 0 < window < 1.0 / rate:
+        raise ConfigError(f"{lab('run.metrics_window')} must be 0 (the whole run) or at least "
+                          f"one control period ({1.0 / rate:g} s), got {window:g}")
     return {
         "controllers": expand_controllers(
             names(lab("run.controllers"), raw.get("controllers", default.controllers)),

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._version import __version__
 from ..control import Controller
-from ..exceptions import ConfigError, MissingExtra, SimulationDiverged
+from ..exceptions import ConfigError, MissingExtra, PlanningError, SimulationDiverged, TsctlError
 from ..model_error import estimated, make_plant_engine
 from ..reference import Reference
 from ..result import Result, jsonable
@@ -38,9 +38,9 @@ from ..run_size import check_run_size
 from ..simulate import simulate
 from ..simulation.sensing import Sensing, sensing_preset
 from .build import build_reference
-from .controllers import make_controller
+from .controllers import delays, make_controller
 from .defaults import resolve
-from .folder import check_target, publish, staging_folder
+from .folder import check_target, folder_lock, publish, staging_folder, write_marker
 from .spec import Scenario
 from .summary import summary
 from .toml import per_joint_arg
@@ -82,37 +82,47 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
                           "([hardware] host): run it with tsctl.scenario.run_on_robot (tsctl "
                           "run does), or without its host to simulate it (tsctl run --simulate)")
     out = Path(out_dir).expanduser() if out_dir is not None else None
-    if out is not None:
+    if out is None:
+        return _run(scenario, None, force, progress, figures)
+    check_target(out, force)
+    with folder_lock(out):  # no other tsctl process writes OUT meanwhile
         check_target(out, force)
+        return _run(scenario, out, force, progress, figures)
+
+
+def _run(scenario: Scenario, out: Path | None, force: bool, progress: bool, figures: bool
+         ) -> dict[str, Result]:
+    """:func:`run_scenario` once ``out`` (if any) is checked and locked."""
     if out is not None and figures and importlib.util.find_spec("matplotlib") is None:
         raise MissingExtra("matplotlib", "plots")
     robot = load_estimate(scenario)
-    check_run_size(scenario.duration, scenario.rate, robot.dof,
-                   runs=len(scenario.controllers))  # too long or too large: refused now
+    delay, observer_delay = delays(scenario)
+    check_run_size(scenario.duration, scenario.rate, robot.dof, runs=len(scenario.controllers),
+                   substeps=scenario.substeps, delay=delay, observer_delay=observer_delay)
     resolved = resolve(scenario, robot)
     reference = build_reference(resolved, robot)
     error = resolved.model_error
     estimate = estimated(robot, error)
     engine = make_plant_engine(robot, error, rate=resolved.rate, substeps=resolved.substeps)
     plant = engine.robot
-    controllers, notes = _build_controllers(resolved, estimate, reference)
+    controllers, notes, failed = _build_controllers(resolved, estimate, reference)
     sensing = build_sensing(resolved, estimate)
     for note in notes:
         log.warning("%s", note)
     staging = staging_folder(out) if out is not None else None
     try:
         results: dict[str, Result] = {}
-        failed: dict[str, SimulationDiverged] = {}
         for name, controller in controllers.items():
             log.info("running %s on %s for %g s", name, robot.name, resolved.duration)
             try:  # the engine is reset by every run
                 results[name] = simulate(controller, engine, duration=resolved.duration,
                                          progress=progress, sensing=sensing)
             except SimulationDiverged as error:  # the others still run and keep their files
-                log.error("%s failed: %s", name, error)
                 failed[name] = error
         if not results:
-            raise next(iter(failed.values()))
+            raise next(iter(failed.values()))  # the one line of the error, no log besides
+        for name, why in failed.items():
+            log.error("%s failed: %s", name, why)
         if staging is not None and out is not None:
             _write(staging, resolved, results, reference, notes, figures, (estimate, plant),
                    {n: str(e) for n, e in failed.items()})
@@ -133,24 +143,32 @@ def build_sensing(scenario: Scenario, robot: Robot) -> Sensing | None:
 
 
 def _build_controllers(scenario: Scenario, estimate: Robot, reference: Reference
-                       ) -> tuple[dict[str, Controller], list[str]]:
+                       ) -> tuple[dict[str, Controller], list[str], dict[str, TsctlError]]:
     """Build the scenario's controllers; their warnings become notes, each given once.
 
     The controllers check assumption (3) when built, so every controller of a run
     gives the same warnings; the notes keep one copy of each message, in order.
     Warnings other than :class:`UserWarning` (deprecations) are passed on unchanged.
+    A controller whose planner finds no feasible timing for the task
+    (:class:`~tsctl.exceptions.PlanningError`, ``toppra``) is that controller's failure,
+    returned with it, as a diverged run is: the others still run.
     """
+    controllers: dict[str, Controller] = {}
+    failed: dict[str, TsctlError] = {}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        controllers = {name: make_controller(name, estimate, reference, scenario)
-                       for name in scenario.controllers}
+        for name in scenario.controllers:
+            try:
+                controllers[name] = make_controller(name, estimate, reference, scenario)
+            except PlanningError as error:
+                failed[name] = error
     notes: list[str] = []
     for w in caught:
         if issubclass(w.category, UserWarning):
             notes.append(str(w.message))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return controllers, list(dict.fromkeys(notes))
+    return controllers, list(dict.fromkeys(notes)), failed
 
 
 def plane_joints(scenario: Scenario) -> tuple[int, int]:
@@ -185,6 +203,7 @@ def _write(folder: Path, scenario: Scenario, results: dict[str, Result],
               "Rerun with: tsctl run THIS_FILE --out NEW_FOLDER" if host is None else
               f"Run on the arm at {host}. tsctl run THIS_FILE --out NEW_FOLDER drives that arm "
               "again; add --simulate to simulate it instead")
+    write_marker(folder, "run", name=scenario.name)
     (folder / "scenario.toml").write_text(scenario.to_toml(header))
     files: dict[str, list[str]] = {"scenario": ["scenario.toml"], "results": [],
                                    "figures": []}

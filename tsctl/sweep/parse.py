@@ -32,11 +32,21 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..run_size import MAX_RUNS, RUN_BYTES, check_count, check_memory
 from ..scenario import expand_controllers
 from ..scenario import spec as layout
-from ..scenario.toml import check_keys, finite, number, read_toml, text
+from ..scenario.toml import (
+    check_keys,
+    existing_file,
+    finite,
+    folder_name,
+    number,
+    read_toml,
+    text,
+)
 from .spec import CONTROLLER_KEY, DISTRIBUTIONS, Distribution, Success, SweepSpec
 
+SWEEP_FILE = "sweep.toml"  # the copy of its sweep file a sweep folder keeps
 TOP_KEYS = ("name", "scenario", "seed", "seed_key", "set", "axes", "zip", "random", "success")
 SECTION_KEYS: dict[str, tuple[str, ...]] = {
     **{section: getattr(layout, f"{section.upper()}_KEYS") for section in layout.SECTIONS
@@ -50,11 +60,19 @@ SECTION_KEYS: dict[str, tuple[str, ...]] = {
 """Keys a sweep may set or vary, by scenario section: the scenario file format's tables
 (``tsctl.scenario.spec``). A section without a table here accepts any key; the scenario
 parser checks it when the runs are built."""
+SEED_KEYS = tuple(f"{section}.{key}" for section, keys in SECTION_KEYS.items() for key in keys
+                  if key == "seed" or key.endswith("_seed"))
+"""The scenario keys that hold an integer seed: those ``seed_key`` may name."""
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check the sweep file at ``path``."""
     path = Path(path).expanduser()
+    if path.is_dir():
+        hint = (f"{path} is the folder of a sweep; to complete it: tsctl sweep "
+                f"{path / SWEEP_FILE} --out {path} --resume" if (path / SWEEP_FILE).is_file()
+                else "give the sweep file: tsctl sweep SWEEP.toml")
+        raise ConfigError(f"sweep file {path} is a folder, not a file: {hint}")
     if not path.is_file():
         raise ConfigError(f"sweep file {path} does not exist")
     try:
@@ -77,16 +95,45 @@ def parse_sweep(data: Mapping[str, Any], *, base_dir: Path | None = None,
     _check_zip(zipped)
     samples, random = _random(data.get("random", {}))
     spec = SweepSpec(
-        name=text("name", data.get("name", default_name)),
+        name=_name(data.get("name"), default_name),
         scenario=_scenario(data.get("scenario"), base_dir),
         seed=int(number("seed", data.get("seed", 0), strict=False, integer=True)),
         fixed=fixed, axes=axes, zipped=zipped, samples=samples, random=random,
         success=_success(data.get("success", {})),
-        seed_key=_key("seed_key", data["seed_key"]) if "seed_key" in data else None,
+        seed_key=_seed_key(data["seed_key"]) if "seed_key" in data else None,
         base_dir=base_dir,
     )
     _check_repeats(spec)
+    check_sweep_size(spec)
     return spec
+
+
+def check_sweep_size(spec: SweepSpec, controllers: int | None = None) -> None:
+    """Refuse, before it is expanded, a sweep too large to expand or to wait for.
+
+    That is more than :data:`~tsctl.run_size.MAX_RUNS` runs, or an expansion that would
+    not fit in memory.
+
+    ``controllers``: the runs per point (the base scenario's controllers); by default
+    the ``controller`` axis or ``[set]`` value, else one.
+    """
+    sizes = [(key, len(values)) for key, values in spec.axes]
+    if spec.zipped:
+        sizes.append(("[zip]", len(spec.zipped[0][1])))
+    if spec.samples:
+        sizes.append(("[random] n", spec.samples))
+    if controllers is None and CONTROLLER_KEY in dict(spec.fixed):
+        controllers = len(dict(spec.fixed)[CONTROLLER_KEY])
+    if controllers is not None and CONTROLLER_KEY not in dict(spec.axes):
+        sizes.append(("controllers", controllers))
+    total = math.prod(n for _, n in sizes)
+    detail = " x ".join(f"{n} ({key})" for key, n in sizes)
+    if total > MAX_RUNS:
+        raise ConfigError(f"the sweep has {total:.3g} runs ({detail}), more than "
+                          f"{MAX_RUNS:.0e}: give its axes fewer values, or split it into "
+                          "several sweeps")
+    check_memory(f"the sweep's {total} runs ({detail})", total * RUN_BYTES,
+                 "give its axes fewer values, or split it into several sweeps")
 
 
 def _key(table: str, key: Any) -> str:
@@ -115,10 +162,45 @@ def _key(table: str, key: Any) -> str:
     return key
 
 
+def _name(value: Any, stem: str) -> str:
+    """The sweep's name: it names ``runs/<name>-sweep``, so it must stay one folder there."""
+    if value is not None:
+        return folder_name("name", text("name", value))
+    try:
+        return folder_name("name", stem)
+    except ConfigError:
+        raise ConfigError(f"the sweep file's stem {stem!r}, its default name, cannot name its "
+                          "folder runs/<name>-sweep: set name = \"...\" in the file (no '/', "
+                          "'\\', '..' or leading '.')") from None
+
+
+def _seed_key(key: Any) -> str:
+    """``seed_key``: a scenario key that holds an integer seed (:data:`SEED_KEYS`)."""
+    if key not in SEED_KEYS:
+        raise ConfigError(f"seed_key must name a scenario key that holds an integer seed "
+                          f"({', '.join(SEED_KEYS)}), got {key!r}: each run's seed (a large "
+                          "integer) would otherwise become that value")
+    return str(key)
+
+
+def _no_nan(where: str, value: Any) -> Any:
+    """``value``, unless a number in it (lists and tables too) is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{where}: {value!r} is not a finite number, which no scenario key "
+                          "takes; give finite values")
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            _no_nan(where, item)
+    if isinstance(value, Mapping):
+        for item in value.values():
+            _no_nan(where, item)
+    return value
+
+
 def _fixed(key: str, value: Any) -> Any:
     """A ``[set]`` value; ``controller`` becomes its tuple of names (aliases expanded)."""
     if key != CONTROLLER_KEY:
-        return value
+        return _no_nan(f"[set] \"{key}\"", value)
     names = value if isinstance(value, list) else [value]
     if not names or not all(isinstance(v, str) for v in names):
         raise ConfigError(f"[set] \"{key}\" must name controllers, got {value!r}")
@@ -138,6 +220,7 @@ def _values(table: str, key: str, value: Any) -> tuple[Any, ...]:
                           f"{{ start, stop, num }}, got {value!r}")
     if not values:
         raise ConfigError(f"{where}: the axis is empty")
+    _no_nan(where, values)
     if key == CONTROLLER_KEY:
         if not all(isinstance(v, str) for v in values):
             raise ConfigError(f"{where} must list controller names")
@@ -158,8 +241,10 @@ def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
         raise ConfigError(f"{where}: a range needs start, stop and one of num or step")
     start, stop = finite(f"{where} start", table["start"]), finite(f"{where} stop",
                                                                     table["stop"])
+    fix = f"a sweep holds at most {MAX_RUNS:.0e} runs: give fewer values, or split the sweep"
     if "num" in table:
         num = int(number(f"{where} num", table["num"], minimum=1, strict=False, integer=True))
+        check_count(f"{where}: the range's num", num, MAX_RUNS, fix)
         grid: np.ndarray = np.linspace(start, stop, num)
     else:
         step = finite(f"{where} step", table["step"])
@@ -167,6 +252,8 @@ def _range(where: str, table: Mapping[str, Any]) -> tuple[float, ...]:
         if not (step != 0 and count >= 0):
             raise ConfigError(f"{where}: step {step:g} does not lead from {start:g} to "
                               f"{stop:g}")
+        check_count(f"{where}: the number of values from {start:g} to {stop:g} in steps of "
+                    f"{step:g}", count + 1, MAX_RUNS, fix)
         grid = start + step * np.arange(int(math.floor(count + 1e-9)) + 1)
     return tuple(float(f"{x:.12g}") for x in grid)
 
@@ -192,6 +279,8 @@ def _random(table: Mapping[str, Any]) -> tuple[int, tuple[Distribution, ...]]:
     if "n" not in table:
         raise ConfigError("[random] needs n, the number of samples")
     n = int(number("[random] n", table["n"], minimum=1, strict=False, integer=True))
+    check_count("[random] n", n, MAX_RUNS, f"a sweep holds at most {MAX_RUNS:.0e} runs: "
+                "draw fewer samples, or split the sweep")
     return n, tuple(_distribution(_key("random", k), v) for k, v in axes.items())
 
 
@@ -241,12 +330,7 @@ def _success(table: Mapping[str, Any]) -> Success:
 def _scenario(value: Any, base_dir: Path | None) -> Path | None:
     if value is None:
         return None
-    path = Path(text("scenario", value)).expanduser()
-    if not path.is_absolute() and base_dir is not None:
-        path = base_dir / path
-    if not path.is_file():
-        raise ConfigError(f"scenario: file {path} does not exist")
-    return path
+    return Path(existing_file("scenario", value, base_dir))  # a folder or missing: refused
 
 
 def _check_repeats(spec: SweepSpec) -> None:
