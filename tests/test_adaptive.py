@@ -14,9 +14,10 @@ PAPER = tsctl.TrackingGains()  # (41)-(42): these are the paper's cases (Table 6
 
 
 def _mass_matrices(model, theta, configurations):
-    model = model.copy()
-    for i in range(1, model.njoints):
-        model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
+    """M(q) of ``model`` with θ (and the armature in a model_parameters θ)."""
+    from tsctl.identification import model_with
+
+    model = model_with(model, np.asarray(theta))
     data = model.createData()
     return [pin.crba(model, data, q) for q in configurations]
 

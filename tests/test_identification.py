@@ -15,6 +15,7 @@ from tsctl.identification import (
     friction_parameters,
     friction_regressor,
     is_consistent,
+    model_with,
     prior_scale,
     project,
     pseudo_inertia,
@@ -413,3 +414,64 @@ def test_the_identifier_forgets_per_sample_as_its_option_says():
     assert identifier.decimation == 5  # 200 Hz samples of a 1 kHz loop
     assert identifier.estimator.forgetting == pytest.approx(0.99 ** 5)
     assert Identifier(r, 1e-3).estimator.forgetting == 1.0
+
+
+def _identify_armature(name: str, seconds: float) -> tuple:
+    """Identify a plant whose rotors add 30 % to each joint's inertia at q = 0.
+
+    The estimate is the URDF (no armature). The arm follows a sum of sinusoids under a
+    stiff computed torque on the plant's own model, integrated as tsctl's plant is
+    (semi-implicit Euler); the identifier sees q and the torque. Returns the robot, the
+    plant model, the true armature, the identifier and its x̂.
+    """
+    r = robot(name)
+    n, dt = r.dof, 1e-3
+    plant = r.model.copy()
+    rigid = np.diag(pin.crba(plant, plant.createData(), pin.neutral(plant))).copy()
+    truth = 0.3 * rigid
+    plant.armature = truth
+    data = plant.createData()
+    ident = Identifier(r, dt, IdentificationOptions())
+    rng = np.random.default_rng(1)
+    w, phase = rng.uniform(1.0, 4.0, n), rng.uniform(0.0, 2 * np.pi, n)
+    q, v = r.q_initial.copy(), np.zeros(n)
+    for k in range(int(seconds / dt)):
+        t = k * dt
+        qd = r.q_initial + 0.6 * np.sin(w * t + phase)
+        vd, ad = 0.6 * w * np.cos(w * t + phase), -0.6 * w * w * np.sin(w * t + phase)
+        a = ad + 400.0 * (qd - q) + 40.0 * (vd - v)
+        tau = pin.rnea(plant, data, r.pin_q(q), v, a) + r.friction.torque(v)
+        ident.observe(q, v, tau / r.command_gain)
+        v = v + dt * a
+        q = q + dt * v
+    return r, plant, truth, ident, ident.estimator.solve()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["citedi_2dof", "panda"])
+def test_the_identifier_recovers_the_armature(name):
+    """A plant's armature, which no URDF carries, is recovered to 2 % where it is separable.
+
+    Where the motion separates it from the links' inertia (its posterior standard
+    deviation below 5 % of it), and M̂ + diag(â) is the plant's M to 1 %. A joint's
+    armature adds to M_ii only; the first joint's is exactly the first link's inertia
+    about the same axis, which nothing separates (on the 2-DOF arm; nearly so on
+    Panda's joints 1 and 3 under this motion): there the posterior keeps a large
+    standard deviation, and only the sum is determined (the M test).
+    """
+    r, plant, truth, ident, x = _identify_armature(name, 10.0)
+    k, n = ident.inertial, r.dof
+    lam = ident.estimator.information()
+    lam = np.tril(lam) + np.tril(lam, -1).T
+    std = np.sqrt(np.diag(np.linalg.inv(lam)))[k:k + n] * ident.estimator.scale[k:k + n]
+    separated = std < 0.05 * truth
+    assert separated.sum() >= (1 if n == 2 else 4), std / truth
+    error = np.abs(x[k:k + n] - truth) / truth
+    assert np.all(error[separated] <= 0.02), (error, std / truth)
+    identified = model_with(r.model, x[:k + n])
+    assert np.allclose(identified.armature, np.maximum(x[k:k + n], 0.0))
+    data, mine = plant.createData(), identified.createData()
+    for q in np.random.default_rng(2).uniform(-np.pi, np.pi, (10, n)):
+        M = pin.crba(plant, data, r.pin_q(q))
+        assert np.linalg.norm(pin.crba(identified, mine, r.pin_q(q)) - M, 2) \
+            <= 0.01 * np.linalg.norm(M, 2)

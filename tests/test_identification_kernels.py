@@ -19,6 +19,7 @@ import pytest
 from scipy.signal import savgol_coeffs
 
 from tsctl.identification import kernels as K
+from tsctl.identification import mode_kernels as MK
 from tsctl.identification.consistency import pseudo_inertia, pseudo_inertias
 from tsctl.identification.constrained import ConstrainedMode
 from tsctl.identification.smoothing import LocalFit, savgol
@@ -100,9 +101,9 @@ def test_pseudo_inertia_round_trip():
     """J of θ, and θ of J, as the numpy functions of consistency.py."""
     theta = RNG.normal(size=10)
     J, back = np.empty((4, 4)), np.empty(10)
-    K.pseudo_inertia(theta, J)
+    MK.pseudo_inertia(theta, J)
     np.testing.assert_allclose(J, pseudo_inertia(theta), atol=1e-15)
-    K.from_pseudo_inertia(J, back)
+    MK.from_pseudo_inertia(J, back)
     np.testing.assert_allclose(back, theta, atol=1e-14)
 
 
@@ -112,7 +113,7 @@ def test_jacobi_eigenvalues_match_lapack():
         A = RNG.normal(size=(4, 4))
         A = A + A.T
         w, V = np.empty(4), np.empty((4, 4))
-        K.jacobi_eigh(A, w, V)
+        MK.jacobi_eigh(A, w, V)
         np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(A), atol=1e-12)
         np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, atol=1e-12)
         np.testing.assert_allclose(V.T @ V, np.eye(4), atol=1e-12)
@@ -154,7 +155,7 @@ def test_physical_mode_is_the_constrained_optimum(seed):
 
     x0, scale, eps, z_hat, lam = _problem(seed)
     mode = ConstrainedMode(x0, scale, 20, eps, iterations=200)
-    assert not K.is_physical(x0 + scale * z_hat, eps)  # an unphysical estimate
+    assert not MK.is_physical(x0 + scale * z_hat, eps)  # an unphysical estimate
     x = mode.solve(z_hat, lam)
     z = (x - x0) / scale
     assert not mode.physical and mode.steps > 0

@@ -67,15 +67,16 @@ class EstimatedModel:
         self._owned = True
         self.robot = self._robot
 
-    def prepare_parameters(self, theta: np.ndarray, friction: Friction | None = None
+    def prepare_parameters(self, theta: np.ndarray, friction: Friction | None = None,
+                           armature: np.ndarray | None = None
                            ) -> tuple[pin.Model, np.ndarray, Friction]:
         """A model with the parameters θ and ``friction``, not yet in use (for :meth:`adopt`).
 
         θ holds 10 dynamic parameters per body in Pinocchio's order (m, m·c, inertia
-        about the joint frame; ``pin.Inertia.FromDynamicParameters``); ``friction``
-        ``None`` keeps the current one. Writes a spare copy of the model, never the one
-        in use, so it may run on another thread while the loop steps. Call
-        :meth:`own_model` first.
+        about the joint frame; ``pin.Inertia.FromDynamicParameters``); ``friction`` and
+        ``armature`` (n,) [kg·m²] ``None`` keep the current ones. Writes a spare copy of
+        the model, never the one in use, so it may run on another thread while the loop
+        steps. Call :meth:`own_model` first.
         """
         if not self._owned:
             raise ConfigError("call own_model() before changing the estimate's parameters")
@@ -85,6 +86,8 @@ class EstimatedModel:
             model, rows = self.model.copy(), self.kernel_model.copy()
         for i in range(1, model.njoints):
             model.inertias[i] = pin.Inertia.FromDynamicParameters(theta[10 * i - 10:10 * i])
+        model.armature = self.model.armature if armature is None else \
+            np.asarray(armature, dtype=float)
         friction = self.friction if friction is None else friction
         rows[:] = self.kernel_model
         rows[VISCOUS] = friction.viscous
@@ -101,13 +104,14 @@ class EstimatedModel:
         self._spares.append((self.model, self.kernel_model))
         self.model, self.kernel_model, self.friction = model, rows, friction
 
-    def set_parameters(self, theta: np.ndarray, friction: Friction | None = None) -> None:
-        """Set every body's inertia from θ, and the friction, now.
+    def set_parameters(self, theta: np.ndarray, friction: Friction | None = None,
+                       armature: np.ndarray | None = None) -> None:
+        """Set every body's inertia from θ, and the friction and armature, now.
 
         :meth:`prepare_parameters` and :meth:`adopt` at once; takes effect at the next
         call of every method.
         """
-        self.adopt(self.prepare_parameters(theta, friction))
+        self.adopt(self.prepare_parameters(theta, friction, armature))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""

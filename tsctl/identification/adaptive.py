@@ -34,7 +34,13 @@ from .checks import number
 from .constrained import ConstrainedMode
 from .identifier import IdentificationOptions, Identifier
 from .margin import MarginRule
-from .parameters import BODY, dynamic_parameters, friction_from, friction_parameters
+from .parameters import (
+    BODY,
+    armature_parameters,
+    dynamic_parameters,
+    friction_from,
+    friction_parameters,
+)
 from .updater import InlineUpdater, ThreadedUpdater, realtime_thread_settings
 
 MARGIN_STEP = 0.005  # smallest change of the margin passed on to the controller
@@ -120,7 +126,7 @@ class Adaptation:
         must follow the model the controller uses: a stale set makes the look-ahead
         bound conflict with the torque bounds), and ``adopt_model(prepared)`` at its
         landing; ``model_snapshot()`` is read in the loop when the update starts; with
-        :math:`x = [\theta; F_v; f_c^+; f_c^-]` the parameters in the model (the layout
+        :math:`x = [\theta; \theta_a; F_v; f_c^+; f_c^-]` the parameters in the model (the layout
         of :func:`tsctl.planning.viable.model_parameters`) and the margin μ. At
         :meth:`reset` the controller is told its own model and the low margin.
     """
@@ -136,6 +142,7 @@ class Adaptation:
         robot = estimate.robot
         self.identifier = Identifier(robot, dt, o.identification)
         self.theta0 = dynamic_parameters(robot.model)
+        self.armature0 = armature_parameters(robot.model)
         self.friction0 = robot.friction
         self.torque_limit = robot.torque_limit
         masses = np.maximum(self.theta0[::BODY], 1e-3 * self.theta0[::BODY].max())
@@ -146,7 +153,9 @@ class Adaptation:
                               f"than the update period ({self.every} periods): an update "
                               "lands before the next one starts")
         est = self.identifier.estimator
-        self.mode = ConstrainedMode(est.x0, est.scale, self.identifier.inertial, self.eps)
+        k, n = self.identifier.inertial, self.identifier.n
+        self.mode = ConstrainedMode(est.x0, est.scale, k, self.eps,
+                                    bounded=np.arange(k, k + n))  # armature > 0
         self.updater: InlineUpdater | ThreadedUpdater = InlineUpdater()
         self._block_late = False
         self.reset()
@@ -156,13 +165,13 @@ class Adaptation:
 
         The controller is told its own model and the low margin at once, before any step.
         """
-        self.estimate.set_parameters(self.theta0, self.friction0)
+        self.estimate.set_parameters(self.theta0, self.friction0, self.armature0)
         self.identifier.reset()
         self.mode.reset()
         low = self.options.margin.low
         self._evidence = _Evidence(margin=low)
         self.margin, self.trusted = low, False  # in use: what the last landing brought
-        self.theta = np.r_[self.theta0, friction_parameters(self.friction0)]
+        self.theta = np.r_[self.theta0, self.armature0, friction_parameters(self.friction0)]
         self._k = 0  # observe() calls so far
         self._pending: int | None = None  # landing count of the update under way
         self.updater.poll()  # drop a result of the run before
@@ -237,12 +246,13 @@ class Adaptation:
         margin = min(margin, ev.margin + rule.rise * self.options.update_period)
         theta, prepared = self.theta, None
         if trusted:
-            friction = friction_from(x[ident.inertial:]) if ident.known_friction is None \
-                else None
-            theta = np.r_[x[:ident.inertial],
+            k, f = ident.inertial, ident.friction_column
+            friction = friction_from(x[f:]) if ident.known_friction is None else None
+            armature = np.maximum(x[k:f], 0.0)  # a rotor's inertia is never negative
+            theta = np.r_[x[:k], armature,
                           friction_parameters(friction or self.estimate.friction)]
             ev.applied = x
-            prepared = self.estimate.prepare_parameters(x[:ident.inertial], friction)
+            prepared = self.estimate.prepare_parameters(x[:k], friction, armature)
         told, plan = False, None
         if ev.applied is None:  # no model identified yet: the controller's own
             ev.margin = margin
@@ -296,11 +306,12 @@ class Adaptation:
     def record(self) -> dict[str, np.ndarray]:
         """History at the landing times.
 
-        ``t`` (K,) [s] (from when each model is used), ``theta`` (K, 10·nb + 3n): θ as
-        the model used it (projected) and the friction, ``residual`` and ``std`` (K, n)
+        ``t`` (K,) [s] (from when each model is used), ``theta`` (K, 10·nb + 4n): θ as
+        the model used it (projected), the armature and the friction
+        (:func:`tsctl.planning.model_parameters`), ``residual`` and ``std`` (K, n)
         [N·m], ``margin`` (K,).
         """
-        n, p = self.identifier.n, self.identifier.inertial + 3 * self.identifier.n
+        n, p = self.identifier.n, self.identifier.inertial + 4 * self.identifier.n
         shapes = {"t": (0,), "theta": (0, p), "residual": (0, n), "std": (0, n),
                   "margin": (0,)}
         return {k: np.array(v, dtype=float) if v else np.zeros(shapes[k])

@@ -35,7 +35,14 @@ from . import kernels as K
 from .checks import number
 from .estimator import ParameterEstimator
 from .filter import MomentumFilter
-from .parameters import FRICTION_FLOOR, dynamic_parameters, friction_parameters, prior_scale
+from .parameters import (
+    FRICTION_FLOOR,
+    armature_parameters,
+    armature_scale,
+    dynamic_parameters,
+    friction_parameters,
+    prior_scale,
+)
 from .regressor import MomentumRegressor
 from .smoothing import LocalFit
 
@@ -124,7 +131,7 @@ def row_noise_gain(c1: np.ndarray, decimation: int, a: float, period: float
 
 
 class Identifier:
-    """Online estimate x̂ = [θ; θ_f] of ``robot``'s dynamic parameters.
+    """Online estimate x̂ = [θ; θ_a; θ_f] of ``robot``'s dynamic parameters.
 
     Parameters
     ----------
@@ -144,7 +151,9 @@ class Identifier:
         self.n, self.gain = n, np.asarray(robot.command_gain, dtype=float)
         self.known_friction = None if o.friction else robot.friction
         x0 = dynamic_parameters(robot.model)
-        self.inertial = x0.size
+        self.inertial = k = x0.size  # then the armature's n columns, then friction's
+        self.friction_column = k + n
+        x0 = np.r_[x0, armature_parameters(robot.model)]
         if o.friction:
             x0 = np.r_[x0, friction_parameters(robot.friction)]
         self.regressor = MomentumRegressor(robot.model, robot.pin_q)
@@ -161,10 +170,11 @@ class Identifier:
         # floor, the standard deviation a resting joint's row carries
         self.rest_friction = robot.friction.static_bound() + FRICTION_FLOOR * np.asarray(
             robot.torque_limit, dtype=float)
-        self.estimator = ParameterEstimator(
-            x0, prior_scale(robot.model, robot.torque_limit, o.prior,
-                            robot.friction if o.friction else None), self.floor,
-            o.forgetting ** self.decimation)
+        scale = prior_scale(robot.model, robot.torque_limit, o.prior,
+                            robot.friction if o.friction else None)
+        scale = np.r_[scale[:k], armature_scale(robot.model, o.prior), scale[k:]]
+        self.estimator = ParameterEstimator(x0, scale, self.floor,
+                                            o.forgetting ** self.decimation)
         self.reset()
 
     def set_timing(self, delay: int, lead: float) -> None:
@@ -283,8 +293,10 @@ class Identifier:
         torque = self.gain * self._torque_now
         P, G = self._P, self._G
         self.regressor.terms_into(q, v, P, G)
+        for i in range(self.n):  # the armature's momentum a_i q̇_i (its G columns stay 0)
+            P[i, self.inertial + i] = v[i]
         if self.known_friction is None:
-            K.friction_regressor(v, G[:, self.inertial:], self.options.stick_velocity)
+            K.friction_regressor(v, G[:, self.friction_column:], self.options.stick_velocity)
         else:
             f = np.where(np.abs(v) < self.options.stick_velocity, 0.0,
                          self.known_friction.torque(v))

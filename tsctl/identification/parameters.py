@@ -2,12 +2,15 @@
 
 .. math::
 
-    x = [\\theta;\\ \\theta_f], \\qquad
+    x = [\\theta;\\ \\theta_a;\\ \\theta_f], \\qquad
     \\theta_b = [m,\\ m c_x,\\ m c_y,\\ m c_z,\\ I_{xx},\\ I_{xy},\\ I_{yy},\\ I_{xz},
                  I_{yz},\\ I_{zz}]_b
 
 per body b in Pinocchio's order (``Inertia.toDynamicParameters``: mass, first moment,
-rotational inertia about the joint frame's origin), then, when friction is identified,
+rotational inertia about the joint frame's origin), then the armature
+:math:`\\theta_a` of every joint (the rotor inertia reflected through the gearbox,
+``model.armature``: :math:`M + \\mathrm{diag}(\\theta_a)`, which Pinocchio's regressor
+leaves out), then, when friction is identified,
 :math:`\\theta_f = [F_v;\\ f_c^+;\\ f_c^-]` (32)-(33), n entries each.
 
 The prior is the estimate's own x with a standard deviation per entry that scales with
@@ -24,12 +27,31 @@ from ..robot.friction import Friction
 
 BODY = 10  # dynamic parameters per body (Pinocchio)
 FRICTION_FLOOR = 0.01  # floor of the friction prior, relative to the torque limit
+ARMATURE_FLOOR = 0.5  # floor of the armature prior, relative to the joint's rigid-body M_ii
 
 
 def dynamic_parameters(model: pin.Model) -> np.ndarray:
     """θ of every body of ``model``, concatenated, shape (10·nb,)."""
     return np.concatenate([model.inertias[i].toDynamicParameters()
                            for i in range(1, model.njoints)])
+
+
+def armature_parameters(model: pin.Model) -> np.ndarray:
+    """θ_a, the armature of every joint [kg·m² or kg] (``model.armature``), shape (n,)."""
+    return np.array(model.armature, dtype=float)
+
+
+def armature_scale(model: pin.Model, relative: float) -> np.ndarray:
+    """Prior standard deviation of θ_a [kg·m²], one per joint.
+
+    ``relative`` × (:math:`a_0 +` :data:`ARMATURE_FLOOR` × the joint's rigid-body
+    :math:`M_{ii}` at the neutral configuration), so that an armature a URDF does not
+    carry (:math:`a_0 = 0`; an arm's rotors add tens of per cent to the inertia a joint
+    moves) is within a standard deviation or two.
+    """
+    a0 = armature_parameters(model)
+    M = pin.crba(model, model.createData(), pin.neutral(model))
+    return relative * (a0 + ARMATURE_FLOOR * np.maximum(np.diag(M) - a0, 0.0))
 
 
 def friction_parameters(friction: Friction) -> np.ndarray:
@@ -74,8 +96,16 @@ def prior_scale(model: pin.Model, torque_limit: np.ndarray, relative: float,
 
 
 def model_with(model: pin.Model, theta: np.ndarray) -> pin.Model:
-    """A copy of ``model`` whose bodies have the dynamic parameters θ (10 per body)."""
+    """A copy of ``model`` whose bodies have the dynamic parameters θ (10 per body).
+
+    A longer θ (the layout of :func:`tsctl.planning.model_parameters`) sets the
+    armature from its next n entries too.
+    """
     out = model.copy()
     for i in range(1, out.njoints):
         out.inertias[i] = pin.Inertia.FromDynamicParameters(theta[BODY * i - BODY:BODY * i])
+    inertial = BODY * (out.njoints - 1)
+    if theta.size >= inertial + out.nv:
+        out.armature = np.maximum(np.asarray(theta[inertial:inertial + out.nv], dtype=float),
+                                  0.0)
     return out

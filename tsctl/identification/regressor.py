@@ -16,7 +16,10 @@ from :math:`\\dot M = C + C^T`. With :math:`Y(q, 0, w) - Y(q, 0, 0)` the regress
 \\dot q` (:math:`\\dot M\\dot q`) is a central difference of the *model* function
 :math:`Y_p(\\cdot, \\dot q)` along :math:`\\dot q` (step ``EPS`` s), not of any measurement.
 
-Friction columns (optional) :math:`Y_f(\\dot q)` with
+Armature columns :math:`\\mathrm{diag}(\\dot q)` in :math:`Y_p` (:math:`p \\mathrel{+}=
+\\mathrm{diag}(\\theta_a)\\dot q`, constant: nothing in :math:`Y_h`), which Pinocchio's
+regressor leaves out (:class:`tsctl.identification.Identifier` writes them). Friction
+columns (optional) :math:`Y_f(\\dot q)` with
 :math:`f = Y_f\\theta_f = F_v\\dot q + f_c(\\dot q)` (32)-(33): ``diag(q̇)``, then
 ``diag(q̇ ≥ 0)`` for :math:`f_c^+` and ``-diag(q̇ < 0)`` for :math:`f_c^-`.
 """

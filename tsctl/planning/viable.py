@@ -27,8 +27,9 @@ compiled pass, without RNEA calls (an adaptive law can refresh the set during a 
 Pinocchio's regressor leaves out the armature :math:`a_r` (``model.armature``), which
 CRBA, RNEA and ABA add to :math:`M`'s diagonal. The rows add it:
 :math:`a \mathrel{+}= \mathrm{diag}(a_r) q_d'`, :math:`b \mathrel{+}= \mathrm{diag}(a_r)
-q_d''`, so that they are RNEA's (:func:`tsctl.planning.torque_rows`). The armature is
-the robot's, fixed: :math:`\theta` holds the inertial and friction parameters only.
+q_d''`, so that they are RNEA's (:func:`tsctl.planning.torque_rows`), with :math:`a_r`
+the entries :math:`\theta_a` of :math:`\theta` (an identified armature refreshes the set
+as the inertial parameters do).
 """
 
 from __future__ import annotations
@@ -41,7 +42,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, PlanningError, TsctlError
-from ..identification.parameters import BODY, dynamic_parameters, friction_parameters
+from ..identification.parameters import (
+    BODY,
+    armature_parameters,
+    dynamic_parameters,
+    friction_parameters,
+)
 from ..paths import Path
 from ..reference import check_path_joints
 from ..robot import Robot
@@ -73,14 +79,16 @@ def check_grid_size(points: int, robot: Robot | None = None) -> None:
 def model_parameters(robot: Robot) -> np.ndarray:
     r"""The parameter vector of ``robot`` as :meth:`ViableSet.refresh` takes it.
 
-    :math:`[\theta; \theta_f]`: the inertial :math:`\theta` of
+    :math:`[\theta; \theta_a; \theta_f]`: the inertial :math:`\theta` of
     :func:`tsctl.identification.dynamic_parameters` (per body the 10 values of
-    ``model.inertias[b].toDynamicParameters()``, :math:`m, mc, I`), then
-    :math:`\theta_f` of :func:`tsctl.identification.friction_parameters`, the viscous
-    [N·m·s/rad] and Coulomb [N·m] coefficients :math:`F_v, f_c^+, f_c^-` of every joint:
-    the identification's layout. Length :math:`10 n_b + 3n`.
+    ``model.inertias[b].toDynamicParameters()``, :math:`m, mc, I`), the armature
+    :math:`\theta_a` of every joint (``model.armature`` [kg·m²]), then :math:`\theta_f`
+    of :func:`tsctl.identification.friction_parameters`, the viscous [N·m·s/rad] and
+    Coulomb [N·m] coefficients :math:`F_v, f_c^+, f_c^-` of every joint: the
+    identification's layout. Length :math:`10 n_b + 4n`.
     """
-    return np.concatenate([dynamic_parameters(robot.model), friction_parameters(robot.friction)])
+    return np.concatenate([dynamic_parameters(robot.model), armature_parameters(robot.model),
+                           friction_parameters(robot.friction)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,7 +101,7 @@ class _Regressor:
     dq: np.ndarray  # q_d' on the grid (N, n)
     up_positive: np.ndarray  # Coulomb directions (N, n), tsctl.planning.torque_model
     lo_negative: np.ndarray
-    armature: tuple[np.ndarray, np.ndarray] | None  # K^-1 diag(a_r) q_d', q_d'' (N, n)
+    armature: tuple[np.ndarray, np.ndarray]  # K^-1 q_d', K^-1 q_d'': the armature's rows
 
 
 def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
@@ -113,8 +121,7 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
     used = np.any(Y != 0.0, axis=(0, 1))  # (n, p): joint j's column m is ever non-zero
     first = np.array([int(np.argmax(row)) if row.any() else row.size for row in used])
     up_positive, lo_negative = coulomb_directions(dq)
-    scale = robot.armature / robot.command_gain  # the regressor's missing M + diag(a_r)
-    armature = (scale * dq, scale * ddq) if np.any(scale != 0.0) else None
+    armature = (dq / robot.command_gain, ddq / robot.command_gain)  # M + diag(a_r), per a_r
     return _Regressor(Y, columns, first, np.ascontiguousarray(dq), up_positive, lo_negative,
                       armature)
 
@@ -238,14 +245,15 @@ class ViableSet:
             raise ConfigError("this ViableSet was built with fixed=True: it keeps no "
                               "regressor, so it cannot take new parameters")
         window = slice(lo, hi)
-        inertial = theta.size - 3 * n
+        inertial = theta.size - 4 * n
         vk.regressor_rows(R.Y[window], R.first, np.ascontiguousarray(theta[R.columns]),
                           self._inv_gain, R.dq[window], R.up_positive[window],
-                          R.lo_negative[window], theta[inertial:].reshape(3, n),
+                          R.lo_negative[window], theta[inertial + n:].reshape(3, n),
                           *(r[window] for r in rows))
-        if R.armature is not None:  # diag(a_r) q_d', diag(a_r) q_d'' (module docstring)
-            rows[0][window] += R.armature[0][window]
-            rows[1][window] += R.armature[1][window]
+        armature = theta[inertial:inertial + n]
+        if np.any(armature != 0.0):  # diag(a_r) q_d', diag(a_r) q_d'' (module docstring)
+            rows[0][window] += armature * R.armature[0][window]
+            rows[1][window] += armature * R.armature[1][window]
 
     def refresh(self, theta: np.ndarray, margin: float | None = None,
                 window: tuple[float, float] | None = None) -> bool:
