@@ -189,12 +189,13 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
 
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:joint .* left its range")
-@pytest.mark.xfail(strict=True, reason="missed today (docs/results.md, Table 8): the estimate "
-                   "has no armature and the identifier no armature column, and MuJoCo's soft "
-                   "frictionloss creeps under the Coulomb compensation at rest: circle RMS "
-                   "0.0220 rad, goal error 1.2e-2 rad")
 def test_fr3_mjcf_plant_meets_the_tracking_targets():
-    """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3."""
+    """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3.
+
+    The identifier's armature column carries the MJCF's rotors (circle 0.0220 rad RMS
+    without it), and the hold's friction compensation by the error's sign the identified
+    frictionloss (goal 1.2e-2 rad by the sign of q̇; measured 0.0047 rad and 2.4e-4 rad).
+    """
     script, tasks, runs = fr3_runs()
     circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
     assert circle.metrics(3.0).rms_error <= 0.01

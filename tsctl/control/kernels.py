@@ -156,10 +156,34 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
             tau += M[i, j] * a[j]
         vi = v[i]
         tau += model[VISCOUS, i] * vi  # (32)
-        tau += model[COULOMB_POSITIVE, i] if vi >= 0.0 else -model[COULOMB_NEGATIVE, i]  # (33)
+        if dqd[i] * sigma_dot == 0.0:  # the reference holds this joint: friction to break away
+            tau += hold_friction(qd[i] - q[i], model[COULOMB_POSITIVE, i],
+                                 model[COULOMB_NEGATIVE, i])
+        else:
+            tau += model[COULOMB_POSITIVE, i] if vi >= 0.0 else -model[COULOMB_NEGATIVE, i]  # (33)
         u[i] = tau * model[INV_GAIN, i]  # command space (28)
     for j in range(n):  # last: v_ref may be the caller's array, even v itself
         v_ref[j] = dqd[j] * sigma_dot
+
+
+HOLD_BAND = 1e-4  # [rad] error below which the hold's friction compensation fades out
+
+
+@njit(cache=True)
+def hold_friction(e: float, f_pos: float, f_neg: float) -> float:
+    r"""Coulomb compensation of a joint the reference holds at rest, by its error ``e``.
+
+    :math:`\hat f_c^+` for :math:`e \ge` :data:`HOLD_BAND`, :math:`-\hat f_c^-` for
+    :math:`e \le -` :data:`HOLD_BAND`, linear between: the torque static friction takes
+    from the feedback, given back in the direction the joint must go, so that a joint
+    stopped off its goal breaks away (the sign of q̇ of (33) says nothing at rest: it
+    pushes the way the joint last crept).
+    """
+    if e >= HOLD_BAND:
+        return f_pos
+    if e <= -HOLD_BAND:
+        return -f_neg
+    return e / HOLD_BAND * (f_pos if e >= 0.0 else f_neg)
 
 
 @njit(cache=True)
