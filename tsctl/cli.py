@@ -63,7 +63,7 @@ from .scenario import (
     run_on_robot,
     run_scenario,
 )
-from .scenario.folder import folder_kind
+from .scenario.folder import play_target, scenario_file
 from .viewer.playback import check_html_target  # no meshcat needed
 
 PAGE_CHECK_HELP = ("do not load the written --html page in headless Chromium to check "
@@ -307,7 +307,7 @@ def _configure_logging(verbose: int, quiet: bool) -> logging.Handler:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``tsctl run``: :func:`tsctl.scenario.run_scenario` on the scenario and options."""
-    base = load_scenario(_scenario_file(Path(args.scenario))) if args.scenario else \
+    base = load_scenario(scenario_file(Path(args.scenario))) if args.scenario else \
         Scenario.paper()
     overrides = {o.key: parse_value(o, getattr(args, o.key)) for o in OPTIONS
                  if hasattr(args, o.key)}
@@ -350,18 +350,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         if note:
             print(note)
     return 1 if summary.get("failed") else 0  # some controllers failed, the others kept
-
-
-def _scenario_file(path: Path) -> Path:
-    """The scenario file of ``tsctl run``; a folder of tsctl given instead says what to give."""
-    if path.is_dir() and (path / "scenario.toml").is_file():
-        raise ConfigError(f"scenario file {path} is a folder, not a file: to rerun the run "
-                          f"it holds, give tsctl run {path / 'scenario.toml'} --out NEW_FOLDER")
-    if path.is_dir() and (path / "sweep.toml").is_file():
-        raise ConfigError(f"scenario file {path} is a folder, not a file: it is a sweep's; to "
-                          f"complete it: tsctl sweep {path / 'sweep.toml'} --out {path} "
-                          "--resume")
-    return path
 
 
 def _dry_run(scenario: Scenario, args: argparse.Namespace) -> int:
@@ -437,7 +425,7 @@ def cmd_play(args: argparse.Namespace) -> int:
 
     ``RESULT_DIR`` may be one result file too (a sweep's saved run, ``OUT/runs/ID.npz``).
     """
-    folder = _play_target(Path(args.result_dir))
+    folder = play_target(Path(args.result_dir))
     for name in ("speed", "fps"):
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
@@ -455,31 +443,6 @@ def cmd_play(args: argparse.Namespace) -> int:
         viewer.play_run(folder, speed=args.speed, ghost=args.ghost,
                         controllers=args.controller)
     return 0
-
-
-def _play_target(path: Path) -> Path:
-    """What ``tsctl play`` replays: a results folder of tsctl run, or one ``.npz`` file.
-
-    A sweep folder is no results folder: the one-line error says how to replay a run.
-    """
-    if path.is_file() and path.suffix == ".npz":
-        return path
-    if folder_kind(path) == "sweep":
-        saved = sorted((path / "runs").glob("*.npz"))
-        example = saved[0] if saved else path / "runs" / "RUN_ID.npz"
-        how = "" if saved else " (a sweep keeps them with --save-runs)"
-        raise ConfigError(f"{path} is a sweep folder, not a run's results folder: replay one "
-                          f"of its saved runs with tsctl play {example}{how}; the run ids are "
-                          f"in {path / 'runs.csv'}")
-    if path.is_file():
-        raise ConfigError(f"{path} is a file, not a results folder: give the folder tsctl run "
-                          "wrote, or one result file (.npz)")
-    if not (path / "summary.json").is_file():
-        saved = sorted(path.glob("*.npz")) if path.is_dir() else []
-        hint = f"; give one of its result files, e.g. tsctl play {saved[0]}" if saved else ""
-        raise ConfigError(f"{path} is not a results folder of tsctl run (no summary.json)"
-                          f"{hint}")
-    return path
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

@@ -98,9 +98,7 @@ def simulate(
     if sim is None:
         sim = Simulator(plant, rate=controller.rate, substeps=substeps)
     sim.reset(q_start, np.zeros(plant.dof) if v0 is None else v0)
-    if getattr(controller, "adaptation", None) is not None:  # the identifier's sample times
-        controller.adaptation.identifier.set_timing(
-            0 if sensing is None else int(sensing.delay), 0.5 / substeps)
+    controller.time_measurements(0 if sensing is None else int(sensing.delay), 0.5 / substeps)
     controller.reset()
     chain = _Chain(sensing, plant, controller.rate, steps, sim.q, sim.v)
     run = _Run(plant.dof, steps, controller.diagnostics.values.size, chain.measures,
@@ -151,11 +149,10 @@ def _step_count(controller: Controller, duration: float | None, substeps: int = 
     steps = int(round(duration * controller.rate))
     if steps < 1:
         raise ConfigError(f"duration {duration} s is shorter than one control period")
-    observer = getattr(controller, "observer", None)  # an observed controller's
     check_run_size(duration, controller.rate, controller.estimate.robot.dof,
                    controller.diagnostics.values.size, substeps=substeps,
                    delay=float(sensing.delay) if sensing is not None else 0.0,
-                   observer_delay=int(getattr(observer, "delay", 0)))
+                   observer_delay=controller.observer_delay)
     return steps
 
 
@@ -274,16 +271,13 @@ def _result(controller: Controller, sim: PlantEngine, run: _Run, m: int, finishe
     arrays.update(_optimum(plant, reference, controller.velocity_limit))  # scalars, beside
     crossed = S[:m, names.index("crossed")] != 0.0
     lower, upper = plant.position_limits
-    adaptation = getattr(controller, "adaptation", None)  # tsctl.identification
     info = {"tsctl": __version__, "substeps": substeps, "plant": plant.name,
             "plant_model": sim.describe(),
             "robot_spec": estimate.spec, "tool_frame": estimate.tool_frame,
             "joint_kinds": list(joint_kinds(estimate.model))}  # rad or m (tsctl.robot.units)
     if sensing is not None:
         info["sensing"] = sensing.to_dict()
-    observer = getattr(controller, "observer", None)  # tsctl.estimation.ObservedController
-    if observer is not None:
-        info["observer"] = observer.options.to_dict()
+    info.update(controller.run_info())  # an observed controller's observer
     return Result(
         t=np.arange(m) * controller.dt,
         saturated=saturated,
@@ -304,7 +298,7 @@ def _result(controller: Controller, sim: PlantEngine, run: _Run, m: int, finishe
         nominal_time=reference.nominal_duration,
         finished=finished,
         info=info,
-        adaptation={} if adaptation is None else adaptation.record(),
+        adaptation=controller.adaptation_record(),
     )
 
 

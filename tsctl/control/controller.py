@@ -269,6 +269,34 @@ class Controller(ABC):
         """
         return self.adaptation is not None
 
+    def time_measurements(self, delay: int, lead: float) -> None:
+        """How the measured state is timed, for the identifier of :meth:`adapt` (if any).
+
+        Parameters
+        ----------
+        delay:
+            The measurement's delay [control periods]: the sensing chain's.
+        lead:
+            How far the plant's velocity over a period is ahead of the period's middle
+            [periods]: 0.5 / substeps for :class:`tsctl.simulation.Simulator`
+            (:meth:`tsctl.identification.Identifier.set_timing`).
+        """
+        if self.adaptation is not None:
+            self.adaptation.identifier.set_timing(delay, lead)
+
+    @property
+    def observer_delay(self) -> int:
+        """The delay [control periods] a state observer predicts across: 0 without one."""
+        return 0
+
+    def run_info(self) -> dict[str, Any]:
+        """The controller's own entries of ``Result.info`` (an observer's settings)."""
+        return {}
+
+    def adaptation_record(self) -> dict[str, np.ndarray]:
+        """The identification's record of the run (``Result.adaptation``): {} without it."""
+        return {} if self.adaptation is None else self.adaptation.record()
+
     @property
     def rate_clipped(self) -> np.ndarray | None:
         """Per joint, 1.0 where the last step clipped its command to the torque-rate limit.

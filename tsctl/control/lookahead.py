@@ -160,8 +160,9 @@ class LookaheadController(TrackingGainRows, CompiledController):
         if not self.viable.feasible:
             _warn_not_viable(self.viable, robot.name)
         self.margin = float(margin)
-        self._initial = (model_parameters(robot), self.margin)  # restored by reset()
-        self._theta = self._initial[0]  # the parameters of the last refresh
+        theta = model_parameters(robot)
+        self._initial = (theta, self.margin)  # restored by reset()
+        self._theta = theta  # the parameters of the last refresh
         self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")

@@ -46,6 +46,7 @@ from .kernels import (
     C_DDOT,
     C_DDOT_MAX,
     C_DDOT_MIN,
+    C_DOT,
     CROSSED,
     DDQD,
     DIAG_C,
@@ -62,6 +63,8 @@ from .kernels import (
     SIGMA_DOT,
     STEP_DONE,
     WORK,
+    C,
+    R,
     all_finite,
     command_bounds,
     keep_command_rate,
@@ -266,7 +269,7 @@ def report(s: float, s_dot: float, s_ddot: float, sigma: float, sigma_dot: float
     c = sigma / s
     c_dot = (sigma_dot - c * s_dot) / s
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
-    state[0], state[1], state[2] = c, c_dot, rho  # as reported at this step
+    state[C], state[C_DOT], state[R] = c, c_dot, rho  # as reported at this step
     diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = sigma, sigma_dot, c, c_dot
     diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = (a - gamma) / s, (lo - gamma) / s, \
         (hi - gamma) / s

@@ -20,7 +20,7 @@ from .gains import (
     barrier_rate,
     disturbance_gain,
 )
-from .kernels import BAD_MEASUREMENT, time_scaling_command
+from .kernels import BAD_MEASUREMENT, C, time_scaling_command
 
 
 class TimeScalingController(TrackingGainRows, CompiledController):
@@ -110,7 +110,7 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         check_shapes(q, v, self.dof)
         kind = self._path_kind
         if kind == PYTHON:  # a path the compiled step cannot evaluate
-            path_into(self._path, min(self.state[0] * s, self._s_end), q_ref, self._work)
+            path_into(self._path, min(self.state[C] * s, self._s_end), q_ref, self._work)
         m, d = self.estimate, self.diagnostics
         nle, M = m.dynamics_terms(q, v)  # Ĉq̇ + ĝ and M̂: RNEA at q̈ = 0, CRBA
         t_end = self._t_end

@@ -86,6 +86,15 @@ class ObservedController(Controller):
         """The observer's settings."""
         return self.observer.options
 
+    @property
+    def observer_delay(self) -> int:
+        """The delay [control periods] the observer predicts across."""
+        return self.observer.delay
+
+    def run_info(self) -> dict[str, Any]:
+        """The observer's settings, ``info["observer"]``."""
+        return {**self.inner.run_info(), "observer": self.observer.options.to_dict()}
+
     def __getattr__(self, name: str) -> Any:
         """Any other attribute of the wrapped controller (gains, viable set, ...)."""
         if name == "inner":  # not yet set: no recursion

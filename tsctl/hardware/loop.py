@@ -147,11 +147,11 @@ def adaptation_worker(controller: Controller) -> Iterator[None]:
     waits for a state, so the worker's Python parts run only while the loop computes:
     updates land late rather than the loop missing periods.
     """
-    threaded = getattr(controller.adaptation, "threaded", None)
-    if threaded is None:
+    adaptation = controller.adaptation
+    if adaptation is None:
         yield
         return
-    with threaded():
+    with adaptation.threaded():
         yield
 
 
@@ -258,9 +258,7 @@ class _Loop:
         state = self.arm.read()
         self.start_state = state
         q, v = np.array(state.q, dtype=float), np.array(state.dq, dtype=float)
-        adaptation = c.adaptation
-        if adaptation is not None:  # the identifier's sample times, as tsctl.simulate's
-            adaptation.identifier.set_timing(0, 0.5)
+        c.time_measurements(0, 0.5)  # the identifier's sample times, as tsctl.simulate's
         c.reset()
         c.step_into(0.0, q, v, r.u[0], r.q_ref[0], r.v_ref[0])
         if c.reads_back:
@@ -428,8 +426,7 @@ class _Loop:
         stop = {"kind": s.kind or "cap", "how": how,
                 "time": None if math.isnan(s.time) else s.time, "message": s.message}
         adaptation = self.controller.adaptation
-        late = {} if adaptation is None else {"adaptation_late": int(getattr(adaptation,
-                                                                             "late", 0))}
+        late = {} if adaptation is None else {"adaptation_late": int(adaptation.late)}
         return {"stop": stop, **late, "gravity": self.options.gravity, "host": self.arm.host,
                 "libfranka": self.arm.version, "options": {
                     "stop_time": self.options.stop_time, "missed_limit": self.options.missed_limit,

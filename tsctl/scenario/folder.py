@@ -17,6 +17,9 @@ its name at the end (:func:`publish`). An existing folder is replaced only with
 (:func:`results_folder`); a sweep folder, a file, a link or any other folder is kept and
 is an error. The check is made again when the run ends, so a run never replaces a
 folder that appeared meanwhile.
+
+Given a folder where it wants a file, a command says which file to give:
+:func:`scenario_file` for ``tsctl run``, :func:`play_target` for ``tsctl play``.
 """
 
 from __future__ import annotations
@@ -320,3 +323,40 @@ def _place(staging: Path, out: Path) -> None:
             raise appeared from error
         raise TsctlError(f"cannot write output folder {out}: "
                          f"{error.strerror or error}") from error
+
+
+def scenario_file(path: Path) -> Path:
+    """``path``, the scenario file of ``tsctl run``; a folder of tsctl says what to give."""
+    if path.is_dir() and (path / "scenario.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: to rerun the run "
+                          f"it holds, give tsctl run {path / 'scenario.toml'} --out NEW_FOLDER")
+    if path.is_dir() and (path / "sweep.toml").is_file():
+        raise ConfigError(f"scenario file {path} is a folder, not a file: it is a sweep's; to "
+                          f"complete it: tsctl sweep {path / 'sweep.toml'} --out {path} "
+                          "--resume")
+    return path
+
+
+def play_target(path: Path) -> Path:
+    """What ``tsctl play`` replays: a results folder of tsctl run, or one ``.npz`` file.
+
+    A sweep folder is no results folder: the one-line error says how to replay a run.
+    """
+    if path.is_file() and path.suffix == ".npz":
+        return path
+    if folder_kind(path) == "sweep":
+        saved = sorted((path / "runs").glob("*.npz"))
+        example = saved[0] if saved else path / "runs" / "RUN_ID.npz"
+        how = "" if saved else " (a sweep keeps them with --save-runs)"
+        raise ConfigError(f"{path} is a sweep folder, not a run's results folder: replay one "
+                          f"of its saved runs with tsctl play {example}{how}; the run ids are "
+                          f"in {path / 'runs.csv'}")
+    if path.is_file():
+        raise ConfigError(f"{path} is a file, not a results folder: give the folder tsctl run "
+                          "wrote, or one result file (.npz)")
+    if not (path / "summary.json").is_file():
+        saved = sorted(path.glob("*.npz")) if path.is_dir() else []
+        hint = f"; give one of its result files, e.g. tsctl play {saved[0]}" if saved else ""
+        raise ConfigError(f"{path} is not a results folder of tsctl run (no summary.json)"
+                          f"{hint}")
+    return path
