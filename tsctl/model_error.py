@@ -41,7 +41,7 @@ PerJoint = float | tuple[tuple[str, float], ...] | None
 class ModelError:
     """How the true plant and the controller's estimate differ (default: not at all).
 
-    Attributes
+    Parameters
     ----------
     mass_scale:
         Every link's mass and rotational inertia in the plant is the estimate's times
@@ -170,6 +170,13 @@ def make_plant(estimate: Robot, error: ModelError) -> Robot:
     ``armature_scale``; ``friction_scale`` concerns the estimate (see
     :func:`estimate_and_plant`). A ``plant_mjcf`` is no Pinocchio model: its plant is
     built by :func:`make_plant_engine`.
+
+    Parameters
+    ----------
+    estimate:
+        The robot as identified (the controller's model, friction aside).
+    error:
+        The model error.
     """
     plant = estimate
     if error.plant_urdf is not None:
@@ -276,6 +283,13 @@ def estimate_and_plant(robot: Robot, error: ModelError) -> tuple[Robot, Robot]:
     ``robot`` is what was identified: the plant is built from it by :func:`make_plant`
     (mass scale, payload, second URDF) and the estimate by :func:`estimated` (friction
     scale). Pass the first to the controller and the second to :func:`tsctl.simulate`.
+
+    Parameters
+    ----------
+    robot:
+        The robot as identified.
+    error:
+        The model error.
     """
     return estimated(robot, error), make_plant(robot, error)
 

@@ -117,7 +117,13 @@ class Reference:
                                 f"it at s = {s[k]:.4g}; give the exact derivatives")
 
     def check_robot(self, robot: Robot) -> None:
-        """Check that the path has one coordinate per controlled joint of ``robot``."""
+        """Check that the path has one coordinate per controlled joint of ``robot``.
+
+        Parameters
+        ----------
+        robot:
+            The robot to follow the path.
+        """
         check_path_joints(self.path, robot)
 
     def __repr__(self) -> str:

@@ -62,32 +62,76 @@ BACKWARD_TOL = 1e-12  # [1/s] path speeds above -BACKWARD_TOL are rounding of a 
 
 @dataclass(frozen=True)
 class Metrics:
-    """Summary numbers of a :class:`Result` (see :meth:`Result.metrics`)."""
+    """Summary numbers of a :class:`Result` (see :meth:`Result.metrics`).
 
-    window: tuple[float, float]  # [s] time window of the error metrics
-    rms_error: float  # RMS of ||q_d(sigma) - q|| over the window [rad]
-    max_error: float  # max of ||q_d(sigma) - q|| over the window [rad]
-    saturation_fraction: tuple[float, ...]  # per joint, fraction of steps with |u| > u_max
-    both_saturated_fraction: float  # fraction of steps with every joint saturated
-    max_abs_u: tuple[float, ...]  # per joint, max |u| commanded [command unit]
-    crossed_fraction: float  # fraction of steps where (20)-(21) crossed
-    crossed_steps: int  # number of such steps
-    c_final: float  # c at the end
-    sigma_final: float  # sigma at the end
-    mean_sigma_dot: float  # mean path speed over the window [1/s]
-    backward_fraction: float  # fraction of steps with sigma_dot < -BACKWARD_TOL (moving back)
-    finished: bool  # a finite task reached s_f and settled
-    finish_time: float | None  # time sigma reached s_f [s] (finite tasks)
-    nominal_time: float | None  # time s(t) reaches s_f [s] (finite tasks)
-    time_ratio: float | None  # finish_time / nominal_time
-    progress: float  # (sigma_final - s0) / (s(t_final) - s0)
-    conflict_steps: int = 0  # steps where the look-ahead bound lay below the torque bound
-    rate_limited_steps: int = 0  # steps whose command change was clipped to the rate limit
-    optimum_ratio: float | None = None  # mean sigma_dot / optimum's (periodic); T* / finish_time
-    max_velocity_ratio: float | None = None  # max_i,t |qdot_i| / v_max,i (true qdot)
-    velocity_ratio: tuple[float | None, ...] = ()  # per joint, max |qdot_i| / v_max,i
-    position_excess: tuple[float, ...] = ()  # per joint, max distance outside [lower, upper]
-    final_error: float | None = None  # ||q_d(sigma) - q|| at the last recorded step [rad]
+    Parameters
+    ----------
+    window:
+        Time window [s] of the error and speed metrics: its first and last step.
+    rms_error, max_error:
+        RMS and max of :math:`\\|q_d(\\sigma) - q\\|` over the window [rad].
+    saturation_fraction:
+        Per joint, the fraction of steps with :math:`|u| > u^{max}` (``saturated``).
+    both_saturated_fraction:
+        Fraction of steps with every joint saturated.
+    max_abs_u:
+        Per joint, the max :math:`|u|` commanded [command unit].
+    crossed_fraction, crossed_steps:
+        Fraction and number of steps where the bounds (20)-(21) crossed (``crossed``).
+    c_final, sigma_final:
+        :math:`c` and :math:`\\sigma` at the last step.
+    mean_sigma_dot:
+        Mean path speed :math:`\\dot\\sigma` over the window [1/s].
+    backward_fraction:
+        Fraction of steps with :math:`\\dot\\sigma <` -:data:`BACKWARD_TOL` (moving back).
+    finished:
+        Whether a finite task reached :math:`s_f` and settled.
+    finish_time, nominal_time:
+        Time [s] :math:`\\sigma` reached :math:`s_f`, and time :math:`s(t)` reaches it
+        (finite tasks; else ``None``).
+    time_ratio:
+        ``finish_time / nominal_time`` (``None`` unless both are known).
+    progress:
+        :math:`(\\sigma_{final} - s_0) / (s(t_{final}) - s_0)`; 1 if :math:`s` did not move.
+    conflict_steps, rate_limited_steps:
+        Steps where the look-ahead bound lay below the torque bound, and steps whose
+        command change was clipped to the torque-rate limit.
+    optimum_ratio:
+        Mean :math:`\\dot\\sigma` over the optimum's (periodic), or :math:`T^*` /
+        ``finish_time`` (finite); ``None`` if either is unknown (module doc).
+    max_velocity_ratio, velocity_ratio:
+        :math:`\\max |\\dot q_i| / v^{max}_i` over the run (true :math:`\\dot q`): over all
+        joints, and per joint; ``None`` where no limit is known.
+    position_excess:
+        Per joint, the largest distance of the true :math:`q_i` outside its range [rad or m].
+    final_error:
+        :math:`\\|q_d(\\sigma) - q\\|` at the last recorded step [rad].
+    """
+
+    window: tuple[float, float]
+    rms_error: float
+    max_error: float
+    saturation_fraction: tuple[float, ...]
+    both_saturated_fraction: float
+    max_abs_u: tuple[float, ...]
+    crossed_fraction: float
+    crossed_steps: int
+    c_final: float
+    sigma_final: float
+    mean_sigma_dot: float
+    backward_fraction: float
+    finished: bool
+    finish_time: float | None
+    nominal_time: float | None
+    time_ratio: float | None
+    progress: float
+    conflict_steps: int = 0
+    rate_limited_steps: int = 0
+    optimum_ratio: float | None = None
+    max_velocity_ratio: float | None = None
+    velocity_ratio: tuple[float | None, ...] = ()
+    position_excess: tuple[float, ...] = ()
+    final_error: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary."""
@@ -96,7 +140,64 @@ class Metrics:
 
 @dataclass(frozen=True, eq=False)
 class Result:
-    """The recorded run of one controller on one plant."""
+    """The recorded run of one controller on one plant: N steps of n joints (module doc).
+
+    Parameters
+    ----------
+    t:
+        Time of each step (N,) [s].
+    q, v:
+        The plant's (true) joint positions and velocities (N, n) [rad or m, rad/s or m/s].
+    q_ref, v_ref:
+        The reference :math:`q_d(\\sigma)` and :math:`q_d'(\\sigma)\\dot\\sigma` (N, n).
+    u, u_applied:
+        The command and :math:`\\mathrm{sat}(u)` the actuator delivered (N, n)
+        [command unit].
+    saturated:
+        (N, n) bool: :math:`|u_i| > u_i^{max}` (relative tolerance 1e-9), or rate-limited.
+    sigma, sigma_dot:
+        :math:`\\sigma = c s` (11) and :math:`\\dot\\sigma` [1/s], (N,).
+    c, c_dot, c_ddot:
+        Time-scaling factor, its velocity [1/s] and the acceleration used [1/s²], (N,).
+    c_ddot_min, c_ddot_max:
+        The bounds (21), (20) [1/s²], (N,).
+    r, crossed:
+        (N,): the time-scaling reference (25), and whether the bounds crossed (bool).
+    q_measured, v_measured:
+        What the controller saw (N, n), with a measurement chain
+        (:class:`tsctl.simulation.Sensing`); else ``None``.
+    conflict:
+        (N,) bool, the look-ahead controller's conflicts; ``None`` for the others.
+    rate_limited:
+        (N, n) bool, the steps clipped to the torque-rate limit, for a robot with one.
+    controller, robot:
+        Names of the controller and of the (estimated) robot.
+    joint_names:
+        The joints' names, in order.
+    command_limit, command_unit:
+        The plant's :math:`u^{max}` per joint [command unit], and that unit's name.
+    velocity_limit:
+        The plant's joint speed limits [rad/s or m/s] (its URDF's, or an override).
+    position_limits:
+        (lower, upper) joint ranges of the plant [rad or m].
+    rate:
+        Control rate [Hz].
+    s_start, s_end:
+        :math:`s_0` of the timing law and :math:`s_f` of the task (``inf``: periodic).
+    s_nominal_final:
+        :math:`s(t)` at the last step.
+    nominal_time:
+        Time [s] the timing law reaches :math:`s_f` (``inf``: never).
+    finished:
+        Whether a finite task reached :math:`s_f` and settled.
+    optimum_mean_speed, optimum_time:
+        The time-optimal mean :math:`\\dot s` [1/s] (periodic) and time from :math:`s_0`
+        to :math:`s_f` [s] (finite), for the true plant (module doc); NaN if unknown.
+    info:
+        Settings of the run, JSON-ready (tsctl version, substeps, plant, sensing, ...).
+    adaptation, hardware:
+        See the attributes below; empty by default.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -117,23 +218,23 @@ class Result:
     crossed: np.ndarray
     q_measured: np.ndarray | None = None
     v_measured: np.ndarray | None = None
-    conflict: np.ndarray | None = None  # (N,) bool, look-ahead controller only
-    rate_limited: np.ndarray | None = None  # (N, n) bool, a robot with a torque-rate limit
+    conflict: np.ndarray | None = None
+    rate_limited: np.ndarray | None = None
     controller: str = ""
     robot: str = ""
     joint_names: tuple[str, ...] = ()
     command_limit: tuple[float, ...] = ()
     command_unit: str = ""
-    velocity_limit: tuple[float, ...] = ()  # [rad/s or m/s] of the plant's URDF (or override)
-    position_limits: tuple[tuple[float, ...], ...] = ()  # (lower, upper) [rad or m]
+    velocity_limit: tuple[float, ...] = ()
+    position_limits: tuple[tuple[float, ...], ...] = ()
     rate: float = 1000.0
     s_start: float = 1.0
     s_end: float = math.inf
-    s_nominal_final: float = math.nan  # s(t) at the last step
+    s_nominal_final: float = math.nan
     nominal_time: float = math.inf
     finished: bool = False
-    optimum_mean_speed: float = math.nan  # [1/s] time-optimal mean s_dot, true plant (periodic)
-    optimum_time: float = math.nan  # [s] time-optimal time from s0 to s_f, true plant (finite)
+    optimum_mean_speed: float = math.nan
+    optimum_time: float = math.nan
     info: dict[str, Any] = field(default_factory=dict)
 
     adaptation: dict[str, np.ndarray] = field(default_factory=dict)
@@ -171,7 +272,13 @@ class Result:
         return float(self.t[-1] - self.t[0]) + 1.0 / self.rate if self.t.size else 0.0
 
     def window_mask(self, last: float | None = None) -> np.ndarray:
-        """Steps in the last ``last`` seconds (all steps if ``None``)."""
+        """Steps in the last ``last`` seconds (all steps if ``None``), a bool mask (N,).
+
+        Parameters
+        ----------
+        last:
+            Length of the window [s], > 0; a window shorter than a period is the last step.
+        """
         if last is None:
             return np.ones(self.t.size, dtype=bool)
         if not (math.isfinite(last) and last > 0):
@@ -182,7 +289,13 @@ class Result:
         return mask
 
     def metrics(self, last: float | None = None) -> Metrics:
-        """Metrics, with the error and speed metrics over the last ``last`` seconds."""
+        """Metrics, with the error and speed metrics over the last ``last`` seconds.
+
+        Parameters
+        ----------
+        last:
+            The window [s] (:meth:`window_mask`); ``None``: the whole run.
+        """
         if self.t.size == 0:
             raise TsctlError("empty result: nothing was recorded")
         mask = self.window_mask(last)
@@ -281,6 +394,15 @@ class Result:
         """Write ``path`` (.npz) and ``<stem>.metrics.json`` beside it; return both paths.
 
         Raises :class:`~tsctl.TsctlError` if a file exists and ``overwrite`` is false.
+
+        Parameters
+        ----------
+        path:
+            The result file; its suffix is replaced by ``.npz``.
+        metrics_window:
+            The window [s] of the saved metrics (:meth:`metrics`); ``None``: the whole run.
+        overwrite:
+            Replace existing files.
         """
         npz = Path(path).with_suffix(".npz")
         js = npz.with_suffix(".metrics.json")
@@ -304,7 +426,13 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        path:
+            The ``.npz`` file.
+        """
         path = Path(path)
         head = read_bytes(path, "result file")[:4]  # missing, a folder, unreadable
         if head != b"PK\x03\x04":  # every .npz is a zip archive

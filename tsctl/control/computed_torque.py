@@ -27,6 +27,18 @@ class ComputedTorque(TrackingGainRows, CompiledController):
     as on a real arm. A torque-rate limit (:attr:`tsctl.Robot.torque_rate_limit`), which
     an arm's interface refuses to exceed rather than saturate, clips its change per step
     (:func:`tsctl.control.kernels.keep_command_rate`).
+
+    Parameters
+    ----------
+    robot:
+        The estimated model.
+    reference:
+        Path and timing law to follow.
+    gains:
+        :math:`K_p, K_v` of (10); default ``None``: the robot's own,
+        :meth:`TrackingGains.for_robot` at ``rate``.
+    rate:
+        Control rate [Hz].
     """
 
     name = "classical"
@@ -50,6 +62,14 @@ class ComputedTorque(TrackingGainRows, CompiledController):
         :func:`tsctl.control.kernels.classical_command`, does the rest, the path included:
         :math:`\\ddot q_0 = q_d'' \\dot s^2 + q_d' \\ddot s + K_v \\dot e_p + K_p e_p`
         (10) and :math:`u = K^{-1}\\tau` of (9), (27)-(28).
+
+        Parameters
+        ----------
+        t, q, v:
+            Time [s], measured joint positions and velocities (n,) [rad or m, rad/s or m/s].
+        u, q_ref, v_ref:
+            (n,) outputs: the command [command unit], :math:`q_r` [rad or m] and
+            :math:`\\dot q_r` [rad/s or m/s].
         """
         s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)

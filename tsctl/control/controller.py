@@ -195,8 +195,12 @@ class Controller(ABC):
     def adapt(self, options: Any = None) -> None:
         """Identify the plant online and update :attr:`estimate` from it (``--adapt``).
 
-        ``options``: a :class:`tsctl.identification.AdaptationOptions`. From now on
-        :meth:`read_back` feeds the identifier; :func:`tsctl.simulate` calls it.
+        From now on :meth:`read_back` feeds the identifier; :func:`tsctl.simulate` calls it.
+
+        Parameters
+        ----------
+        options:
+            A :class:`tsctl.identification.AdaptationOptions`; ``None``: its defaults.
         """
         from ..identification import Adaptation
 
@@ -212,29 +216,54 @@ class Controller(ABC):
     def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
         """The controller's work for new model parameters, off the control path.
 
-        Called inside a model update (on the worker thread of a real-time loop) with
-        ``theta``, the parameters the model will have (the layout of
-        :func:`tsctl.planning.model_parameters`), ``margin``, the evidence-driven μ
-        (:mod:`tsctl.identification.margin`), and the :meth:`model_snapshot` of the
-        update's start. It must not change anything a step reads: what it returns is
-        given to :meth:`adopt_model` at the update's landing. Nothing here (the model
-        is read afresh every step).
+        Called inside a model update (on the worker thread of a real-time loop). It must
+        not change anything a step reads: what it returns is given to :meth:`adopt_model`
+        at the update's landing. Nothing here (the model is read afresh every step).
+
+        Parameters
+        ----------
+        theta:
+            The parameters the model will have (the layout of
+            :func:`tsctl.planning.model_parameters`).
+        margin:
+            The evidence-driven margin μ [-] (:mod:`tsctl.identification.margin`).
+        snapshot:
+            The :meth:`model_snapshot` of the update's start.
         """
         return None
 
     def adopt_model(self, prepared: Any) -> None:
-        """Swap in what :meth:`prepare_model` returned, at a step boundary (no-op here)."""
+        """Swap in what :meth:`prepare_model` returned, at a step boundary (no-op here).
+
+        Parameters
+        ----------
+        prepared:
+            The return value of :meth:`prepare_model`.
+        """
         return None
 
     def model_updated(self, theta: np.ndarray, margin: float) -> None:
-        """:meth:`prepare_model` and :meth:`adopt_model` at once, with the current state."""
+        """:meth:`prepare_model` and :meth:`adopt_model` at once, with the current state.
+
+        Parameters
+        ----------
+        theta, margin:
+            As for :meth:`prepare_model`.
+        """
         self.adopt_model(self.prepare_model(theta, margin, self.model_snapshot()))
 
     def read_back(self, t: float, q: np.ndarray, v: np.ndarray, u_applied: np.ndarray) -> None:
         """Give an adaptive controller the command applied after the step at ``t``.
 
-        ``u_applied`` [command unit] is what the actuator delivered over the period (read
-        back from the D/A), ``q``, ``v`` the measurement that step used.
+        Parameters
+        ----------
+        t:
+            Time [s] of the step.
+        q, v:
+            The measurement that step used (n,) [rad or m, rad/s or m/s].
+        u_applied:
+            What the actuator delivered over the period (n,) [command unit], read back
+            from the D/A.
         """
         if self.adaptation is not None:
             self.adaptation.observe(t, q, v, u_applied)
@@ -242,14 +271,21 @@ class Controller(ABC):
     def brake(self, t: float, duration: float) -> None:
         """Bring the reference to rest on its path: the stop of a run (:mod:`tsctl.hardware`).
 
-        From time ``t`` [s] on, the timing law is :class:`tsctl.timing.Braked`: its path
-        speed :math:`\\dot s` goes smoothly to 0 within ``duration`` [s], and the task no
+        From time ``t`` on, the timing law is :class:`tsctl.timing.Braked`: its path
+        speed :math:`\\dot s` goes smoothly to 0 within ``duration``, and the task no
         longer ends at :math:`s_f` (a finite path stops where the braked law stops, with
         no homing towards :math:`s_f`). Each controller follows the braked law with its
         own law and limits: the time-scaling and look-ahead controllers keep
         :math:`\\ddot c` or :math:`\\ddot\\sigma` within the torque bounds, so that
         :math:`\\dot\\sigma \\to 0` within the limits; the classical one tracks the
         braked reference as it tracks any. :meth:`reset` undoes it.
+
+        Parameters
+        ----------
+        t:
+            Time [s] the braking starts.
+        duration:
+            Time [s] within which the path speed reaches 0.
         """
         if "_unbraked" not in self.__dict__:
             self._unbraked = (self._timing, self._t_end)
@@ -307,7 +343,13 @@ class Controller(ABC):
         return None
 
     def set_last_command(self, u: np.ndarray) -> None:
-        """The last command as it reached the arm, for a torque-rate limit (none here)."""
+        """The last command as it reached the arm, for a torque-rate limit (none here).
+
+        Parameters
+        ----------
+        u:
+            The command (n,) [command unit].
+        """
         return None
 
     @property
@@ -345,7 +387,15 @@ class Controller(ABC):
 
     @abstractmethod
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
+        """Command :math:`u` [command unit] for time ``t`` and measured ``q``, ``v``.
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        q, v:
+            Measured joint positions and velocities (n,) [rad or m, rad/s or m/s].
+        """
 
     def step_into(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                   q_ref: np.ndarray, v_ref: np.ndarray) -> None:
@@ -355,6 +405,14 @@ class Controller(ABC):
         allocated or copied per step. The shipped controllers compute into the arrays
         directly (then ``diagnostics.q_ref`` and ``v_ref`` are these arrays); this
         default, for a controller that implements :meth:`step` only, copies its result.
+
+        Parameters
+        ----------
+        t, q, v:
+            As for :meth:`step`.
+        u, q_ref, v_ref:
+            (n,) outputs: the command [command unit], :math:`q_r` [rad or m] and
+            :math:`\\dot q_r` [rad/s or m/s].
         """
         command = self.step(t, q, v)
         try:
@@ -401,7 +459,15 @@ class CompiledController(Controller):
             _CHOSEN.add(cls)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Command :math:`u` [command unit] for time ``t`` [s] and measured ``q``, ``v``."""
+        """Command :math:`u` [command unit] for time ``t`` and measured ``q``, ``v``.
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        q, v:
+            Measured joint positions and velocities (n,) [rad or m, rad/s or m/s].
+        """
         n = self.dof
         u, q_ref, v_ref = np.empty(n), np.empty(n), np.empty(n)
         self._compiled_into(t, q, v, u, q_ref, v_ref)

@@ -58,6 +58,13 @@ class TrackingGains:
     """Diagonal :math:`K_p` [1/s²] and :math:`K_v` [1/s] of (10) and (16).
 
     Scalars apply to every joint; sequences give one value per joint.
+
+    Parameters
+    ----------
+    kp:
+        :math:`K_p` [1/s²], each finite and > 0; default 70 (41).
+    kv:
+        :math:`K_v` [1/s], each finite and > 0; default 3.5 (42).
     """
 
     kp: float | tuple[float, ...] = 70.0  # [1/s²] (41)
@@ -77,13 +84,27 @@ class TrackingGains:
 
     @classmethod
     def for_robot(cls, robot: Any, rate: float = 1000.0) -> TrackingGains:
-        """The default gains of ``robot`` at the control rate ``rate`` [Hz] (module doc)."""
+        """The default gains of ``robot`` at the control rate ``rate`` (module doc).
+
+        Parameters
+        ----------
+        robot:
+            The estimated :class:`tsctl.Robot`.
+        rate:
+            Control rate [Hz].
+        """
         _, omega = default_bandwidth(robot, rate)
         return cls(kp=tuple(float(w * w) for w in omega),
                    kv=tuple(float(2.0 * DAMPING * w) for w in omega))
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """:math:`K_p` and :math:`K_v` diagonals as arrays of length ``n``."""
+        """:math:`K_p` and :math:`K_v` diagonals as arrays of length ``n`` (new arrays).
+
+        Parameters
+        ----------
+        n:
+            Number of joints; per-joint gains must have this many values.
+        """
         out = []
         for name in ("kp", "kv"):
             value = np.asarray(getattr(self, name), dtype=float)
@@ -183,7 +204,12 @@ class TrackingGainRows:
 
         A step remembers its own command; a loop that changes the command on its way (the
         gravity a Franka adds, :mod:`tsctl.hardware`) gives the last one here, in the
-        controller's terms, before the next step. NaN: no last command (no bound).
+        controller's terms, before the next step.
+
+        Parameters
+        ----------
+        u:
+            The command (n,) [command unit]; NaN: no last command (no bound).
         """
         if self._work.shape[0] == WORK_ROWS:
             self._work[LAST_U] = u
@@ -193,7 +219,7 @@ class TrackingGainRows:
 class ScalingGains:
     """Gains of the time-scaling loop (24)-(25).
 
-    Attributes
+    Parameters
     ----------
     kpc:
         :math:`k_{pc}` [1/s²], default 10.

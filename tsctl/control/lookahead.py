@@ -190,6 +190,15 @@ class LookaheadController(TrackingGainRows, CompiledController):
         :math:`\sigma` (receding horizon). Computed into spare arrays
         (:meth:`~tsctl.planning.ViableSet.prepare`): the steps keep the set in use until
         :meth:`adopt_model`.
+
+        Parameters
+        ----------
+        theta:
+            The new model parameters (:func:`tsctl.planning.model_parameters`).
+        margin:
+            μ [-] of the new set.
+        snapshot:
+            :math:`\sigma` of :meth:`model_snapshot` at the update's start; ``None``: now.
         """
         sigma = self.model_snapshot() if snapshot is None else float(snapshot)
         window = None if self.horizon is None else (sigma, self.horizon)
@@ -197,7 +206,13 @@ class LookaheadController(TrackingGainRows, CompiledController):
             np.array(theta, dtype=float)
 
     def adopt_model(self, prepared: Any) -> None:
-        """Use the viable set of :meth:`prepare_model` from the next step on (a swap)."""
+        """Use the viable set of :meth:`prepare_model` from the next step on (a swap).
+
+        Parameters
+        ----------
+        prepared:
+            The return value of :meth:`prepare_model`.
+        """
         viable, margin, theta = prepared
         self.viable.adopt(viable)
         self.margin, self._theta = margin, theta
@@ -233,6 +248,14 @@ class LookaheadController(TrackingGainRows, CompiledController):
         Python evaluates the timing law, Pinocchio :math:`\\hat C\\dot q +
         \\hat g` and :math:`\\hat M`; the rest, the path included, is one compiled call,
         :func:`tsctl.control.lookahead_kernels.lookahead_command`.
+
+        Parameters
+        ----------
+        t, q, v:
+            Time [s], measured joint positions and velocities (n,) [rad or m, rad/s or m/s].
+        u, q_ref, v_ref:
+            (n,) outputs: the command [command unit], :math:`q_r` [rad or m] and
+            :math:`\\dot q_r` [rad/s or m/s].
         """
         s, s_dot, s_ddot = self._timing.evaluate(t)
         state, s_end = self.state, self._s_end

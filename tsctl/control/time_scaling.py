@@ -67,6 +67,19 @@ class TimeScalingController(TrackingGainRows, CompiledController):
     computed-torque law (:func:`~tsctl.control.scaling_bounds.arm_speed_bounds`; default
     :data:`SPEED_BARRIER_STEPS` periods: λ = rate/10); where torque and speed limits
     conflict, the torque limits win. Default ``None``: not enforced, as in the paper.
+
+    Parameters
+    ----------
+    robot, reference, gains, rate:
+        As :class:`~tsctl.ComputedTorque`.
+    scaling:
+        :math:`k_{pc}, k_{vc}, k_r` and ``homing_target`` of (24)-(25); default
+        ``ScalingGains()`` (:class:`~tsctl.ScalingGains`).
+    velocity_limit:
+        Joint speed limits [rad/s or m/s] (above): ``True``, a number, one per joint, or
+        ``None``.
+    speed_rate:
+        λ [1/s] of the arm-speed barrier; ``None``: rate / :data:`SPEED_BARRIER_STEPS`.
     """
 
     name = "time-scaling"
@@ -105,6 +118,14 @@ class TimeScalingController(TrackingGainRows, CompiledController):
         and :math:`\\hat M`; the rest of (11)-(26), the path at :math:`\\sigma = c s` (11)
         included, is one compiled call, :func:`tsctl.control.kernels.time_scaling_command`
         (at the end :math:`s_f` of a finite path it holds :math:`q_d(s_f)` at rest).
+
+        Parameters
+        ----------
+        t, q, v:
+            Time [s], measured joint positions and velocities (n,) [rad or m, rad/s or m/s].
+        u, q_ref, v_ref:
+            (n,) outputs: the command [command unit], :math:`q_r` [rad or m] and
+            :math:`\\dot q_r` [rad/s or m/s].
         """
         s, s_dot, s_ddot = self._timing.evaluate(t)
         check_shapes(q, v, self.dof)

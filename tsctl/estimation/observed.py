@@ -158,7 +158,12 @@ def observed(controller: Controller, options: ObserverOptions | None = None
              ) -> ObservedController:
     """``controller`` behind a state observer with delay compensation (``--observer``).
 
-    ``options``: :class:`~tsctl.estimation.ObserverOptions` (bandwidth [Hz], delay
-    [periods]); the delay must be that of the measurement chain.
+    Parameters
+    ----------
+    controller:
+        Any :class:`~tsctl.control.Controller`, not already observed.
+    options:
+        :class:`~tsctl.estimation.ObserverOptions` (bandwidth [Hz], delay [periods]);
+        the delay must be that of the measurement chain. ``None``: the defaults.
     """
     return ObservedController(controller, options)

@@ -60,7 +60,7 @@ DEFAULT_BANDWIDTH = 20.0  # [Hz] f_o of the observer's error dynamics (three pol
 class ObserverOptions:
     """The observer's settings.
 
-    Attributes
+    Parameters
     ----------
     bandwidth:
         :math:`f_o` [Hz]: the three poles of the estimation error sit at
@@ -90,7 +90,13 @@ class ObserverOptions:
                     MAX_STEPS, "a delay longer than any run the control loop can hold")
 
     def check_rate(self, rate: float) -> None:
-        """Raise :class:`~tsctl.ConfigError` unless the bandwidth is below ``rate / 2`` [Hz]."""
+        """Raise :class:`~tsctl.ConfigError` unless the bandwidth is below ``rate / 2``.
+
+        Parameters
+        ----------
+        rate:
+            Control rate [Hz].
+        """
         if self.bandwidth >= rate / 2.0:
             raise ConfigError(f"observer bandwidth {self.bandwidth:g} Hz is not below the "
                               f"Nyquist rate {rate / 2.0:g} Hz of the {rate:g} Hz control loop")

@@ -51,7 +51,7 @@ DEFAULT_LATENCY = 8  # [periods] from a model update's start to its landing (per
 class AdaptationOptions:
     """How a controller adapts its model.
 
-    Attributes
+    Parameters
     ----------
     update_period:
         Time between model updates [s].
@@ -62,9 +62,9 @@ class AdaptationOptions:
         viable set on a worker thread beside the loop, more than twice over
         (``docs/performance.md``).
     identification:
-        The identifier's settings.
+        The identifier's settings (:class:`tsctl.identification.IdentificationOptions`).
     margin:
-        The margin rule.
+        The margin rule (:class:`tsctl.identification.MarginRule`).
     """
 
     update_period: float = 0.05

@@ -42,7 +42,13 @@ class CustomPath(Path):
         self.dim = sample[0].size
 
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`."""
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`: the callables at ``s``.
+
+        Parameters
+        ----------
+        s:
+            Path parameter [-].
+        """
         q, dq, ddq = self._f
         return (np.asarray(q(s), dtype=float), np.asarray(dq(s), dtype=float),
                 np.asarray(ddq(s), dtype=float))

@@ -33,14 +33,32 @@ class Path(ABC):
 
     @abstractmethod
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`, each of shape (n,)."""
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2`, each of shape (n,).
+
+        Parameters
+        ----------
+        s:
+            Path parameter [-].
+        """
 
     def positions(self, s: np.ndarray) -> np.ndarray:
-        """:math:`q_d` at each of the values ``s``, shape (len(s), n)."""
+        """:math:`q_d` at each of the values ``s``, shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         return np.array([self.evaluate(float(x))[0] for x in np.asarray(s).ravel()])
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n)."""
+        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         rows = [self.evaluate(float(x)) for x in np.asarray(s).ravel()]
         return tuple(np.array([r[k] for r in rows]) for k in range(3))  # type: ignore[return-value]
 
@@ -71,14 +89,26 @@ class CompiledPath(Path):
         return PYTHON if self._python_evaluate else self._kind
 
     def evaluate(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2` (one compiled call)."""
+        """Return :math:`q_d(s)`, :math:`dq_d/ds` and :math:`d^2q_d/ds^2` (one compiled call).
+
+        Parameters
+        ----------
+        s:
+            Path parameter [-].
+        """
         n = self.dim
         q, dq, ddq = np.empty(n), np.empty(n), np.empty(n)
         path_at(self._kind, self.kernel_data, float(s), q, dq, ddq)
         return q, dq, ddq
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n)."""
+        """:meth:`evaluate` at each of the values ``s``, three arrays of shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         if self._python_evaluate:
             return super().derivatives(s)
         s = np.ascontiguousarray(s, dtype=float).ravel()
@@ -87,5 +117,11 @@ class CompiledPath(Path):
         return q, dq, ddq
 
     def positions(self, s: np.ndarray) -> np.ndarray:
-        """:math:`q_d` at each of the values ``s``, shape (len(s), n)."""
+        """:math:`q_d` at each of the values ``s``, shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         return self.derivatives(s)[0]

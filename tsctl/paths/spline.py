@@ -68,11 +68,23 @@ class Spline(CompiledPath):
                                       np.asarray(self._q.c, dtype=float))
 
     def derivatives(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorised :meth:`evaluate`."""
+        """Vectorised :meth:`evaluate`: three arrays of shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         s = np.asarray(s, dtype=float).ravel()
         return self._q(s), self._dq(s), self._ddq(s)
 
     def positions(self, s: np.ndarray) -> np.ndarray:
-        """Vectorised :math:`q_d`."""
+        """Vectorised :math:`q_d`, shape (len(s), n).
+
+        Parameters
+        ----------
+        s:
+            Path parameters [-], any shape (read flattened).
+        """
         return self._q(np.asarray(s, dtype=float).ravel())
 

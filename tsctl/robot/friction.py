@@ -27,7 +27,9 @@ from ..exceptions import ConfigError
 class Friction:
     """Per-joint viscous and asymmetric Coulomb friction, in torque units.
 
-    Attributes
+    Each parameter is one value per joint, finite and >= 0.
+
+    Parameters
     ----------
     viscous:
         :math:`F_v` diagonal [N·m·s/rad].
@@ -58,7 +60,13 @@ class Friction:
 
     @classmethod
     def zero(cls, n: int) -> Friction:
-        """No friction on ``n`` joints."""
+        """No friction on ``n`` joints.
+
+        Parameters
+        ----------
+        n:
+            Number of joints.
+        """
         return cls(np.zeros(n), np.zeros(n), np.zeros(n))
 
     @property
@@ -72,7 +80,13 @@ class Friction:
         return self._has_coulomb  # type: ignore[attr-defined, no-any-return]
 
     def scaled(self, factor: float) -> Friction:
-        """Every coefficient multiplied by ``factor`` (0 leaves friction out)."""
+        """Every coefficient multiplied by ``factor`` (0 leaves friction out).
+
+        Parameters
+        ----------
+        factor:
+            Scale [-], finite and >= 0.
+        """
         if not np.isfinite(factor) or factor < 0:
             raise ConfigError(f"friction scale must be finite and >= 0, got {factor}")
         return Friction(
@@ -80,11 +94,23 @@ class Friction:
         )
 
     def coulomb(self, v: np.ndarray) -> np.ndarray:
-        """Coulomb term :math:`f_c(\\dot q)` of (33) [N·m], with :math:`f_c(0) = f_c^+`."""
+        """Coulomb term :math:`f_c(\\dot q)` of (33) [N·m], with :math:`f_c(0) = f_c^+`.
+
+        Parameters
+        ----------
+        v:
+            Joint velocities :math:`\\dot q` (n,) [rad/s or m/s].
+        """
         return np.where(v >= 0.0, self.coulomb_positive, -self.coulomb_negative)
 
     def torque(self, v: np.ndarray) -> np.ndarray:
-        """Friction torque :math:`F_v \\dot q + f_c(\\dot q)` of (1) [N·m]; see :meth:`coulomb`."""
+        """Friction torque :math:`F_v \\dot q + f_c(\\dot q)` of (1) [N·m]; see :meth:`coulomb`.
+
+        Parameters
+        ----------
+        v:
+            Joint velocities :math:`\\dot q` (n,) [rad/s or m/s].
+        """
         if not self._has_coulomb:  # type: ignore[attr-defined]
             return self.viscous * v  # f_c = 0 for every velocity and direction
         return self.viscous * v + self.coulomb(v)

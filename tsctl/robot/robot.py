@@ -31,7 +31,11 @@ CONTINUOUS_JOINTS = {"RUBX", "RUBY", "RUBZ", "RevoluteUnboundedUnaligned"}
 class Robot:
     """A fixed-base serial arm as tsctl controls it.
 
-    Attributes
+    The armature (rotor inertia reflected through the gearbox) of each joint lives in
+    the Pinocchio model, ``model.armature`` (:attr:`armature`): CRBA, RNEA, ABA and
+    ``computeMinverse`` add it to :math:`M`'s diagonal.
+
+    Parameters
     ----------
     name:
         Short name, used in results and tables.
@@ -52,7 +56,7 @@ class Robot:
     command_unit:
         Unit of :math:`u` (``"N·m"`` when K = 1).
     tool_frame:
-        Frame whose trace the viewer draws.
+        Frame whose trace the viewer draws; ``""``: the model's last frame.
     urdf_path:
         The URDF the model was built from (``None`` if built in memory).
     package_dirs:
@@ -75,10 +79,6 @@ class Robot:
         torque changes faster than 1000 N·m/s). The hardware loop
         (:mod:`tsctl.hardware`) clips every step's change to it; see
         :attr:`command_rate_limit` for the command's.
-
-    The armature (rotor inertia reflected through the gearbox) of each joint lives in
-    the Pinocchio model, ``model.armature`` (:attr:`armature`): CRBA, RNEA, ABA and
-    ``computeMinverse`` add it to :math:`M`'s diagonal.
     """
 
     name: str
@@ -185,7 +185,16 @@ class Robot:
         return self._continuous  # type: ignore[attr-defined, no-any-return]
 
     def pin_q(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration vector of joint values ``q``."""
+        """Pinocchio configuration vector of joint values ``q``.
+
+        ``q`` itself when no joint is continuous; else a new array, a continuous joint's
+        angle as :math:`(\\cos q_i, \\sin q_i)`.
+
+        Parameters
+        ----------
+        q:
+            Joint values (n,) [rad or m].
+        """
         if not self._continuous:  # type: ignore[attr-defined]
             return q
         out = np.empty(self.model.nq)
@@ -206,5 +215,11 @@ class Robot:
                 f"u_max=[{limits}] {self.command_unit})")
 
     def replace(self, **changes: object) -> Robot:
-        """A copy with some attributes replaced (see :func:`dataclasses.replace`)."""
+        """A copy with some attributes replaced (see :func:`dataclasses.replace`).
+
+        Parameters
+        ----------
+        **changes:
+            New values of fields, by name (checked as on construction).
+        """
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]

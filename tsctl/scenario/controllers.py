@@ -33,7 +33,16 @@ ALIASES: dict[str, tuple[str, ...]] = {"both": ("classical", "time-scaling")}
 
 
 def register_controller(name: str, factory: ControllerFactory) -> None:
-    """Build controller ``name`` (a key of :data:`tsctl.control.CONTROLLERS`) with ``factory``."""
+    """Build controller ``name`` (a key of :data:`tsctl.control.CONTROLLERS`) with ``factory``.
+
+    Parameters
+    ----------
+    name:
+        The controller's name; a later registration replaces an earlier one.
+    factory:
+        ``factory(robot, reference, scenario)`` -> the controller, as :func:`make_controller`
+        passes them.
+    """
     FACTORIES[name] = factory
 
 
@@ -61,7 +70,23 @@ def expand_controllers(names: Sequence[str], key: str = "controllers") -> tuple[
 
 def make_controller(name: str, robot: Robot, reference: Reference,
                     scenario: Scenario) -> Controller:
-    """Build controller ``name`` on the estimated ``robot``, with the scenario's gains and rate."""
+    """Build controller ``name`` on the estimated ``robot``, with the scenario's gains and rate.
+
+    A registered factory builds it (:func:`register_controller`), else the class of
+    :data:`tsctl.control.CONTROLLERS` with the options it accepts; then ``run.adapt`` and
+    ``run.observer`` apply.
+
+    Parameters
+    ----------
+    name:
+        A key of :data:`tsctl.control.CONTROLLERS` (no alias).
+    robot:
+        The estimated model.
+    reference:
+        Path and timing law.
+    scenario:
+        A resolved scenario: its gains, rate, velocity limits, adaptation and observer.
+    """
     controller = _build(name, robot, reference, scenario)
     if scenario.adapt:
         controller.adapt()  # tsctl.identification, default options

@@ -315,7 +315,19 @@ def _number(what: str, text: str, form: str) -> float:
 
 
 def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """``scenario`` with the scenario keys in ``overrides`` set, validated anew."""
+    """``scenario`` with the scenario keys in ``overrides`` set, validated anew.
+
+    A new robot or joint set drops the values chosen for the old one, a new path kind
+    the path's values, a new timing law the old law's values.
+
+    Parameters
+    ----------
+    scenario:
+        The scenario to change (not changed itself).
+    overrides:
+        Dotted key (``"gains.kp"``, ``"run.duration"``; a top-level key without a dot)
+        -> new value, as the TOML file would give it.
+    """
     data = scenario.to_dict()
     new = dict(overrides)
     spec = new.get("robot.spec")

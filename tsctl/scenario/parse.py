@@ -66,7 +66,13 @@ def from_dict(data: Mapping[str, Any], *, base_dir: Path | None = None,
 
 
 def from_toml(path: str | Path) -> Scenario:
-    """Read a scenario file; relative file names in it start at its folder."""
+    """Read a scenario file; relative file names in it start at its folder.
+
+    Parameters
+    ----------
+    path:
+        The scenario's TOML file (``~`` expanded).
+    """
     path = Path(path).expanduser()
     return from_dict(read_toml(path), base_dir=path.resolve().parent)
 

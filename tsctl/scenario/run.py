@@ -76,6 +76,19 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, force: b
     :class:`~tsctl.exceptions.ControllerDiverged`) is logged as an error and left out
     of the results; the others keep theirs, and ``summary.json`` names it under
     ``failed`` with the reason. If every controller fails, the first error is raised.
+
+    Parameters
+    ----------
+    scenario:
+        The scenario (simulated: no ``hardware.host``).
+    out_dir:
+        Results folder to write (``~`` expanded); ``None``: write nothing.
+    force:
+        Replace an existing results folder of tsctl.
+    progress:
+        Show a progress bar per run.
+    figures:
+        Write the figures (``figures/*.png``, the extra ``tsctl[plots]``) into ``out_dir``.
     """
     if scenario.hardware.host:
         raise ConfigError(f"the scenario drives the arm at {scenario.hardware.host} "

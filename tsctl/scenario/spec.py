@@ -194,8 +194,16 @@ class HardwareSpec:
 class Scenario:
     """One run: robot, path, timing, controllers, gains, model error, duration and rate.
 
-    Attributes
+    Parameters
     ----------
+    name:
+        The scenario's name (``tsctl run`` names its default results folder after it).
+    robot, path, timing, gains:
+        The sections ``[robot]`` (:class:`RobotSpec`), ``[path]`` (:class:`PathSpec`),
+        ``[timing]`` (:class:`TimingSpec`) and ``[gains]`` (:class:`GainSpec`).
+    model_error:
+        How the plant differs from the estimate (:class:`tsctl.ModelError`); default
+        masses and inertias +20 %.
     controllers:
         Names from :data:`tsctl.control.CONTROLLERS`, run in this order.
     duration:
@@ -307,11 +315,23 @@ class Scenario:
         }
 
     def to_toml(self, header: tuple[str, ...] = ()) -> str:
-        """TOML text that :func:`tsctl.scenario.parse.from_toml` reads back to this scenario."""
+        """TOML text that :func:`tsctl.scenario.parse.from_toml` reads back to this scenario.
+
+        Parameters
+        ----------
+        header:
+            Lines written first, as TOML comments (``""``: a bare ``#``).
+        """
         return dumps(self.to_dict(), header)
 
     def replace(self, **changes: Any) -> Scenario:
-        """Return a copy with some fields replaced (:func:`dataclasses.replace`)."""
+        """Return a copy with some fields replaced (:func:`dataclasses.replace`).
+
+        Parameters
+        ----------
+        **changes:
+            New values of fields, by name.
+        """
         return dataclasses.replace(self, **changes)
 
 

@@ -98,16 +98,30 @@ class PlantEngine(ABC):
     @abstractmethod
     def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
               t: float = 0.0) -> None:
-        """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s]."""
+        """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s].
+
+        Parameters
+        ----------
+        q, v:
+            Joint values (n,) [rad or m] and velocities [rad/s or m/s], finite.
+        t:
+            Time [s] of the state.
+        """
 
     @abstractmethod
     def step_into(self, u: np.ndarray, q_next: np.ndarray, v_next: np.ndarray,
                   u_applied: np.ndarray) -> None:
         """Apply ``u`` for one period (ZOH); write the new ``q, v`` and the applied command.
 
-        ``q_next``, ``v_next``, ``u_applied``: (n,) float arrays, other than the current
-        state's (:func:`tsctl.simulate` passes the rows of its record); afterwards
-        :attr:`q`, :attr:`v` and :attr:`u_applied` are these arrays.
+        Afterwards :attr:`q`, :attr:`v` and :attr:`u_applied` are the arrays given.
+
+        Parameters
+        ----------
+        u:
+            The command (n,) [command unit], held over the period.
+        q_next, v_next, u_applied:
+            (n,) float arrays, other than the current state's (:func:`tsctl.simulate`
+            passes the rows of its record): the new ``q``, ``v`` and :math:`\\mathrm{sat}(u)`.
         """
 
     def step(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +129,11 @@ class PlantEngine(ABC):
 
         The applied command :math:`\\mathrm{sat}(u)` is available as
         :attr:`u_applied` afterwards. Each call returns new arrays.
+
+        Parameters
+        ----------
+        u:
+            The command (n,) [command unit]; a scalar applies to every joint.
         """
         n = self.robot.dof
         q_next, v_next = np.empty(n), np.empty(n)

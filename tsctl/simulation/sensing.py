@@ -60,7 +60,7 @@ SETTLING_CONSTANTS = 5.0  # [-] time constants per stage counted as settled (e^-
 class Sensing:
     """What the controller measures and how its command reaches the motors.
 
-    Attributes
+    Parameters
     ----------
     encoder_counts:
         Counts per revolution, quadrature included (per metre for a prismatic joint),
@@ -139,7 +139,13 @@ class Sensing:
         return self.dac_bits is not None or self.lag is not None
 
     def check_rate(self, rate: float) -> None:
-        """Raise :class:`~tsctl.ConfigError` if the cut-off is not below ``rate / 2`` [Hz]."""
+        """Raise :class:`~tsctl.ConfigError` if the cut-off is not below ``rate / 2``.
+
+        Parameters
+        ----------
+        rate:
+            Control rate [Hz].
+        """
         if self.cutoff is not None and self.cutoff >= rate / 2.0:
             raise ConfigError(f"filter cut-off {self.cutoff:g} Hz is not below the Nyquist "
                               f"rate {rate / 2.0:g} Hz of the {rate:g} Hz control loop")
@@ -334,6 +340,17 @@ def sensing_preset(name: str, robot, **overrides: object) -> Sensing | None:  # 
     ``realistic`` needs the robot's encoder counts (sidecar key ``encoder_counts``,
     :attr:`tsctl.Robot.encoder_counts`) unless ``encoder_counts`` is among
     ``overrides``, which replace fields of the preset.
+
+    Parameters
+    ----------
+    name:
+        A preset of :data:`SENSING_PRESETS`.
+    robot:
+        The (estimated) :class:`tsctl.Robot`: its encoder counts and command unit (a
+        robot commanded in volts gets a D/A range in volts).
+    **overrides:
+        Fields of :class:`Sensing` that replace the preset's (with ``ideal``: a chain of
+        these fields alone).
     """
     if name not in SENSING_PRESETS:
         raise ConfigError(f"unknown sensing preset {name!r}; choose one of "

@@ -99,7 +99,15 @@ class Simulator(PlantEngine):
 
     def reset(self, q: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray,
               t: float = 0.0) -> None:
-        """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s]."""
+        """Set the state: joint values ``q``, velocities ``v``, time ``t`` [s].
+
+        Parameters
+        ----------
+        q, v:
+            Joint values (n,) [rad or m] and velocities [rad/s or m/s], finite.
+        t:
+            Time [s] of the state.
+        """
         self.q, self.v = self._initial_state(q, v)
         self.t = float(t)
         self._f_warm = np.zeros(self._n)
@@ -108,9 +116,15 @@ class Simulator(PlantEngine):
                   u_applied: np.ndarray) -> None:
         """:meth:`step`, writing the new ``q, v`` and :math:`\\mathrm{sat}(u)` to the arrays given.
 
-        ``q_next``, ``v_next``, ``u_applied``: (n,) float arrays, other than the current
-        state's (:func:`tsctl.simulate` passes the rows of its record); afterwards
-        :attr:`q`, :attr:`v` and :attr:`u_applied` are these arrays.
+        Afterwards :attr:`q`, :attr:`v` and :attr:`u_applied` are the arrays given.
+
+        Parameters
+        ----------
+        u:
+            The command (n,) [command unit], held over the period.
+        q_next, v_next, u_applied:
+            (n,) float arrays, other than the current state's (:func:`tsctl.simulate`
+            passes the rows of its record): the new ``q``, ``v`` and :math:`\\mathrm{sat}(u)`.
         """
         if not (type(u) is np.ndarray and u.shape == self._shape):
             u = self._as_command(u)

@@ -66,7 +66,14 @@ SEED_KEYS = tuple(f"{section}.{key}" for section, keys in SECTION_KEYS.items() f
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and check the sweep file at ``path``."""
+    """Read and check the sweep file at ``path``.
+
+    Parameters
+    ----------
+    path:
+        The sweep's TOML file (``~`` expanded); relative file names in it start at its
+        folder, and its name defaults to the file's stem.
+    """
     path = Path(path).expanduser()
     if path.is_dir():
         hint = (f"{path} is the folder of a sweep; to complete it: tsctl sweep "

@@ -34,7 +34,11 @@ def run_sweep(sweep: SweepSpec | str | Path, out: str | Path, *, scheduler: str 
 
     Parameters
     ----------
-    scheduler:
+    sweep:
+        The sweep file (read by :func:`load_sweep`) or its checked spec.
+    out:
+        The sweep's folder (``~`` expanded): its table, summary and figures.
+    scheduler, workers:
         Address of a running Dask scheduler (``tcp://host:8786``); default: a local
         cluster of ``workers`` processes (default one per core).
     resume:
@@ -65,7 +69,13 @@ def run_sweep(sweep: SweepSpec | str | Path, out: str | Path, *, scheduler: str 
 
 
 def plan(sweep: SweepSpec | str | Path) -> list[Run]:
-    """The runs ``sweep`` would do, in table order (``tsctl sweep --dry-run``)."""
+    """The runs ``sweep`` would do, in table order (``tsctl sweep --dry-run``).
+
+    Parameters
+    ----------
+    sweep:
+        The sweep file or its checked spec, as for :func:`run_sweep`.
+    """
     spec = load_sweep(sweep) if isinstance(sweep, (str, Path)) else sweep
     return expand(spec)
 

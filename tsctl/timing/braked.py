@@ -49,7 +49,13 @@ class Braked(TimingLaw):
             if base.t_end > self.t_brake else base.s_end
 
     def warp(self, t: float) -> tuple[float, float, float]:
-        r""":math:`(\phi, \dot\phi, \ddot\phi)` at time ``t`` [s]."""
+        r""":math:`(\phi, \dot\phi, \ddot\phi)` at time ``t``: the warped time [s, -, 1/s].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         if t <= self.t_brake:
             return t, 1.0, 0.0
         T = self.duration
@@ -58,7 +64,13 @@ class Braked(TimingLaw):
         return phi, 1.0 - x * x * (3.0 - 2.0 * x), -6.0 * x * (1.0 - x) / T
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Return :math:`(s, \\dot s, \\ddot s)` of the braked law."""
+        """Return :math:`(s, \\dot s, \\ddot s)` of the braked law.
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         phi, dphi, ddphi = self.warp(t)
         s, ds, dds = self.base.evaluate(phi)
         return s, ds * dphi, dds * dphi * dphi + ds * ddphi

@@ -13,6 +13,15 @@ class ConstantSpeed(TimingLaw):
 
     The path velocity jumps at both ends; prefer :class:`RestToRest` to start and stop
     at rest.
+
+    Parameters
+    ----------
+    speed:
+        :math:`v > 0`, the path velocity [1/s].
+    s_start:
+        :math:`s_0 = s(0)`.
+    s_end:
+        :math:`s_f > s_0`; ``inf``: the law never ends (a periodic path).
     """
 
     def __init__(self, speed: float = 1.0, s_start: float = 1.0,
@@ -25,7 +34,13 @@ class ConstantSpeed(TimingLaw):
         self.t_end = (self.s_end - self.s_start) / self.speed
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Return :math:`(s, \\dot s, \\ddot s)`."""
+        """Return :math:`(s, \\dot s, \\ddot s)`.
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         if t >= self.t_end:
             return self.s_end, 0.0, 0.0
         return self.s_start + self.speed * t, self.speed, 0.0

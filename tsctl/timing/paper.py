@@ -18,6 +18,15 @@ class PaperTiming(TimingLaw):
 
     With :math:`s_0 = 1`, :math:`T = 1` s and :math:`v = 1` /s this is (39) exactly.
     It never ends (``t_end = inf``): use it with a periodic path.
+
+    Parameters
+    ----------
+    s_start:
+        :math:`s_0`.
+    ramp_time:
+        :math:`T > 0` [s].
+    speed:
+        :math:`v > 0`, the path velocity after the ramp [1/s].
     """
 
     def __init__(self, s_start: float = 1.0, ramp_time: float = 1.0, speed: float = 1.0) -> None:
@@ -28,7 +37,13 @@ class PaperTiming(TimingLaw):
         self.s_end = self.t_end = math.inf
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Return :math:`(s, \\dot s, \\ddot s)` of (39)."""
+        """Return :math:`(s, \\dot s, \\ddot s)` of (39).
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         T, v = self.ramp_time, self.speed
         if t < T:
             return self.s_start + 0.5 * v / T * t * t, v / T * t, v / T

@@ -15,6 +15,15 @@ class RestToRest(TimingLaw):
 
     Path velocity and acceleration are zero at :math:`t = 0` and :math:`t = T`;
     :math:`s` is held at :math:`s_f` afterwards.
+
+    Parameters
+    ----------
+    s_start:
+        :math:`s_0`.
+    s_end:
+        :math:`s_f`, finite and > :math:`s_0`.
+    duration:
+        :math:`T > 0` [s].
     """
 
     def __init__(self, s_start: float = 1.0, s_end: float = 2.0, duration: float = 2.0) -> None:
@@ -30,7 +39,13 @@ class RestToRest(TimingLaw):
         self.s_start, self.s_end, self.t_end = float(s_start), float(s_end), float(duration)
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Return :math:`(s, \\dot s, \\ddot s)`."""
+        """Return :math:`(s, \\dot s, \\ddot s)`.
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
         if t <= 0.0:
             return self.s_start, 0.0, 0.0
         if t >= self.t_end:

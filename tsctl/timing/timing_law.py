@@ -21,10 +21,22 @@ class TimingLaw(ABC):
 
     @abstractmethod
     def evaluate(self, t: float) -> tuple[float, float, float]:
-        """Return :math:`(s, \\dot s, \\ddot s)` at time ``t`` [s]."""
+        """Return :math:`(s, \\dot s, \\ddot s)` at time ``t`` [-, 1/s, 1/s²].
+
+        Parameters
+        ----------
+        t:
+            Time [s].
+        """
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        """:meth:`evaluate` at each time, shape (len(t), 3)."""
+        """:meth:`evaluate` at each time, shape (len(t), 3).
+
+        Parameters
+        ----------
+        t:
+            Times [s], any shape (read flattened).
+        """
         return np.array([self.evaluate(float(x)) for x in np.asarray(t).ravel()])
 
     def __repr__(self) -> str:

@@ -216,6 +216,10 @@ def play(results: Sequence[Result], robot: Robot, *, speed: float = 1.0,
 
     Parameters
     ----------
+    results:
+        Runs of ``robot``.
+    robot:
+        The robot the runs used.
     speed:
         Playback speed factor: 1 is real time, 0.5 half speed.
     ghost:
@@ -263,6 +267,13 @@ def play_run(result_dir: Path, speed: float = 1.0, ghost: bool = False,
     """Play the runs in ``result_dir`` live in Meshcat (see :func:`play`).
 
     Prints the viewer URL and blocks until the playback is done.
+
+    Parameters
+    ----------
+    result_dir, controllers:
+        The runs, as :func:`load_run` reads them.
+    speed, ghost:
+        As for :func:`play`.
     """
     results, robot = load_run(result_dir, controllers)
     play(results, robot, speed=speed, ghost=ghost)
@@ -271,7 +282,15 @@ def play_run(result_dir: Path, speed: float = 1.0, ghost: bool = False,
 def write_run_html(result_dir: Path, html_path: Path, fps: float = 30.0,
                    controllers: Sequence[str] | None = None, *, ghost: bool = False,
                    force: bool = False) -> Path:
-    """Write the self-contained HTML of the runs in ``result_dir`` (see :func:`write_html`)."""
+    """Write the self-contained HTML of the runs in ``result_dir`` (see :func:`write_html`).
+
+    Parameters
+    ----------
+    result_dir, controllers:
+        The runs, as :func:`load_run` reads them.
+    html_path, fps, ghost, force:
+        As for :func:`write_html`; ``html_path`` is checked before the runs are read.
+    """
     check_html_target(html_path, force)
     results, robot = load_run(result_dir, controllers)
     return write_html(results, robot, html_path, fps=fps, ghost=ghost, force=force)
