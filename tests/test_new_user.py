@@ -64,6 +64,30 @@ def test_numba_cache_never_beside_the_installed_sources(installed_copy: Path, tm
     assert cache_files(expected), f"no numba cache under {expected}"
 
 
+def test_the_cache_folder_follows_every_kernel_source(installed_copy: Path,
+                                                     tmp_path: Path) -> None:
+    """A change of any kernel module is a new cache folder.
+
+    A kernel compiles in the kernels it calls: with numba's own per-file check a cached
+    caller would keep running the old callee.
+    """
+    from tsctl.numba_cache import kernel_key
+
+    package = tmp_path / "edited" / "tsctl"
+    shutil.copytree(installed_copy / "tsctl", package)
+    key = kernel_key(package)
+    assert key == kernel_key(installed_copy / "tsctl")
+    (package / "exceptions.py").write_text((package / "exceptions.py").read_text() + "\n")
+    assert kernel_key(package) == key  # no kernel there
+    callee = package / "control" / "kernels.py"
+    callee.write_text(callee.read_text().replace("HOLD_BAND = 1e-4", "HOLD_BAND = 2e-4"))
+    assert kernel_key(package) != key
+    home = tmp_path / "home"
+    home.mkdir()
+    run_kernel(installed_copy, home)
+    assert cache_files(home / ".cache" / "tsctl" / "numba" / kernel_key(installed_copy / "tsctl"))
+
+
 def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     from tsctl.cli import main
 

@@ -11,18 +11,27 @@ that shadows the editable install (``cannot import name '__version__' from 'tsct
 compiles anything (it runs when this module is imported, first thing in ``import tsctl``):
 
 1. an existing ``NUMBA_CACHE_DIR`` is kept as it is;
-2. else ``$XDG_CACHE_HOME/tsctl/numba`` (default ``~/.cache/tsctl/numba``) on Linux,
-   ``~/Library/Caches/tsctl/numba`` on macOS, ``%LOCALAPPDATA%\\tsctl\\numba`` on
-   Windows;
-3. if that folder cannot be created or written, ``<tmp>/tsctl-<user>/numba``.
+2. else ``$XDG_CACHE_HOME/tsctl/numba/KEY`` (default ``~/.cache/tsctl/numba/KEY``)
+   on Linux, ``~/Library/Caches/tsctl/numba/KEY`` on macOS,
+   ``%LOCALAPPDATA%\\tsctl\\numba\\KEY`` on Windows (``KEY``: :func:`kernel_key`);
+3. if that folder cannot be created or written, ``<tmp>/tsctl-<user>/numba/KEY``.
 
 Numba stores each source folder's kernels under a sub-folder named after that source
 folder, so two installs (a venv and an editable checkout) never share cache entries.
+
+Numba checks a cached kernel against its own file only, while a kernel calling another
+module's kernel compiles that one in: after a change of ``control/kernels.py`` alone the
+cached look-ahead step (``control/lookahead_kernels.py``) would still run the old
+tracking law. The folder of 2. and 3. is therefore one per version of the kernels' sources
+(:func:`kernel_key`, a hash of every module of tsctl that compiles a kernel): a changed
+kernel recompiles every kernel once. An ``NUMBA_CACHE_DIR`` of the user's is theirs to
+clear.
 """
 
 from __future__ import annotations
 
 import getpass
+import hashlib
 import os
 import sys
 import tempfile
@@ -40,6 +49,23 @@ def user_cache_dir() -> Path:
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "tsctl" / "numba"
+
+
+def kernel_key(package: Path | None = None) -> str:
+    """A short hash of the sources of every module of ``package`` (tsctl) that uses numba.
+
+    Parameters
+    ----------
+    package:
+        The package folder; default: tsctl's own.
+    """
+    digest = hashlib.sha256()
+    root = Path(__file__).resolve().parent if package is None else package
+    for file in sorted(root.rglob("*.py")):
+        source = file.read_bytes()
+        if b"numba" in source:
+            digest.update(file.relative_to(root).as_posix().encode() + b"\0" + source)
+    return digest.hexdigest()[:16]
 
 
 def _writable(folder: Path) -> bool:
@@ -68,9 +94,10 @@ def use_user_cache() -> str:
     """
     folder = os.environ.get(ENV)
     if not folder:
-        path = user_cache_dir()
+        key = kernel_key()
+        path = user_cache_dir() / key
         if not _writable(path):
-            path = _fallback_dir()
+            path = _fallback_dir() / key
         folder = str(path)
         os.environ[ENV] = folder
     numba = sys.modules.get("numba")
