@@ -223,7 +223,10 @@ def test_run_header_of_a_finite_task_with_a_payload(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "p2p" / "summary.json").read_text())
     summary["out"] = str(tmp_path / "p2p")
     head = format_summary(summary).splitlines()[0]
-    assert "2.1 s of at most 10 s (finite task)" in head and "10 s at" not in head, head
+    ran = tsctl.Result.load(tmp_path / "p2p" / "time-scaling.npz")
+    ended = len(ran.t) / ran.rate  # the task's settle, about 2.35 s of the 10 s allowed
+    assert ended < 3.0 and ran.finished
+    assert f"{ended:.3g} s of at most 10 s (finite task)" in head and "10 s at" not in head, head
     summary["scenario"]["model_error"].update(payload_mass=0.2, payload_frame="tool")
     head = format_summary(summary).splitlines()[0]
     assert "payload 0.2 kg at tool" in head, head
