@@ -13,7 +13,9 @@ against the same true plant with the same limits and prints one table:
   traversal) time over the controller's. The optimum is TOPP-RA with the TRUE plant's model
   and limits (margin 1), torque and joint speed limits;
 * computation time per control step, and the planner's own time (not deterministic:
-  printed in a separate table, kept out of ``--check``).
+  printed in a separate table, kept out of ``--check``);
+* a run whose plant diverges (a joint past the simulator's speed bound) is a row that
+  says when, with no metrics.
 
 Every controller that can keeps the robot's URDF velocity limits (``velocity_limit``:
 time-scaling, TOPP-RA, look-ahead), as ``tsctl run`` does by default; the classical
@@ -43,6 +45,7 @@ import numpy as np
 import tsctl
 from tsctl.control import TrackingGains
 from tsctl.control.toppra_tracking import ToppraTracking
+from tsctl.exceptions import SimulationDiverged
 from tsctl.paths import Circle, PointToPoint
 from tsctl.planning import plan_toppra
 from tsctl.timing import PaperTiming, RestToRest
@@ -114,6 +117,7 @@ class Row:
     ratio: float | None
     step_us: float
     planning_ms: float | None
+    diverged: str | None = None  # why the run stopped (the plant diverged), else None
 
 
 def _timed(controller: tsctl.control.Controller) -> list[float]:
@@ -163,7 +167,15 @@ def run_case(case: Case, margin: float = 0.9) -> tuple[list[Row], dict, dict]:
             kwargs["velocity_limit"] = robot.velocity_limit
         ctl = cls(robot, reference, gains=TrackingGains(case.kp, case.kv), **kwargs)
         acc = _timed(ctl)
-        res = tsctl.simulate(ctl, plant, duration=case.duration)
+        try:
+            res = tsctl.simulate(ctl, plant, duration=case.duration)
+        except SimulationDiverged as error:  # a row of its own: the baseline did not hold
+            nan = float("nan")
+            rows.append(Row(name, nan, nan, nan, nan, nan, None, None, None,
+                            1e6 * float(np.median(acc)),
+                            1e3 * ctl.planning_time if isinstance(ctl, ToppraTracking) else None,
+                            diverged=f"diverged at {error.time:.3f} s"))
+            continue
         whole = res.metrics()
         arrival = None
         if path.periodic:
@@ -197,6 +209,10 @@ def table(blocks: list[tuple[Case, list[Row], dict]]) -> str:
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for case, rows, optimum in blocks:
         for r in rows:
+            if r.diverged:  # the plant left its speed bound: no metrics
+                lines.append(f"| {case.name} | {r.controller} | {r.diverged} | — | — | — | "
+                             "— | — | — | — |")
+                continue
             lines.append(f"| {case.name} | {r.controller} | {r.rms:.4f} | {r.max:.4f} | "
                          f"{100 * r.saturated:.1f} | {r.max_u:.2f} | {r.max_v:.2f} | "
                          f"{_num(r.time, '.3f')} | "
@@ -233,9 +249,10 @@ def figure(case: Case, run: dict, folder: Path) -> Path:
     qd = ref.path.positions(s)
     fig, ax = plt.subplots(figsize=(5.2, 5.0))
     ax.plot(qd[:, i], qd[:, j], "k--", lw=1.2, label="desired path $q_d(s)$")
-    for (name, res), color in zip(run["results"].items(), ("C3", "C0", "C2", "C1"),
-                                  strict=True):
-        ax.plot(res.q[:, i], res.q[:, j], color=color, lw=0.9, label=name)
+    for name, color in zip(CONTROLLERS, ("C3", "C0", "C2", "C1"), strict=True):
+        res = run["results"].get(name)
+        if res is not None:  # a diverged run has no result
+            ax.plot(res.q[:, i], res.q[:, j], color=color, lw=0.9, label=name)
     ax.set_xlabel(f"{robot.joint_names[i]} [rad]")
     ax.set_ylabel(f"{robot.joint_names[j]} [rad]")
     ax.set_title(f"{case.name}: joint-space paths")

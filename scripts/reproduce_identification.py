@@ -115,7 +115,10 @@ def run(case: Case, seed: int = 0) -> tuple[tsctl.Result, tsctl.Robot, tsctl.Rob
     # case on the Panda: the cases of this table, not the robots' defaults (Table 7)
     gains = tsctl.TrackingGains(kp=400.0, kv=40.0) if robot.dof > 2 else tsctl.TrackingGains()
     model = plant if case.told else estimate
-    controller = CONTROLLERS[case.controller](model, reference(robot), gains=gains)
+    # the robot's joint speed limits kept, as tsctl run keeps them by default: the Panda's
+    # circle reaches them (the paper arm's 20 rad/s are far above its circle)
+    limits = {} if case.controller == "classical" else {"velocity_limit": True}
+    controller = CONTROLLERS[case.controller](model, reference(robot), gains=gains, **limits)
     if case.adapt:
         controller.adapt()
     sensing = sensing_preset(case.sensing, plant, **(

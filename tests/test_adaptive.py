@@ -225,9 +225,9 @@ def test_lookahead_adapt_panda_payload():
 
     Torque-limited circle in joints 1 and 3, with Panda's limits (speeds, as a scenario
     keeps them, and its 1000 N·m/s torque rate): no saturated or rate-clipped step after
-    3 s, RMS ≤ 0.01 rad, optimum_ratio ≥ 0.9 (measured: 0, 0.0020 rad, 0.948). Without
+    3 s, RMS ≤ 0.01 rad, optimum_ratio ≥ 0.9 (measured: 0, 0.0009 rad, 0.927). Without
     the speed limits the arm runs at 1.7x them, where the torque the path's curvature
-    needs changes faster than the rate limit allows: 6.6 % of the steps clip
+    needs changes faster than the rate limit allows: 7.0 % of the steps clip
     (docs/method.md, torque-rate limits).
     """
     r = robot("panda")

@@ -354,6 +354,7 @@ def test_the_rate_band_in_the_kernels():
     from tsctl.control.kernels import (
         LAST_U,
         RATE_CLIPPED,
+        RATE_TOL,
         STEP_MAX,
         WORK_ROWS,
         keep_command_rate,
@@ -395,4 +396,10 @@ def test_the_rate_band_in_the_kernels():
         keep_command_rate(cmd, work)
         np.testing.assert_array_equal(cmd, want)
         np.testing.assert_array_equal(work[LAST_U], want)
-        np.testing.assert_array_equal(work[RATE_CLIPPED] != 0, want != given)
+        excess = np.abs(given - want)  # flagged beyond the rounding of a command on the bound
+        np.testing.assert_array_equal(work[RATE_CLIPPED] != 0, excess > RATE_TOL * step)
+    work = np.zeros((WORK_ROWS, 2))
+    work[LAST_U], work[STEP_MAX] = [1.0, 1.0], [0.5, 0.5]
+    cmd = np.array([1.5 + 1e-14, 1.5 + 1e-6])  # on the bound up to rounding, and past it
+    keep_command_rate(cmd, work)
+    assert list(cmd) == [1.5, 1.5] and list(work[RATE_CLIPPED]) == [0.0, 1.0]

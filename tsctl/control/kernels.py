@@ -294,8 +294,8 @@ def swing_time(beta1: np.ndarray, beta2: np.ndarray, x: float, work: np.ndarray,
     without. With ``x`` the hardest braking the torque allows, it is how much earlier
     than at full torque a step must start braking: the look-ahead bound holds
     :math:`\ddot\sigma` over it more
-    (:func:`tsctl.control.lookahead_kernels.lookahead_bound`), and the time-scaling
-    step's arm-speed barrier closes on the limits more slowly (:func:`swing_rate`).
+    (:func:`tsctl.control.lookahead_kernels.lookahead_bound`), and the arm-speed barrier
+    closes on the limits more slowly (:func:`swing_rate`).
     """
     swing = 0.0
     if not math.isfinite(x):
@@ -314,12 +314,18 @@ def swing_rate(rate: float, swing: float) -> float:
     A barrier closing :math:`\lambda\Delta t` of its distance to the speed limit per step
     needs about :math:`1/\lambda` to stop the approach at full torque; a rate-limited
     torque first swings for ``swing`` :math:`= T` (:func:`swing_time`), so the approach
-    is slowed to take both. :math:`T = 0`: λ exactly. The time-scaling step's (which
-    otherwise overshot a Panda's speed limits by 2.8 % under its 1000 N·m/s limit); the
-    look-ahead step keeps its reference within μ v^max, a margin that absorbs the swing
-    (max 1.00 of the limits there), and its barrier is left at λ, which costs no speed.
+    is slowed to take both. :math:`T = 0`: λ exactly. Both steps slow their barrier so:
+    without it, under a Panda's 1000 N·m/s limit, the time-scaling step overshot the
+    Panda's speed limits by 2.8 %, the look-ahead step by up to 5 % over random payloads
+    (Table 7; its reference's margin μ v^max does not absorb the swing of a heavy arm).
     """
     return rate / (1.0 + rate * swing)
+
+
+RATE_TOL = 1e-9
+"""Relative excess over the rate limit's step that counts as a clip, as the saturation's
+``limit * (1 + 1e-9)``: a scaling acceleration chosen on a rate bound puts the command
+on the limit up to rounding."""
 
 
 @njit(cache=True)
@@ -328,15 +334,19 @@ def keep_command_rate(u: np.ndarray, work: np.ndarray) -> None:
 
     The last command :math:`u^-` and :math:`\Delta u^{max}` are the rows :data:`LAST_U`
     and :data:`STEP_MAX` of ``work``; :data:`RATE_CLIPPED` records 1.0 for a joint
-    clipped, 0.0 otherwise, and :data:`LAST_U` becomes ``u``. No last command (NaN) or no
+    clipped by more than :data:`RATE_TOL` of the step, 0.0 otherwise, and :data:`LAST_U`
+    becomes ``u``. No last command (NaN) or no
     limit (``inf``): nothing is clipped; a NaN command stays NaN.
     """
     for i in range(u.shape[0]):
         last, step, clipped = work[LAST_U, i], work[STEP_MAX, i], 0.0
+        excess = max(u[i] - (last + step), (last - step) - u[i])
         if u[i] > last + step:
-            u[i], clipped = last + step, 1.0
+            u[i] = last + step
         elif u[i] < last - step:
-            u[i], clipped = last - step, 1.0
+            u[i] = last - step
+        if excess > RATE_TOL * step:  # a command on the bound is no clip (rounding)
+            clipped = 1.0
         work[RATE_CLIPPED, i] = clipped
         work[LAST_U, i] = u[i]
 

@@ -70,6 +70,7 @@ from .kernels import (
     keep_command_rate,
     path_gain,
     record_barrier,
+    swing_rate,
     swing_time,
     tracking_command,
 )
@@ -201,8 +202,9 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     if limited:  # the arm's speeds, tracking error included (q̈ = a + q_d' σ̈ + d̂)
         update_disturbance(v, dt, law[LAW_DISTURBANCE_GAIN], work[DISTURBANCE],
                            work[LAST_ACC], work[LAST_V])
+        rate = swing_rate(law[SPEED_RATE], swing)  # slower where the torque must swing
         vlo, vhi = arm_speed_bounds(dqd, work[ACC], work[DISTURBANCE], v, law[LAW_V_MAX:],
-                                    law[SPEED_RATE], work[SCRATCH_A], work[SCRATCH_B])
+                                    rate, work[SCRATCH_A], work[SCRATCH_B])
         lo, hi = limit_by_velocity(lo, hi, vlo, vhi)
         evidence = limit_by_velocity(torque_lo, torque_hi, vlo, vhi)[0]
     rho = state[RHO_STATE]
