@@ -98,7 +98,8 @@ def run(settings: Settings = FULL, long_chains: bool = True,
                                    "met": panda_run["real_time_factor"]
                                    >= TARGET_REAL_TIME_FACTOR},
     }
-    slowest = min(r["real_time_factor"] for r in report["scenarios"].values())
+    slowest = min(r["real_time_factor"] for r in report["scenarios"].values()
+                  if "real_time_factor" in r)
     report["targets"]["scenario_real_time_factor_min"] = {
         "value": slowest, "target": TARGET_SCENARIO_REAL_TIME_FACTOR,
         "met": slowest >= TARGET_SCENARIO_REAL_TIME_FACTOR}

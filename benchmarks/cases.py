@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -93,9 +94,14 @@ QUICK = Settings(number=20, repeat=3, run_repeat=1, duration=0.05, durations=(0.
 VIABLE_POINTS = 500  # grid points of the viable-set benchmark (Panda)
 
 
-def load(bench: BenchRobot) -> tuple[Robot, Reference, Robot]:
-    """The estimate, its circle reference and the true plant (masses +20 %)."""
-    robot = load_robot(bench.spec, joints=bench.joints) if bench.joints else load_robot(bench.spec)
+def load(bench: BenchRobot, **options: Any) -> tuple[Robot, Reference, Robot]:
+    """The estimate, its circle reference and the true plant (masses +20 %).
+
+    ``options``: more keyword arguments of :func:`tsctl.load_robot`.
+    """
+    if bench.joints:
+        options["joints"] = bench.joints
+    robot = load_robot(bench.spec, **options)
     path = Circle(center=robot.q_initial, radius=0.3, speed=2.0, joints=bench.circle_joints)
     if bench.spec == "citedi_2dof":  # the paper's scenario, section 5.2.1
         path = Circle()

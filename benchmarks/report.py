@@ -117,6 +117,14 @@ def _mujoco_rows(r: dict[str, Any]) -> tuple[tuple[str, Any, Any, str], ...]:
     return (("plant (mujoco)", r["mujoco_plant_step"], r["floor_mujoco"], "mj_step"),)
 
 
+def _refused_lines(report: dict[str, Any]) -> list[str]:
+    """A line per robot whose URDF MuJoCo did not compile (no MuJoCo row for it)."""
+    refused = [f"{label} ({r['mujoco_refused']})" for label, r in report["robots"].items()
+               if "mujoco_refused" in r]
+    return ["", "No MuJoCo row where MuJoCo refuses the robot's URDF: " + "; ".join(refused)
+            + "."] if refused else []
+
+
 def results_block(report: dict[str, Any]) -> str:
     """The step, closed-loop and shipped-scenario tables of ``docs/performance.md``."""
     m = report["machine"]
@@ -138,6 +146,7 @@ def results_block(report: dict[str, Any]) -> str:
             lines.append(f"| {label} | {r['dof']} | {name} | {_cell(x['median_ns'])} | "
                          f"{_cell(x['q1_ns'])} | {_cell(x['q3_ns'])} | {floor_cell} | "
                          f"{x['median_ns'] / floor['median_ns']:.1f} |")
+    lines += _refused_lines(report)
     lines += ["", "The look-ahead step timed call by call (each call its own `perf_counter_ns` "
               "pair), µs, against its floor timed the same way:", "",
               "| robot | median | p99 | max | floor median | floor p99 | ratio |",
@@ -174,6 +183,9 @@ def results_block(report: dict[str, Any]) -> str:
               "| scenario / controller | simulated s | wall s | × real time | best × | "
               "µs / step |", "|---|---:|---:|---:|---:|---:|"]
     for label, r in report.get("scenarios", {}).items():
+        if "diverged_s" in r:  # not timed
+            lines.append(f"| {label} | diverged at {r['diverged_s']:.3f} s | — | — | — | — |")
+            continue
         best = r.get("best_real_time_factor", math.nan)
         lines.append(f"| {label} | {r['simulated_s']:.2f} | {r['wall']['median_ns'] * 1e-9:.3f}"
                      f" | {r['real_time_factor']:.1f} | {best:.1f} | "
@@ -313,6 +325,9 @@ def format_report(report: dict[str, Any]) -> str:
     lines.append(f"{'shipped scenario / controller':<34}{'sim s':>7}{'wall s':>9}"
                  f"{'× real time':>13}{'best ×':>8}{'µs/step':>9}")
     for label, r in report.get("scenarios", {}).items():
+        if "diverged_s" in r:
+            lines.append(f"{label:<34}  diverged at {r['diverged_s']:.3f} s")
+            continue
         lines.append(f"{label:<34}{r['simulated_s']:>7.2f}{r['wall']['median_ns'] * 1e-9:>9.3f}"
                      f"{r['real_time_factor']:>13.1f}"
                      f"{r.get('best_real_time_factor', math.nan):>8.1f}"

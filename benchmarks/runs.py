@@ -11,6 +11,7 @@ import numpy as np
 
 from tsctl import simulate
 from tsctl.control import Controller, TimeScalingController
+from tsctl.exceptions import SimulationDiverged
 from tsctl.robot import Robot
 
 from .cases import SCENARIOS, BenchRobot, Settings, load
@@ -71,7 +72,10 @@ def bench_observer(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
     from tsctl.estimation import ObserverOptions, observed
     from tsctl.simulation.sensing import Sensing
 
-    robot, reference, plant = load(bench)
+    # the workload of the cost: a 4096-count raw-differenced velocity is far noisier than a
+    # Franka's, and through its 1000 N·m/s rate limit the noisy command diverges (as every
+    # controller's does: docs/method.md, torque-rate limits); so no rate limit here
+    robot, reference, plant = load(bench, torque_rate_limits=1e9)
     sensing = Sensing(encoder_counts=(4096,) * robot.dof, delay=1)
     duration = min(settings.duration, 4.0)
     cases = {"plain": TimeScalingController(robot, reference),
@@ -91,7 +95,9 @@ def bench_observer(bench: BenchRobot, settings: Settings) -> dict[str, Any]:
 def bench_scenarios(settings: Settings) -> dict[str, Any]:
     """Closed loop of every shipped scenario and controller: real-time factor of simulate.
 
-    The scenario is built as ``tsctl run`` builds it (untimed). The runs are timed in
+    The scenario is built as ``tsctl run`` builds it (untimed); a controller whose run
+    diverges (the classical one on the Panda under its torque-rate limit) is reported with
+    the time it diverged, not timed. The runs are timed in
     ``settings.run_repeat`` rounds of one run of every scenario and controller
     (:func:`time_in_rounds`); the figure is the simulated time over the median wall
     time, and ``best_real_time_factor`` the same over the fastest run.
@@ -101,6 +107,7 @@ def bench_scenarios(settings: Settings) -> dict[str, Any]:
 
     runs: dict[str, Callable[[], int]] = {}
     rates: dict[str, float] = {}
+    diverged: dict[str, float] = {}
     for path in sorted(SCENARIOS.glob("*.toml")):
         scenario = from_toml(path)
         robot = load_estimate(scenario)
@@ -110,8 +117,12 @@ def bench_scenarios(settings: Settings) -> dict[str, Any]:
         duration = min(resolved.duration, max(settings.duration, 0.05))
         for name in resolved.controllers:
             controller = make_controller(name, estimate, reference, resolved)
-            _steps(controller, plant, min(duration, 0.5))  # warm-up
             label = f"{path.stem}/{name}"
+            try:  # a whole run untimed: warm-up, and a controller that diverges is said
+                _steps(controller, plant, duration, substeps=resolved.substeps)
+            except SimulationDiverged as error:
+                diverged[label] = error.time
+                continue
             runs[label] = partial(_steps, controller, plant, duration,
                                   substeps=resolved.substeps)
             rates[label] = resolved.rate
@@ -125,4 +136,5 @@ def bench_scenarios(settings: Settings) -> dict[str, Any]:
             "real_time_factor": simulated / (wall["median_ns"] * 1e-9),
             "best_real_time_factor": simulated / (wall["min_ns"] * 1e-9),
             "per_step_ns": wall["median_ns"] / steps[label]}
+    out.update({label: {"diverged_s": t} for label, t in diverged.items()})
     return out

@@ -104,9 +104,13 @@ def bench_mujoco_plant(plant: Robot, qs: list[np.ndarray], vs: list[np.ndarray],
         return {}
     import mujoco
 
+    from tsctl.exceptions import PlantModelError
     from tsctl.simulation.mujoco_engine import urdf_plant
 
-    engine = urdf_plant(plant, rate=1000.0)
+    try:
+        engine = urdf_plant(plant, rate=1000.0)
+    except PlantModelError as error:  # a URDF MuJoCo refuses (e.g. a degenerate inertia)
+        return {"mujoco_refused": str(error).rsplit(": ", 1)[-1]}
     n_states, number, repeat = len(us), settings.number, settings.repeat
     states = np.empty((2, 2, plant.dof))
     u_applied = np.empty(plant.dof)

@@ -30,8 +30,11 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
         assert r["plain"] > 0 and r["observer"] > 0, label
         assert r["added_ns"] == r["observer"] - r["plain"]
     assert {"paper/classical", "paper/time-scaling"} <= set(report["scenarios"])
+    timed = {label: r for label, r in report["scenarios"].items() if "diverged_s" not in r}
+    assert {"paper/classical", "paper/time-scaling"} <= set(timed)  # a diverged run: its time
     for label, r in report["scenarios"].items():
-        assert r["real_time_factor"] > 0 and r["steps"] > 0, label
+        assert r["diverged_s"] > 0 if label not in timed else \
+            r["real_time_factor"] > 0 and r["steps"] > 0, label
     assert {"python", "numpy", "pinocchio", "cpu_count"} <= set(report["machine"])
     assert set(report["robots"]) == {"citedi_2dof", "ur5", "panda"}
     for label, r in report["robots"].items():
@@ -57,11 +60,11 @@ def test_quick_benchmark_reports_every_documented_key(tmp_path, capsys):
     assert set(report["targets"]) == {"panda_step_median_ns", "panda_step_floor_ratio",
                                       "panda_real_time_factor",
                                       "scenario_real_time_factor_min"}
-    for r in report["scenarios"].values():
+    for r in timed.values():
         assert r["best_real_time_factor"] >= r["real_time_factor"]
     block = results_block(report)  # the generated tables of docs/performance.md
     assert block.startswith(RESULTS_BEGIN) and block.endswith(RESULTS_END)
-    slowest = min(r["real_time_factor"] for r in report["scenarios"].values())
+    slowest = min(r["real_time_factor"] for r in timed.values())
     assert f"| {slowest:.3g}× |" in block  # the target row states the measured figure
     rows = [line for line in block.splitlines() if line.startswith("| panda | 7 |")]
     assert [line.split(" | ")[2] for line in rows] == ["classical", "time-scaling",
