@@ -123,6 +123,28 @@ def test_controller_axis_takes_the_registry_and_aliases():
     assert [r.controller for r in fixed] == controller_names()
 
 
+def test_a_robot_or_path_kind_axis_builds_each_run_as_tsctl_run_does():
+    """A run of a sweep over robots or path kinds is the scenario of ``tsctl run --robot``.
+
+    The base's path joints, centre and radius belong to its robot (the paper's arm's
+    joint1, joint2): before, a sweep over robot.spec kept them, so the UR5's runs failed
+    ('joint1' is not a movable joint) and a robot with a joint1 ran the paper's circle.
+    """
+    from tsctl.scenario import Scenario, apply_overrides, from_dict
+
+    runs = expand(parse_sweep({"axes": {"robot.spec": ["ur5", "z1"],
+                                        "path.kind": ["circle", "point-to-point"]},
+                               "set": {"controller": "time-scaling"}}))
+    assert len(runs) == 4
+    for run in runs:
+        chosen = dict(run.values)
+        built = from_dict(run.scenario)
+        expected = apply_overrides(Scenario.paper(), {**chosen,
+                                                      "run.controllers": ["time-scaling"]})
+        assert built == expected, chosen
+        assert built.path.joints is None and built.robot.joints is None, chosen
+
+
 def test_ranges_include_both_ends():
     """{start, stop, num} is a linspace; {start, stop, step} stops at stop."""
     spec = parse_sweep({"axes": {"model_error.mass_scale": {"start": 0.5, "stop": 2.0,

@@ -33,7 +33,15 @@ from .controllers import (
 from .defaults import resolve
 from .folder import results_folder
 from .on_robot import dry_run, format_dry_run, run_on_robot
-from .options import LABELS, OPTIONS, Option, apply_overrides, help_text, parse_value
+from .options import (
+    LABELS,
+    OPTIONS,
+    Option,
+    apply_overrides,
+    drop_dependents,
+    help_text,
+    parse_value,
+)
 from .parse import from_dict, from_toml, load_scenario
 from .robots import describe_robot, format_description, format_robots, list_robots
 from .run import load_estimate, plane_joints, run_scenario
@@ -86,6 +94,7 @@ __all__ = [
     "controller_names",
     "default_timing",
     "describe_robot",
+    "drop_dependents",
     "dry_run",
     "expand_controllers",
     "format_description",

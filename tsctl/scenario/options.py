@@ -314,25 +314,24 @@ def _number(what: str, text: str, form: str) -> float:
         raise ConfigError(f"{what}: cannot read {text!r} as a number; {form}") from None
 
 
-def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """``scenario`` with the scenario keys in ``overrides`` set, validated anew.
+def drop_dependents(data: dict[str, Any], new: dict[str, Any]) -> None:
+    """Drop from ``data`` the values that the overrides ``new`` leave without meaning.
 
-    A new robot or joint set drops the values chosen for the old one, a new path kind
-    the path's values, a new timing law the old law's values.
+    :func:`apply_overrides`'s rules, on a scenario in the TOML layout (``data``, changed in
+    place) before the overrides are set: a new robot or joint set drops the values chosen
+    for the old one (the path's joints, centre, ...), a new path kind the path's values, a
+    new timing law the old law's values; ``new`` is normalised alike (``path.file``
+    implying waypoints). A sweep's runs take the same rules
+    (:func:`tsctl.sweep.expand`), so a run is the scenario ``tsctl run`` would build.
 
     Parameters
     ----------
-    scenario:
-        The scenario to change (not changed itself).
-    overrides:
-        Dotted key (``"gains.kp"``, ``"run.duration"``; a top-level key without a dot)
-        -> new value, as the TOML file would give it.
+    data:
+        The scenario as :meth:`Scenario.to_dict` gives it.
+    new:
+        Dotted key -> new value, as :func:`apply_overrides` takes them.
     """
-    data = scenario.to_dict()
-    new = dict(overrides)
     spec = new.get("robot.spec")
-    if spec is not None and (spec.endswith(".urdf") or "/" in spec):
-        new["robot.spec"] = spec = os.path.abspath(Path(spec).expanduser())
     robot_changed = spec is not None and spec != data["robot"].get("spec")
     joints_changed = "robot.joints" in new and new["robot.joints"] != data["robot"].get(
         "joints")
@@ -355,7 +354,7 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
         data["path"] = {}
         new.setdefault("timing.kind", None)
     if robot_changed or kind_changed:
-        data["name"] = f"{Path(data['robot']['spec'] if spec is None else spec).stem}-{kind}"
+        data["name"] = f"{Path(str(data['robot']['spec'] if spec is None else spec)).stem}-{kind}"
     timing_kind = new["timing.kind"] if "timing.kind" in new else data["timing"].get("kind")
     if (timing_kind or default_timing(kind)) != old_law:  # the law changes: drop its values
         data["timing"] = {k: v for k, v in data["timing"].items() if k == "s_start"}
@@ -364,6 +363,28 @@ def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenari
         data["timing"].pop("kind", None)
     if "path.file" in new:
         data["path"].pop("points", None)
+
+
+def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """``scenario`` with the scenario keys in ``overrides`` set, validated anew.
+
+    A new robot or joint set drops the values chosen for the old one, a new path kind
+    the path's values, a new timing law the old law's values.
+
+    Parameters
+    ----------
+    scenario:
+        The scenario to change (not changed itself).
+    overrides:
+        Dotted key (``"gains.kp"``, ``"run.duration"``; a top-level key without a dot)
+        -> new value, as the TOML file would give it.
+    """
+    data = scenario.to_dict()
+    new = dict(overrides)
+    spec = new.get("robot.spec")
+    if isinstance(spec, str) and (spec.endswith(".urdf") or "/" in spec):
+        new["robot.spec"] = os.path.abspath(Path(spec).expanduser())
+    drop_dependents(data, new)
     for key, value in new.items():
         section, _, name = key.rpartition(".")
         (data.setdefault(section, {}) if section else data)[name or key] = value

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario import HardwareSpec, Scenario, from_toml
+from ..scenario import HardwareSpec, Scenario, drop_dependents, from_toml
 from .parse import check_sweep_size
 from .spec import CONTROLLER_KEY, Distribution, Run, SweepSpec
 
@@ -98,10 +98,11 @@ def _run(spec: SweepSpec, data: dict[str, Any], fixed: dict[str, Any],
          seed: int) -> Run:
     """One run's record: its scenario in the TOML layout and its identifying hash."""
     scenario = copy.deepcopy(data)
-    for key, value in {**fixed, **values}.items():
-        if key != CONTROLLER_KEY:
-            section, _, name = key.partition(".")
-            scenario.setdefault(section, {})[name] = copy.deepcopy(value)
+    overrides = {k: v for k, v in {**fixed, **values}.items() if k != CONTROLLER_KEY}
+    drop_dependents(scenario, overrides)  # a new robot or path kind: as tsctl run builds it
+    for key, value in overrides.items():
+        section, _, name = key.partition(".")
+        scenario.setdefault(section, {})[name] = copy.deepcopy(value)
     if spec.seed_key is not None:
         section, _, name = spec.seed_key.partition(".")
         scenario.setdefault(section, {})[name] = seed
