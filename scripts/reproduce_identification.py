@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from doc_block import current_block, splice
 
 import tsctl
 from tsctl.control import CONTROLLERS, Controller
@@ -300,21 +301,6 @@ def identifiability_block() -> str:
     return "\n".join(lines + ["", ID_END])
 
 
-def splice(doc: str, block: str, begin: str = BEGIN, end: str = END) -> str:
-    """Replace the text between the markers of ``doc`` by ``block`` (append if absent)."""
-    head, found, rest = doc.partition(begin)
-    if not found:
-        return doc.rstrip("\n") + "\n\n" + block + "\n"
-    _, _, tail = rest.partition(end)
-    return head + block + tail
-
-
-def current_block(doc: str, begin: str = BEGIN, end: str = END) -> str:
-    """The generated block of ``doc`` (empty if none)."""
-    _, found, rest = doc.partition(begin)
-    return begin + rest.partition(end)[0] + end if found else ""
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run every case; print, write or ``--check`` the block; write the figure."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -333,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
     doc, method = (path.read_text(encoding="utf-8") for path in (DOC_PATH, METHOD_PATH))
     if args.check:
         stale = [(old, new) for old, new in (
-            (current_block(doc), block), (current_block(doc, CHAIN_BEGIN, CHAIN_END), chains),
+            (current_block(doc, BEGIN, END), block),
+            (current_block(doc, CHAIN_BEGIN, CHAIN_END), chains),
             (current_block(method, ID_BEGIN, ID_END), ident)) if old != new]
         for old, new in stale:
             sys.stdout.writelines(difflib.unified_diff(
@@ -355,9 +342,11 @@ def main(argv: list[str] | None = None) -> int:
         _, estimate, plant = figure_runs["lookahead"]
         plot_identification({k: r for k, (r, _, _) in figure_runs.items()}, estimate, plant,
                             FIGURE)
-        DOC_PATH.write_text(splice(splice(doc, block), chains, CHAIN_BEGIN, CHAIN_END),
+        DOC_PATH.write_text(splice(splice(doc, block, BEGIN, END, DOC_PATH), chains,
+                                   CHAIN_BEGIN, CHAIN_END, DOC_PATH),
                             encoding="utf-8")
-        METHOD_PATH.write_text(splice(method, ident, ID_BEGIN, ID_END), encoding="utf-8")
+        METHOD_PATH.write_text(splice(method, ident, ID_BEGIN, ID_END, METHOD_PATH),
+                               encoding="utf-8")
         print(f"wrote {DOC_PATH}, {METHOD_PATH} and {FIGURE}")
     return 0
 

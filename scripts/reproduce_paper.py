@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from doc_block import current_block, splice
 
 import tsctl
 from tsctl.control import TrackingGains
@@ -449,26 +450,6 @@ def render_block(study: Study) -> str:
     return "\n".join(parts)
 
 
-def splice(doc: str, block: str) -> str:
-    """Replace the text between the markers of ``doc`` by ``block``."""
-    head, found, rest = doc.partition(BEGIN)
-    if not found:
-        return doc.rstrip("\n") + "\n\n" + block + "\n"
-    _, found, tail = rest.partition(END)
-    if not found:
-        raise SystemExit(f"{DOC_PATH}: {BEGIN} without {END}")
-    return head + block + tail
-
-
-def current_block(doc: str) -> str:
-    """Return the generated block of ``doc`` (empty if it has none)."""
-    _, found, rest = doc.partition(BEGIN)
-    if not found:
-        return ""
-    inner, _, _ = rest.partition(END)
-    return BEGIN + inner + END
-
-
 # --------------------------------------------------------------------------- figures
 
 def figure_scaling(study: Study, path: Path) -> Path:
@@ -579,7 +560,7 @@ def main(argv: list[str] | None = None) -> int:
     block = render_block(study)
     doc = DOC_PATH.read_text(encoding="utf-8") if DOC_PATH.exists() else ""
     if args.check:
-        old = current_block(doc)
+        old = current_block(doc, BEGIN, END)
         if old == block:
             print(f"{DOC_PATH.relative_to(ROOT)} is up to date")
             return 0
@@ -594,7 +575,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {path}")
     if args.write_docs:
         DOC_PATH.parent.mkdir(parents=True, exist_ok=True)
-        DOC_PATH.write_text(splice(doc, block), encoding="utf-8")
+        DOC_PATH.write_text(splice(doc, block, BEGIN, END, DOC_PATH), encoding="utf-8")
         print(f"wrote {DOC_PATH}")
     return 0
 

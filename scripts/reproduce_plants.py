@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from doc_block import current_block, splice
 
 from tsctl import ModelError
 from tsctl.exceptions import PositionLimitWarning, SimulationDiverged
@@ -210,12 +211,6 @@ def render_block(lines: list[str]) -> str:
         *head, *lines, "", END])
 
 
-def current_block(doc: str) -> str:
-    """The block between the markers of ``doc`` (markers included)."""
-    start, stop = doc.index(BEGIN), doc.index(END) + len(END)
-    return doc[start:stop]
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run every row; print, write or ``--check`` the block."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -230,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     block = render_block(lines)
     doc = DOC_PATH.read_text(encoding="utf-8")
     if args.check:
-        old = current_block(doc)
+        old = current_block(doc, BEGIN, END)
         if old != block:
             sys.stdout.writelines(difflib.unified_diff(
                 old.splitlines(True), block.splitlines(True), "docs/results.md", "fresh"))
@@ -239,8 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(block)
     if args.write_docs:
-        start, stop = doc.index(BEGIN), doc.index(END) + len(END)
-        DOC_PATH.write_text(doc[:start] + block + doc[stop:], encoding="utf-8")
+        DOC_PATH.write_text(splice(doc, block, BEGIN, END, DOC_PATH), encoding="utf-8")
     return 0
 
 

@@ -25,6 +25,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from doc_block import current_block, splice
+
 from tsctl.sweep import TABLE_NAME, plan, read_rows, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -181,11 +183,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--only runs part of the table: it cannot --write-docs or --check")
     fresh = block(run(tuple(args.only or NAMES), args.out, args.workers))
     doc = DOC.read_text(encoding="utf-8")
-    head, found, rest = doc.partition(BEGIN)
-    if not found or END not in rest:
+    if BEGIN not in doc or END not in doc.partition(BEGIN)[2]:
         print(f"error: {DOC} has no {BEGIN} ... {END} block", file=sys.stderr)
         return 2
-    committed = BEGIN + rest.partition(END)[0] + END
+    committed = current_block(doc, BEGIN, END)
     if args.check:
         if committed == fresh:
             print("docs/results.md: the acceptance-sweep block is up to date")
@@ -197,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
               "before writing them with --write-docs.")
         return 1
     if args.write_docs:
-        DOC.write_text(head + fresh + rest.partition(END)[2], encoding="utf-8")
+        DOC.write_text(splice(doc, fresh, BEGIN, END, DOC), encoding="utf-8")
         print(f"wrote {DOC}")
     else:
         print(fresh)

@@ -25,6 +25,8 @@ def load_script(name: str) -> ModuleType:
 
     Registered in ``sys.modules``, where dataclasses look their module up by name.
     """
+    if str(SCRIPTS) not in sys.path:  # as when run: their own folder first (doc_block)
+        sys.path.insert(0, str(SCRIPTS))
     spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

@@ -43,7 +43,7 @@ def test_results_doc_matches_a_fresh_run(script: ModuleType, study) -> None:  # 
     import difflib
 
     doc = RESULTS_DOC.read_text(encoding="utf-8")
-    old, new = script.current_block(doc), script.render_block(study)
+    old, new = script.current_block(doc, script.BEGIN, script.END), script.render_block(study)
     assert old == new, STALE + "".join(difflib.unified_diff(
         old.splitlines(True), new.splitlines(True), "committed", "fresh run"))
 
