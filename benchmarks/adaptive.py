@@ -26,7 +26,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -70,9 +70,13 @@ def _make(robot, reference, gains) -> LookaheadController:  # type: ignore[no-un
     return controller
 
 
-def _instrument(adaptation: Adaptation, costs: list[tuple[int, int]]) -> None:
-    """Record each update's wall and thread CPU time [ns] (on the thread it runs on)."""
-    compute = adaptation.compute
+def _instrument(adaptation: Adaptation, costs: list[tuple[int, int]],
+                catch_ups: list[tuple[int, int, int]]) -> None:
+    """Record each update's and each idle catch-up's wall and thread CPU time [ns].
+
+    On the thread they run on (the worker); a catch-up also records its samples.
+    """
+    compute, catch_up = adaptation.compute, adaptation.catch_up
 
     def timed(*args: Any) -> Any:
         wall, cpu = time.perf_counter_ns(), time.thread_time_ns()
@@ -80,7 +84,39 @@ def _instrument(adaptation: Adaptation, costs: list[tuple[int, int]]) -> None:
         costs.append((time.perf_counter_ns() - wall, time.thread_time_ns() - cpu))
         return out
 
+    def timed_catch_up() -> int:
+        wall, cpu = time.perf_counter_ns(), time.thread_time_ns()
+        taken = catch_up()
+        if taken:
+            catch_ups.append((time.perf_counter_ns() - wall, time.thread_time_ns() - cpu,
+                              taken))
+        return taken
+
     adaptation.compute = timed  # type: ignore[method-assign]
+    adaptation.catch_up = timed_catch_up  # type: ignore[method-assign]
+
+
+def paced(call: Callable[[int], None], count: int) -> np.ndarray:
+    """``call(k)`` once per period of a loop paced at 1 kHz; each call's time [ns].
+
+    The loop sleeps to 150 µs before each period's start (releasing the GIL and the
+    core), then spins to it, as a real-time loop that waits for its clock or its
+    robot's packet.
+    """
+    calls = np.empty(count)
+    clock = time.perf_counter_ns
+    start = clock() + PERIOD_NS
+    for k in range(count):
+        due = start + k * PERIOD_NS
+        spare = due - clock()
+        if spare > 150_000:  # sleep (releasing the GIL to the worker), then spin
+            time.sleep((spare - 150_000) * 1e-9)
+        while clock() < due:
+            pass
+        begin = clock()
+        call(k)
+        calls[k] = clock() - begin
+    return calls
 
 
 def paced_replay(controller: LookaheadController, record: tuple[list, ...]
@@ -88,28 +124,21 @@ def paced_replay(controller: LookaheadController, record: tuple[list, ...]
     """Replay ``record`` at 1 kHz with the updates on the worker; per-call times [ns]."""
     ts, qs, vs, ua = record
     u, q_ref, v_ref = np.empty((3, controller.dof))
-    calls = np.empty(len(ts))
     costs: list[tuple[int, int]] = []
+    catch_ups: list[tuple[int, int, int]] = []
     adaptation = controller.adaptation
     controller.reset()
-    _instrument(adaptation, costs)
-    clock = time.perf_counter_ns
+    _instrument(adaptation, costs, catch_ups)
     step, read_back = controller.step_into, controller.read_back
+
+    def period(k: int) -> None:
+        step(ts[k], qs[k], vs[k], u, q_ref, v_ref)
+        read_back(ts[k], qs[k], vs[k], ua[k])
+
     with adaptation.threaded():
-        start = clock() + PERIOD_NS
-        for k in range(len(ts)):
-            due = start + k * PERIOD_NS
-            spare = due - clock()
-            if spare > 150_000:  # sleep (releasing the GIL to the worker), then spin
-                time.sleep((spare - 150_000) * 1e-9)
-            while clock() < due:
-                pass
-            begin = clock()
-            step(ts[k], qs[k], vs[k], u, q_ref, v_ref)
-            read_back(ts[k], qs[k], vs[k], ua[k])
-            calls[k] = clock() - begin
+        calls = paced(period, len(ts))
     landed = adaptation.record()["t"].size
-    return {"calls": calls, "costs": costs, "late": adaptation.late,
+    return {"calls": calls, "costs": costs, "catch_ups": catch_ups, "late": adaptation.late,
             "skipped": adaptation.skipped, "landed": landed}
 
 
@@ -132,6 +161,12 @@ def _scenario_runs(rounds: int) -> dict[str, Any]:
             "duration_s": base.duration, "rounds": rounds}
 
 
+def _tail(calls: np.ndarray) -> dict[str, Any]:
+    """Median, p99 and max of per-call times [ns], and their number."""
+    return {"median_ns": float(np.median(calls)), "p99_ns": float(np.percentile(calls, 99)),
+            "max_ns": float(calls.max()), "calls": int(calls.size)}
+
+
 def adaptive_case(quick: bool) -> dict[str, Any]:
     """The case in this process: the paced replay, the floor, the updates, the scenario."""
     robot = load_robot("panda")
@@ -145,18 +180,28 @@ def adaptive_case(quick: bool) -> dict[str, Any]:
     replay = paced_replay(_make(robot, reference, gains), record)
     calls = replay["calls"][100:]  # after the first updates' one-off allocations
     pqs = [robot.pin_q(q) for q in record[1]]
-    floor = time_each_call(controller_floor(robot, pqs, record[2]), steps - 1)
-    step = {"median_ns": float(np.median(calls)), "p99_ns": float(np.percentile(calls, 99)),
-            "max_ns": float(calls.max()), "calls": int(calls.size)}
+    floor_call = controller_floor(robot, pqs, record[2])
+    floor_calls = paced(floor_call, steps)[100:]  # the floor as the same loop sees it
+    floor = _tail(floor_calls)
+    unpaced = time_each_call(floor_call, steps - 1)
+    step = _tail(calls)
     walls = [w for w, _ in replay["costs"]]
     cpus = [c for _, c in replay["costs"]]
+    batches = replay["catch_ups"] or [(0, 0, 0)]
     latency = _make(robot, reference, gains).adaptation.options.latency
     out: dict[str, Any] = {
         "machine": machine(), "steps": steps, "step": step, "floor": floor,
+        "floor_unpaced": unpaced,
         "median_floor_ratio": step["median_ns"] / floor["median_ns"],
         "p99_floor_ratio": step["p99_ns"] / floor["p99_ns"],
+        "median_unpaced_ratio": step["median_ns"] / unpaced["median_ns"],
+        "p99_unpaced_ratio": step["p99_ns"] / unpaced["p99_ns"],
         "update_wall": stats(walls), "update_cpu": stats(cpus),
         "update_wall_max_ns": float(max(walls)), "updates": len(walls),
+        "catch_up_wall": stats([w for w, _, _ in batches]),
+        "catch_up_cpu": stats([c for _, c, _ in batches]),
+        "catch_up_samples": float(np.median([n for _, _, n in batches])),
+        "catch_ups": len(replay["catch_ups"]),
         "latency": latency, "late_steps": replay["late"], "skipped": replay["skipped"],
         "landed": replay["landed"], "threads": threading.active_count()}
     out["landing_periods_max"] = latency + replay["late"]  # an upper bound

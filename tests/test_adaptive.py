@@ -1,5 +1,7 @@
 """Adaptive controllers: the estimated model learns the plant in closed loop."""
 
+import time
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -408,9 +410,10 @@ def test_threaded_updates_give_the_simulated_models():
     """The model updates on a worker thread give the model sequence of the simulation.
 
     A run's measurements and applied commands are replayed into a fresh controller whose
-    updates run on the worker (waiting at a landing step if the worker is late): the
-    landed models and margins are those of the simulated run, bit for bit, and no
-    regression work ran on the loop's thread.
+    updates run on the worker (waiting at a landing step if the worker is late), which
+    takes the samples between updates as they come due: the landed models and margins
+    are those of the simulated run, bit for bit, the worker's idle catch-ups took
+    samples, and no regression work ran on the loop's thread.
     """
     import threading
 
@@ -429,14 +432,45 @@ def test_threaded_updates_give_the_simulated_models():
         return original(self, count)
 
     identifier.Identifier.catch_up = catch_up
+    a = controller.adaptation
+    idle_taken = []
+    own = a.catch_up
+    a.catch_up = lambda: idle_taken.append(own()) or idle_taken[-1]
     try:
-        with controller.adaptation.threaded(block_late=True):
+        with a.threaded(block_late=True, sample_interval=1e-4):
             for k, t in enumerate(res.t):
                 controller.step(t, res.q[k], res.v[k])
                 controller.read_back(t, res.q[k], res.v[k], res.u_applied[k])
+                if k % 10 == 0:
+                    time.sleep(5e-4)  # the worker's idle catch-ups run between updates
     finally:
         identifier.Identifier.catch_up = original
     assert threads and loop not in threads
+    assert sum(idle_taken) > 0
     got, want = controller.adaptation.record(), res.adaptation
     for key in ("t", "theta", "margin", "residual"):
         np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+
+
+def test_the_idle_catch_up_stops_at_the_next_update():
+    """The worker's catch-up between updates never takes a sample the next update lacks.
+
+    With pushes well past the count at which the next update starts, it takes the
+    samples due up to that count and no further; after that update it may go on to the
+    one after.
+    """
+    est, _ = tsctl.estimate_and_plant(robot("citedi_2dof"), tsctl.ModelError(mass_scale=1.2))
+    controller = _adaptive_lookahead(est)
+    controller.reset()
+    a, ident = controller.adaptation, controller.adaptation.identifier
+    rng = np.random.default_rng(3)
+    start = -(-(ident.span + 2 * ident.decimation) // a.every) * a.every  # an update's count
+    for k in range(start + 3 * a.every):
+        ident.push(0.3 * np.sin(0.01 * k + np.arange(2)), rng.uniform(-1, 1, 2))
+    a.compute(start - a.every, start - a.every)  # the update before it
+    assert a.catch_up() > 0
+    assert ident._next - ident.decimation <= start < ident._next
+    assert a.catch_up() == 0
+    a.compute(start, start)  # the update at that count
+    assert a.catch_up() > 0
+    assert ident._next - ident.decimation <= start + a.every < ident._next

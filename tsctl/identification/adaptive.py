@@ -45,6 +45,7 @@ from .updater import InlineUpdater, ThreadedUpdater, realtime_thread_settings
 
 MARGIN_STEP = 0.005  # smallest change of the margin passed on to the controller
 DEFAULT_LATENCY = 8  # [periods] from a model update's start to its landing (performance.md)
+SAMPLE_BATCH = 2  # [sample periods] between the worker's catch-ups of the samples
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,7 @@ class Adaptation:
         self.theta = np.r_[self.theta0, self.armature0, friction_parameters(self.friction0)]
         self._k = 0  # observe() calls so far
         self._pending: int | None = None  # landing count of the update under way
+        self._sample_cap = self.every  # pushes the idle catch-up may read (≤ the next update's)
         self.updater.poll()  # drop a result of the run before
         self.late = 0  # steps an update landed after its landing step (threaded loop)
         self.skipped = 0  # updates not started: the last one had not landed yet
@@ -231,8 +233,9 @@ class Adaptation:
         ident, rule, ev = self.identifier, self.options.margin, self._evidence
         est = ident.estimator
         ident.catch_up(count)
+        self._sample_cap = count + self.every  # the next update's pushes are at least these
         z_hat = (est.solve() - est.x0) / est.scale
-        x = self.mode.solve(z_hat, est.information())  # the physical posterior mode
+        x = self.mode.solve(z_hat, est.information_lower())  # the physical posterior mode
         std = ident.prediction_std()
         limit = self.torque_limit
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
@@ -284,16 +287,34 @@ class Adaptation:
         self.apply(self.compute(self._k, self.identifier.count,
                                 c.model_snapshot() if c is not None else None))
 
+    def catch_up(self) -> int:
+        """The regression samples due so far that the next model update will use.
+
+        The worker's idle task between updates (:meth:`threaded`): it takes the samples
+        whose pushes are in, but never one past the count at which the next update
+        starts, so that each update sees exactly the samples of the simulation (which
+        takes them all inside the update). Returns the number taken.
+        """
+        ident = self.identifier
+        return ident.catch_up(min(ident.count, self._sample_cap))
+
     @contextlib.contextmanager
-    def threaded(self, block_late: bool = False) -> Iterator[Adaptation]:
+    def threaded(self, block_late: bool = False,
+                 sample_interval: float | None = None) -> Iterator[Adaptation]:
         """Run the model updates on a worker thread while the block runs (a real-time loop).
 
         The updates land as in a simulation, at ``k + latency``, when done by then; one
         that is not waits a step at a time (counted in :attr:`late`), never blocking the
-        loop, unless ``block_late`` (a replay test: the loop waits for it). With
-        :func:`.updater.realtime_thread_settings` around it.
+        loop, unless ``block_late`` (a replay test: the loop waits for it). Between
+        updates the worker takes the regression samples as they come due
+        (:meth:`catch_up`, every ``sample_interval`` seconds; default
+        :data:`SAMPLE_BATCH` sample periods), so that an update has only its last ones
+        left to take. With :func:`.updater.realtime_thread_settings` around it.
         """
-        worker = ThreadedUpdater()
+        if sample_interval is None:
+            sample_interval = SAMPLE_BATCH * self.identifier.decimation * self.dt
+        worker = ThreadedUpdater(self.catch_up, number("sample interval [s]",
+                                                       sample_interval, 0.0, low_open=True))
         self.updater, self._block_late = worker, block_late
         try:
             with realtime_thread_settings():

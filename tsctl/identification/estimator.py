@@ -61,6 +61,7 @@ class ParameterEstimator:
         self._L = np.zeros((p, p))  # the factor of Λ at the last solve
         self._solved = False
         self._work = np.empty(p)
+        self._lam = np.empty((p, p))  # information_lower()'s array
 
     @property
     def info(self) -> np.ndarray:
@@ -89,6 +90,18 @@ class ParameterEstimator:
     def information(self) -> np.ndarray:
         r""":math:`\Lambda = I + \Lambda_d`, the posterior information (normalised)."""
         return self.info + np.eye(self.x0.size)
+
+    def information_lower(self) -> np.ndarray:
+        r""":math:`\Lambda` in the lower triangle (the upper one is not defined), no copy.
+
+        What the physical mode reads (:mod:`.mode_kernels`), in one array the estimator
+        owns, overwritten by the next call: two array operations instead of
+        :meth:`information`'s symmetric copy.
+        """
+        lam = self._lam
+        np.copyto(lam, self._info)
+        lam.flat[::lam.shape[0] + 1] += 1.0
+        return lam
 
     def prediction_std(self, phi: np.ndarray) -> np.ndarray:
         r"""Posterior standard deviation of each row of Φx [N·m], at the last solve.

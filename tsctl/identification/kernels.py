@@ -74,6 +74,49 @@ def cholesky(A: np.ndarray, L: np.ndarray) -> bool:
 
 
 @njit(cache=True, nogil=True)
+def cholesky_columns(A: np.ndarray, L: np.ndarray, U: np.ndarray) -> bool:
+    r""":func:`cholesky` of a large ``A`` (its lower triangle), column by column; False if not PD.
+
+    Column j of the factor is :math:`A_{\cdot j}` less :math:`L_{jk}` times each column
+    k < j before it, built in row j of the scratch ``U`` (p, p), which holds
+    :math:`L^T`: each update is a contiguous multiply-subtract over the rows below j,
+    one independent chain per entry in the order k = 0, 1, ..., which the compiler
+    vectorises without reassociating anything (the same bits on every CPU, at several
+    entries per instruction). ``L`` gets the factor, its upper triangle zeroed.
+    """
+    p = A.shape[0]
+    for j in range(p):
+        row, m = U[j, j:], p - j  # slices indexed from 0: no wrap-around test per entry
+        for i in range(m):
+            row[i] = A[j + i, j]
+        k = 0
+        while k + 4 <= j:  # four columns per pass over the row, each subtracted in turn
+            f0, f1, f2, f3 = U[k, j], U[k + 1, j], U[k + 2, j], U[k + 3, j]
+            d0, d1, d2, d3 = U[k, j:], U[k + 1, j:], U[k + 2, j:], U[k + 3, j:]
+            for i in range(m):
+                row[i] = (((row[i] - f0 * d0[i]) - f1 * d1[i]) - f2 * d2[i]) - f3 * d3[i]
+            k += 4
+        while k < j:
+            f, done = U[k, j], U[k, j:]
+            for i in range(m):
+                row[i] -= f * done[i]
+            k += 1
+        d = row[0]
+        if not d > 0.0:  # NaN too
+            return False
+        d = math.sqrt(d)
+        row[0] = d
+        for i in range(1, m):
+            row[i] /= d
+    for i in range(p):
+        for j in range(i + 1):
+            L[i, j] = U[j, i]
+        for j in range(i + 1, p):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, nogil=True)
 def forward(L: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """``out`` = :math:`L^{-1} b` (``out`` may be ``b``)."""
     p = L.shape[0]
@@ -160,7 +203,7 @@ def posterior_mean(info: np.ndarray, eta: np.ndarray, L: np.ndarray, z: np.ndarr
     p = info.shape[0]
     for a in range(p):
         info[a, a] += 1.0
-    ok = cholesky(info, L)
+    ok = cholesky_columns(info, L, np.empty((p, p)))
     for a in range(p):
         info[a, a] -= 1.0
     if ok:

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import BODY, cho_solve, cholesky, quadratic_form
+from .kernels import BODY, cho_solve, cholesky, cholesky_columns, quadratic_form
 
 
 @njit(cache=True, nogil=True)
@@ -161,7 +161,8 @@ def _inverse4(L: np.ndarray, out: np.ndarray) -> None:
 def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndarray,
                       z_hat: np.ndarray, lam: np.ndarray, basis: np.ndarray,
                       bounded: np.ndarray, low: np.ndarray, weight: float,
-                      H: np.ndarray, Lh: np.ndarray, g: np.ndarray, dz: np.ndarray) -> float:
+                      H: np.ndarray, Lh: np.ndarray, U: np.ndarray, g: np.ndarray,
+                      dz: np.ndarray) -> float:
     r"""Newton's step ``dz`` of the barrier objective at ``z``; returns the decrement λ².
 
     Gradient :math:`\Lambda(z - \hat z) - t\,s_a\,\mathrm{tr}(S_b^{-1}E_a)` and Hessian
@@ -207,7 +208,7 @@ def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.
         gap = x0[a] + scale[a] * z[a] - low[k]
         g[a] -= weight * scale[a] / gap
         H[a, a] += weight * scale[a] * scale[a] / (gap * gap)
-    if not cholesky(H, Lh):
+    if not cholesky_columns(H, Lh, U):
         return math.nan
     for a in range(size):
         dz[a] = -g[a]
@@ -241,16 +242,16 @@ def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndar
     parameter. Returns the steps taken (0: ``z`` was the optimum).
     """
     size = z.shape[0]
-    H, Lh = np.zeros((size, size)), np.zeros((size, size))
+    H, Lh, U = np.zeros((size, size)), np.zeros((size, size)), np.empty((size, size))
     g, dz, trial, work = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
     t = max(state[0], weight)
     dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, bounded, low, t,
-                            H, Lh, g, dz)
+                            H, Lh, U, g, dz)
     constraints = 4.0 * eps.shape[0] + bounded.shape[0]
     if dec > 1e3 * CENTRED * t:  # far from the centre of this stage: a larger weight
         t = min(max(t, dec / constraints), state[1])
         dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, bounded, low, t,
-                                H, Lh, g, dz)
+                                H, Lh, U, g, dz)
     value = _barrier_value(z, z_hat, lam, x0, scale, eps, bounded, low, t, work)
     taken = 0
     while taken < steps:
@@ -262,7 +263,7 @@ def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndar
                 break
             t = max(t / STAGE, weight)
             dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, bounded, low, t,
-                                    H, Lh, g, dz)
+                                    H, Lh, U, g, dz)
             value = _barrier_value(z, z_hat, lam, x0, scale, eps, bounded, low, t, work)
             continue
         step = 1.0
@@ -281,7 +282,7 @@ def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndar
         value = new
         taken += 1
         dec = _newton_direction(z, eps, x0, scale, z_hat, lam, basis, bounded, low, t,
-                                H, Lh, g, dz)
+                                H, Lh, U, g, dz)
     state[0] = t
     return taken
 

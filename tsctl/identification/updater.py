@@ -15,7 +15,9 @@ An updater runs the jobs:
   ``k + latency``, so that a simulated run is deterministic and uses each model exactly
   when the threaded loop would.
 - :class:`ThreadedUpdater`: runs the jobs on one daemon worker thread, for a real-time
-  loop (:meth:`Adaptation.threaded`). The job's arithmetic is compiled with ``nogil``
+  loop (:meth:`Adaptation.threaded`). Between jobs it runs an idle task every
+  ``interval`` seconds: the adaptation's takes the regression samples due so far, so that
+  a job finds at most the last few left. The job's arithmetic is compiled with ``nogil``
   (:mod:`.kernels`, :mod:`tsctl.planning.viable_kernels`), so it runs in parallel with
   the loop; only Pinocchio's regressor calls and the job's own Python hold the GIL, a
   few microseconds at a time (the loop sets a short switch interval, see
@@ -57,13 +59,22 @@ class ThreadedUpdater:
     """Runs the jobs on a worker thread, one at a time, in the order submitted.
 
     :meth:`submit` never blocks; :meth:`poll` tells whether the job submitted last is
-    done. An exception in a job is kept and raised by the next :meth:`poll`, in the
-    loop's thread.
+    done. An exception in a job (or in an idle task since the last job) is kept and
+    raised by the next :meth:`poll`, in the loop's thread.
+
+    Parameters
+    ----------
+    idle:
+        A task the worker runs between jobs, never during one (``None``: none).
+    interval:
+        Time [s] between idle tasks while no job is waiting.
     """
 
     threaded = True
 
-    def __init__(self) -> None:
+    def __init__(self, idle: Callable[[], Any] | None = None, interval: float = 0.01) -> None:
+        self._idle, self._interval = idle, float(interval)
+        self.idle_runs = 0  # idle tasks run so far
         self._wake = threading.Condition()
         self._job: Callable[[], Any] | None = None
         self._done = False
@@ -75,17 +86,29 @@ class ThreadedUpdater:
         self._thread.start()
 
     def _run(self) -> None:
+        idle_error: BaseException | None = None
         while True:
             with self._wake:
-                while self._job is None and not self._closing:
-                    self._wake.wait()
+                if self._job is None and not self._closing:
+                    self._wake.wait(self._interval if self._idle is not None else None)
                 if self._closing:
                     return
                 job = self._job
+            if job is None:  # no job within the interval: the idle task
+                if self._idle is not None and idle_error is None:
+                    try:
+                        self._idle()
+                    except BaseException as failure:  # noqa: BLE001  (to the next job's poll)
+                        idle_error = failure
+                    self.idle_runs += 1
+                continue
             try:
-                result, error = job(), None  # type: ignore[misc]
+                if idle_error is not None:
+                    raise idle_error
+                result, error = job(), None
             except BaseException as failure:  # noqa: BLE001  (handed to the loop's thread)
                 result, error = None, failure
+            idle_error = None
             with self._wake:
                 self._result, self._error, self._done, self._job = result, error, True, None
                 self._wake.notify_all()

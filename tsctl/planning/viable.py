@@ -95,7 +95,8 @@ def model_parameters(robot: Robot) -> np.ndarray:
 class _Regressor:
     """Regressor slices on the grid and the Coulomb directions (module docstring)."""
 
-    Y: np.ndarray  # (N, 3, n, p): slices of a, b, g per grid point, inertial columns in use
+    Y: np.ndarray  # (n, 3, p, N): slices of a, b, g per joint and inertial column in use,
+    # the grid points last (vk.regressor_rows runs along them)
     columns: np.ndarray  # indices of those columns in θ
     first: np.ndarray  # (n,) per joint, its first column with a non-zero slice
     dq: np.ndarray  # q_d' on the grid (N, n)
@@ -122,8 +123,8 @@ def _regressor(robot: Robot, path: Path, grid: np.ndarray) -> _Regressor:
     first = np.array([int(np.argmax(row)) if row.any() else row.size for row in used])
     up_positive, lo_negative = coulomb_directions(dq)
     armature = (dq / robot.command_gain, ddq / robot.command_gain)  # M + diag(a_r), per a_r
-    return _Regressor(Y, columns, first, np.ascontiguousarray(dq), up_positive, lo_negative,
-                      armature)
+    return _Regressor(np.ascontiguousarray(Y.transpose(2, 1, 3, 0)), columns, first,
+                      np.ascontiguousarray(dq), up_positive, lo_negative, armature)
 
 
 class ViableSet:
@@ -246,10 +247,9 @@ class ViableSet:
                               "regressor, so it cannot take new parameters")
         window = slice(lo, hi)
         inertial = theta.size - 4 * n
-        vk.regressor_rows(R.Y[window], R.first, np.ascontiguousarray(theta[R.columns]),
-                          self._inv_gain, R.dq[window], R.up_positive[window],
-                          R.lo_negative[window], theta[inertial + n:].reshape(3, n),
-                          *(r[window] for r in rows))
+        vk.regressor_rows(R.Y, lo, hi, R.first, np.ascontiguousarray(theta[R.columns]),
+                          self._inv_gain, R.dq, R.up_positive, R.lo_negative,
+                          np.ascontiguousarray(theta[inertial + n:].reshape(3, n)), *rows)
         armature = theta[inertial:inertial + n]
         if np.any(armature != 0.0):  # diag(a_r) q_d', diag(a_r) q_d'' (module docstring)
             rows[0][window] += armature * R.armature[0][window]

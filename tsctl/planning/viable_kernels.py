@@ -341,33 +341,39 @@ def interpolate(X: np.ndarray, s0: float, delta: float, periodic: bool,
 
 
 @njit(cache=True, nogil=True)
-def regressor_rows(Y: np.ndarray, first: np.ndarray, theta: np.ndarray, inv_gain: np.ndarray,
-                   dq: np.ndarray, up_positive: np.ndarray, lo_negative: np.ndarray,
-                   friction: np.ndarray, A: np.ndarray, B: np.ndarray, CU: np.ndarray,
-                   CL: np.ndarray, W: np.ndarray) -> None:
-    r"""The rows ``A, B, CU, CL, W`` (N, n) from the regressor slices, in place.
+def regressor_rows(Y: np.ndarray, lo: int, hi: int, first: np.ndarray, theta: np.ndarray,
+                   inv_gain: np.ndarray, dq: np.ndarray, up_positive: np.ndarray,
+                   lo_negative: np.ndarray, friction: np.ndarray, A: np.ndarray,
+                   B: np.ndarray, CU: np.ndarray, CL: np.ndarray, W: np.ndarray) -> None:
+    r"""The rows ``A, B, CU, CL, W`` (N, n) of grid points ``lo..hi-1``, in place.
 
-    ``Y`` (N, 3, n, p): the slices of :math:`a, b, g` over the inertial parameters
-    ``theta`` (p,) in use; ``friction`` (3, n): :math:`F_v, f_c^+, f_c^-` [torque
-    units]; ``inv_gain`` :math:`K^{-1}`. :math:`A = K^{-1} Y_a\theta`,
-    :math:`B = K^{-1} Y_b\theta`, :math:`C = K^{-1}(Y_g\theta + f_c)` with the Coulomb
-    value of each row (:func:`tsctl.planning.torque_model.coulomb_directions`),
-    :math:`W = K^{-1}F_v q_d'`. ``first`` (n,): joint j's slices are zero before column
-    ``first[j]`` (a joint's torque does not depend on the bodies before it), which the
-    products skip.
+    ``Y`` (n, 3, p, N): the slices of :math:`a, b, g` over the inertial parameters
+    ``theta`` (p,) in use, joint by joint, grid points last; ``friction`` (3, n):
+    :math:`F_v, f_c^+, f_c^-` [torque units]; ``inv_gain`` :math:`K^{-1}`.
+    :math:`A = K^{-1} Y_a	heta`, :math:`B = K^{-1} Y_b	heta`,
+    :math:`C = K^{-1}(Y_g	heta + f_c)` with the Coulomb value of each row
+    (:func:`tsctl.planning.torque_model.coulomb_directions`), :math:`W = K^{-1}F_v q_d'`.
+    ``first`` (n,): joint j's slices are zero before column ``first[j]`` (a joint's
+    torque does not depend on the bodies before it), which the products skip. Each
+    product sums over the columns in order; the grid points, contiguous, are its
+    independent lanes (vectorised, the same bits as one point at a time).
     """
-    N, n, p = Y.shape[0], Y.shape[2], Y.shape[3]
-    for k in range(N):
-        for j in range(n):
-            a = b = g = 0.0
-            for m in range(first[j], p):
-                t = theta[m]
-                a += Y[k, 0, j, m] * t
-                b += Y[k, 1, j, m] * t
-                g += Y[k, 2, j, m] * t
-            ki = inv_gain[j]
-            fp, fm = friction[1, j], friction[2, j]
-            A[k, j], B[k, j] = a * ki, b * ki
-            CU[k, j] = (g + (fp if up_positive[k, j] else -fm)) * ki
-            CL[k, j] = (g + (-fm if lo_negative[k, j] else fp)) * ki
+    n, p, size = Y.shape[0], Y.shape[2], hi - lo
+    a, b, g = np.empty(size), np.empty(size), np.empty(size)
+    for j in range(n):
+        a[:], b[:], g[:] = 0.0, 0.0, 0.0
+        for m in range(first[j], p):
+            t = theta[m]
+            ya, yb, yg = Y[j, 0, m, lo:hi], Y[j, 1, m, lo:hi], Y[j, 2, m, lo:hi]
+            for k in range(size):
+                a[k] += ya[k] * t
+                b[k] += yb[k] * t
+                g[k] += yg[k] * t
+        ki = inv_gain[j]
+        fp, fm = friction[1, j], friction[2, j]
+        for i in range(size):
+            k = lo + i
+            A[k, j], B[k, j] = a[i] * ki, b[i] * ki
+            CU[k, j] = (g[i] + (fp if up_positive[k, j] else -fm)) * ki
+            CL[k, j] = (g[i] + (-fm if lo_negative[k, j] else fp)) * ki
             W[k, j] = friction[0, j] * dq[k, j] * ki
