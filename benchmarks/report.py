@@ -27,10 +27,12 @@ def _adaptive_rows(report: dict[str, Any]) -> list[tuple[str, str, str, bool]]:
              st["median_ns"] <= targets["step_median_ns"]),
             (label, "step + read-back p99 ≤ 50 µs", f"{_cell(st['p99_ns'])} µs",
              st["p99_ns"] <= targets["step_p99_ns"]),
-            (label, "median ≤ 7× the floor's median", f"{r['median_floor_ratio']:.1f}×",
-             r["median_floor_ratio"] <= targets["median_floor_ratio"]),
-            (label, "p99 ≤ 25× the floor's p99", f"{r['p99_floor_ratio']:.1f}×",
-             r["p99_floor_ratio"] <= targets["p99_floor_ratio"]),
+            (label, "median ≤ 7× the floor's median (the floor in the same paced loop)",
+             f"{r['median_floor_ratio']:.1f}× ({r['median_unpaced_ratio']:.1f}× the "
+             "back-to-back floor)", r["median_floor_ratio"] <= targets["median_floor_ratio"]),
+            (label, "p99 ≤ 25× the floor's p99 (the floor in the same paced loop)",
+             f"{r['p99_floor_ratio']:.1f}× ({r['p99_unpaced_ratio']:.1f}× the back-to-back "
+             "floor)", r["p99_floor_ratio"] <= targets["p99_floor_ratio"]),
             (label, "a whole model update ≤ 3 ms on the worker (the slowest, wall)",
              f"{r['update_wall_max_ns'] / 1e6:.2f} ms",
              r["update_wall_max_ns"] <= targets["update_ns"]),
@@ -52,8 +54,14 @@ def format_adaptive(report: dict[str, Any]) -> str:
             f"[{label}, the other core busy] Panda lookahead --adapt, {st['calls']} periods at "
             f"1 kHz, updates on the worker: step + read_back median {_us(st['median_ns'])} µs, "
             f"p99 {_us(st['p99_ns'])} µs, max {_us(st['max_ns'])} µs",
-            f"  floor RNEA+CRBA: median {_us(fl['median_ns'])} µs, p99 {_us(fl['p99_ns'])} µs;"
-            f" ratios {r['median_floor_ratio']:.2f} (median), {r['p99_floor_ratio']:.2f} (p99)",
+            f"  floor RNEA+CRBA in the same paced loop: median {_us(fl['median_ns'])} µs, p99 "
+            f"{_us(fl['p99_ns'])} µs; ratios {r['median_floor_ratio']:.2f} (median), "
+            f"{r['p99_floor_ratio']:.2f} (p99); back to back: median "
+            f"{_us(r['floor_unpaced']['median_ns'])} µs, p99 "
+            f"{_us(r['floor_unpaced']['p99_ns'])} µs",
+            f"  {r['catch_ups']} sample catch-ups on the worker between updates: wall median "
+            f"{_us(r['catch_up_wall']['median_ns'])} µs, max "
+            f"{_us(r['catch_up_wall']['max_ns'])} µs, {r['catch_up_samples']:.0f} samples each",
             f"  {r['updates']} model updates on the worker: wall median {_us(up['median_ns'])} "
             f"µs, max {_us(r['update_wall_max_ns'])} µs; CPU median {_us(cpu['median_ns'])} µs;"
             f" latency {r['latency']} periods, {r['late_steps']} late steps, "
@@ -87,15 +95,21 @@ def adaptive_block(report: dict[str, Any]) -> str:
         "|---|---|---:|---:|---:|"]
     for label, r in report["environments"].items():
         st, fl, up, cpu = r["step"], r["floor"], r["update_wall"], r["update_cpu"]
+        ub, cu = r["floor_unpaced"], r["catch_up_wall"]
         lines += [
             f"| {label} | Panda `lookahead --adapt` step + read-back | "
             f"{_cell(st['median_ns'])} | {_cell(st['p99_ns'])} | {_cell(st['max_ns'])} |",
-            f"| {label} | its floor, RNEA + CRBA | {_cell(fl['median_ns'])} | "
-            f"{_cell(fl['p99_ns'])} | {_cell(fl['max_ns'])} |",
+            f"| {label} | its floor, RNEA + CRBA, in the same paced loop | "
+            f"{_cell(fl['median_ns'])} | {_cell(fl['p99_ns'])} | {_cell(fl['max_ns'])} |",
+            f"| {label} | the floor back to back (one call after another) | "
+            f"{_cell(ub['median_ns'])} | {_cell(ub['p99_ns'])} | {_cell(ub['max_ns'])} |",
             f"| {label} | a whole model update on the worker, wall | "
             f"{_cell(up['median_ns'])} | | {_cell(r['update_wall_max_ns'])} |",
             f"| {label} | the same, the worker's CPU time | {_cell(cpu['median_ns'])} | | "
-            f"{_cell(cpu['max_ns'])} |"]
+            f"{_cell(cpu['max_ns'])} |",
+            f"| {label} | a catch-up of the samples between updates "
+            f"({r['catch_up_samples']:.0f} samples), wall | {_cell(cu['median_ns'])} | | "
+            f"{_cell(cu['max_ns'])} |"]
     lines += ["", "| environment | target | measured | met? |", "|---|---|---|---|"]
     lines += [f"| {env} | {text} | {value} | {'met' if met else '**missed**'} |"
               for env, text, value, met in _adaptive_rows(report)]

@@ -98,8 +98,13 @@ def _adaptive_case(median: float, p99: float, update_ms: float, late: int, ratio
     floor = {"median_ns": 2000.0, "p99_ns": 4000.0, "max_ns": 5000.0, "calls": 10}
     update = {"median_ns": 1e6, "q1_ns": 1e6, "q3_ns": 1e6, "min_ns": 1e6, "max_ns": 2e6,
               "samples": 3}
-    return {"step": call, "floor": floor, "median_floor_ratio": median / 2000.0,
-            "p99_floor_ratio": p99 / 4000.0, "update_wall": update, "update_cpu": update,
+    unpaced = {"median_ns": 500.0, "p99_ns": 1000.0, "max_ns": 2000.0, "calls": 10}
+    catch_up = dict(update, median_ns=2e5, max_ns=4e5)
+    return {"step": call, "floor": floor, "floor_unpaced": unpaced,
+            "median_floor_ratio": median / 2000.0, "p99_floor_ratio": p99 / 4000.0,
+            "median_unpaced_ratio": median / 500.0, "p99_unpaced_ratio": p99 / 1000.0,
+            "update_wall": update, "update_cpu": update, "catch_up_wall": catch_up,
+            "catch_up_cpu": catch_up, "catch_up_samples": 2.0, "catch_ups": 20,
             "update_wall_max_ns": update_ms * 1e6, "updates": 3, "latency": 8,
             "late_steps": late, "skipped": 0, "landed": 3, "landing_periods_max": 8 + late,
             "scenario": {"plain_s": 1.0, "adapt_s": ratio, "ratio": ratio}}
@@ -119,7 +124,12 @@ def test_adaptive_block_states_each_target_per_environment():
     assert block.startswith(ADAPTIVE_BEGIN) and block.endswith(ADAPTIVE_END)
     assert "load average 1.50" in block and "2 CPUs" in block
     rows = [line for line in block.splitlines() if line.startswith("| default |")]
-    assert len(rows) == 4 + 7  # four figures, seven targets
+    assert len(rows) == 6 + 7  # six figures, seven targets
+    assert "| default | its floor, RNEA + CRBA, in the same paced loop | 2.00 | 4.00 |" in block
+    assert "| default | the floor back to back (one call after another) | 0.50 | 1.00 |" in block
+    assert "(2 samples), wall | 200.00 | | 400.00 |" in block
+    assert "| default | median ≤ 7× the floor's median (the floor in the same paced loop) | " \
+        "4.5× (18.0× the back-to-back floor) | met |" in block
     assert "| default | step + read-back median ≤ 15 µs | 9.00 µs | met |" in block
     assert ("| OPENBLAS_NUM_THREADS=1 | step + read-back median ≤ 15 µs | 20.00 µs | "
             "**missed** |") in block

@@ -273,16 +273,41 @@ def window_rms(phi: np.ndarray, y: np.ndarray, rows: np.ndarray, x: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
-def quadratic_form(lam: np.ndarray, d: np.ndarray, work: np.ndarray) -> float:
-    r""":math:`d^T\Lambda d` of the symmetric ``lam`` (lower triangle read); ``work`` (p,)."""
+def symmetric_product(lam: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
+    r"""``out`` = :math:`\Lambda d` of the symmetric ``lam`` (its lower triangle read).
+
+    Row a of the triangle gives :math:`\sum_{b \le a}\Lambda_{ab}d_b` to entry a (four
+    interleaved partial sums, :func:`row_dot`'s fixed order) and
+    :math:`\Lambda_{ab}d_a` to each entry b < a (a contiguous multiply-add the
+    compiler vectorises): a fixed order, one pass over the triangle.
+    """
     p = d.shape[0]
     for a in range(p):
-        s = 0.0
-        for b in range(p):
-            s += (lam[a, b] if b <= a else lam[b, a]) * d[b]
-        work[a] = s
-    total = 0.0
+        out[a] = 0.0
     for a in range(p):
+        row, da = lam[a, :a + 1], d[a]
+        s0 = s1 = s2 = s3 = 0.0
+        k = 0
+        while k + 4 <= a + 1:
+            s0 += row[k] * d[k]
+            s1 += row[k + 1] * d[k + 1]
+            s2 += row[k + 2] * d[k + 2]
+            s3 += row[k + 3] * d[k + 3]
+            k += 4
+        while k <= a:
+            s0 += row[k] * d[k]
+            k += 1
+        out[a] += (s0 + s1) + (s2 + s3)
+        for b in range(a):
+            out[b] += row[b] * da
+
+
+@njit(cache=True, nogil=True)
+def quadratic_form(lam: np.ndarray, d: np.ndarray, work: np.ndarray) -> float:
+    r""":math:`d^T\Lambda d` of the symmetric ``lam`` (lower triangle read); ``work`` (p,)."""
+    symmetric_product(lam, d, work)
+    total = 0.0
+    for a in range(d.shape[0]):
         total += d[a] * work[a]
     return total
 

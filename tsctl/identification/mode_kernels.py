@@ -14,7 +14,14 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import BODY, cho_solve, cholesky, cholesky_columns, quadratic_form
+from .kernels import (
+    BODY,
+    cho_solve,
+    cholesky,
+    cholesky_columns,
+    quadratic_form,
+    symmetric_product,
+)
 
 
 @njit(cache=True, nogil=True)
@@ -175,12 +182,11 @@ def _newton_direction(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.
     S, L, Si = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
     SiE = np.empty((BODY, 4, 4))
     for a in range(size):  # H = Λ (lower triangle), g = Λ(z − ẑ)
-        s = 0.0
-        for c in range(size):
-            s += (lam[a, c] if c <= a else lam[c, a]) * (z[c] - z_hat[c])
-        g[a] = s
+        dz[a] = z[a] - z_hat[a]
+        row, out = lam[a, :a + 1], H[a, :a + 1]
         for c in range(a + 1):
-            H[a, c] = lam[a, c]
+            out[c] = row[c]
+    symmetric_product(lam, dz, g)
     for b in range(eps.shape[0]):  # the barrier's gradient and Hessian, body by body
         _slack(z, x0, scale, eps, b, S, L)
         _inverse4(L, Si)
