@@ -161,6 +161,59 @@ def _scenario_runs(rounds: int) -> dict[str, Any]:
             "duration_s": base.duration, "rounds": rounds}
 
 
+PARTS = {  # where a model update's time goes: (label, owner, method)
+    "samples": ("identifier", "catch_up"),
+    "solve": ("estimator", "solve"),
+    "physical mode": ("mode", "solve"),
+    "viable set": ("controller", "prepare_model"),
+}
+
+
+def update_parts(controller: LookaheadController, plant: Any, duration: float
+                 ) -> dict[str, Any]:
+    """A simulated run's model updates, part by part [ns] (median and max per part).
+
+    ``simulate`` runs each update inline, so ``samples`` is every sample of an update
+    period taken at once (on the worker they are taken between updates); ``whole`` is
+    the update, and ``rest`` the evidence, the estimate's preparation and the job's
+    own Python.
+    """
+    adaptation = controller.adaptation
+    owners = {"identifier": adaptation.identifier, "estimator": adaptation.identifier.estimator,
+              "mode": adaptation.mode, "controller": controller}
+    times: dict[str, list[int]] = {name: [] for name in [*PARTS, "whole"]}
+    current: dict[str, int] = {}
+
+    def timed(name: str, method: Callable[..., Any]) -> Callable[..., Any]:
+        def call(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter_ns()
+            out = method(*args, **kwargs)
+            current[name] = current.get(name, 0) + time.perf_counter_ns() - start
+            return out
+        return call
+
+    for name, (owner, method) in PARTS.items():
+        target = owners[owner]
+        setattr(target, method, timed(name, getattr(target, method)))
+    compute = adaptation.compute
+
+    def whole(*args: Any) -> Any:
+        current.clear()
+        start = time.perf_counter_ns()
+        out = compute(*args)
+        times["whole"].append(time.perf_counter_ns() - start)
+        for name in PARTS:
+            times[name].append(current.get(name, 0))
+        return out
+
+    adaptation.compute = whole  # type: ignore[method-assign]
+    simulate(controller, plant, duration=duration)
+    parts = {name: np.array(values[5:], dtype=float) for name, values in times.items()}
+    parts["rest"] = parts["whole"] - sum(parts[name] for name in PARTS)
+    return {name: {"median_ns": float(np.median(v)), "max_ns": float(v.max())}
+            for name, v in parts.items()}
+
+
 def _tail(calls: np.ndarray) -> dict[str, Any]:
     """Median, p99 and max of per-call times [ns], and their number."""
     return {"median_ns": float(np.median(calls)), "p99_ns": float(np.percentile(calls, 99)),
@@ -204,6 +257,7 @@ def adaptive_case(quick: bool) -> dict[str, Any]:
         "catch_ups": len(replay["catch_ups"]),
         "latency": latency, "late_steps": replay["late"], "skipped": replay["skipped"],
         "landed": replay["landed"], "threads": threading.active_count()}
+    out["update_parts"] = update_parts(_make(robot, reference, gains), plant, steps / 1000.0)
     out["landing_periods_max"] = latency + replay["late"]  # an upper bound
     out["scenario"] = _scenario_runs(1 if quick else 3)
     return out

@@ -110,10 +110,32 @@ def adaptive_block(report: dict[str, Any]) -> str:
             f"| {label} | a catch-up of the samples between updates "
             f"({r['catch_up_samples']:.0f} samples), wall | {_cell(cu['median_ns'])} | | "
             f"{_cell(cu['max_ns'])} |"]
+    lines += _parts_table(report)
     lines += ["", "| environment | target | measured | met? |", "|---|---|---|---|"]
     lines += [f"| {env} | {text} | {value} | {'met' if met else '**missed**'} |"
               for env, text, value, met in _adaptive_rows(report)]
     return "\n".join(lines + ["", ADAPTIVE_END])
+
+
+PART_NAMES = ("whole", "samples", "solve", "physical mode", "viable set", "rest")
+
+
+def _parts_table(report: dict[str, Any]) -> list[str]:
+    """Where a model update's time goes (``update_parts``), per environment: Markdown rows."""
+    if not all("update_parts" in r for r in report["environments"].values()):
+        return []
+    lines = ["", "Where a model update's time goes, in `simulate` in the same process (each "
+             "update inline, so *samples* is every sample of the update period at once; "
+             "*rest*: the evidence, the estimate's preparation and the job's Python); "
+             "median [max] in µs:", "",
+             "| environment | " + " | ".join(PART_NAMES) + " |",
+             "|---|" + "---:|" * len(PART_NAMES)]
+    for label, r in report["environments"].items():
+        parts = r["update_parts"]
+        lines.append(f"| {label} | " + " | ".join(
+            f"{_whole_us(parts[k]['median_ns'])} [{_whole_us(parts[k]['max_ns'])}]"
+            for k in PART_NAMES) + " |")
+    return lines
 
 
 def _load_text(machine: dict[str, Any]) -> str:
@@ -375,3 +397,8 @@ def write_json(path: str, report: dict[str, Any]) -> None:
     with open(path, "w", encoding="utf-8") as f:
         json.dump(report, f, indent=2)
         f.write("\n")
+
+
+def _whole_us(ns: float) -> str:
+    """``ns`` in whole µs (the update's parts are hundreds to thousands)."""
+    return f"{ns / 1000.0:.0f}"

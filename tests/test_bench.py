@@ -105,6 +105,9 @@ def _adaptive_case(median: float, p99: float, update_ms: float, late: int, ratio
             "median_unpaced_ratio": median / 500.0, "p99_unpaced_ratio": p99 / 1000.0,
             "update_wall": update, "update_cpu": update, "catch_up_wall": catch_up,
             "catch_up_cpu": catch_up, "catch_up_samples": 2.0, "catch_ups": 20,
+            "update_parts": {name: {"median_ns": 1.5e5, "max_ns": 1.25e6}
+                             for name in ("whole", "samples", "solve", "physical mode",
+                                          "viable set", "rest")},
             "update_wall_max_ns": update_ms * 1e6, "updates": 3, "latency": 8,
             "late_steps": late, "skipped": 0, "landed": 3, "landing_periods_max": 8 + late,
             "scenario": {"plain_s": 1.0, "adapt_s": ratio, "ratio": ratio}}
@@ -124,10 +127,12 @@ def test_adaptive_block_states_each_target_per_environment():
     assert block.startswith(ADAPTIVE_BEGIN) and block.endswith(ADAPTIVE_END)
     assert "load average 1.50" in block and "2 CPUs" in block
     rows = [line for line in block.splitlines() if line.startswith("| default |")]
-    assert len(rows) == 6 + 7  # six figures, seven targets
+    assert len(rows) == 6 + 1 + 7  # six figures, the parts of an update, seven targets
     assert "| default | its floor, RNEA + CRBA, in the same paced loop | 2.00 | 4.00 |" in block
     assert "| default | the floor back to back (one call after another) | 0.50 | 1.00 |" in block
     assert "(2 samples), wall | 200.00 | | 400.00 |" in block
+    assert "| default | 150 [1250] | 150 [1250] | 150 [1250] | 150 [1250] | 150 [1250] | " \
+        "150 [1250] |" in block
     assert "| default | median ≤ 7× the floor's median (the floor in the same paced loop) | " \
         "4.5× (18.0× the back-to-back floor) | met |" in block
     assert "| default | step + read-back median ≤ 15 µs | 9.00 µs | met |" in block
