@@ -52,6 +52,36 @@ def test_cholesky_and_solves_match_lapack():
     assert not K.cholesky(np.full((2, 2), np.nan), np.zeros((2, 2)))
 
 
+def test_the_column_factorisation_matches_the_row_one():
+    """The column-by-column factor is the row-by-row one to rounding; non-PD is refused.
+
+    Sizes around its four-column passes (1-9) and the Panda's 98 parameters; only A's
+    lower triangle is read.
+    """
+    for p in (*range(1, 10), 26, 98):
+        A = _spd(p)
+        garbage = np.tril(A) + np.triu(RNG.normal(size=(p, p)), 1)  # the upper half unread
+        L, L_rows, U = np.full((p, p), np.nan), np.zeros((p, p)), np.empty((p, p))
+        assert K.cholesky_columns(garbage, L, U)
+        assert K.cholesky(A, L_rows)
+        np.testing.assert_allclose(L, L_rows, rtol=1e-12, atol=1e-12)
+        assert np.all(np.triu(L, 1) == 0.0)
+    assert not K.cholesky_columns(np.diag([1.0, -1.0, 2.0]), np.zeros((3, 3)),
+                                  np.empty((3, 3)))
+    assert not K.cholesky_columns(np.full((2, 2), np.nan), np.zeros((2, 2)), np.empty((2, 2)))
+
+
+def test_symmetric_product_and_quadratic_form_read_the_lower_triangle():
+    """Λd and dᵀΛd from Λ's lower triangle match numpy's on the full matrix."""
+    for p in (1, 3, 4, 5, 98):
+        A = _spd(p)
+        garbage = np.tril(A) + np.triu(RNG.normal(size=(p, p)), 1)
+        d, out = RNG.normal(size=p), np.empty(p)
+        K.symmetric_product(garbage, d, out)
+        np.testing.assert_allclose(out, A @ d, rtol=1e-12, atol=1e-12)
+        assert K.quadratic_form(garbage, d, np.empty(p)) == pytest.approx(d @ A @ d, rel=1e-12)
+
+
 def test_information_update_matches_its_definition():
     """Λ_d ← ρΛ_d + ΦᵀΦ/σ² (scaled), η ← ρη + Φᵀ(y − Φx0)/σ², over the selected rows only.
 
@@ -235,9 +265,10 @@ print(h.hexdigest(), res.adaptation["theta"].shape[0])
 def test_adaptive_run_is_the_same_under_every_blas_kernel_and_simd_level():
     """An adaptive Panda run gives the same bits under every BLAS kernel and SIMD level.
 
-    Under OpenBLAS's Haswell, SkylakeX and Sandybridge kernels and with numpy's AVX-512
-    dispatch off: the identifier's arithmetic does not depend on the BLAS build or the
-    CPU's vector extensions.
+    Under OpenBLAS's Haswell, SkylakeX and Sandybridge kernels, with numpy's AVX-512
+    dispatch off, and with tsctl's compiled kernels built for a baseline x86-64 CPU
+    (numba's ``generic``: no AVX, so other vector widths): the identifier's arithmetic
+    does not depend on the BLAS build or the CPU's vector extensions.
     """
     root = Path(__file__).resolve().parents[1]
     variants = {"default": {}, "haswell": {"OPENBLAS_CORETYPE": "Haswell"},
@@ -245,7 +276,9 @@ def test_adaptive_run_is_the_same_under_every_blas_kernel_and_simd_level():
                 "sandybridge": {"OPENBLAS_CORETYPE": "Sandybridge"},
                 "no-avx512": {"NPY_DISABLE_CPU_FEATURES": "AVX512F AVX512CD AVX512_SKX "
                                                           "AVX512_CLX AVX512_CNL AVX512_ICL "
-                                                          "AVX512_SPR X86_V4"}}
+                                                          "AVX512_SPR X86_V4"},
+                # tsctl's own kernels compiled for a baseline x86-64 (SSE2, no AVX)
+                "generic-cpu": {"NUMBA_CPU_NAME": "generic"}}
     digests = {}
     for label, extra in variants.items():
         env = {**os.environ, **extra}
