@@ -225,9 +225,9 @@ def test_lookahead_adapt_panda_payload():
 
     Torque-limited circle in joints 1 and 3, with Panda's limits (speeds, as a scenario
     keeps them, and its 1000 N·m/s torque rate): no saturated or rate-clipped step after
-    3 s, RMS ≤ 0.01 rad, optimum_ratio ≥ 0.9 (measured: 0, 0.0009 rad, 0.927). Without
-    the speed limits the arm runs at 1.7x them, where the torque the path's curvature
-    needs changes faster than the rate limit allows: 7.0 % of the steps clip
+    3 s, RMS ≤ 0.01 rad, optimum_ratio ≥ 0.9 (measured: 0, 0.0006 rad, 0.928). Without
+    the speed limits the arm runs at 1.8x them, where the torque the path's curvature
+    needs changes faster than the rate limit allows: 8.5 % of the steps clip
     (docs/method.md, torque-rate limits).
     """
     r = robot("panda")
@@ -440,3 +440,44 @@ def test_threaded_updates_give_the_simulated_models():
     got, want = controller.adaptation.record(), res.adaptation
     for key in ("t", "theta", "margin", "residual"):
         np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+
+
+def test_own_joints_go_by_each_joints_recent_evidence():
+    """A joint keeps the estimate's rows where those explain its recent rows better.
+
+    Where the identified parameters explain a joint better, or as well, the joint takes
+    them; a joint without recent rows keeps its last choice.
+    """
+    from tsctl.identification.adaptive import own_joints
+
+    residual = np.array([0.1, 0.5, 0.2, 0.3, 0.0])
+    prior = np.array([2.0, 0.1, 0.2, 0.0, 0.0])
+    recent = np.array([True, True, True, False, False])
+    last = np.array([True, False, True, True, False])
+    np.testing.assert_array_equal(own_joints(residual, prior, recent, last),
+                                  [False, True, False, True, False])
+
+
+@pytest.mark.slow
+def test_an_identified_model_does_not_spin_a_light_wrist_the_path_holds():
+    """A UR10 with an unknown 9 kg payload on its wrist axis tracks its circle, no spin.
+
+    The identified model put gravity, Coriolis and viscous torques on wrist 3 (6e-4 kg·m²)
+    that the plant does not have and its feedback cannot hold: the run diverged at 1.2 s
+    (wrist 3 past 50 rad/s). With the estimate's rows kept where they explain the joint
+    better, wrist 3 stays within its speed limit and the arm tracks within 0.01 rad.
+    """
+    from tsctl.scenario import from_dict, run_scenario
+
+    scenario = from_dict({
+        "robot": {"spec": "ur10"}, "path": {"kind": "circle"},
+        "run": {"controllers": ["lookahead"], "duration": 4.0, "adapt": True},
+        "model_error": {"mass_scale": 1.135159, "payload_mass": 9.054805,
+                        "friction_scale": 0.501340}})
+    result = run_scenario(scenario, figures=False)["lookahead"]
+    late = result.t >= 2.0
+    wrist = result.joint_names.index("wrist_3_joint")
+    speed = np.abs(result.v[:len(result.t)][late, wrist]) / result.velocity_limit[wrist]
+    assert speed.max() < 1.0
+    error = result.q_ref[late] - result.q[:len(result.t)][late]
+    assert np.sqrt(np.mean(np.sum(error ** 2, axis=1))) < 0.01

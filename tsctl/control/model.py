@@ -10,6 +10,14 @@ An adaptive model changes in two halves, so that a real-time loop never waits fo
 the Pinocchio model (on the model update's worker, while the loop steps on the model in
 use) and :meth:`EstimatedModel.adopt` makes that copy the model in use (in the loop, at
 a step boundary: a swap of references).
+
+A prepared model may keep some joints on the estimate's own dynamics (``own_joints``):
+row i of :math:`\\hat M`, of :math:`\\hat C\\dot q + \\hat g` and joint i's friction then
+come from the estimate as given (:attr:`EstimatedModel.robot`), the other rows from the
+new parameters. Each joint's torque is then predicted by the model that explains that
+joint's recent measurements better (:mod:`tsctl.identification.adaptive`): an unknown
+payload on a wrist's axis changes nothing on that joint, and a model identified from a
+path that hardly moves it can be off there by more than the joint's feedback holds.
 """
 
 from __future__ import annotations
@@ -50,6 +58,9 @@ class EstimatedModel:
         self.data = robot.model.createData()
         self.inv_gain = 1.0 / robot.command_gain  # K^-1 of (28)
         self.friction = fr = robot.friction
+        self.own_joints = np.zeros(robot.dof, dtype=bool)  # rows kept from the estimate
+        self._mixed = False
+        self._own_data = robot.model.createData()
         self.pin_q = robot.pin_q
         self._continuous = robot.continuous_joints  # q needs Robot.pin_q for Pinocchio
         # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
@@ -68,15 +79,17 @@ class EstimatedModel:
         self.robot = self._robot
 
     def prepare_parameters(self, theta: np.ndarray, friction: Friction | None = None,
-                           armature: np.ndarray | None = None
-                           ) -> tuple[pin.Model, np.ndarray, Friction]:
+                           armature: np.ndarray | None = None,
+                           own_joints: np.ndarray | None = None
+                           ) -> tuple[pin.Model, np.ndarray, Friction, np.ndarray]:
         """A model with the parameters θ and ``friction``, not yet in use (for :meth:`adopt`).
 
         θ holds 10 dynamic parameters per body in Pinocchio's order (m, m·c, inertia
         about the joint frame; ``pin.Inertia.FromDynamicParameters``); ``friction`` and
-        ``armature`` (n,) [kg·m²] ``None`` keep the current ones. Writes a spare copy of
-        the model, never the one in use, so it may run on another thread while the loop
-        steps. Call :meth:`own_model` first.
+        ``armature`` (n,) [kg·m²] ``None`` keep the current ones; ``own_joints`` (n,)
+        bool: the joints whose rows stay the estimate's own (module doc; ``None``: none).
+        Writes a spare copy of the model, never the one in use, so it may run on another
+        thread while the loop steps. Call :meth:`own_model` first.
         """
         if not self._owned:
             raise ConfigError("call own_model() before changing the estimate's parameters")
@@ -93,16 +106,38 @@ class EstimatedModel:
         rows[VISCOUS] = friction.viscous
         rows[COULOMB_POSITIVE] = friction.coulomb_positive
         rows[COULOMB_NEGATIVE] = friction.coulomb_negative
-        return model, rows, friction
+        own = np.zeros(self.robot.dof, dtype=bool) if own_joints is None else \
+            np.asarray(own_joints, dtype=bool).copy()
+        if own.any():
+            given = self.robot.friction
+            rows[VISCOUS, own] = given.viscous[own]
+            rows[COULOMB_POSITIVE, own] = given.coulomb_positive[own]
+            rows[COULOMB_NEGATIVE, own] = given.coulomb_negative[own]
+        return model, rows, friction, own
 
-    def adopt(self, prepared: tuple[pin.Model, np.ndarray, Friction]) -> None:
+    def adopt(self, prepared: tuple[pin.Model, np.ndarray, Friction, np.ndarray]) -> None:
         """Use a model of :meth:`prepare_parameters` from the next call on (a swap).
 
         The model in use until now becomes the spare the next preparation writes.
         """
-        model, rows, friction = prepared
+        model, rows, friction, own = prepared
         self._spares.append((self.model, self.kernel_model))
         self.model, self.kernel_model, self.friction = model, rows, friction
+        self.own_joints = own
+        self._mixed = bool(own.any())
+
+    def _own_rows(self, q: np.ndarray, v: np.ndarray | None, a: np.ndarray | None,
+                  out: np.ndarray, matrix: bool = False) -> None:
+        """Overwrite ``out``'s rows of :attr:`own_joints` with the estimate's own.
+
+        RNEA at (q, v, a) (``matrix``: CRBA at q) of the model as given.
+        """
+        given, data, pq = self._robot.model, self._own_data, self.pin_q(q)
+        own = self.own_joints
+        if matrix:
+            out[own, :] = pin.crba(given, data, pq)[own, :]
+        else:
+            out[own] = pin.rnea(given, data, pq, v, a)[own]
 
     def set_parameters(self, theta: np.ndarray, friction: Friction | None = None,
                        armature: np.ndarray | None = None) -> None:
@@ -115,22 +150,40 @@ class EstimatedModel:
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""
-        return pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+        tau = pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+        if self._mixed:
+            tau = tau.copy()
+            self._own_rows(q, v, a, tau)
+        return tau  # type: ignore[no-any-return]
 
     def dynamics_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Inputs of a step: :math:`\\hat C(q,\\dot q)\\dot q + \\hat g(q)` and :math:`\\hat M(q)`.
 
         Pinocchio's ``nonLinearEffects`` and ``crba``; both arrays are views of the
-        model's data, overwritten by the next call.
+        model's data, overwritten by the next call. The rows of :attr:`own_joints` are
+        the estimate's own (then :math:`\\hat M` is not symmetric).
         """
         pq = self.pin_q(q) if self._continuous else q
         model, data = self.model, self.data
-        return pin.nonLinearEffects(model, data, pq, v), pin.crba(model, data, pq)
+        nle, M = pin.nonLinearEffects(model, data, pq, v), pin.crba(model, data, pq)
+        if self._mixed:
+            own, given, od = self.own_joints, self._robot.model, self._own_data
+            nle[own] = pin.nonLinearEffects(given, od, pq, v)[own]
+            M[own, :] = pin.crba(given, od, pq)[own, :]
+        return nle, M
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """:math:`\\hat M(q)` by CRBA, symmetric [kg·m²]."""
-        return pin.crba(self.model, self.data, self.pin_q(q))
+        """:math:`\\hat M(q)` by CRBA [kg·m²], symmetric unless :attr:`own_joints` has rows."""
+        M = pin.crba(self.model, self.data, self.pin_q(q))
+        if self._mixed:
+            M = M.copy()
+            self._own_rows(q, None, None, M, matrix=True)
+        return M  # type: ignore[no-any-return]
 
     def friction_torque(self, v: np.ndarray) -> np.ndarray:
         """:math:`\\hat F_v \\dot q + \\hat f_c(\\dot q)` (32)-(33) [N·m]."""
-        return self.friction.torque(v)
+        tau = self.friction.torque(v)
+        if self._mixed:
+            own = self.own_joints
+            tau = np.where(own, self._robot.friction.torque(v), tau)
+        return tau  # type: ignore[no-any-return]

@@ -82,6 +82,22 @@ class AdaptationOptions:
             raise ConfigError(f"margin must be a MarginRule, got {type(self.margin).__name__}")
 
 
+def own_joints(residual: np.ndarray, prior: np.ndarray, recent: np.ndarray,
+               last: np.ndarray) -> np.ndarray:
+    """The joints whose torque the estimate's own parameters predict better (n,) bool.
+
+    ``residual``, ``prior``: the RMS residual per joint [N·m] of the identified and of
+    the estimate's own parameters on the same recent rows; ``recent``: the joints with
+    recent rows; a joint without keeps its ``last`` choice (at first: the identified
+    model, as for every joint before this rule). An adopted model keeps these
+    joints' rows of the estimate (:meth:`tsctl.control.EstimatedModel.prepare_parameters`):
+    without it, a model identified with a heavy payload on a UR10's wrist axis put
+    gravity, Coriolis and viscous torques on its wrist 3 (6e-4 kg·m²) that the plant does
+    not have and its rate-capped feedback could not hold: the wrist spun past 50 rad/s.
+    """
+    return np.where(recent, prior < residual, last)
+
+
 @dataclass
 class _Update:
     """What one model update computed, to be swapped in at its landing step."""
@@ -105,6 +121,7 @@ class _Evidence:
     trusted: bool = False
     applied: np.ndarray | None = None  # the identified x in the model, if any
     notified: float | None = None  # μ the controller was last told by an update
+    own: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # own_joints
 
 
 class Adaptation:
@@ -169,7 +186,7 @@ class Adaptation:
         self.identifier.reset()
         self.mode.reset()
         low = self.options.margin.low
-        self._evidence = _Evidence(margin=low)
+        self._evidence = _Evidence(margin=low, own=np.zeros(self.identifier.n, dtype=bool))
         self.margin, self.trusted = low, False  # in use: what the last landing brought
         self.theta = np.r_[self.theta0, self.armature0, friction_parameters(self.friction0)]
         self._k = 0  # observe() calls so far
@@ -238,7 +255,8 @@ class Adaptation:
         residual = ident.residual_rms(x)  # of the model it would use, on recent rows
         noise = ident.noise_rms()  # the part of it the measurement noise explains
         rows, moving = ident.rows_per_joint, ident.recent_rows() > 0
-        in_use = ident.residual_rms(est.x0 if ev.applied is None else ev.applied)
+        prior = ident.residual_rms(est.x0)  # of the estimate's own parameters
+        in_use = prior if ev.applied is None else ident.residual_rms(ev.applied)
         trusted = rule.trusted(residual, limit, rows, noise, std, ev.applied is not None,
                                moving, in_use)
         margin = rule.margin(std, residual, limit, rows, noise, moving) if trusted \
@@ -252,7 +270,8 @@ class Adaptation:
             theta = np.r_[x[:k], armature,
                           friction_parameters(friction or self.estimate.friction)]
             ev.applied = x
-            prepared = self.estimate.prepare_parameters(x[:k], friction, armature)
+            ev.own = own_joints(residual, prior, moving, ev.own)
+            prepared = self.estimate.prepare_parameters(x[:k], friction, armature, ev.own)
         told, plan = False, None
         if ev.applied is None:  # no model identified yet: the controller's own
             ev.margin = margin
