@@ -361,6 +361,33 @@ def test_regressor_rows_include_the_armature(name, joints):
     assert np.all(a.x_max <= light.x_max * (1 + 1e-9)) and np.any(a.x_max < light.x_max)
     a.refresh(model_parameters(geared))  # a refresh keeps the armature
     np.testing.assert_allclose(a.x_max, b.x_max, rtol=1e-10)
+def test_rows_kept_from_the_estimate_follow_the_adopted_model():
+    """With own_joints, those joints' rows are the robot's own, the others the new θ's.
+
+    As the adopted model that keeps them (EstimatedModel.prepare_parameters), so that
+    the look-ahead bound and the step's torque bounds use one model; the set is the one
+    of those mixed rows.
+    """
+    r = robot("panda")
+    path = Circle(center=r.q_initial, radius=0.3, speed=3.0, joints=(1, 3))
+    vs = ViableSet(r, path, 1.0, margin=0.9, points=120)
+    given = model_parameters(r)
+    heavy = given.copy()
+    heavy[:70] *= 1.6
+    own = np.zeros(7, dtype=bool)
+    own[[3, 6]] = True
+    want_given = tuple(x.copy() for x in vs.rows(given))
+    want_heavy = tuple(x.copy() for x in vs.rows(heavy))
+    plan = vs.prepare(heavy, 0.9, own_joints=own)
+    for got, g, h in zip(plan.rows, want_given, want_heavy, strict=True):
+        np.testing.assert_array_equal(got[:, own], g[:, own])
+        np.testing.assert_array_equal(got[:, ~own], h[:, ~own])
+    plain = vs.prepare(heavy, 0.9)
+    assert not np.array_equal(plan.x_max, plain.x_max)
+    vs.adopt(plan)
+    assert vs.x_max is plan.x_max
+
+
 def test_interpolate_is_piecewise_linear_on_the_grid_points():
     """The viable set's X(sigma) is piecewise linear through X_k at s0 + k delta.
 

@@ -213,7 +213,8 @@ class Controller(ABC):
         """
         return None
 
-    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
+    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None,
+                      own_joints: np.ndarray | None = None) -> Any:
         """The controller's work for new model parameters, off the control path.
 
         Called inside a model update (on the worker thread of a real-time loop). It must
@@ -229,6 +230,9 @@ class Controller(ABC):
             The evidence-driven margin μ [-] (:mod:`tsctl.identification.margin`).
         snapshot:
             The :meth:`model_snapshot` of the update's start.
+        own_joints:
+            (n,) bool: the joints whose rows the model keeps from the estimate as given
+            (:meth:`tsctl.control.EstimatedModel.prepare_parameters`; ``None``: none).
         """
         return None
 

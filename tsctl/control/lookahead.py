@@ -163,6 +163,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
         theta = model_parameters(robot)
         self._initial = (theta, self.margin)  # restored by reset()
         self._theta = theta  # the parameters of the last refresh
+        self._own_joints: np.ndarray | None = None  # its rows kept from the estimate
         self._refreshed = False
         if horizon is not None and not (np.isfinite(horizon) and horizon > 0):
             raise ConfigError(f"horizon must be a path length > 0, got {horizon!r}")
@@ -183,7 +184,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
         """:math:`\\sigma` now: where a receding horizon's refresh starts."""
         return float(self.state[LK.SIGMA_STATE])
 
-    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None) -> Any:
+    def prepare_model(self, theta: np.ndarray, margin: float, snapshot: Any = None,
+                      own_joints: np.ndarray | None = None) -> Any:
         r"""The viable set for the new parameters ``theta`` and margin μ, not yet in use.
 
         With a ``horizon``, only :math:`[\sigma, \sigma + h]` from the snapshot's
@@ -199,11 +201,15 @@ class LookaheadController(TrackingGainRows, CompiledController):
             μ [-] of the new set.
         snapshot:
             :math:`\sigma` of :meth:`model_snapshot` at the update's start; ``None``: now.
+        own_joints:
+            (n,) bool: the joints whose rows the model keeps from the estimate as given
+            (``None``: none); the set's rows follow the same model.
         """
         sigma = self.model_snapshot() if snapshot is None else float(snapshot)
         window = None if self.horizon is None else (sigma, self.horizon)
-        return self.viable.prepare(theta, margin, window), float(margin), \
-            np.array(theta, dtype=float)
+        own = None if own_joints is None else np.array(own_joints, dtype=bool)
+        return self.viable.prepare(theta, margin, window, own_joints=own), float(margin), \
+            (np.array(theta, dtype=float), own)
 
     def adopt_model(self, prepared: Any) -> None:
         """Use the viable set of :meth:`prepare_model` from the next step on (a swap).
@@ -213,9 +219,9 @@ class LookaheadController(TrackingGainRows, CompiledController):
         prepared:
             The return value of :meth:`prepare_model`.
         """
-        viable, margin, theta = prepared
+        viable, margin, (theta, own) = prepared
         self.viable.adopt(viable)
-        self.margin, self._theta = margin, theta
+        self.margin, self._theta, self._own_joints = margin, theta, own
         self._refreshed = True
         self.state[LK.EVIDENCE_STATE] = 1.0  # new evidence: the robustness loop may recover
         self.state[LK.GRACE_STATE] = 1.0  # conflicts the new set causes are not evidence
@@ -232,6 +238,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
             theta, margin = self._initial
             self.viable.refresh(theta, margin)
             self.margin, self._refreshed, self._theta = margin, False, theta
+            self._own_joints = None
         s0, s_dot0, _ = self.reference.timing.evaluate(0.0)
         self.state = np.array([1.0, 0.0, 1.0, s0, s_dot0, 1.0, 0.0, 0.0, 0.0])
         self.diagnostics = LookaheadDiagnostics(self.estimate.robot.dof)
@@ -288,7 +295,8 @@ class LookaheadController(TrackingGainRows, CompiledController):
         not disturbed).
         """
         window = (self.state[LK.SIGMA_STATE], cast(float, self.horizon))
-        self.viable.adopt(self.viable.prepare(self._theta, None, window, spare=False))
+        self.viable.adopt(self.viable.prepare(self._theta, None, window, spare=False,
+                                              own_joints=self._own_joints))
 
     def _hold(self, q: np.ndarray, v: np.ndarray, s: float, u: np.ndarray, q_ref: np.ndarray,
               v_ref: np.ndarray) -> None:

@@ -210,6 +210,7 @@ class ViableSet:
         self._spares: list[tuple[np.ndarray, tuple[np.ndarray, ...], np.ndarray]] = []
         theta = model_parameters(robot)
         self.parameter_count = theta.size
+        self._theta_given = theta  # the robot's own, for the rows of prepare(own_joints=)
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
             self._regressor: _Regressor | None = None
             self._rows, dq = _fixed_rows(robot, path, self.grid)
@@ -239,8 +240,22 @@ class ViableSet:
         return self._rows
 
     def _rows_into(self, theta: np.ndarray, lo: int, hi: int,
-                   rows: tuple[np.ndarray, ...]) -> None:
-        """:meth:`rows` of grid points ``lo..hi-1`` into the arrays ``rows``."""
+                   rows: tuple[np.ndarray, ...], own: np.ndarray | None = None) -> None:
+        """:meth:`rows` of grid points ``lo..hi-1`` into the arrays ``rows``.
+
+        ``own`` (n,) bool: those joints' rows from the robot's own parameters instead
+        (the estimate's rows an adopted model keeps, :meth:`prepare`).
+        """
+        self._theta_rows(theta, lo, hi, rows)
+        if own is not None and np.any(own):
+            given = tuple(np.empty_like(r) for r in rows)
+            self._theta_rows(self._theta_given, lo, hi, given)
+            for mine, theirs in zip(rows, given, strict=True):
+                mine[lo:hi, own] = theirs[lo:hi, own]
+
+    def _theta_rows(self, theta: np.ndarray, lo: int, hi: int,
+                    rows: tuple[np.ndarray, ...]) -> None:
+        """The rows of parameters ``theta`` at grid points ``lo..hi-1`` into ``rows``."""
         R, n = self._regressor, self._u_max.size
         if R is None:
             raise ConfigError("this ViableSet was built with fixed=True: it keeps no "
@@ -273,13 +288,16 @@ class ViableSet:
         return bool(self.feasible)
 
     def prepare(self, theta: np.ndarray, margin: float | None = None,
-                window: tuple[float, float] | None = None, spare: bool = True) -> _Plan:
+                window: tuple[float, float] | None = None, spare: bool = True,
+                own_joints: np.ndarray | None = None) -> _Plan:
         """:meth:`refresh`'s work into arrays not in use; :meth:`adopt` swaps them in.
 
         For a model update beside a real-time loop: :attr:`x_max`, the rows and
         :attr:`margin` stay as they are until :meth:`adopt`, so a step never reads a
         half-made set. ``spare``: reuse an array set that an earlier :meth:`adopt` freed
-        (else new arrays, e.g. for a refresh made in the loop itself).
+        (else new arrays, e.g. for a refresh made in the loop itself). ``own_joints``
+        (n,) bool: these joints' rows from the robot's own parameters, as an adopted
+        model that keeps them has (:meth:`tsctl.control.EstimatedModel.prepare_parameters`).
         """
         theta = self._theta(theta)
         margin = self.margin if margin is None else _checked_margin(margin)
@@ -295,7 +313,7 @@ class ViableSet:
             x[:] = self.x_max
             for mine, live in zip(rows, self._rows, strict=True):
                 mine[:] = live
-        self._rows_into(theta, lo, hi, rows)
+        self._rows_into(theta, lo, hi, rows, own_joints)
         feasible, args = self._pass(lo, hi, rows, x, margin, work)
         return _Plan(x, rows, work, margin, float(self.grid[hi - 1]), feasible, args)
 
