@@ -21,7 +21,7 @@ from scipy.signal import savgol_coeffs
 from tsctl.identification import kernels as K
 from tsctl.identification import mode_kernels as MK
 from tsctl.identification.consistency import pseudo_inertia, pseudo_inertias
-from tsctl.identification.constrained import _BASIS, ConstrainedMode
+from tsctl.identification.constrained import ConstrainedMode
 from tsctl.identification.smoothing import LocalFit, savgol
 
 RNG = np.random.default_rng(20261219)
@@ -218,33 +218,6 @@ def test_physical_mode_goes_on_across_updates():
     for _ in range(100):
         x = mode.solve(z_hat, lam)
     np.testing.assert_allclose(x, once, rtol=1e-6, atol=1e-9)
-
-
-def test_free_entries_eliminated_give_the_whole_problem_s_mode():
-    """Minimising the free entries out first (Schur complement) gives the whole mode.
-
-    The 2-DOF arm's problem with bounded entries (a positive armature) and free ones
-    after them: the reduced barrier method's answer is the one of the barrier method on
-    all entries, to the solvers' tolerance, and the free entries are the quadratic's
-    optimum given the constrained ones.
-    """
-    x0, scale, eps, z_hat, lam = _problem(2)
-    bounded = np.arange(20, 22)
-    x0[bounded] = 0.01
-    z_hat[bounded] = -3.0  # an estimate below the bound
-    mode = ConstrainedMode(x0, scale, 20, eps, iterations=300, bounded=bounded)
-    assert mode._c == 22  # the entries after the armature are free
-    x = mode.solve(z_hat, lam)
-    z = (x - x0) / scale
-    whole = ConstrainedMode(x0, scale, 20, eps, iterations=300, bounded=bounded)
-    z_all = whole._z.copy()
-    MK.physical_mode(z_all, eps, x0, scale, z_hat, lam, _BASIS, bounded, whole.low,
-                     whole.weight, 300, whole._state)
-    np.testing.assert_allclose(z, z_all, rtol=1e-5, atol=1e-5)
-    assert np.all(x[bounded] > 0.0) and np.all(_min_eigenvalues(x, 2) > eps)
-    c = 22  # the free part: Λ_ff z_f = Λ_ff ẑ_f − Λ_fc (z_c − ẑ_c)
-    np.testing.assert_allclose(lam[c:, c:] @ (z[c:] - z_hat[c:]),
-                               -lam[c:, :c] @ (z[:c] - z_hat[:c]), atol=1e-9)
 
 
 def test_savgol_coefficients_match_scipy():

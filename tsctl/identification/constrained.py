@@ -19,10 +19,7 @@ not see. Each body's pseudo-inertia :math:`J_b` (Wensing, Kim & Slotine, RA-L 20
 linear in θ, so this is a convex problem (a quadratic objective under linear matrix
 inequalities): it is solved by Newton's method on the log barrier
 :math:`-t\\sum_b\\log\\det(J_b - \\varepsilon_b I)` (:func:`.mode_kernels.physical_mode`), which
-converges from any physical start, warm-started from the last update's solution. The
-entries no constraint touches (the friction) are minimised out first
-(:func:`.mode_kernels.eliminate_free`, a Schur complement): the Newton steps work on
-the constrained ones alone, and the free ones follow in closed form. When
+converges from any physical start, warm-started from the last update's solution. When
 :math:`\\hat z` itself is physical it is the answer. (A parametrisation
 :math:`J_b = \\varepsilon_b I + L_bL_b^T` with one Gauss-Newton step per update, tsctl's
 earlier method, is not convex: on plants far from the estimate it stalled where the
@@ -76,12 +73,6 @@ class ConstrainedMode:
         self.bounded = np.zeros(0, dtype=np.int64) if bounded is None else \
             np.asarray(bounded, dtype=np.int64)
         self.low = np.zeros(self.bounded.size) if low is None else np.asarray(low, dtype=float)
-        # entries from c on are free: the barrier method works on the first c
-        # (mode_kernels.eliminate_free), the rest follows from them
-        c = max([inertial, *(int(a) + 1 for a in self.bounded)])
-        self._c, f = c, self.x0.size - c
-        self._x0_c, self._scale_c = self.x0[:c].copy(), self.scale[:c].copy()
-        self._S, self._W, self._Lf = np.empty((c, c)), np.empty((f, c)), np.empty((f, f))
         self.reset()
 
     def reset(self) -> None:
@@ -119,19 +110,8 @@ class ConstrainedMode:
             self._z = z_hat.copy()
             self.steps = 0
             return x_hat
-        lam = np.ascontiguousarray(lam, dtype=float)
-        c = self._c
-        if c == z_hat.size:  # nothing free
-            self.steps = K.physical_mode(self._z, self.eps, self.x0, self.scale, z_hat, lam,
-                                         _BASIS, self.bounded, self.low, self.weight,
-                                         self.iterations, self._state)
-            return self.x0 + self.scale * self._z
-        if not K.eliminate_free(lam, c, self._S, self._W, self._Lf):
-            raise FloatingPointError("the posterior information of the free parameters is "
-                                     "not positive definite")
-        z_c, z_hat_c = self._z[:c], z_hat[:c]
-        self.steps = K.physical_mode(z_c, self.eps, self._x0_c, self._scale_c, z_hat_c,
-                                     self._S, _BASIS, self.bounded, self.low, self.weight,
-                                     self.iterations, self._state)
-        K.free_part(self._W, self._Lf, z_c - z_hat_c, z_hat[c:], self._z[c:])
+        self.steps = K.physical_mode(self._z, self.eps, self.x0, self.scale, z_hat,
+                                     np.ascontiguousarray(lam, dtype=float), _BASIS,
+                                     self.bounded, self.low, self.weight, self.iterations,
+                                     self._state)
         return self.x0 + self.scale * self._z

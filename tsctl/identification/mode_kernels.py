@@ -16,7 +16,6 @@ from numba import njit
 
 from .kernels import (
     BODY,
-    backward,
     cho_solve,
     cholesky,
     cholesky_columns,
@@ -294,61 +293,3 @@ def physical_mode(z: np.ndarray, eps: np.ndarray, x0: np.ndarray, scale: np.ndar
     return taken
 
 
-
-
-@njit(cache=True, nogil=True)
-def eliminate_free(lam: np.ndarray, c: int, S: np.ndarray, W: np.ndarray,
-                   Lf: np.ndarray) -> bool:
-    r"""The information of the first ``c`` entries with the free rest minimised out.
-
-    The objective's entries from ``c`` on have no constraint, so for given constrained
-    entries :math:`z_c` their optimum is :func:`free_part` and what is left is
-    :math:`\tfrac12 d_c^T S d_c`, the Schur complement
-    :math:`S = \Lambda_{cc} - \Lambda_{cf}\Lambda_{ff}^{-1}\Lambda_{fc}`: the barrier
-    method then works on c entries instead of all (the Panda: 77 of 98, half the
-    factorisation per Newton step). ``lam``'s lower triangle is read; ``Lf`` (f, f) gets
-    the factor of :math:`\Lambda_{ff}`, ``W`` (f, c) :math:`L_f^{-1}\Lambda_{fc}`,
-    ``S`` (c, c) its lower triangle. False if :math:`\Lambda_{ff}` is not positive
-    definite.
-    """
-    p = lam.shape[0]
-    f = p - c
-    if not cholesky(lam[c:, c:], Lf):
-        return False
-    for a in range(c):  # W[:, a] = Lf⁻¹ Λ_fc[:, a]
-        for r in range(f):
-            s = lam[c + r, a]
-            for k in range(r):
-                s -= Lf[r, k] * W[k, a]
-            W[r, a] = s / Lf[r, r]
-    for a in range(c):
-        row, out = lam[a, :a + 1], S[a, :a + 1]
-        for b in range(a + 1):
-            out[b] = row[b]
-    for r in range(f):  # S -= WᵀW, row by row of the triangle (each entry in r's order)
-        w = W[r]
-        for a in range(c):
-            wa, out, wr = w[a], S[a, :a + 1], w[:a + 1]
-            for b in range(a + 1):
-                out[b] -= wa * wr[b]
-    return True
-
-
-@njit(cache=True, nogil=True)
-def free_part(W: np.ndarray, Lf: np.ndarray, d_c: np.ndarray, z_hat_f: np.ndarray,
-              out: np.ndarray) -> None:
-    r"""The free entries' optimum for constrained ones :math:`\hat z_c + d_c`, into ``out``.
-
-    :math:`z_f = \hat z_f - \Lambda_{ff}^{-1}\Lambda_{fc}d_c = \hat z_f -
-    L_f^{-T}(W d_c)`, with ``W`` and ``Lf`` of :func:`eliminate_free`.
-    """
-    f, c = W.shape
-    t = np.empty(f)
-    for r in range(f):
-        s = 0.0
-        for a in range(c):
-            s += W[r, a] * d_c[a]
-        t[r] = s
-    backward(Lf, t, t)
-    for r in range(f):
-        out[r] = z_hat_f[r] - t[r]
