@@ -1,8 +1,10 @@
-"""The paper's reproduction: docs/results.md matches the script, docs/paper.md the code."""
+"""The reproductions: docs/results.md matches the scripts, docs/paper.md the code."""
 
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -157,3 +159,17 @@ def test_paper_doc_name_references_exist() -> None:
             if not re.search(rf"^\s*(?:def|class) {part}\b", source, flags=re.MULTILINE):
                 bad.append(f"{path}::{name}")
     assert not bad, f"unknown names in docs/paper.md: {bad}"
+
+
+@pytest.mark.slow
+def test_identification_table_matches_a_fresh_run() -> None:
+    """docs/results.md's Table 6 and method.md's identifiability table are a fresh run's.
+
+    ``scripts/reproduce_identification.py --check`` (the adaptive rows, the chaotic
+    rows' distributions, the identifiable combinations): every figure the docs give of
+    online identification is what the code computes on this machine.
+    """
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduce_identification.py"),
+                          "--check"], capture_output=True, text=True, cwd=ROOT, timeout=1800)
+    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-2000:]
+

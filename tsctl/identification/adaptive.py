@@ -59,9 +59,9 @@ class AdaptationOptions:
     latency:
         Control periods from an update's start to its landing, the step after which the
         new model is used (a whole number, less than the update period's steps). The
-        default, 8 ms at 1 kHz, covers a whole update of the Panda's model with its
-        viable set on a worker thread beside the loop, more than twice over
-        (``docs/performance.md``).
+        default, 8 ms at 1 kHz, covers the slowest whole update of the Panda's model
+        with its viable set measured on a worker thread beside the loop with the other
+        core busy, and its median about three times over (``docs/performance.md``).
     identification:
         The identifier's settings (:class:`tsctl.identification.IdentificationOptions`).
     margin:
