@@ -196,12 +196,12 @@ def sweep_rule(path: Path) -> float:
 
 
 def run(names: tuple[str, ...], out: Path | None, workers: int | None,
-        folder: Path = SWEEPS) -> dict[str, list[dict[str, str]]]:
-    """Run the sweeps ``folder/NAME.toml``; their rows by sweep name."""
+        source: Path = SWEEPS) -> dict[str, list[dict[str, str]]]:
+    """Run the sweeps ``source/NAME.toml``; their rows by sweep name."""
     results = {}
     with tempfile.TemporaryDirectory() as scratch:
         for name in names:
-            path = folder / f"{name}.toml"
+            path = source / f"{name}.toml"
             folder = (out or Path(scratch)) / name
             print(f"sweep {name}: {len(plan(path))} runs ...", file=sys.stderr, flush=True)
             run_sweep(path, folder, workers=workers, figures=False)
