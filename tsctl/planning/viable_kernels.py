@@ -350,8 +350,8 @@ def regressor_rows(Y: np.ndarray, lo: int, hi: int, first: np.ndarray, theta: np
     ``Y`` (n, 3, p, N): the slices of :math:`a, b, g` over the inertial parameters
     ``theta`` (p,) in use, joint by joint, grid points last; ``friction`` (3, n):
     :math:`F_v, f_c^+, f_c^-` [torque units]; ``inv_gain`` :math:`K^{-1}`.
-    :math:`A = K^{-1} Y_a	heta`, :math:`B = K^{-1} Y_b	heta`,
-    :math:`C = K^{-1}(Y_g	heta + f_c)` with the Coulomb value of each row
+    :math:`A = K^{-1} Y_a\theta`, :math:`B = K^{-1} Y_b\theta`,
+    :math:`C = K^{-1}(Y_g\theta + f_c)` with the Coulomb value of each row
     (:func:`tsctl.planning.torque_model.coulomb_directions`), :math:`W = K^{-1}F_v q_d'`.
     ``first`` (n,): joint j's slices are zero before column ``first[j]`` (a joint's
     torque does not depend on the bodies before it), which the products skip. Each
