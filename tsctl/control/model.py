@@ -128,18 +128,13 @@ class EstimatedModel:
         self._own_rows_mask = own[:, None]
         self._mixed = bool(own.any())
 
-    def _own_rows(self, q: np.ndarray, v: np.ndarray | None, a: np.ndarray | None,
-                  out: np.ndarray, matrix: bool = False) -> None:
-        """Overwrite ``out``'s rows of :attr:`own_joints` with the estimate's own.
+    def _keep_own(self, out: np.ndarray, given: np.ndarray) -> None:
+        """Overwrite the rows of :attr:`own_joints` in ``out`` with ``given``'s, in place.
 
-        RNEA at (q, v, a) (``matrix``: CRBA at q) of the model as given.
+        ``out`` and ``given`` are a vector or a matrix (its rows) of the same shape, the
+        latter computed on the estimate as given (:attr:`robot`).
         """
-        given, data, pq = self._robot.model, self._own_data, self.pin_q(q)
-        own = self.own_joints
-        if matrix:
-            out[own, :] = pin.crba(given, data, pq)[own, :]
-        else:
-            out[own] = pin.rnea(given, data, pq, v, a)[own]
+        np.copyto(out, given, where=self.own_joints if out.ndim == 1 else self._own_rows_mask)
 
     def set_parameters(self, theta: np.ndarray, friction: Friction | None = None,
                        armature: np.ndarray | None = None) -> None:
@@ -152,10 +147,11 @@ class EstimatedModel:
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q) a + \\hat C(q,\\dot q)\\dot q + \\hat g(q)` by RNEA [N·m]."""
-        tau = pin.rnea(self.model, self.data, self.pin_q(q), v, a)
+        pq = self.pin_q(q)
+        tau = pin.rnea(self.model, self.data, pq, v, a)
         if self._mixed:
             tau = tau.copy()
-            self._own_rows(q, v, a, tau)
+            self._keep_own(tau, pin.rnea(self._robot.model, self._own_data, pq, v, a))
         return tau  # type: ignore[no-any-return]
 
     def dynamics_terms(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,22 +166,22 @@ class EstimatedModel:
         nle, M = pin.nonLinearEffects(model, data, pq, v), pin.crba(model, data, pq)
         if self._mixed:  # in place, no new arrays: this is the control step's path
             given, od = self._robot.model, self._own_data
-            np.copyto(nle, pin.nonLinearEffects(given, od, pq, v), where=self.own_joints)
-            np.copyto(M, pin.crba(given, od, pq), where=self._own_rows_mask)
+            self._keep_own(nle, pin.nonLinearEffects(given, od, pq, v))
+            self._keep_own(M, pin.crba(given, od, pq))
         return nle, M
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """:math:`\\hat M(q)` by CRBA [kg·m²], symmetric unless :attr:`own_joints` has rows."""
-        M = pin.crba(self.model, self.data, self.pin_q(q))
+        pq = self.pin_q(q)
+        M = pin.crba(self.model, self.data, pq)
         if self._mixed:
             M = M.copy()
-            self._own_rows(q, None, None, M, matrix=True)
+            self._keep_own(M, pin.crba(self._robot.model, self._own_data, pq))
         return M  # type: ignore[no-any-return]
 
     def friction_torque(self, v: np.ndarray) -> np.ndarray:
         """:math:`\\hat F_v \\dot q + \\hat f_c(\\dot q)` (32)-(33) [N·m]."""
         tau = self.friction.torque(v)
         if self._mixed:
-            own = self.own_joints
-            tau = np.where(own, self._robot.friction.torque(v), tau)
+            self._keep_own(tau, self._robot.friction.torque(v))
         return tau  # type: ignore[no-any-return]

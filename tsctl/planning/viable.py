@@ -211,6 +211,7 @@ class ViableSet:
         theta = model_parameters(robot)
         self.parameter_count = theta.size
         self._theta_given = theta  # the robot's own, for the rows of prepare(own_joints=)
+        self._given_rows: tuple[np.ndarray, ...] | None = None  # theirs on the grid, once
         if fixed:  # rows once from RNEA (the planner's torque_rows), no regressor
             self._regressor: _Regressor | None = None
             self._rows, dq = _fixed_rows(robot, path, self.grid)
@@ -248,9 +249,10 @@ class ViableSet:
         """
         self._theta_rows(theta, lo, hi, rows)
         if own is not None and np.any(own):
-            given = tuple(np.empty_like(r) for r in rows)
-            self._theta_rows(self._theta_given, lo, hi, given)
-            for mine, theirs in zip(rows, given, strict=True):
+            if self._given_rows is None:  # the robot's own parameters never change
+                self._given_rows = tuple(np.empty_like(r) for r in rows)
+                self._theta_rows(self._theta_given, 0, self.grid.size, self._given_rows)
+            for mine, theirs in zip(rows, self._given_rows, strict=True):
                 mine[lo:hi, own] = theirs[lo:hi, own]
 
     def _theta_rows(self, theta: np.ndarray, lo: int, hi: int,
