@@ -43,7 +43,7 @@ from tsctl.timing import PaperTiming
 
 from .cases import QUICK, SCENARIOS, Settings
 from .steps import controller_floor
-from .timing import machine, stats, time_each_call
+from .timing import machine, stats, tail, time_each_call
 
 ENVIRONMENTS = {"default": {}, "OPENBLAS_NUM_THREADS=1": {"OPENBLAS_NUM_THREADS": "1"}}
 PERIOD_NS = 1_000_000  # the loop's period [ns]
@@ -214,12 +214,6 @@ def update_parts(controller: LookaheadController, plant: Any, duration: float
             for name, v in parts.items()}
 
 
-def _tail(calls: np.ndarray) -> dict[str, Any]:
-    """Median, p99 and max of per-call times [ns], and their number."""
-    return {"median_ns": float(np.median(calls)), "p99_ns": float(np.percentile(calls, 99)),
-            "max_ns": float(calls.max()), "calls": int(calls.size)}
-
-
 def adaptive_case(quick: bool) -> dict[str, Any]:
     """The case in this process: the paced replay, the floor, the updates, the scenario."""
     robot = load_robot("panda")
@@ -235,9 +229,9 @@ def adaptive_case(quick: bool) -> dict[str, Any]:
     pqs = [robot.pin_q(q) for q in record[1]]
     floor_call = controller_floor(robot, pqs, record[2])
     floor_calls = paced(floor_call, steps)[100:]  # the floor as the same loop sees it
-    floor = _tail(floor_calls)
+    floor = tail(floor_calls)
     unpaced = time_each_call(floor_call, steps - 1)
-    step = _tail(calls)
+    step = tail(calls)
     walls = [w for w, _ in replay["costs"]]
     cpus = [c for _, c in replay["costs"]]
     batches = replay["catch_ups"] or [(0, 0, 0)]

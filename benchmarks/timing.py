@@ -49,8 +49,14 @@ def time_each_call(call: Callable[[int], None], count: int) -> dict[str, float]:
     finally:
         if gc_was_enabled:
             gc.enable()
-    return {"median_ns": float(np.median(times)), "p99_ns": float(np.percentile(times, 99)),
-            "max_ns": float(times.max()), "calls": count}
+    return tail(times)
+
+
+def tail(times_ns: np.ndarray) -> dict[str, float]:
+    """Median, 99th percentile and max of per-call times [ns], and their number."""
+    return {"median_ns": float(np.median(times_ns)),
+            "p99_ns": float(np.percentile(times_ns, 99)),
+            "max_ns": float(times_ns.max()), "calls": int(times_ns.size)}
 
 def time_per_call(loop: Callable[[int], None], number: int, repeat: int,
                   setup: Callable[[], None] | None = None) -> dict[str, float]:
