@@ -29,8 +29,7 @@ from pathlib import Path
 
 from doc_block import current_block, splice
 
-from tsctl._tomllib import tomllib
-from tsctl.sweep import TABLE_NAME, plan, read_rows, run_sweep
+from tsctl.sweep import TABLE_NAME, load_sweep, plan, read_rows, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEPS = ROOT / "docs" / "sweeps"
@@ -169,30 +168,17 @@ def others_block(results: dict[str, list[dict[str, str]]]) -> str:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, rows in results.items():
         s = summary(rows)
-        rule = sweep_rule(SWEEPS / "others" / f"{name}-random.toml")
+        spec = load_sweep(SWEEPS / "others" / f"{name}-random.toml")
+        payload = next(d.b for d in spec.random if d.key == "model_error.payload_mass")
+        rule = spec.success.velocity_ratio
         over = sum(number(r, "max_velocity_ratio") > rule for r in rows)
         diverged = sum(r["status"] != "ok" for r in rows)
         lines.append(
-            f"| {name} | {payload_range(name):g} kg | {round(s['success'] * s['runs'])}/"
+            f"| {name} | {payload:g} kg | {round(s['success'] * s['runs'])}/"
             f"{s['runs']} | {fmt(s['rms_median'])} [{fmt(s['rms_max'])}] | "
             f"{fmt(s['opt_median'])} | {fmt(s['speed_max'])} | {over} | {s['saturated']} | "
             f"{diverged} |")
     return "\n".join(lines + ["", OTHERS_END])
-
-
-def _sweep_file(path: Path) -> dict:  # type: ignore[type-arg]
-    return tomllib.loads(path.read_text(encoding="utf-8"))
-
-
-def payload_range(name: str) -> float:
-    """The top of a robot's random payload [kg] (its sweep file's uniform range)."""
-    spec = _sweep_file(SWEEPS / "others" / f"{name}-random.toml")["random"]
-    return float(spec["model_error.payload_mass"]["uniform"][1])
-
-
-def sweep_rule(path: Path) -> float:
-    """The speed ratio a sweep's [success] rule allows."""
-    return float(_sweep_file(path)["success"]["velocity_ratio"])
 
 
 def run(names: tuple[str, ...], out: Path | None, workers: int | None,
