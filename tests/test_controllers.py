@@ -18,6 +18,18 @@ def loose(r: tsctl.Robot) -> tsctl.Robot:
     return r.replace(command_limit=r.command_limit * 1e3)
 
 
+def feedback_16(M, kp, kv, e, e_dot):
+    """The feedback of (16): K_v ė + K_p e, through the factor of M̂ where the gains differ.
+
+    With M̂ = L Lᵀ: L⁻ᵀ(K_p Lᵀ e + K_v Lᵀ ė) (tsctl.control.kernels.inertia_feedback),
+    which is K_v ė + K_p e itself for one K_p and one K_v.
+    """
+    if np.all(kp == kp[0]) and np.all(kv == kv[0]):
+        return kv * e_dot + kp * e
+    L = np.linalg.cholesky(0.5 * (M + M.T))
+    return np.linalg.solve(L.T, kp * (L.T @ e) + kv * (L.T @ e_dot))
+
+
 def direct_15(ctl, q, v, t):
     """(15)-(16) evaluated term by term with CRBA and RNEA, from the controller's c, ċ, c̈."""
     d, m = ctl.diagnostics, ctl.estimate
@@ -26,9 +38,9 @@ def direct_15(ctl, q, v, t):
     sigma_dot = d.c_dot * s + d.c * s_dot
     sigma_ddot = d.c_ddot * s + 2 * d.c_dot * s_dot + d.c * s_ddot  # (13)-(14)
     qd, dqd, ddqd = ctl.reference.path.evaluate(sigma)
-    q0_ddot = ddqd * sigma_dot**2 + dqd * sigma_ddot + ctl.kv * (dqd * sigma_dot - v) \
-        + ctl.kp * (qd - q)  # (16)
     M = m.mass_matrix(q).copy()  # the controller's model interface: CRBA
+    q0_ddot = ddqd * sigma_dot**2 + dqd * sigma_ddot \
+        + feedback_16(M, ctl.kp, ctl.kv, qd - q, dqd * sigma_dot - v)  # (16)
     h = m.inverse_dynamics(q, v, np.zeros_like(v)).copy()  # RNEA at q̈ = 0: Ĉq̇ + ĝ
     tau = M @ q0_ddot + h + m.friction_torque(v)  # (15), (33)
     return tau / m.robot.command_gain
@@ -403,3 +415,109 @@ def test_the_rate_band_in_the_kernels():
     cmd = np.array([1.5 + 1e-14, 1.5 + 1e-6])  # on the bound up to rounding, and past it
     keep_command_rate(cmd, work)
     assert list(cmd) == [1.5, 1.5] and list(work[RATE_CLIPPED]) == [0.0, 1.0]
+
+
+def _random_inertia(rng, n, spread):
+    """An SPD matrix with eigenvalues spread over ``spread`` decades, random axes."""
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (Q * 10.0 ** rng.uniform(-spread, 0, n)) @ Q.T
+
+
+def _feedback_matrices(M, kp, kv):
+    """(F_p, F_v): the step's feedback acceleration a_fb = F_p e + F_v ė, column by column."""
+    from tsctl.control.kernels import KP, KV, inertia_feedback
+
+    n = M.shape[0]
+    gains = np.vstack([kp, kv])
+    assert (KP, KV) == (0, 1)
+    F = np.zeros((2, n, n))
+    for k in range(n):
+        for which in range(2):
+            unit = np.eye(n)[k]
+            q, v = (-unit, np.zeros(n)) if which == 0 else (np.zeros(n), -unit)
+            a = kp * -q + kv * -v  # the diagonal feedback the kernel replaces
+            inertia_feedback(q, v, np.zeros(n), np.zeros(n), 0.0, M, gains, np.zeros((n, n)),
+                             np.zeros(n), a)
+            F[which][:, k] = a
+    return F[0], F[1]
+
+
+def _loop_eigenvalues(M_plant, M_hat, Fp, Fv):
+    """Eigenvalues of ë = -M⁻¹ M̂ (F_p e + F_v ė): computed torque on a plant of inertia M."""
+    n = M_hat.shape[0]
+    G = np.linalg.solve(M_plant, M_hat)
+    return np.linalg.eigvals(np.block([[np.zeros((n, n)), np.eye(n)], [-G @ Fp, -G @ Fv]]))
+
+
+def test_inertia_feedback_is_stable_for_every_plant_inertia():
+    """Per-joint gains through M̂'s factor: no inertia error destabilises the loop.
+
+    Over random estimated and plant inertias (condition numbers to 10³, the plant's
+    unrelated to the estimate's) and random per-joint bandwidths (10-130 rad/s), every
+    eigenvalue of the error dynamics has a negative real part. The same gains on the
+    diagonal, M̂(K_v ė + K_p e), are unstable on some of the same cases: the test
+    tells the two apart.
+    """
+    rng = np.random.default_rng(11)
+    worst_factor, unstable_diagonal = -np.inf, 0
+    for _ in range(300):
+        n = int(rng.integers(2, 8))
+        M_hat, M_plant = _random_inertia(rng, n, 3), _random_inertia(rng, n, 3)
+        omega = rng.uniform(10, 130, n)
+        kp, kv = omega**2, 2 * rng.uniform(0.5, 1.0, n) * omega
+        Fp, Fv = _feedback_matrices(M_hat, kp, kv)
+        worst_factor = max(worst_factor, _loop_eigenvalues(M_plant, M_hat, Fp, Fv).real.max())
+        diagonal = _loop_eigenvalues(M_plant, M_hat, np.diag(kp), np.diag(kv)).real.max()
+        unstable_diagonal += diagonal > 0
+    assert worst_factor < 0
+    assert unstable_diagonal > 0
+
+
+def test_inertia_feedback_with_the_exact_model_sets_each_coordinate_bandwidth():
+    """With M = M̂, z = Lᵀe obeys z̈ = -K_v ż - K_p z: the loop's roots are each joint's own."""
+    rng = np.random.default_rng(12)
+    for _ in range(50):
+        n = int(rng.integers(2, 8))
+        M = _random_inertia(rng, n, 2)
+        omega, zeta = rng.uniform(10, 130, n), 0.7
+        kp, kv = omega**2, 2 * zeta * omega
+        roots = _loop_eigenvalues(M, M, *_feedback_matrices(M, kp, kv))
+        want = np.concatenate([-zeta * omega + 1j * omega * np.sqrt(1 - zeta**2),
+                               -zeta * omega - 1j * omega * np.sqrt(1 - zeta**2)])
+        np.testing.assert_allclose(np.sort_complex(roots), np.sort_complex(want), rtol=1e-8)
+
+
+def test_inertia_feedback_with_equal_gains_is_the_diagonal_feedback():
+    """One K_p and one K_v: L⁻ᵀ(K_p Lᵀe + K_v Lᵀė) = K_p e + K_v ė (the step then skips L)."""
+    from tsctl.control.kernels import uniform_gains
+
+    rng = np.random.default_rng(13)
+    M = _random_inertia(rng, 5, 2)
+    Fp, Fv = _feedback_matrices(M, np.full(5, 70.0), np.full(5, 3.5))
+    np.testing.assert_allclose(Fp, 70.0 * np.eye(5), atol=1e-9)
+    np.testing.assert_allclose(Fv, 3.5 * np.eye(5), atol=1e-9)
+    assert uniform_gains(np.vstack([np.full(5, 70.0), np.full(5, 3.5)]))
+    assert not uniform_gains(np.vstack([[70.0, 70.0, 71.0], [3.5, 3.5, 3.5]]))
+
+
+def test_default_gains_keep_an_unmodelled_payload_loop_stable():
+    """Kinova's default gains with an unmodelled payload: the step's own loop is stable.
+
+    Its wrist gets about six times its shoulder's bandwidth. The diagonal form of those
+    gains had an eigenvalue of +10 1/s here (1.4 kg at the tool, masses x0.87).
+    """
+    r = robot("kinova")
+    est, plant = tsctl.estimate_and_plant(r, tsctl.ModelError(mass_scale=0.8685,
+                                                               payload_mass=1.381))
+    ctl = tsctl.LookaheadController(est, circle_for(est, (1, 2)))
+    q = est.q_initial
+
+    def inertia(rb):
+        M = pin.crba(rb.model, rb.model.createData(), rb.pin_q(q))  # armature included
+        return np.triu(M) + np.triu(M, 1).T
+
+    M_hat, M_plant = inertia(est), inertia(plant)
+    kp, kv = np.array(ctl.kp), np.array(ctl.kv)
+    assert kp.max() / kp.min() > 10
+    assert _loop_eigenvalues(M_plant, M_hat, np.diag(kp), np.diag(kv)).real.max() > 1.0
+    assert _loop_eigenvalues(M_plant, M_hat, *_feedback_matrices(M_hat, kp, kv)).real.max() < 0

@@ -378,7 +378,8 @@ class Controller(ABC):
 
         :func:`tsctl.control.kernels.tracking_command` with :math:`\\dot\\sigma = \\gamma
         = 0`; writes ``q_ref``, ``v_ref`` and makes them the diagnostics' ``q_ref``,
-        ``v_ref``. ``gains``: rows :math:`K_p, K_v`; ``work``: an (n,) scratch.
+        ``v_ref``. ``gains``: rows :math:`K_p, K_v`; ``work``: the controller's work rows
+        (:data:`tsctl.control.kernels.WORK_ROWS` + n).
         """
         check_measurement(q, v, self.dof)
         m = self.estimate

@@ -6,7 +6,7 @@ chosen for one direct-drive arm. A controller given no gains takes the rule of
 
 .. math::
 
-    k_i = \kappa\,h_i, \qquad h_i = 	au^{max}_i - |\hat g_i(q_0)| - \hat f^M_{c,i},
+    k_i = \kappa\,h_i, \qquad h_i = \tau^{max}_i - |\hat g_i(q_0)| - \hat f^M_{c,i},
     \qquad \omega_i = \min\Big(\sqrt{k_i/\hat M_{ii}(q_0)},\ \omega_{rate}\Big),
     \qquad K_{p,i} = \omega_i^2, \quad K_{v,i} = 2\zeta\omega_i
 
@@ -17,7 +17,11 @@ stiffness of Franka's joint impedance examples, 600 N·m/rad on its 87 N·m join
 that the loop does not resonate with an unmodelled payload at the path's frequency;
 with :math:`\hat M \ne M` the loop's damping becomes :math:`\zeta\sqrt{\hat M/M}`,
 still 0.8 at a model 50 % too light) and :math:`\omega_{rate} = 2\pi f/`
-:data:`RATE_FRACTION` (a bandwidth well below the control rate f). ``docs/method.md``,
+:data:`RATE_FRACTION` (a bandwidth well below the control rate f). Gains that differ
+between joints act through the factor of :math:`\hat M`
+(:func:`tsctl.control.kernels.inertia_feedback`): the feedback torque's stiffness
+:math:`LK_pL^T` and damping :math:`LK_vL^T` are symmetric, so no inertia error of the
+plant makes the loop unstable. ``docs/method.md``,
 "Default gains", gives the rule's reasons; ``tsctl inspect ROBOT`` prints its values.
 """
 
@@ -162,15 +166,18 @@ class TrackingGainRows:
         """Keep ``gains`` and its rows for the robot's joints.
 
         ``gains`` ``None``: the robot's own, :meth:`TrackingGains.for_robot` at the
-        control rate ``rate`` [Hz]. The compiled steps take one ``(2 + scratch, n)``
-        array, ``_rows``: :math:`K_p`, :math:`K_v`, then ``scratch`` rows of work space;
-        ``_gains`` and ``_work`` are views of it.
+        control rate ``rate`` [Hz]. The compiled steps take one array, ``_rows``:
+        :math:`K_p`, :math:`K_v`, then ``scratch`` rows of work space and, with the
+        kernels' :data:`~tsctl.control.kernels.WORK_ROWS`, n more for the inertia's factor
+        (:func:`~tsctl.control.kernels.inertia_feedback`); ``_gains`` and ``_work`` are
+        views of it.
         """
         if gains is not None and not isinstance(gains, TrackingGains):
             raise ConfigError(f"gains must be a TrackingGains, got {type(gains).__name__}")
         self.gains = gains or TrackingGains.for_robot(robot, rate)
         dof = robot.dof
-        self._rows = np.zeros((2 + scratch, dof))
+        factor = dof if scratch == WORK_ROWS else 0  # the rows of the inertia's factor
+        self._rows = np.zeros((2 + scratch + factor, dof))
         self._rows[:2] = np.vstack(self.gains.arrays(dof))  # rows K_p, K_v (kernels)
         self._gains, self._work = self._rows[:2], self._rows[2:]
         if scratch == WORK_ROWS:  # the command's largest change per step (inf: no limit)
@@ -180,7 +187,7 @@ class TrackingGainRows:
 
     def _reset_rows(self) -> None:
         """No disturbance, last step or last command: the barrier and rate band at rest."""
-        if self._work.shape[0] == WORK_ROWS:
+        if self._work.shape[0] > WORK_ROWS:
             self._work[DISTURBANCE] = 0.0
             self._work[LAST_ACC] = 0.0
             self._work[LAST_V] = np.nan
@@ -197,7 +204,7 @@ class TrackingGainRows:
         a bound on :math:`\\ddot c` or :math:`\\ddot\\sigma`, and every step by a clip where
         that bound cannot hold (:func:`tsctl.control.kernels.keep_command_rate`).
         """
-        return self._work[RATE_CLIPPED] if self._work.shape[0] == WORK_ROWS else None
+        return self._work[RATE_CLIPPED] if self._work.shape[0] > WORK_ROWS else None
 
     def set_last_command(self, u: np.ndarray) -> None:
         """The last command as it reached the arm [command unit], for the torque-rate limit.
@@ -211,7 +218,7 @@ class TrackingGainRows:
         u:
             The command (n,) [command unit]; NaN: no last command (no bound).
         """
-        if self._work.shape[0] == WORK_ROWS:
+        if self._work.shape[0] > WORK_ROWS:
             self._work[LAST_U] = u
 
 

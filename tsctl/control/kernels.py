@@ -17,7 +17,7 @@ Array layouts (all float64, C-contiguous):
     :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
     estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
 ``rows``
-    ``(2 + WORK_ROWS, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
+    ``(2 + WORK_ROWS + n, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
     K_v` of (10), (16); ``gains`` below), then from :data:`WORK` on the ``work``
     rows. One array, since each array argument of a kernel call costs about 0.07 µs.
 ``state``
@@ -37,7 +37,7 @@ Array layouts (all float64, C-contiguous):
     :data:`DQD`, :data:`DDQD` of ``work``. For a path of kind
     :data:`~tsctl.paths.kernels.PYTHON` the caller has written them there.
 ``work``
-    ``(WORK_ROWS, n)`` scratch, rows :data:`ACC` (the acceleration :math:`a`),
+    ``(WORK_ROWS + n, n)`` scratch, rows :data:`ACC` (the acceleration :math:`a`),
     :data:`BETA1`, :data:`DQD`, :data:`DDQD`, :data:`COEF` (the arm-speed barrier's
     :math:`k`), :data:`SCRATCH_A`, :data:`SCRATCH_B`; then the barrier's state across
     steps: :data:`DISTURBANCE` (:math:`\\hat d`), :data:`LAST_ACC` (the last step's
@@ -47,7 +47,8 @@ Array layouts (all float64, C-contiguous):
     :data:`STEP_MAX` (:math:`\\Delta u^{max}`, the robot's
     :attr:`~tsctl.Robot.command_rate_limit` times :math:`\\Delta t`; ``inf``: none) and
     :data:`RATE_CLIPPED` (1.0 where the step's command was clipped to its rate band,
-    :func:`keep_command_rate`).
+    :func:`keep_command_rate`); then from :data:`FACTOR` on, n rows for the factor
+    :math:`L` of :math:`\\hat M` (:func:`inertia_feedback`).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
@@ -82,7 +83,8 @@ C, C_DOT, R = range(3)
  V_MAX) = range(10)  # V_MAX: the first of n
 (ACC, BETA1, DQD, DDQD, COEF, SCRATCH_A, SCRATCH_B, DISTURBANCE, LAST_ACC, LAST_V, LAST_U,
  STEP_MAX, RATE_CLIPPED) = range(13)
-WORK_ROWS = 13  # rows of ``work``
+WORK_ROWS = 13  # rows of ``work`` before the factor
+FACTOR = WORK_ROWS  # first of the n rows of ``work`` that hold the inertia's factor L
 STEP_DONE, BAD_MEASUREMENT = range(2)
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
  CROSSED) = range(9)
@@ -114,7 +116,7 @@ def classical_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     dqd, ddqd = work[DQD], work[DDQD]
     path_at(path_kind, path_data, s, q_ref, dqd, ddqd)
     tracking_command(q, v, q_ref, dqd, ddqd, s_dot, s_ddot, nle, M, gains, model, u, v_ref,
-                     work[ACC])
+                     work)
     keep_command_rate(u, work)  # no time scaling to slow down with: the clip alone
     diag[SIGMA], diag[SIGMA_DOT] = s, s_dot
     return STEP_DONE
@@ -124,7 +126,7 @@ def classical_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
 def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
                      ddqd: np.ndarray, sigma_dot: float, gamma: float, nle: np.ndarray,
                      M: np.ndarray, gains: np.ndarray, model: np.ndarray, u: np.ndarray,
-                     v_ref: np.ndarray, a: np.ndarray) -> None:
+                     v_ref: np.ndarray, work: np.ndarray) -> None:
     """Computed-torque command on :math:`q_d(\\sigma)`, written to ``u`` [command unit].
 
     .. math::
@@ -135,7 +137,11 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
 
     with :math:`\\hat h = \\hat C\\dot q + \\hat g` (``nle``) and :math:`\\hat M`
     (``M``) of the estimate at :math:`q`; ``v_ref`` receives :math:`q_d'\\dot\\sigma`
-    and the scratch ``a`` the acceleration :math:`a`.
+    and the row :data:`ACC` of ``work`` the acceleration :math:`a`. With gains that
+    differ between joints, the feedback part of :math:`a` goes through the factor of
+    :math:`\\hat M` instead (:func:`inertia_feedback`); with one :math:`K_p` and one
+    :math:`K_v` for all joints, as the paper's, the two are the same and :math:`a` is
+    exactly the line above.
     With :math:`\\sigma = s, \\dot\\sigma = \\dot s, \\gamma = \\ddot s` this is the
     classical (9)-(10); with :math:`\\gamma` of (14) it is :math:`\\beta_2` of (19);
     with :math:`\\dot\\sigma = \\gamma = 0` the hold at the end of a finite path.
@@ -145,11 +151,15 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     :meth:`tsctl.Friction.torque`.
     """
     n = q.shape[0]
+    a = work[ACC]
     sigma_dot2 = sigma_dot * sigma_dot
     for j in range(n):
         a[j] = (dqd[j] * gamma + ddqd[j] * sigma_dot2  # (13) without c̈ s
                 + gains[KV, j] * (dqd[j] * sigma_dot - v[j])  # K_v ė  (16)
                 + gains[KP, j] * (qd[j] - q[j]))  # K_p e  (16)
+    if not uniform_gains(gains):  # per-joint gains: through the inertia's factor
+        inertia_feedback(q, v, qd, dqd, sigma_dot, M, gains, work[FACTOR:FACTOR + n],
+                         work[SCRATCH_A], a)
     for i in range(n):
         tau = nle[i]
         for j in range(n):
@@ -164,6 +174,72 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
         u[i] = tau * model[INV_GAIN, i]  # command space (28)
     for j in range(n):  # last: v_ref may be the caller's array, even v itself
         v_ref[j] = dqd[j] * sigma_dot
+
+
+@njit(cache=True)
+def uniform_gains(gains: np.ndarray) -> bool:
+    """Whether every joint has the same :math:`K_p` and the same :math:`K_v` (rows of ``gains``)."""
+    for j in range(1, gains.shape[1]):
+        if gains[KP, j] != gains[KP, 0] or gains[KV, j] != gains[KV, 0]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def inertia_feedback(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
+                     sigma_dot: float, M: np.ndarray, gains: np.ndarray, L: np.ndarray,
+                     y: np.ndarray, a: np.ndarray) -> None:
+    r"""Per-joint gains through the factor of :math:`\hat M`: ``a``'s feedback part replaced.
+
+    With :math:`\hat M = LL^T` (Cholesky, :math:`L` lower triangular, into ``L``) the
+    feedback acceleration is
+
+    .. math::
+
+        a_{fb} = L^{-T}\left(K_p L^T e + K_v L^T\dot e\right), \qquad
+        \hat M a_{fb} = L K_p L^T e + L K_v L^T \dot e
+
+    so the feedback torque has stiffness :math:`L K_p L^T` and damping :math:`L K_v L^T`,
+    both symmetric positive definite. The loop :math:`M\ddot e + LK_vL^T\dot e +
+    LK_pL^T e = 0` is then stable for every inertia :math:`M` of the plant, whatever the
+    model error (energy :math:`\tfrac12\dot e^T M\dot e + \tfrac12 e^T LK_pL^T e`
+    decreases), while :math:`\hat M K_p e` with a diagonal :math:`K_p` whose entries
+    differ is not: on a Kinova arm with an unmodelled 1.4 kg payload its error dynamics
+    had an eigenvalue of +10 1/s at the start. With :math:`M = \hat M`, :math:`z =
+    L^T e` obeys :math:`\ddot z = -K_v\dot z - K_p z`: joint i's gains set the
+    bandwidth of the i-th coordinate of :math:`z`, and with equal gains :math:`a_{fb} =
+    K_v\dot e + K_p e` exactly. ``y``: (n,) scratch. The factor is of the symmetric part
+    of ``M`` (a model that keeps some joints' rows of the estimate is not symmetric);
+    where it is not positive definite, ``a`` stays as given (diagonal gains).
+    """
+    n = q.shape[0]
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            x = 0.5 * (M[i, j] + M[j, i])
+            for k in range(j):
+                x -= L[i, k] * L[j, k]
+            L[i, j] = x / d
+    for i in range(n):  # y = K_p L^T e + K_v L^T ė
+        z, z_dot = 0.0, 0.0
+        for j in range(i, n):
+            z += L[j, i] * (qd[j] - q[j])
+            z_dot += L[j, i] * (dqd[j] * sigma_dot - v[j])
+        y[i] = gains[KP, i] * z + gains[KV, i] * z_dot
+    for i in range(n - 1, -1, -1):  # L^T a_fb = y, back substitution in place
+        x = y[i]
+        for j in range(i + 1, n):
+            x -= L[j, i] * y[j]
+        y[i] = x / L[i, i]
+    for j in range(n):  # a = a_ff + a_fb: take out the diagonal feedback, add a_fb
+        a[j] += y[j] - (gains[KV, j] * (dqd[j] * sigma_dot - v[j])
+                        + gains[KP, j] * (qd[j] - q[j]))
 
 
 HOLD_BAND = 1e-4  # [rad] error below which the hold's friction compensation fades out
@@ -220,7 +296,7 @@ def time_scaling_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data
     sigma_dot = c_dot * s + c * s_dot  # below (11)
     gamma = 2.0 * c_dot * s_dot + c * s_ddot  # (14)
     tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, gamma, nle, M, gains, model, u, v_ref,
-                     work[ACC])
+                     work)
     beta2, beta1 = u, work[BETA1]  # (19) in command space; u = beta1 c̈ + beta2 below
     path_gain(M, dqd, s, model, beta1)  # (18)
     torque_lo, torque_hi = scaling_bounds(beta1, beta2, model[LIMIT])  # (20)-(21)
@@ -420,7 +496,7 @@ def hold_command(q: np.ndarray, v: np.ndarray, s_end: float, c: float, r: float,
     \dot c = \ddot c = 0`, unbounded, not crossed.
     """
     tracking_command(q, v, q_ref, work[DQD], work[DDQD], 0.0, 0.0, nle, M, gains, model, u,
-                     v_ref, work[ACC])
+                     v_ref, work)
     keep_command_rate(u, work)
     diag[SIGMA], diag[SIGMA_DOT], diag[DIAG_C], diag[DIAG_C_DOT] = s_end, 0.0, c, 0.0
     diag[C_DDOT], diag[C_DDOT_MIN], diag[C_DDOT_MAX] = 0.0, -math.inf, math.inf

@@ -308,4 +308,4 @@ class LookaheadController(TrackingGainRows, CompiledController):
         self.state[:3] = c, 0.0, rho
         d.sigma, d.sigma_dot, d.c, d.c_dot, d.c_ddot, d.r = s_end, 0.0, c, 0.0, 0.0, rho
         d.c_ddot_min, d.c_ddot_max, d.crossed, d.conflict = -math.inf, math.inf, False, False
-        self._hold_into(q, v, s_end, self._gains, self._work[LK.ACC], u, q_ref, v_ref)
+        self._hold_into(q, v, s_end, self._gains, self._work, u, q_ref, v_ref)

@@ -191,7 +191,7 @@ def lookahead_command(q: np.ndarray, v: np.ndarray, path_kind: int, path_data: n
     dqd, ddqd = work[DQD], work[DDQD]
     path_at(path_kind, path_data, sigma, q_ref, dqd, ddqd)
     tracking_command(q, v, q_ref, dqd, ddqd, sigma_dot, 0.0, nle, M, gains, model, u, v_ref,
-                     work[ACC])  # u = beta2 (19) with gamma = 0
+                     work)  # u = beta2 (19) with gamma = 0
     beta1 = work[BETA1]
     path_gain(M, dqd, 1.0, model, beta1)  # K⁻¹ M̂ q_d'
     torque_lo, torque_hi = scaling_bounds(beta1, u, model[LIMIT])
