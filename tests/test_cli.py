@@ -416,6 +416,25 @@ def test_malformed_urdf(tmp_path: Path, capsys: Cap) -> None:
     assert not (tmp_path / "o").exists()
 
 
+def test_a_file_that_is_not_xml_is_not_called_truncated(tmp_path: Path, capsys: Cap) -> None:
+    """A robot file with no XML at all (here TOML text): 'is corrupt: it is not XML'."""
+    bad = tmp_path / "robot.xml"
+    bad.write_text('name = "mine"\n[robot]\nspec = "ur5"\n')
+    code, _, err = run(capsys, "inspect", str(bad))
+    line = error_line(err)
+    assert code == 1 and f"URDF file {bad} is corrupt: it is not XML" in line
+    assert "truncated" not in line
+
+
+def test_inspect_given_a_scenario_file(tmp_path: Path, capsys: Cap) -> None:
+    """``tsctl inspect FILE.toml``: a usage error naming what inspect takes, not a URDF error."""
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('name = "mine"\n[robot]\nspec = "ur5"\n')
+    code, _, err = run(capsys, "inspect", str(scenario))
+    line = error_line(err)
+    assert code == 2 and "is a TOML file, not a robot" in line and "tsctl run" in line
+
+
 def test_waypoints_of_the_wrong_dimension(tmp_path: Path, capsys: Cap) -> None:
     """Waypoints with three columns for a 2-joint arm: exit 2, the dimension named."""
     wp = tmp_path / "wp.csv"

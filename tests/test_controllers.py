@@ -425,7 +425,7 @@ def _random_inertia(rng, n, spread):
 
 def _feedback_matrices(M, kp, kv):
     """(F_p, F_v): the step's feedback acceleration a_fb = F_p e + F_v ė, column by column."""
-    from tsctl.control.kernels import KP, KV, inertia_feedback
+    from tsctl.control.feedback_kernels import KP, KV, inertia_feedback
 
     n = M.shape[0]
     gains = np.vstack([kp, kv])
@@ -489,7 +489,7 @@ def test_inertia_feedback_with_the_exact_model_sets_each_coordinate_bandwidth():
 
 def test_inertia_feedback_with_equal_gains_is_the_diagonal_feedback():
     """One K_p and one K_v: L⁻ᵀ(K_p Lᵀe + K_v Lᵀė) = K_p e + K_v ė (the step then skips L)."""
-    from tsctl.control.kernels import uniform_gains
+    from tsctl.control.feedback_kernels import uniform_gains
 
     rng = np.random.default_rng(13)
     M = _random_inertia(rng, 5, 2)

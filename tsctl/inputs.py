@@ -146,6 +146,10 @@ def check_xml(path: str | os.PathLike[str], what: str, usage: bool = False) -> N
     import xml.etree.ElementTree as ET
 
     text = read_text(path, what, usage)
+    start = text.lstrip("\ufeff \t\r\n")[:1]
+    if start and start != "<":  # not a cut-off document: no XML at all
+        raise _error(Path(path), what, "corrupt", f"it is not XML (it starts with {start!r}, "
+                     "not '<')", usage)
     try:
         ET.fromstring(text)
     except ET.ParseError as error:

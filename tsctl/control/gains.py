@@ -19,7 +19,7 @@ with :math:`\hat M \ne M` the loop's damping becomes :math:`\zeta\sqrt{\hat M/M}
 still 0.8 at a model 50 % too light) and :math:`\omega_{rate} = 2\pi f/`
 :data:`RATE_FRACTION` (a bandwidth well below the control rate f). Gains that differ
 between joints act through the factor of :math:`\hat M`
-(:func:`tsctl.control.kernels.inertia_feedback`): the feedback torque's stiffness
+(:func:`tsctl.control.feedback_kernels.inertia_feedback`): the feedback torque's stiffness
 :math:`LK_pL^T` and damping :math:`LK_vL^T` are symmetric, so no inertia error of the
 plant makes the loop unstable. ``docs/method.md``,
 "Default gains", gives the rule's reasons; ``tsctl inspect ROBOT`` prints its values.
@@ -169,7 +169,7 @@ class TrackingGainRows:
         control rate ``rate`` [Hz]. The compiled steps take one array, ``_rows``:
         :math:`K_p`, :math:`K_v`, then ``scratch`` rows of work space and, with the
         kernels' :data:`~tsctl.control.kernels.WORK_ROWS`, n more for the inertia's factor
-        (:func:`~tsctl.control.kernels.inertia_feedback`); ``_gains`` and ``_work`` are
+        (:func:`~tsctl.control.feedback_kernels.inertia_feedback`); ``_gains`` and ``_work`` are
         views of it.
         """
         if gains is not None and not isinstance(gains, TrackingGains):

@@ -17,9 +17,10 @@ Array layouts (all float64, C-contiguous):
     :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
     estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
 ``rows``
-    ``(2 + WORK_ROWS + n, n)``, the controller's rows (``_rows``): :data:`KP`, :data:`KV` (:math:`K_p,
-    K_v` of (10), (16); ``gains`` below), then from :data:`WORK` on the ``work``
-    rows. One array, since each array argument of a kernel call costs about 0.07 µs.
+    ``(2 + WORK_ROWS + n, n)``, the controller's rows (``_rows``): :data:`KP`,
+    :data:`KV` (:math:`K_p, K_v` of (10), (16); ``gains`` below), then from
+    :data:`WORK` on the ``work`` rows. One array, since each array argument of a kernel
+    call costs about 0.07 µs.
 ``state``
     ``[c, ċ, r]``, advanced in place by :func:`time_scaling_command`.
 ``scaling``
@@ -48,7 +49,7 @@ Array layouts (all float64, C-contiguous):
     :attr:`~tsctl.Robot.command_rate_limit` times :math:`\\Delta t`; ``inf``: none) and
     :data:`RATE_CLIPPED` (1.0 where the step's command was clipped to its rate band,
     :func:`keep_command_rate`); then from :data:`FACTOR` on, n rows for the factor
-    :math:`L` of :math:`\\hat M` (:func:`inertia_feedback`).
+    :math:`L` of :math:`\\hat M` (:func:`~tsctl.control.feedback_kernels.inertia_feedback`).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
     place: ``[σ, σ̇, c, ċ, c̈, c̈min, c̈max, r, crossed]``.
@@ -65,6 +66,7 @@ import numpy as np
 from numba import njit
 
 from ..paths.kernels import path_at
+from .feedback_kernels import inertia_feedback, uniform_gains
 from .scaling_bounds import (
     arm_speed_bounds,
     forward_floor,
@@ -139,9 +141,10 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     (``M``) of the estimate at :math:`q`; ``v_ref`` receives :math:`q_d'\\dot\\sigma`
     and the row :data:`ACC` of ``work`` the acceleration :math:`a`. With gains that
     differ between joints, the feedback part of :math:`a` goes through the factor of
-    :math:`\\hat M` instead (:func:`inertia_feedback`); with one :math:`K_p` and one
-    :math:`K_v` for all joints, as the paper's, the two are the same and :math:`a` is
-    exactly the line above.
+    :math:`\\hat M` instead
+    (:func:`~tsctl.control.feedback_kernels.inertia_feedback`); with one :math:`K_p`
+    and one :math:`K_v` for all joints, as the paper's, the two are the same and
+    :math:`a` is exactly the line above.
     With :math:`\\sigma = s, \\dot\\sigma = \\dot s, \\gamma = \\ddot s` this is the
     classical (9)-(10); with :math:`\\gamma` of (14) it is :math:`\\beta_2` of (19);
     with :math:`\\dot\\sigma = \\gamma = 0` the hold at the end of a finite path.
@@ -174,72 +177,6 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
         u[i] = tau * model[INV_GAIN, i]  # command space (28)
     for j in range(n):  # last: v_ref may be the caller's array, even v itself
         v_ref[j] = dqd[j] * sigma_dot
-
-
-@njit(cache=True)
-def uniform_gains(gains: np.ndarray) -> bool:
-    """Whether every joint has the same :math:`K_p` and the same :math:`K_v` (rows of ``gains``)."""
-    for j in range(1, gains.shape[1]):
-        if gains[KP, j] != gains[KP, 0] or gains[KV, j] != gains[KV, 0]:
-            return False
-    return True
-
-
-@njit(cache=True)
-def inertia_feedback(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
-                     sigma_dot: float, M: np.ndarray, gains: np.ndarray, L: np.ndarray,
-                     y: np.ndarray, a: np.ndarray) -> None:
-    r"""Per-joint gains through the factor of :math:`\hat M`: ``a``'s feedback part replaced.
-
-    With :math:`\hat M = LL^T` (Cholesky, :math:`L` lower triangular, into ``L``) the
-    feedback acceleration is
-
-    .. math::
-
-        a_{fb} = L^{-T}\left(K_p L^T e + K_v L^T\dot e\right), \qquad
-        \hat M a_{fb} = L K_p L^T e + L K_v L^T \dot e
-
-    so the feedback torque has stiffness :math:`L K_p L^T` and damping :math:`L K_v L^T`,
-    both symmetric positive definite. The loop :math:`M\ddot e + LK_vL^T\dot e +
-    LK_pL^T e = 0` is then stable for every inertia :math:`M` of the plant, whatever the
-    model error (energy :math:`\tfrac12\dot e^T M\dot e + \tfrac12 e^T LK_pL^T e`
-    decreases), while :math:`\hat M K_p e` with a diagonal :math:`K_p` whose entries
-    differ is not: on a Kinova arm with an unmodelled 1.4 kg payload its error dynamics
-    had an eigenvalue of +10 1/s at the start. With :math:`M = \hat M`, :math:`z =
-    L^T e` obeys :math:`\ddot z = -K_v\dot z - K_p z`: joint i's gains set the
-    bandwidth of the i-th coordinate of :math:`z`, and with equal gains :math:`a_{fb} =
-    K_v\dot e + K_p e` exactly. ``y``: (n,) scratch. The factor is of the symmetric part
-    of ``M`` (a model that keeps some joints' rows of the estimate is not symmetric);
-    where it is not positive definite, ``a`` stays as given (diagonal gains).
-    """
-    n = q.shape[0]
-    for j in range(n):
-        d = M[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            x = 0.5 * (M[i, j] + M[j, i])
-            for k in range(j):
-                x -= L[i, k] * L[j, k]
-            L[i, j] = x / d
-    for i in range(n):  # y = K_p L^T e + K_v L^T ė
-        z, z_dot = 0.0, 0.0
-        for j in range(i, n):
-            z += L[j, i] * (qd[j] - q[j])
-            z_dot += L[j, i] * (dqd[j] * sigma_dot - v[j])
-        y[i] = gains[KP, i] * z + gains[KV, i] * z_dot
-    for i in range(n - 1, -1, -1):  # L^T a_fb = y, back substitution in place
-        x = y[i]
-        for j in range(i + 1, n):
-            x -= L[j, i] * y[j]
-        y[i] = x / L[i, i]
-    for j in range(n):  # a = a_ff + a_fb: take out the diagonal feedback, add a_fb
-        a[j] += y[j] - (gains[KV, j] * (dqd[j] * sigma_dot - v[j])
-                        + gains[KP, j] * (qd[j] - q[j]))
 
 
 HOLD_BAND = 1e-4  # [rad] error below which the hold's friction compensation fades out

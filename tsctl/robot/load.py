@@ -72,6 +72,10 @@ def _source(spec: str | os.PathLike[str]) -> tuple[str, Path | None, str | None]
     """Resolve ``spec`` to (name, URDF path or None, example-robot-data name or None)."""
     text = os.fspath(spec)
     path = Path(text).expanduser()
+    if path.suffix == ".toml":
+        raise ConfigError(f"robot {text!r} is a TOML file, not a robot: give a preset, an "
+                          "example-robot-data name or FILE.urdf (a scenario file runs with "
+                          "'tsctl run FILE.toml'; a sidecar goes beside its URDF)")
     if path.suffix == ".urdf" or os.sep in text or path.is_file():
         read_bytes(path, "URDF file")  # missing or a folder: a usage error (exit code 2)
         return path.stem, path, None
