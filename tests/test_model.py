@@ -4,6 +4,7 @@ import numpy as np
 import pinocchio as pin
 from scenarios import robot
 
+from tsctl.control.kernels import FEEDBACK_INERTIA
 from tsctl.control.model import EstimatedModel
 from tsctl.identification import dynamic_parameters
 from tsctl.robot.friction import Friction
@@ -40,6 +41,9 @@ def test_own_joints_keep_the_estimates_rows_and_the_others_take_the_new_paramete
         np.testing.assert_allclose(nle[~own], nle_n[~own], atol=1e-12)
         np.testing.assert_allclose(M[own], M_g[own], atol=1e-12)
         np.testing.assert_allclose(M[~own], M_n[~own], atol=1e-12)
+        # the feedback law factors the identified model's M̂ (symmetric), not the mixed one
+        np.testing.assert_allclose(mixed.kernel_model[FEEDBACK_INERTIA:], M_n, atol=1e-12)
+        assert np.isnan(new.kernel_model[FEEDBACK_INERTIA:]).all()
         np.testing.assert_allclose(mixed.mass_matrix(q), M, atol=1e-12)
         np.testing.assert_allclose(mixed.inverse_dynamics(q, v, a), M @ a + nle, atol=1e-9)
         f, f_g, f_n = mixed.friction_torque(v), given.friction_torque(v), new.friction_torque(v)

@@ -48,9 +48,11 @@ def inertia_feedback(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     had an eigenvalue of +10 1/s at the start. With :math:`M = \hat M`, :math:`z =
     L^T e` obeys :math:`\ddot z = -K_v\dot z - K_p z`: joint i's gains set the
     bandwidth of the i-th coordinate of :math:`z`, and with equal gains :math:`a_{fb} =
-    K_v\dot e + K_p e` exactly. ``y``: (n,) scratch. The factor is of the symmetric part
-    of ``M`` (a model that keeps some joints' rows of the estimate is not symmetric);
-    where it is not positive definite, ``a`` stays as given (diagonal gains).
+    K_v\dot e + K_p e` exactly. ``y``: (n,) scratch. ``M`` is the inertia to factor
+    (:func:`tsctl.control.kernels.tracking_command` gives :math:`\hat M`, or while the
+    model keeps some joints' rows of the estimate, the identified model's own); its
+    symmetric part is factored, and where that is not positive definite ``a`` stays as
+    given (diagonal gains).
     """
     n = q.shape[0]
     for j in range(n):

@@ -12,10 +12,13 @@ arithmetic on vectors of a few joints (``docs/performance.md``).
 Array layouts (all float64, C-contiguous):
 
 ``model``
-    ``(5, n)``, rows :data:`VISCOUS`, :data:`COULOMB_POSITIVE`,
+    ``(5 + n, n)``, rows :data:`VISCOUS`, :data:`COULOMB_POSITIVE`,
     :data:`COULOMB_NEGATIVE`, :data:`INV_GAIN`, :data:`LIMIT`: :math:`\\hat F_v`,
     :math:`\\hat f_c^+`, :math:`\\hat f_c^-`, :math:`K^{-1}` and :math:`u^{max}` of the
-    estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`).
+    estimate (:attr:`tsctl.control.EstimatedModel.kernel_model`); then from
+    :data:`FEEDBACK_INERTIA` on the inertia the feedback law factors, where it is not
+    :math:`\\hat M` (NaN: it is): the identified model's, symmetric, while ``M`` keeps
+    some joints' rows of the estimate.
 ``rows``
     ``(2 + WORK_ROWS + n, n)``, the controller's rows (``_rows``): :data:`KP`,
     :data:`KV` (:math:`K_p, K_v` of (10), (16); ``gains`` below), then from
@@ -78,7 +81,7 @@ from .scaling_bounds import (
     velocity_scaling_bounds,
 )
 
-VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT = range(5)
+VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT, FEEDBACK_INERTIA = range(6)
 KP, KV, WORK = range(3)  # rows of ``rows``; the work rows start at WORK
 C, C_DOT, R = range(3)
 (KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, SPEED_RATE, DISTURBANCE_GAIN,
@@ -161,7 +164,9 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
                 + gains[KV, j] * (dqd[j] * sigma_dot - v[j])  # K_v ė  (16)
                 + gains[KP, j] * (qd[j] - q[j]))  # K_p e  (16)
     if not uniform_gains(gains):  # per-joint gains: through the inertia's factor
-        inertia_feedback(q, v, qd, dqd, sigma_dot, M, gains, work[FACTOR:FACTOR + n],
+        metric = M if math.isnan(model[FEEDBACK_INERTIA, 0]) else \
+            model[FEEDBACK_INERTIA:FEEDBACK_INERTIA + n]
+        inertia_feedback(q, v, qd, dqd, sigma_dot, metric, gains, work[FACTOR:FACTOR + n],
                          work[SCRATCH_A], a)
     for i in range(n):
         tau = nle[i]

@@ -28,7 +28,7 @@ import pinocchio as pin
 from ..exceptions import ConfigError
 from ..robot import Robot
 from ..robot.friction import Friction
-from .kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, VISCOUS
+from .kernels import COULOMB_NEGATIVE, COULOMB_POSITIVE, FEEDBACK_INERTIA, VISCOUS
 
 
 class EstimatedModel:
@@ -66,9 +66,11 @@ class EstimatedModel:
         self._continuous = robot.continuous_joints  # q needs Robot.pin_q for Pinocchio
         # Rows VISCOUS, COULOMB_POSITIVE, COULOMB_NEGATIVE, INV_GAIN, LIMIT of the
         # compiled steps (tsctl.control.kernels).
+        # Then from FEEDBACK_INERTIA on, n rows: the inertia of the feedback law when the
+        # model keeps some joints' rows of the estimate (NaN: M̂ itself).
         self.kernel_model = np.ascontiguousarray(np.vstack([
             fr.viscous, fr.coulomb_positive, fr.coulomb_negative, self.inv_gain,
-            robot.command_limit]), dtype=float)
+            robot.command_limit, np.full((robot.dof, robot.dof), np.nan)]), dtype=float)
 
     def own_model(self) -> None:
         """Give the estimate its own copy of the Pinocchio model, now and on every new robot.
@@ -104,6 +106,7 @@ class EstimatedModel:
             np.asarray(armature, dtype=float)
         friction = self.friction if friction is None else friction
         rows[:] = self.kernel_model
+        rows[FEEDBACK_INERTIA:] = np.nan  # M̂ itself, until a step of a mixed model writes it
         rows[VISCOUS] = friction.viscous
         rows[COULOMB_POSITIVE] = friction.coulomb_positive
         rows[COULOMB_NEGATIVE] = friction.coulomb_negative
@@ -166,6 +169,7 @@ class EstimatedModel:
         nle, M = pin.nonLinearEffects(model, data, pq, v), pin.crba(model, data, pq)
         if self._mixed:  # in place, no new arrays: this is the control step's path
             given, od = self._robot.model, self._own_data
+            self.kernel_model[FEEDBACK_INERTIA:] = M  # the identified M̂, symmetric
             self._keep_own(nle, pin.nonLinearEffects(given, od, pq, v))
             self._keep_own(M, pin.crba(given, od, pq))
         return nle, M
