@@ -285,6 +285,31 @@ def test_a_clearly_better_model_is_trusted_whatever_its_absolute_residual():
         == pytest.approx(0.90)
 
 
+def test_a_joint_the_evidence_leaves_uncertain_does_not_veto_a_better_model():
+    """A joint whose prediction is uncertain is left out of the trust test, and is unsure.
+
+    Joint 1 moves and the model in use misses it (0.5 N·m of 4); the identified model
+    explains it (0.01). Joint 2 is held at rest in stiction: no model explains it, the
+    prediction's 3σ is 0.06 N·m of 1, above the bound (0.01) and the model in use's
+    residual there (0). Before, joint 2 vetoed the model; now it is unsure, the adopted
+    model keeps the estimate's rows on it, and the model is trusted. A model worse than
+    the one in use on a joint it is sure of is still refused, and one that improves no
+    joint it is sure of too.
+    """
+    from tsctl.identification import MarginRule
+
+    rule = MarginRule(trust=0.01, adopt_rows=50, sigmas=3.0)
+    limit, rows = np.array([4.0, 1.0]), np.array([60, 60])
+    mine, std, in_use = np.array([0.01, 0.0]), np.array([0.001, 0.02]), np.array([0.5, 0.0])
+    np.testing.assert_array_equal(rule.unsure(std, limit, residual_in_use=in_use),
+                                  [False, True])
+    assert rule.trusted(mine, limit, rows, std=std, residual_in_use=in_use)
+    assert not rule.trusted(np.array([0.01, 0.03]), limit, rows, std=np.array([0.001, 0.0]),
+                            residual_in_use=in_use)  # joint 2 sure and worse than in use
+    assert not rule.trusted(mine, limit, rows, std=np.array([0.3, 0.02]),
+                            residual_in_use=in_use)  # joint 1 unsure too: nothing gained
+
+
 @pytest.mark.parametrize("make", [
     lambda m: m.AdaptationOptions(update_period="x"),
     lambda m: m.AdaptationOptions(identification={"cutoff": 5.0}),

@@ -272,8 +272,9 @@ class Adaptation:
             armature = np.maximum(x[k:f], 0.0)  # a rotor's inertia is never negative
             theta = np.r_[x[:k], armature,
                           friction_parameters(friction or self.estimate.friction)]
+            unsure = rule.unsure(std, limit, noise, ev.applied is not None, in_use)
             ev.applied = x
-            ev.own = own_joints(residual, prior, moving, ev.own)
+            ev.own = own_joints(residual, prior, moving, ev.own) | unsure
             prepared = self.estimate.prepare_parameters(x[:k], friction, armature, ev.own)
         told, plan = False, None
         if ev.applied is None:  # no model identified yet: the controller's own

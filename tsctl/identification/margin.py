@@ -36,15 +36,26 @@ the last trusted model (at first its own estimate). A measurement the identifier
 explain (a lagging velocity estimate, unmodelled dynamics) so leaves the controller as
 it would be without adaptation, never with a model fitted to the error.
 
-Except where the model in use is worse. An absolute bound alone can leave the
-controller on its own estimate, far off, while the tracking error grows: on a plant the
-identifier cannot model to 1 % of the limits (an unmodelled effect, armature), no
-identified model would ever be adopted, however much better it explains the data. So a
-model is also trusted when, on the same recent rows, it leaves at most ``improvement``
-× the unexplained residual of the model in use on every joint and its prediction's
-``sigmas`` standard deviations are below that residual too: the evidence says it is the
-better model. Its residual is charged against its margin (above), so the plan keeps
-the reserve the remaining error needs.
+Except where the model in use is worse. An absolute bound alone can leave the controller
+on its own estimate, far off, while the tracking error grows: on a plant the identifier
+cannot model to 1 % of the limits (an unmodelled effect, armature), no identified model
+would ever be adopted, however much better it explains the data. So a model is also
+trusted when, on the same recent rows, it explains no joint worse than the model in use
+(its unexplained residual and ``sigmas`` standard deviations at most that model's, or
+the bound), and at least one joint the model in use misses (above the bound) it explains
+with at most ``improvement`` × that model's residual, its deviations below that too: the
+evidence says it is the better model. Not on every joint: the joints whose prediction
+the evidence leaves uncertain (:meth:`MarginRule.unsure`: ``sigmas`` standard deviations
+above both the bound and the residual of the model in use) keep the estimate's own rows
+in the adopted model and are not asked. A joint the motion does not determine, held at
+rest in stiction (its torque anywhere within ±f_c), would otherwise veto every model. On
+a TALOS arm whose Coulomb friction (1 N·m on 3 and 6.6 N·m wrist joints) was known to
+±50 %, the wrist, which the circle does not move, kept the identified model out for the
+whole run (its prediction's 3σ at 4-12 % of the wrist's limits): 0.042 rad of error with
+an unmodelled 0.9 kg payload, the shoulder at its torque bound and no step saturated.
+The adopted model keeps the estimate's own rows on the joints it does not explain better
+(:func:`tsctl.identification.adaptive.own_joints`). Its residual is charged against its
+margin (above), so the plan keeps the reserve the remaining error needs.
 """
 
 from __future__ import annotations
@@ -157,8 +168,27 @@ class MarginRule:
             return False
         theirs = self.unexplained(np.asarray(residual_in_use), noise)
         better = np.maximum(self.improvement * theirs, bound)
-        return bool(np.all(mine <= better) and np.all(spread <= better)
-                    and np.any(theirs > bound))
+        sure = ~self.unsure(std, torque_limit, noise, in_use, residual_in_use)
+        gains = sure & (theirs > bound) & (mine <= better) & (spread <= better)
+        return bool(np.all((mine <= np.maximum(theirs, bound))[sure]) and np.any(gains))
+
+    def unsure(self, std: np.ndarray | float, torque_limit: np.ndarray,
+               noise_rms: np.ndarray | float = 0.0, in_use: bool = False,
+               residual_in_use: np.ndarray | None = None) -> np.ndarray:
+        """(n,) bool: the joints whose predicted torque the evidence does not pin down.
+
+        ``sigmas`` × the prediction's standard deviation above the trust bound and above
+        the unexplained residual of the model in use (``residual_in_use``; ``None``: the
+        bound alone). An adopted model keeps the estimate's own rows on these joints
+        (:meth:`tsctl.identification.adaptive.Adaptation.compute`), and they do not
+        decide whether it is trusted (:meth:`trusted`).
+        """
+        bound = self.trust * torque_limit * (self.release if in_use else 1.0)
+        spread = self.sigmas * np.broadcast_to(np.asarray(std, dtype=float), bound.shape)
+        if residual_in_use is not None:
+            theirs = self.unexplained(np.asarray(residual_in_use), np.asarray(noise_rms))
+            bound = np.maximum(theirs, bound)
+        return np.asarray(spread > bound)
 
     def margin(self, std: np.ndarray, residual_rms: np.ndarray, torque_limit: np.ndarray,
                rows: np.ndarray, noise_rms: np.ndarray | float = 0.0,
