@@ -37,7 +37,8 @@ DOC = ROOT / "docs" / "results.md"
 BEGIN, END = "<!-- BEGIN acceptance-sweeps -->", "<!-- END acceptance-sweeps -->"
 NAMES = ("paper-random", "paper-p2p", "panda-random", "panda-p2p", "ur5-random", "ur5-p2p")
 OTHERS_BEGIN, OTHERS_END = "<!-- BEGIN other-robots -->", "<!-- END other-robots -->"
-OTHERS = ("xarm7", "ur10", "ur3", "kinova", "z1", "fr3", "talos_arm")  # docs/sweeps/others/NAME-random.toml
+# docs/sweeps/others/NAME-random.toml
+OTHERS = ("xarm7", "ur10", "ur3", "kinova", "z1", "fr3", "talos_arm")
 TARGETED = ("lookahead", "true")  # controller, run.adapt (as the table writes it) with targets
 
 
