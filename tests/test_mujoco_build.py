@@ -192,9 +192,9 @@ def test_fr3_mjcf_plant_saturates_only_at_the_start():
 def test_fr3_mjcf_plant_meets_the_tracking_targets():
     """On the FR3 MJCF, lookahead --adapt tracks the circle within 0.01 rad RMS, the goal 2e-3.
 
-    The identifier's armature column carries the MJCF's rotors (circle 0.0182 rad RMS
+    The identifier's armature column carries the MJCF's rotors (circle 0.0132 rad RMS
     with the fixed estimate), and the hold's friction compensation by the error's sign
-    the identified frictionloss (7.3e-3 rad fixed; measured 0.0009 rad and 2.4e-4 rad).
+    the identified frictionloss (2.9e-3 rad fixed; measured 0.0009 rad and 2.4e-4 rad).
     """
     script, tasks, runs = fr3_runs()
     circle, move = runs["circle"]["lookahead"], runs["move"]["lookahead"]
