@@ -172,4 +172,3 @@ def test_identification_table_matches_a_fresh_run() -> None:
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduce_identification.py"),
                           "--check"], capture_output=True, text=True, cwd=ROOT, timeout=1800)
     assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-2000:]
-

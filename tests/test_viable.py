@@ -361,6 +361,8 @@ def test_regressor_rows_include_the_armature(name, joints):
     assert np.all(a.x_max <= light.x_max * (1 + 1e-9)) and np.any(a.x_max < light.x_max)
     a.refresh(model_parameters(geared))  # a refresh keeps the armature
     np.testing.assert_allclose(a.x_max, b.x_max, rtol=1e-10)
+
+
 def test_rows_kept_from_the_estimate_follow_the_adopted_model():
     """With own_joints, those joints' rows are the robot's own, the others the new θ's.
 
