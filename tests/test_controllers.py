@@ -7,6 +7,7 @@ from scenarios import PAPER_GAINS, circle_for, paper_reference, robot
 
 import tsctl
 from tsctl.control import joint_scaling_bounds, scaling_bounds, select_scaling_acceleration
+from tsctl.control.feedback_kernels import BARRIER_SHARE, CLOSING_FRACTION
 from tsctl.exceptions import ConfigError
 from tsctl.paths import Circle
 from tsctl.timing import PaperTiming
@@ -18,15 +19,34 @@ def loose(r: tsctl.Robot) -> tsctl.Robot:
     return r.replace(command_limit=r.command_limit * 1e3)
 
 
-def feedback_16(M, kp, kv, e, e_dot):
+def closing_alpha(w, v_ref, v_max):
+    """The largest α ≤ 1 with |v_ref + α w| ≤ μ_c v_max (μ_c = CLOSING_FRACTION).
+
+    On the joints whose reference moves slower than BARRIER_SHARE of their limit; the
+    others are the arm-speed barrier's.
+    """
+    alpha, band = 1.0, CLOSING_FRACTION * v_max
+    for wj, vr, vm, bj in zip(w, v_ref, v_max, band, strict=True):
+        if np.isfinite(vm) and abs(vr) < BARRIER_SHARE * vm and abs(vr + wj) > bj:
+            alpha = min(alpha, (np.sign(wj) * bj - vr) / wj)
+    return alpha
+
+
+def feedback_16(M, kp, kv, e, e_dot, v_ref=None, v_max=None):
     """The feedback of (16): K_v ė + K_p e, through the factor of M̂ where the gains differ.
 
-    With M̂ = L Lᵀ: L⁻ᵀ(K_p Lᵀ e + K_v Lᵀ ė) (tsctl.control.kernels.inertia_feedback),
-    which is K_v ė + K_p e itself for one K_p and one K_v.
+    With M̂ = L Lᵀ: L⁻ᵀ(K_p Lᵀ e + K_v Lᵀ ė) (tsctl.control.feedback_kernels.inertia_feedback),
+    which is K_v ė + K_p e itself for one K_p and one K_v. With speed limits ``v_max``,
+    e scaled by α (closing_alpha) so that the speeds it closes at, w (K_p/K_v e, or
+    L⁻ᵀ (K_p/K_v) Lᵀ e), keep v_ref + α w within them (closing_scale).
     """
-    if np.all(kp == kp[0]) and np.all(kv == kv[0]):
+    uniform = np.all(kp == kp[0]) and np.all(kv == kv[0])
+    L = None if uniform else np.linalg.cholesky(0.5 * (M + M.T))
+    if v_max is not None:
+        w = kp / kv * e if uniform else np.linalg.solve(L.T, kp / kv * (L.T @ e))
+        e = closing_alpha(w, v_ref, v_max) * e
+    if uniform:
         return kv * e_dot + kp * e
-    L = np.linalg.cholesky(0.5 * (M + M.T))
     return np.linalg.solve(L.T, kp * (L.T @ e) + kv * (L.T @ e_dot))
 
 
@@ -40,7 +60,8 @@ def direct_15(ctl, q, v, t):
     qd, dqd, ddqd = ctl.reference.path.evaluate(sigma)
     M = m.mass_matrix(q).copy()  # the controller's model interface: CRBA
     q0_ddot = ddqd * sigma_dot**2 + dqd * sigma_ddot \
-        + feedback_16(M, ctl.kp, ctl.kv, qd - q, dqd * sigma_dot - v)  # (16)
+        + feedback_16(M, ctl.kp, ctl.kv, qd - q, dqd * sigma_dot - v, dqd * sigma_dot,
+                      ctl.velocity_limit)  # (16), closing no faster than the limits
     h = m.inverse_dynamics(q, v, np.zeros_like(v)).copy()  # RNEA at q̈ = 0: Ĉq̇ + ĝ
     tau = M @ q0_ddot + h + m.friction_torque(v)  # (15), (33)
     return tau / m.robot.command_gain
@@ -425,7 +446,7 @@ def _random_inertia(rng, n, spread):
 
 def _feedback_matrices(M, kp, kv):
     """(F_p, F_v): the step's feedback acceleration a_fb = F_p e + F_v ė, column by column."""
-    from tsctl.control.feedback_kernels import KP, KV, inertia_feedback
+    from tsctl.control.feedback_kernels import KP, KV, add_feedback
 
     n = M.shape[0]
     gains = np.vstack([kp, kv])
@@ -435,9 +456,9 @@ def _feedback_matrices(M, kp, kv):
         for which in range(2):
             unit = np.eye(n)[k]
             q, v = (-unit, np.zeros(n)) if which == 0 else (np.zeros(n), -unit)
-            a = kp * -q + kv * -v  # the diagonal feedback the kernel replaces
-            inertia_feedback(q, v, np.zeros(n), np.zeros(n), 0.0, M, gains, np.zeros((n, n)),
-                             np.zeros(n), a)
+            a = np.zeros(n)  # the feedforward part: none
+            add_feedback(q, v, np.zeros(n), np.zeros(n), 0.0, M, gains, np.full(n, np.inf),
+                         np.zeros(n), np.zeros((n, n)), np.zeros(n), a)
             F[which][:, k] = a
     return F[0], F[1]
 
@@ -521,3 +542,61 @@ def test_default_gains_keep_an_unmodelled_payload_loop_stable():
     assert kp.max() / kp.min() > 10
     assert _loop_eigenvalues(M_plant, M_hat, np.diag(kp), np.diag(kv)).real.max() > 1.0
     assert _loop_eigenvalues(M_plant, M_hat, *_feedback_matrices(M_hat, kp, kv)).real.max() < 0
+
+
+def test_the_feedback_law_with_speed_limits_against_its_definition():
+    """add_feedback with speed limits equals feedback_16's closing-speed clip, both forms.
+
+    Random inertias, gains (equal and per joint), errors large enough that some joints'
+    closing speeds w pass their limits and others do not; and the limits ``inf``.
+    """
+    from tsctl.control.feedback_kernels import add_feedback
+
+    rng = np.random.default_rng(21)
+    clipped_cases = 0
+    for k in range(300):
+        n = 5
+        M = _random_inertia(rng, n, 2)
+        uniform = k % 3 == 0
+        omega = np.full(n, 30.0) if uniform else rng.uniform(10.0, 120.0, n)
+        kp, kv = omega**2, 2.0 * omega
+        e, e_dot = rng.normal(0.0, 0.05, n), rng.normal(0.0, 0.5, n)
+        dqd, sigma_dot = rng.normal(0.0, 1.0, n), rng.uniform(0.0, 1.0)
+        v_max = rng.uniform(1.0, 3.0, n)
+        v_max[rng.random(n) < 0.2] = np.inf
+        v_ref = dqd * sigma_dot
+        q, v = -e, v_ref - e_dot  # q_d = 0
+        a = np.zeros(n)
+        add_feedback(q, v, np.zeros(n), dqd, sigma_dot, M, np.vstack([kp, kv]), v_max,
+                     np.zeros(n), np.zeros((n, n)), np.zeros(n), a)
+        want = feedback_16(M, kp, kv, e, e_dot, v_ref, v_max)
+        np.testing.assert_allclose(a, want, rtol=1e-9, atol=1e-9)
+        free = np.zeros(n)  # no limits: the plain law
+        add_feedback(q, v, np.zeros(n), dqd, sigma_dot, M, np.vstack([kp, kv]),
+                     np.full(n, np.inf), np.zeros(n), np.zeros((n, n)), np.zeros(n), free)
+        np.testing.assert_allclose(free, feedback_16(M, kp, kv, e, e_dot), rtol=1e-9,
+                                   atol=1e-9)
+        clipped_cases += not np.allclose(a, free)
+    assert 50 < clipped_cases < 250  # both kinds of case were drawn
+
+
+@pytest.mark.parametrize("name", ["ur10", "ur5"])
+def test_the_feedback_closes_a_large_error_within_the_speed_limits(name):
+    """From 0.3 rad off on every joint, the arm's speeds stay within its limits.
+
+    Exact model, default gains (per joint: through the factor of M̂), torque limits
+    loosened so that only the feedback law is tested. The classical controller (no speed
+    limits) closes the same error at more than the limits allow: the test tells the two
+    apart.
+    """
+    r = robot(name)
+    ref = circle_for(r, (1, 2), radius=0.2, speed=1.0)
+    q0 = ref.path.evaluate(ref.timing.s_start)[0] + 0.3
+    v_max = np.asarray(r.velocity_limit)
+    peaks = {}
+    for ctl in (tsctl.TimeScalingController(r, ref, velocity_limit=True),
+                tsctl.ComputedTorque(r, ref)):
+        res = tsctl.simulate(ctl, loose(r), duration=0.5, q0=q0)
+        peaks[ctl.name] = float(np.max(np.abs(res.v) / v_max))
+    assert peaks["time-scaling"] <= CLOSING_FRACTION + 1e-6, peaks
+    assert peaks["classical"] > 1.2, peaks

@@ -35,7 +35,16 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
-from .kernels import DISTURBANCE, LAST_ACC, LAST_U, LAST_V, RATE_CLIPPED, STEP_MAX, WORK_ROWS
+from .kernels import (
+    DISTURBANCE,
+    LAST_ACC,
+    LAST_U,
+    LAST_V,
+    RATE_CLIPPED,
+    SPEED_LIMIT,
+    STEP_MAX,
+    WORK_ROWS,
+)
 
 STIFFNESS = 7.0  # [1/rad] κ: joint stiffness k_i = κ h_i of the default gains
 DAMPING = 1.0  # [-] ζ of the default gains
@@ -183,7 +192,18 @@ class TrackingGainRows:
         if scratch == WORK_ROWS:  # the command's largest change per step (inf: no limit)
             limit = robot.command_rate_limit
             self._work[STEP_MAX] = np.inf if limit is None else limit / float(rate)
+            self._work[SPEED_LIMIT] = np.inf  # the feedback closes errors at any speed
         self._reset_rows()
+
+    def _limit_closing_speed(self, v_max: np.ndarray) -> None:
+        """Close tracking errors no faster than the joint speed limits ``v_max`` allow.
+
+        The tracking error the feedback acts on is scaled down so that
+        the joint speeds it asks stay within ``v_max`` [rad/s] (``inf``: no limit;
+        :func:`tsctl.control.feedback_kernels.closing_scale`).
+        The time-scaling and look-ahead controllers call it with the limits they keep.
+        """
+        self._work[SPEED_LIMIT] = v_max
 
     def _reset_rows(self) -> None:
         """No disturbance, last step or last command: the barrier and rate band at rest."""

@@ -51,7 +51,11 @@ Array layouts (all float64, C-contiguous):
     :data:`STEP_MAX` (:math:`\\Delta u^{max}`, the robot's
     :attr:`~tsctl.Robot.command_rate_limit` times :math:`\\Delta t`; ``inf``: none) and
     :data:`RATE_CLIPPED` (1.0 where the step's command was clipped to its rate band,
-    :func:`keep_command_rate`); then from :data:`FACTOR` on, n rows for the factor
+    :func:`keep_command_rate`); :data:`SPEED_LIMIT` (the joint speed limits the
+    feedback's closing speed respects, ``inf``: none, as for the classical controller)
+    and :data:`ERROR` (the position error the feedback acts on,
+    :func:`~tsctl.control.feedback_kernels.add_feedback`);
+    then from :data:`FACTOR` on, n rows for the factor
     :math:`L` of :math:`\\hat M` (:func:`~tsctl.control.feedback_kernels.inertia_feedback`).
 ``diag``
     The scalar row of :class:`tsctl.control.Diagnostics` (its ``values``), written in
@@ -69,7 +73,7 @@ import numpy as np
 from numba import njit
 
 from ..paths.kernels import path_at
-from .feedback_kernels import inertia_feedback, uniform_gains
+from .feedback_kernels import add_feedback
 from .scaling_bounds import (
     arm_speed_bounds,
     forward_floor,
@@ -87,8 +91,8 @@ C, C_DOT, R = range(3)
 (KPC, KVC, KR, DT, HOMING_TARGET, VELOCITY_LIMITED, S_END, SPEED_RATE, DISTURBANCE_GAIN,
  V_MAX) = range(10)  # V_MAX: the first of n
 (ACC, BETA1, DQD, DDQD, COEF, SCRATCH_A, SCRATCH_B, DISTURBANCE, LAST_ACC, LAST_V, LAST_U,
- STEP_MAX, RATE_CLIPPED) = range(13)
-WORK_ROWS = 13  # rows of ``work`` before the factor
+ STEP_MAX, RATE_CLIPPED, SPEED_LIMIT, ERROR) = range(15)
+WORK_ROWS = 15  # rows of ``work`` before the factor
 FACTOR = WORK_ROWS  # first of the n rows of ``work`` that hold the inertia's factor L
 STEP_DONE, BAD_MEASUREMENT = range(2)
 (SIGMA, SIGMA_DOT, DIAG_C, DIAG_C_DOT, C_DDOT, C_DDOT_MIN, C_DDOT_MAX, DIAG_R,
@@ -147,7 +151,10 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     :math:`\\hat M` instead
     (:func:`~tsctl.control.feedback_kernels.inertia_feedback`); with one :math:`K_p`
     and one :math:`K_v` for all joints, as the paper's, the two are the same and
-    :math:`a` is exactly the line above.
+    :math:`a` is exactly the line above. Where the row :data:`SPEED_LIMIT` of ``work``
+    holds joint speed limits, the position error is scaled so that the feedback closes
+    it no faster than they allow; with ``inf`` (the classical controller) it is
+    :math:`q_d - q` (:func:`~tsctl.control.feedback_kernels.add_feedback`).
     With :math:`\\sigma = s, \\dot\\sigma = \\dot s, \\gamma = \\ddot s` this is the
     classical (9)-(10); with :math:`\\gamma` of (14) it is :math:`\\beta_2` of (19);
     with :math:`\\dot\\sigma = \\gamma = 0` the hold at the end of a finite path.
@@ -160,14 +167,11 @@ def tracking_command(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarr
     a = work[ACC]
     sigma_dot2 = sigma_dot * sigma_dot
     for j in range(n):
-        a[j] = (dqd[j] * gamma + ddqd[j] * sigma_dot2  # (13) without c̈ s
-                + gains[KV, j] * (dqd[j] * sigma_dot - v[j])  # K_v ė  (16)
-                + gains[KP, j] * (qd[j] - q[j]))  # K_p e  (16)
-    if not uniform_gains(gains):  # per-joint gains: through the inertia's factor
-        metric = M if math.isnan(model[FEEDBACK_INERTIA, 0]) else \
-            model[FEEDBACK_INERTIA:FEEDBACK_INERTIA + n]
-        inertia_feedback(q, v, qd, dqd, sigma_dot, metric, gains, work[FACTOR:FACTOR + n],
-                         work[SCRATCH_A], a)
+        a[j] = dqd[j] * gamma + ddqd[j] * sigma_dot2  # (13) without c̈ s
+    metric = M if math.isnan(model[FEEDBACK_INERTIA, 0]) else \
+        model[FEEDBACK_INERTIA:FEEDBACK_INERTIA + n]
+    add_feedback(q, v, qd, dqd, sigma_dot, metric, gains, work[SPEED_LIMIT], work[ERROR],
+                 work[FACTOR:FACTOR + n], work[SCRATCH_A], a)  # K_v ė + K_p e  (16)
     for i in range(n):
         tau = nle[i]
         for j in range(n):

@@ -177,6 +177,7 @@ class LookaheadController(TrackingGainRows, CompiledController):
              _positive("k_down", k_down), _positive("k_up", k_up), 1.0 if limited else 0.0,
              self.speed_rate, disturbance_gain(self.rate), _positive("k_recover", k_recover),
              _positive("quiet_time", quiet_time)], v_max))
+        self._limit_closing_speed(v_max)
         self._grid = np.array([self.viable.s_start, self.viable.delta,
                                1.0 if self.viable.periodic else 0.0])
 

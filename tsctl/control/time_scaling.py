@@ -104,6 +104,7 @@ class TimeScalingController(TrackingGainRows, CompiledController):
                          1.0 if limited else 0.0, self._s_end, self.speed_rate,
                          disturbance_gain(self.rate)])
         self._scaling: np.ndarray = np.concatenate((head, v_max))
+        self._limit_closing_speed(v_max)
 
     def _reset_state(self) -> None:
         """:math:`c = 1, \\dot c = 0, r = 1`, and the arm-speed barrier without history."""
