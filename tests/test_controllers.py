@@ -19,15 +19,17 @@ def loose(r: tsctl.Robot) -> tsctl.Robot:
     return r.replace(command_limit=r.command_limit * 1e3)
 
 
-def closing_alpha(w, v_ref, v_max):
+def closing_alpha(w, v_ref, v_max, e, e_dot):
     """The largest α ≤ 1 with |v_ref + α w| ≤ μ_c v_max (μ_c = CLOSING_FRACTION).
 
-    On the joints whose reference moves slower than BARRIER_SHARE of their limit; the
-    others are the arm-speed barrier's.
+    On the joints whose reference moves slower than BARRIER_SHARE of their limit (the
+    others are the arm-speed barrier's) and whose error is not growing (ė e ≤ 0: a
+    joint driven away from the reference keeps its full stiffness).
     """
     alpha, band = 1.0, CLOSING_FRACTION * v_max
-    for wj, vr, vm, bj in zip(w, v_ref, v_max, band, strict=True):
-        if np.isfinite(vm) and abs(vr) < BARRIER_SHARE * vm and abs(vr + wj) > bj:
+    for wj, vr, vm, bj, ej, edj in zip(w, v_ref, v_max, band, e, e_dot, strict=True):
+        if np.isfinite(vm) and abs(vr) < BARRIER_SHARE * vm and -edj * ej >= 0 \
+                and abs(vr + wj) > bj:
             alpha = min(alpha, (np.sign(wj) * bj - vr) / wj)
     return alpha
 
@@ -44,7 +46,7 @@ def feedback_16(M, kp, kv, e, e_dot, v_ref=None, v_max=None):
     L = None if uniform else np.linalg.cholesky(0.5 * (M + M.T))
     if v_max is not None:
         w = kp / kv * e if uniform else np.linalg.solve(L.T, kp / kv * (L.T @ e))
-        e = closing_alpha(w, v_ref, v_max) * e
+        e = closing_alpha(w, v_ref, v_max, e, e_dot) * e
     if uniform:
         return kv * e_dot + kp * e
     return np.linalg.solve(L.T, kp * (L.T @ e) + kv * (L.T @ e_dot))

@@ -854,3 +854,29 @@ def test_a_scheduler_lost_mid_sweep_stops_it_and_keeps_the_finished_rows(tmp_pat
     rows = read_rows(out / "runs.csv")
     assert 1 <= len(rows) < 40 and {r["status"] for r in rows} == {"ok"}, json.dumps(
         [r["reason"] for r in rows if r["status"] != "ok"][:3])
+
+
+def test_every_shipped_sweep_file_loads_and_plans():
+    """Every sweep file of docs/sweeps/ loads and plans; the other robots' come in pairs.
+
+    Each robot of docs/sweeps/others/ has a circle and a point-to-point sweep that draw
+    the same plants, the moves with a final-error rule.
+    """
+    from pathlib import Path
+
+    from tsctl.sweep import load_sweep, plan
+
+    root = Path(__file__).resolve().parents[1] / "docs" / "sweeps"
+    files = [p for p in sorted(root.rglob("*.toml")) if not p.stem.endswith("-circle")]
+    assert len(files) > 20  # (NAME-circle.toml: the other robots' scenarios)
+    for path in files:
+        spec = load_sweep(path)
+        assert spec.name == path.stem, path
+        assert len(plan(spec)) > 0, path
+    others = root / "others"
+    for circle in sorted(others.glob("*-random.toml")):
+        robot = circle.name.removesuffix("-random.toml")
+        p2p = load_sweep(others / f"{robot}-p2p.toml")
+        ranges = {d.key: (d.a, d.b) for d in load_sweep(circle).random}
+        assert {d.key: (d.a, d.b) for d in p2p.random if d.key in ranges} == ranges, robot
+        assert p2p.success.final_error is not None, robot

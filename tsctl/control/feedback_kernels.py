@@ -61,8 +61,8 @@ def _solve_transposed(L: np.ndarray, y: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def closing_scale(w: np.ndarray, dqd: np.ndarray, sigma_dot: float,
-                  v_max: np.ndarray) -> float:
+def closing_scale(w: np.ndarray, dqd: np.ndarray, sigma_dot: float, v: np.ndarray,
+                  e: np.ndarray, v_max: np.ndarray) -> float:
     r"""The largest :math:`\alpha \le 1` keeping :math:`|\dot q_r + \alpha w| \le \mu_c v^{max}`.
 
     The feedback :math:`K_v\dot e + K_p e` drives the joints towards the speeds
@@ -81,14 +81,19 @@ def closing_scale(w: np.ndarray, dqd: np.ndarray, sigma_dot: float,
     arm-speed barrier slows the path (their :math:`q_d'` is large), and one of them near
     its limit, lagging by a millimetre, would otherwise cut every joint's stiffness (on
     random Panda plants without identification, 24 of 30 runs then saturated, against
-    none). ``inf``: no limit. Within the limits, :math:`\alpha = 1` exactly.
+    none). And only those whose error is not growing (:math:`(\dot q_j - \dot q_{r,j})
+    e_j \ge 0`, from ``v`` and ``e``): scaled, the stiffness's force is at most
+    :math:`\hat M K_v \mu_c v^{max}`, 0.36 N·m on a Kinova wrist, and a larger
+    disturbance (an unknown payload) drove the wrist away at 1.8× its limit, 0.5 rad off
+    the reference. A joint driven away keeps its full stiffness until it turns back.
+    ``inf``: no limit. Within the limits, :math:`\alpha = 1` exactly.
     """
     alpha = 1.0
     for j in range(w.shape[0]):
         vm = CLOSING_FRACTION * v_max[j]
         if vm < math.inf:
             v_ref = dqd[j] * sigma_dot
-            if abs(v_ref) < BARRIER_SHARE * v_max[j]:  # else the path's barrier's
+            if abs(v_ref) < BARRIER_SHARE * v_max[j] and (v[j] - v_ref) * e[j] >= 0.0:
                 x = v_ref + w[j]
                 if x > vm:
                     alpha = min(alpha, (vm - v_ref) / w[j])
@@ -134,7 +139,7 @@ def inertia_feedback(e: np.ndarray, v: np.ndarray, dqd: np.ndarray, sigma_dot: f
                 z += L[j, i] * e[j]
             y[i] = gains[KP, i] / gains[KV, i] * z
         _solve_transposed(L, y)
-        alpha = closing_scale(y, dqd, sigma_dot, v_max)
+        alpha = closing_scale(y, dqd, sigma_dot, v, e, v_max)
         if alpha < 1.0:
             for j in range(n):
                 e[j] *= alpha
@@ -183,7 +188,7 @@ def add_feedback(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
     if _limited(v_max):
         for j in range(n):
             y[j] = gains[KP, j] / gains[KV, j] * e[j]
-        alpha = closing_scale(y, dqd, sigma_dot, v_max)
+        alpha = closing_scale(y, dqd, sigma_dot, v, e, v_max)
         if alpha < 1.0:
             for j in range(n):
                 e[j] *= alpha
