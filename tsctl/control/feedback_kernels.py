@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..identification.kernels import backward  # y ← L⁻ᵀ y, in place
+
 KP, KV = 0, 1  # rows of ``gains``: tsctl.control.kernels.KP, KV
 CLOSING_FRACTION = 0.95  # [-] of each joint's speed limit, the most the feedback asks
 BARRIER_SHARE = 0.5  # [-] a joint whose reference moves faster is the arm-speed barrier's
@@ -47,17 +49,6 @@ def factor_inertia(M: np.ndarray, L: np.ndarray) -> bool:
                 x -= L[i, k] * L[j, k]
             L[i, j] = x / d
     return True
-
-
-@njit(cache=True)
-def _solve_transposed(L: np.ndarray, y: np.ndarray) -> None:
-    """:math:`y \\leftarrow L^{-T} y`, back substitution in place."""
-    n = y.shape[0]
-    for i in range(n - 1, -1, -1):
-        x = y[i]
-        for j in range(i + 1, n):
-            x -= L[j, i] * y[j]
-        y[i] = x / L[i, i]
 
 
 @njit(cache=True)
@@ -103,6 +94,16 @@ def closing_scale(w: np.ndarray, dqd: np.ndarray, sigma_dot: float, v: np.ndarra
 
 
 @njit(cache=True)
+def scale_error(w: np.ndarray, dqd: np.ndarray, sigma_dot: float, v: np.ndarray,
+                e: np.ndarray, v_max: np.ndarray) -> None:
+    """``e`` scaled in place by :math:`\\alpha` of :func:`closing_scale` (closing speeds ``w``)."""
+    alpha = closing_scale(w, dqd, sigma_dot, v, e, v_max)
+    if alpha < 1.0:
+        for j in range(e.shape[0]):
+            e[j] *= alpha
+
+
+@njit(cache=True)
 def inertia_feedback(e: np.ndarray, v: np.ndarray, dqd: np.ndarray, sigma_dot: float,
                      gains: np.ndarray, L: np.ndarray, v_max: np.ndarray, y: np.ndarray,
                      a: np.ndarray) -> None:
@@ -138,18 +139,15 @@ def inertia_feedback(e: np.ndarray, v: np.ndarray, dqd: np.ndarray, sigma_dot: f
             for j in range(i, n):
                 z += L[j, i] * e[j]
             y[i] = gains[KP, i] / gains[KV, i] * z
-        _solve_transposed(L, y)
-        alpha = closing_scale(y, dqd, sigma_dot, v, e, v_max)
-        if alpha < 1.0:
-            for j in range(n):
-                e[j] *= alpha
+        backward(L, y, y)
+        scale_error(y, dqd, sigma_dot, v, e, v_max)
     for i in range(n):  # y = K_p L^T e + K_v L^T ė
         z, z_dot = 0.0, 0.0
         for j in range(i, n):
             z += L[j, i] * e[j]
             z_dot += L[j, i] * (dqd[j] * sigma_dot - v[j])
         y[i] = gains[KP, i] * z + gains[KV, i] * z_dot
-    _solve_transposed(L, y)
+    backward(L, y, y)
     for j in range(n):
         a[j] += y[j]
 
@@ -188,10 +186,7 @@ def add_feedback(q: np.ndarray, v: np.ndarray, qd: np.ndarray, dqd: np.ndarray,
     if _limited(v_max):
         for j in range(n):
             y[j] = gains[KP, j] / gains[KV, j] * e[j]
-        alpha = closing_scale(y, dqd, sigma_dot, v, e, v_max)
-        if alpha < 1.0:
-            for j in range(n):
-                e[j] *= alpha
+        scale_error(y, dqd, sigma_dot, v, e, v_max)
     for j in range(n):
         a[j] = (a[j] + gains[KV, j] * (dqd[j] * sigma_dot - v[j])  # K_v ė  (16)
                 + gains[KP, j] * e[j])  # K_p e  (16)
